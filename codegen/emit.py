@@ -1,0 +1,135 @@
+"""Assemble kernel programs into ``<prefix>.c``, ``<prefix>.h`` and ``manifest.json``.
+
+Text layout lives in ``templates/`` (string.Template files); this module only fills them.
+Output bytes depend on the chain, the sympy version and this package, nothing else (no
+timestamps, no hash-ordered iteration).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import string
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import sympy as sp
+
+from irb140_fast.model import Chain
+
+from . import GENERATOR_VERSION
+from .c_printer import CPrinter
+from .dynamics import Symbols
+from .kernels import KERNELS, Kernel
+from .program import Program, live_assignments
+
+TEMPLATES = Path(__file__).parent / "templates"
+
+
+def c_prefix(name: str) -> str:
+    """A C identifier prefix from a robot name (``abb_irb140`` → ``abb_irb140``)."""
+    p = re.sub(r"[^0-9a-zA-Z_]", "_", name).lower().strip("_") or "robot"
+    return p if not p[0].isdigit() else f"r_{p}"
+
+
+@dataclass
+class Emitted:
+    """Generated sources plus the operation counts for the manifest."""
+
+    header: str
+    source: str
+    ops: dict = field(default_factory=dict)
+
+
+def _template(name: str) -> string.Template:
+    return string.Template((TEMPLATES / name).read_text())
+
+
+def size_of(expr: str, n: int) -> int:
+    """Evaluate an :class:`Arg` size formula such as ``(n+1)*16``."""
+    return int(eval(expr, {"__builtins__": {}}, {"n": n}))  # noqa: S307 - our own formulas
+
+
+def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
+    """One kernel: (header declaration block, C definition block, op counts)."""
+    n = chain.n
+    prog = Program()
+    outputs = k.build(prog, chain, Symbols.make(n))
+    flat = [sp.sympify(e) for out in outputs for e in out]
+    live = live_assignments(prog, flat)
+    pr = CPrinter()
+    lines = [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
+    for arg, exprs in zip(k.outputs, outputs):
+        if len(exprs) != size_of(arg.size, n):
+            raise AssertionError(f"{k.name}: {arg.name} has {len(exprs)} entries")
+        lines += [f"    {arg.name}[{i}] = {pr(e)};" for i, e in enumerate(exprs)]
+    used = {s.name.split("[")[0] for e in flat + [e for _, e in live] for s in e.free_symbols}
+    unused = [f"    (void){a.name};" for a in k.inputs if a.name not in used]
+    ops = dict(sorted(pr.ops.items()))
+    ops["total"] = sum(pr.ops.values())
+    fill = _fill(k, prefix, n)
+    fill.update(body="\n".join(unused + lines), ops=ops["total"])
+    decl = _template("kernel.h.in").substitute(fill)
+    defn = _template("kernel.c.in").substitute(fill)
+    return decl, defn, ops
+
+
+def _fill(k: Kernel, prefix: str, n: int) -> dict:
+    ins = [f"const double* {a.name}" for a in k.inputs]
+    outs = [f"double* {a.name}" for a in k.outputs]
+    docs = [f" *   {a.name:<4} [in]  ({size_of(a.size, n)}) {a.doc}" for a in k.inputs]
+    docs += [f" *   {a.name:<4} [out] ({size_of(a.size, n)}) {a.doc}" for a in k.outputs]
+    checks = " || ".join(f"!irbf_finite({a.name}, {size_of(a.size, n)})" for a in k.inputs)
+    out_ok = " && ".join(f"irbf_finite({a.name}, {size_of(a.size, n)})" for a in k.outputs)
+    strides = [f"{a.name} + {size_of(a.size, n)}*i" for a in k.inputs + k.outputs]
+    return dict(
+        prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
+        args=", ".join(a.name for a in k.inputs + k.outputs), argdocs="\n".join(docs),
+        checks=checks, out_ok=out_ok, strided=", ".join(strides),
+    )
+
+
+def emit(chain: Chain, prefix: str | None = None) -> Emitted:
+    """Generate every kernel for ``chain``."""
+    prefix = prefix or c_prefix(chain.name)
+    decls, defns, ops = [], [], {}
+    for k in KERNELS:
+        d, c, o = emit_kernel(k, chain, prefix)
+        decls.append(d)
+        defns.append(c)
+        ops[k.name] = o
+    table = "\n".join(f"    {prefix}_{k.name}," for k in KERNELS)
+    common = dict(prefix=prefix, PREFIX=prefix.upper(), n=chain.n,
+                  source=Path(chain.source).name if chain.source else "<memory>",
+                  hash=chain.content_hash(), version=GENERATOR_VERSION,
+                  sympy=sp.__version__, name=chain.name)
+    header = _template("robot.h.in").substitute(common, kernels="\n".join(decls))
+    source = _template("robot.c.in").substitute(common, kernels="\n".join(defns),
+                                                table=table)
+    return Emitted(header, source, ops)
+
+
+def manifest(chain: Chain, out: Emitted, prefix: str) -> str:
+    """The manifest: input hash, tool versions, operation count per kernel (JSON text)."""
+    doc = {
+        "robot": chain.name,
+        "prefix": prefix,
+        "n": chain.n,
+        "source": Path(chain.source).name if chain.source else "",
+        "chain_sha256": chain.content_hash(),
+        "generator": {"irb140_fast.codegen": GENERATOR_VERSION, "sympy": sp.__version__},
+        "kernels": out.ops,
+        "files": [f"{prefix}.c", f"{prefix}.h"],
+    }
+    return json.dumps(doc, indent=2, sort_keys=True) + "\n"
+
+
+def write(chain: Chain, directory: Path, prefix: str | None = None) -> Path:
+    """Generate and write ``<prefix>.c``, ``<prefix>.h``, ``manifest.json`` into directory."""
+    prefix = prefix or c_prefix(chain.name)
+    out = emit(chain, prefix)
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / f"{prefix}.h").write_text(out.header)
+    (directory / f"{prefix}.c").write_text(out.source)
+    (directory / "manifest.json").write_text(manifest(chain, out, prefix))
+    return directory

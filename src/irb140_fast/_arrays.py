@@ -1,0 +1,108 @@
+"""Argument checking and the cffi call path shared by every kernel wrapper.
+
+One state is shape (n,), a batch (N, n); outputs follow. Arrays that are already float64,
+C-contiguous and of the right shape go straight to C (the lean path); anything else is
+converted once, or rejected with a message naming the argument and the shapes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from functools import partial
+
+import numpy as np
+
+F64 = np.dtype(np.float64)
+
+ERR_INPUT, ERR_OUTPUT = 1, 2
+
+
+def as_array(x: object, name: str, tail: tuple[int, ...]) -> np.ndarray:
+    """Convert ``x`` to a C-contiguous float64 array of shape ``tail`` or ``(N,) + tail``."""
+    if isinstance(x, np.ndarray) and x.dtype.kind in "OUSV":
+        raise TypeError(f"{name}: expected numbers, got an array of dtype {x.dtype}")
+    try:
+        a = np.ascontiguousarray(x, dtype=F64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: cannot convert {type(x).__name__} to float64 ({exc})") from None
+    if a.shape != tail and not (a.ndim == len(tail) + 1 and a.shape[1:] == tail):
+        expected = f"{tail} or (N, {', '.join(map(str, tail))})"
+        raise ValueError(f"{name}: expected shape {expected}, got {a.shape}")
+    return a
+
+
+def nonfinite_message(name: str, a: np.ndarray, tail: tuple[int, ...]) -> str | None:
+    """Describe the first NaN/inf in ``a``, or None when it is all finite."""
+    bad = np.argwhere(~np.isfinite(a))
+    if bad.size == 0:
+        return None
+    idx = tuple(int(i) for i in bad[0])
+    where = f"row {idx[0]}, " if a.ndim > len(tail) else ""
+    return f"{name}: contains NaN or inf ({where}index {idx[-len(tail):]}: {a[idx]})"
+
+
+class KernelCall:
+    """A generated kernel with its single and batch C entry points."""
+
+    def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
+                 in_shape: tuple[int, ...], out_shape: tuple[int, ...]) -> None:
+        self.single: Callable = getattr(lib, symbol)
+        self.batch: Callable = getattr(lib, symbol + "_batch")
+        self.symbol = symbol
+        self.in_names = tuple(in_names)
+        self.in_shape = in_shape
+        self.out_shape = out_shape
+        self.buf = partial(ffi.from_buffer, "double[]")
+
+    def __call__(self, *xs: object) -> np.ndarray:
+        shape = self.in_shape
+        for x in xs:  # lean path: exact float64 arrays of one state
+            if type(x) is not np.ndarray or x.dtype is not F64 or x.shape != shape \
+                    or not x.flags.c_contiguous:
+                return self._general(xs)
+        out = np.empty(self.out_shape)
+        buf = self.buf
+        status = self.single(*[buf(x) for x in xs], buf(out))
+        if status:
+            self._raise(status, [np.asarray(x) for x in xs], None)
+        return out
+
+    def _general(self, xs: Sequence[object]) -> np.ndarray:
+        arrays = [as_array(x, name, self.in_shape) for x, name in zip(xs, self.in_names)]
+        ndims = {a.ndim for a in arrays}
+        if len(ndims) > 1:
+            shapes = ", ".join(f"{n}={a.shape}" for n, a in zip(self.in_names, arrays))
+            raise ValueError(f"mixed single state and batch arguments: {shapes}")
+        buf = self.buf
+        if arrays[0].ndim == len(self.in_shape):
+            out = np.empty(self.out_shape)
+            status = self.single(*[buf(a) for a in arrays], buf(out))
+            if status:
+                self._raise(status, arrays, None)
+            return out
+        count = {a.shape[0] for a in arrays}
+        if len(count) > 1:
+            shapes = ", ".join(f"{n}={a.shape}" for n, a in zip(self.in_names, arrays))
+            raise ValueError(f"batch arguments differ in length: {shapes}")
+        n_rows = count.pop()
+        out = np.empty((n_rows,) + self.out_shape)
+        if n_rows == 0:
+            return out
+        failed = self.batch(n_rows, *[buf(a) for a in arrays], buf(out))
+        if failed:
+            row = failed - 1
+            status = self.single(*[buf(np.ascontiguousarray(a[row])) for a in arrays],
+                                 buf(np.empty(self.out_shape)))
+            self._raise(status, arrays, row)
+        return out
+
+    def _raise(self, status: int, arrays: list[np.ndarray], row: int | None) -> None:
+        for name, a in zip(self.in_names, arrays):
+            msg = nonfinite_message(name, a if row is None else a[row], self.in_shape)
+            if msg:
+                at = "" if row is None else f" (batch row {row})"
+                raise ValueError(msg + at)
+        at = "" if row is None else f" at batch row {row}"
+        raise FloatingPointError(
+            f"{self.symbol}: result is not finite{at} (status {status}); the state overflows "
+            "or the mass matrix is singular")

@@ -1,0 +1,52 @@
+"""Build a cffi extension from a generated robot directory plus the shared C sources.
+
+Used by ``setup.py`` for the prebuilt IRB 140 and at run time for user robots. The cdef is
+the headers themselves with preprocessor lines removed (MuJoCo's habit: one documented
+header is the API), so the bindings can never drift from the C.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from cffi import FFI
+
+CSRC = Path(__file__).resolve().parent / "csrc"
+CFLAGS = ["-O3", "-std=c99", "-fno-math-errno", "-Wall", "-Wextra"]
+_DEFINE = re.compile(r"^#define\s+\w+\s+-?\d+\s*$")
+
+
+def cdef_text(header: str) -> str:
+    """Header text that cffi's cdef accepts: preprocessor lines dropped but integer defines."""
+    keep = [line for line in header.splitlines()
+            if not line.lstrip().startswith("#") or _DEFINE.match(line.strip())]
+    return "\n".join(keep)
+
+
+def headers(gen_dir: Path) -> list[Path]:
+    """Shared headers first (the model table), then the robot's generated headers."""
+    shared = [CSRC / "irbf_model.h"] + sorted(p for p in CSRC.glob("*.h")
+                                              if p.name != "irbf_model.h")
+    return shared + sorted(Path(gen_dir).glob("*.h"))
+
+
+def _rel(path: Path) -> str:
+    """setuptools insists on paths relative to setup.py; runtime builds may be anywhere."""
+    try:
+        return Path(path).resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def make_builder(module: str, gen_dir: Path) -> FFI:
+    """An FFI builder for extension ``module`` from the C in ``gen_dir`` and ``csrc/``."""
+    gen_dir = Path(gen_dir).resolve()
+    ffi = FFI()
+    ffi.cdef("\n".join(cdef_text(h.read_text()) for h in headers(gen_dir)))
+    includes = "\n".join(f'#include "{h.name}"' for h in headers(gen_dir))
+    sources = sorted(gen_dir.glob("*.c")) + sorted(CSRC.glob("*.c"))
+    ffi.set_source(module, includes, sources=[_rel(s) for s in sources],
+                   include_dirs=[_rel(CSRC), _rel(gen_dir)], extra_compile_args=CFLAGS,
+                   libraries=["m"])
+    return ffi

@@ -1,0 +1,183 @@
+"""The Robot API: a chain plus its compiled kernels.
+
+``Robot`` is the constant model (Pinocchio's Model); results are returned as fresh arrays, so
+no call has hidden state. ``IRB140()`` uses the extension built by ``pip install``; robots
+from other descriptions are generated and compiled on first use (see ``_cache``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+from ._arrays import KernelCall
+from .description import load_dh, load_urdf
+from .model import Chain
+
+DATA = Path(__file__).resolve().parent / "data"
+DEFAULT_URDF = DATA / "irb140.urdf"
+DEFAULT_PREFIX = "irb140"
+
+
+class Robot:
+    """A serial robot with generated C kinematics and dynamics.
+
+    Every method takes one state of shape (n,) or a batch (N, n) and returns (…) or
+    (N, …) accordingly; a batch is one C call. Units are SI, angles in radians.
+    """
+
+    def __init__(self, chain: Chain, module: ModuleType, prefix: str) -> None:
+        self.chain = chain
+        self.prefix = prefix
+        self._ffi, self._lib = module.ffi, module.lib
+        built = self._ffi.string(getattr(self._lib, f"{prefix}_chain_sha256")()).decode()
+        if built != chain.content_hash():
+            raise RuntimeError(
+                f"compiled kernels for {chain.name!r} were generated from a different "
+                "description (stale build): regenerate with `make generate` and reinstall")
+        n = chain.n
+        self.n: int = n
+        k = self._kernel
+        self._fk = k("fk", ("q",), (4, 4))
+        self._fk_all = k("fk_all", ("q",), (n + 1, 4, 4))
+        self._jacobian = k("jacobian", ("q",), (6, n))
+        self._jdot_qdot = k("jdot_qdot", ("q", "qd"), (6,))
+        self._rnea = k("rnea", ("q", "qd", "qdd"), (n,))
+        self._mass = k("mass_matrix", ("q",), (n, n))
+        self._coriolis = k("coriolis", ("q", "qd"), (n, n))
+        self._gravity = k("gravity", ("q",), (n,))
+        self._nle = k("nle", ("q", "qd"), (n,))
+        self._fd = k("forward_dynamics", ("q", "qd", "tau"), (n,))
+
+    def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]) -> KernelCall:
+        return KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins, (self.n,), out)
+
+    # Constructors ---------------------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, tool: str = "tool0", strict: bool = False) -> Robot:
+        """Load a URDF, generating and compiling its kernels on first use (needs sympy)."""
+        return _compiled(load_urdf(path, tool=tool, strict=strict))
+
+    @classmethod
+    def from_dh(cls, path: str | Path, strict: bool = False) -> Robot:
+        """Load a DH table (TOML), generating and compiling on first use (needs sympy)."""
+        return _compiled(load_dh(path, strict=strict))
+
+    @classmethod
+    def from_chain(cls, chain: Chain) -> Robot:
+        """Compile (or fetch from the cache) the kernels of an in-memory chain."""
+        return _compiled(chain)
+
+    # Model data -----------------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        return self.chain.name
+
+    @property
+    def joint_names(self) -> list[str]:
+        return [j.name for j in self.chain.joints]
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """(n, 2) position limits [lower, upper], rad (m for prismatic joints)."""
+        return np.array([[j.lower, j.upper] for j in self.chain.joints])
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """(n,) speed limits, rad/s (m/s); inf where unknown."""
+        return np.array([j.velocity_limit for j in self.chain.joints])
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """(n,) torque (force) limits, N·m (N); inf where unknown."""
+        return np.array([j.effort_limit for j in self.chain.joints])
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """(3,) gravity acceleration in the base frame, m/s²."""
+        return np.array(self.chain.gravity)
+
+    @property
+    def model_table(self) -> int:
+        """Address of the C ``irbf_model`` table (for C code that runs this robot)."""
+        table = getattr(self._lib, f"{self.prefix}_model")()
+        return int(self._ffi.cast("uintptr_t", table))
+
+    def random_configuration(self, count: int | None = None,
+                             rng: np.random.Generator | None = None) -> np.ndarray:
+        """Uniform joint positions within limits (±π for unbounded joints): (n,) or (N, n)."""
+        rng = rng or np.random.default_rng()
+        lim = np.clip(self.joint_limits, -np.pi, np.pi)
+        shape = (self.n,) if count is None else (count, self.n)
+        return rng.uniform(lim[:, 0], lim[:, 1], size=shape)
+
+    # Kernels ---------------------------------------------------------------------------------
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """Tool-frame pose in the base frame: q (n,) → (4, 4); (N, n) → (N, 4, 4). m."""
+        return self._fk(q)
+
+    def fk_all(self, q: np.ndarray) -> np.ndarray:
+        """Every joint frame, then the tool frame: q (n,) → (n+1, 4, 4); batch (N, n+1, 4, 4)."""
+        return self._fk_all(q)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Geometric tool-frame Jacobian, base axes, rows (linear; angular): (6, n)."""
+        return self._jacobian(q)
+
+    def jdot_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Tool acceleration bias J̇(q, q̇) q̇ (linear m/s²; angular rad/s²): (6,)."""
+        return self._jdot_qdot(q, qd)
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torques M qdd + C qd + G + friction (RNEA): (n,) N·m."""
+        return self._rnea(q, qd, qdd)
+
+    rnea = inverse_dynamics
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix M(q), armature included (CRBA): (n, n) kg·m²."""
+        return self._mass(q)
+
+    crba = mass_matrix
+
+    def coriolis(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Coriolis matrix C(q, qd) with dM/dt − 2C skew-symmetric: (n, n) N·m·s."""
+        return self._coriolis(q, qd)
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalized gravity torques G(q): (n,) N·m."""
+        return self._gravity(q)
+
+    def nonlinear_effects(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """C(q, qd) qd + G(q), friction excluded: (n,) N·m."""
+        return self._nle(q, qd)
+
+    nle = nonlinear_effects
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Joint accelerations solving M qdd = tau − C qd − G − friction: (n,) rad/s²."""
+        return self._fd(q, qd, tau)
+
+    aba = forward_dynamics
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
+
+
+def IRB140() -> Robot:
+    """The ABB IRB 140 from the packaged URDF, on the prebuilt extension (ABB joint angles)."""
+    module = importlib.import_module("irb140_fast._irb140")
+    return Robot(load_urdf(DEFAULT_URDF, tool="tool0"), module, DEFAULT_PREFIX)
+
+
+def _compiled(chain: Chain) -> Robot:
+    from ._cache import compiled_module
+
+    module, prefix = compiled_module(chain)
+    return Robot(chain, module, prefix)
