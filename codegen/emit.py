@@ -20,6 +20,7 @@ from irb140_fast.model import Chain
 from . import GENERATOR_VERSION
 from .c_printer import CPrinter
 from .dynamics import Symbols
+from .extras import write_extras
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
 
@@ -109,7 +110,7 @@ def emit(chain: Chain, prefix: str | None = None) -> Emitted:
     return Emitted(header, source, ops)
 
 
-def manifest(chain: Chain, out: Emitted, prefix: str) -> str:
+def manifest(chain: Chain, out: Emitted, prefix: str, extra: dict | None = None) -> str:
     """The manifest: input hash, tool versions, operation count per kernel (JSON text)."""
     doc = {
         "robot": chain.name,
@@ -118,8 +119,7 @@ def manifest(chain: Chain, out: Emitted, prefix: str) -> str:
         "source": Path(chain.source).name if chain.source else "",
         "chain_sha256": chain.content_hash(),
         "generator": {"irb140_fast.codegen": GENERATOR_VERSION, "sympy": sp.__version__},
-        "kernels": out.ops,
-        "files": [f"{prefix}.c", f"{prefix}.h"],
+        "kernels": {**out.ops, **(extra or {})},
     }
     return json.dumps(doc, indent=2, sort_keys=True) + "\n"
 
@@ -131,5 +131,6 @@ def write(chain: Chain, directory: Path, prefix: str | None = None) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     (directory / f"{prefix}.h").write_text(out.header)
     (directory / f"{prefix}.c").write_text(out.source)
-    (directory / "manifest.json").write_text(manifest(chain, out, prefix))
+    extra = write_extras(chain, directory, prefix)
+    (directory / "manifest.json").write_text(manifest(chain, out, prefix, extra))
     return directory
