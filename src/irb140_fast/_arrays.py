@@ -53,19 +53,12 @@ class KernelCall:
         self.in_shape = in_shape
         self.out_shape = out_shape
         self.buf = partial(ffi.from_buffer, "double[]")
+        self.from_buffer = ffi.from_buffer
+        if len(self.in_names) not in (1, 2, 3):
+            raise ValueError(f"{symbol}: kernels take 1 to 3 array inputs")
 
     def __call__(self, *xs: object) -> np.ndarray:
-        shape = self.in_shape
-        for x in xs:  # lean path: exact float64 arrays of one state
-            if type(x) is not np.ndarray or x.dtype is not F64 or x.shape != shape \
-                    or not x.flags.c_contiguous:
-                return self._general(xs)
-        out = np.empty(self.out_shape)
-        buf = self.buf
-        status = self.single(*[buf(x) for x in xs], buf(out))
-        if status:
-            self._raise(status, [np.asarray(x) for x in xs], None)
-        return out
+        return self._general(xs)
 
     def _general(self, xs: Sequence[object]) -> np.ndarray:
         arrays = [as_array(x, name, self.in_shape) for x, name in zip(xs, self.in_names)]
@@ -106,3 +99,51 @@ class KernelCall:
         raise FloatingPointError(
             f"{self.symbol}: result is not finite{at} (status {status}); the state overflows "
             "or the mass matrix is singular")
+
+
+def fast_kernel(call: KernelCall) -> Callable[..., np.ndarray]:
+    """A closure over ``call`` with a lean path for float64 single states of exact shape.
+
+    Each from_buffer costs ~0.25 µs, so the lean path does nothing else: dtype and shape
+    checks by identity and tuple compare; a non-contiguous array makes from_buffer raise
+    ValueError, and anything that is not an array raises AttributeError; both fall back to
+    the general path, which converts or explains.
+    """
+    f, general, fb, shape = call.single, call._general, call.from_buffer, call.in_shape
+    D = "double[]"  # noqa: N806
+    out_shape, empty = call.out_shape, np.empty
+    arity = len(call.in_names)
+    if arity == 1:
+        def run1(a):
+            try:
+                if a.dtype is F64 and a.shape == shape:
+                    out = empty(out_shape)
+                    if f(fb(D, a), fb(D, out)) == 0:
+                        return out
+            except (AttributeError, ValueError):
+                pass
+            return general((a,))
+        return run1
+    if arity == 2:
+        def run2(a, b):
+            try:
+                if a.dtype is F64 and b.dtype is F64 and a.shape == shape and b.shape == shape:
+                    out = empty(out_shape)
+                    if f(fb(D, a), fb(D, b), fb(D, out)) == 0:
+                        return out
+            except (AttributeError, ValueError):
+                pass
+            return general((a, b))
+        return run2
+
+    def run3(a, b, c):
+        try:
+            if a.dtype is F64 and b.dtype is F64 and c.dtype is F64 and a.shape == shape \
+                    and b.shape == shape and c.shape == shape:
+                out = empty(out_shape)
+                if f(fb(D, a), fb(D, b), fb(D, c), fb(D, out)) == 0:
+                    return out
+        except (AttributeError, ValueError):
+            pass
+        return general((a, b, c))
+    return run3

@@ -13,7 +13,7 @@ from types import ModuleType
 
 import numpy as np
 
-from ._arrays import KernelCall
+from ._arrays import KernelCall, fast_kernel
 from .description import load_dh, load_urdf
 from .model import Chain
 
@@ -52,8 +52,9 @@ class Robot:
         self._nle = k("nle", ("q", "qd"), (n,))
         self._fd = k("forward_dynamics", ("q", "qd", "tau"), (n,))
 
-    def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]) -> KernelCall:
-        return KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins, (self.n,), out)
+    def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]):
+        return fast_kernel(KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins,
+                                      (self.n,), out))
 
     # Constructors ---------------------------------------------------------------------------
 
