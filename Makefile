@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 SOURCES := $(shell find src codegen generated -type f \( -name '*.py' -o -name '*.c' -o -name '*.h' -o -name '*.in' -o -name '*.urdf' -o -name '*.toml' -o -name '*.json' \) 2>/dev/null) pyproject.toml setup.py
 OUT     ?= paper-study
 
-.PHONY: demo test generate check-generated lint bench bench-quick clean
+.PHONY: demo test generate check-generated lint bench sanitize clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -38,6 +38,18 @@ check-generated: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src codegen tests benchmarks
+
+## sanitize: the generated C under AddressSanitizer + UBSan, then valgrind memcheck
+SAN_DIR := $(VENV)/sanitize
+SAN_SRC := $(wildcard generated/irb140/*.c src/irb140_fast/csrc/*.c) tests/c/kernel_driver.c
+SAN_INC := -Igenerated/irb140 -Isrc/irb140_fast/csrc
+sanitize:
+	mkdir -p $(SAN_DIR)
+	gcc -std=c99 -g -O1 -fno-omit-frame-pointer -fsanitize=address,undefined \
+	    -fno-sanitize-recover=all -Wall -Wextra -Werror $(SAN_INC) $(SAN_SRC) -lm -o $(SAN_DIR)/driver-asan
+	$(SAN_DIR)/driver-asan
+	gcc -std=c99 -g -O2 -Wall -Wextra -Werror $(SAN_INC) $(SAN_SRC) -lm -o $(SAN_DIR)/driver
+	valgrind -q --error-exitcode=1 --leak-check=full $(SAN_DIR)/driver
 
 bench: $(STAMP)
 	$(BIN)/irb140-bench

@@ -1,0 +1,99 @@
+"""The user-robot cache: keyed by content and tool versions, atomic, self-repairing."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import irb140_fast as irb
+from irb140_fast import _cache
+from irb140_fast.description import load_dh
+
+TWO_LINK = """
+name = "two_link"
+convention = "standard"
+[[link]]
+joint = "revolute"
+a = 0.4
+alpha = 0.0
+d = 0.0
+qlim = [-3.0, 3.0]
+mass = 2.0
+com = [-0.2, 0.0, 0.0]
+inertia = [0.01, 0.03, 0.03, 0.0, 0.0, 0.0]
+[[link]]
+joint = "revolute"
+a = 0.3
+alpha = 0.0
+d = 0.0
+qlim = [-3.0, 3.0]
+mass = 1.0
+com = [-0.15, 0.0, 0.0]
+inertia = [0.005, 0.01, 0.01, 0.0, 0.0, 0.0]
+"""
+
+
+@pytest.fixture
+def cache_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setenv("IRB140_FAST_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(_cache, "_LOADED", {})
+    return tmp_path / "cache"
+
+
+def _entry(cache_dir: Path) -> Path:
+    entries = [p for p in cache_dir.iterdir() if p.is_dir()]
+    assert len(entries) == 1
+    return entries[0]
+
+
+def test_key_depends_on_content_and_tool_versions(monkeypatch: pytest.MonkeyPatch) -> None:
+    chain = load_dh(TWO_LINK)
+    key = _cache.cache_key(chain)
+    assert key == _cache.cache_key(load_dh(TWO_LINK))
+    assert key != _cache.cache_key(load_dh(TWO_LINK.replace("mass = 1.0", "mass = 1.5")))
+    import irb140_fast.codegen as codegen
+    monkeypatch.setattr(codegen, "GENERATOR_VERSION", "999")
+    assert key != _cache.cache_key(chain)
+
+
+def _gravity_in_subprocess(cache_dir: Path, path: Path) -> str:
+    script = ("import sys, irb140_fast as irb; r = irb.Robot.from_dh(sys.argv[1]); "
+              "print(repr(r.gravity([0.3, -0.7]).tolist()))")
+    env = dict(os.environ, IRB140_FAST_CACHE=str(cache_dir))
+    done = subprocess.run([sys.executable, "-c", script, str(path)], env=env,
+                          capture_output=True, text=True, timeout=300, check=True)
+    return done.stdout
+
+
+def test_corrupted_entry_is_rebuilt_not_loaded(cache_dir: Path, tmp_path: Path) -> None:
+    path = tmp_path / "two_link.toml"
+    path.write_text(TWO_LINK)
+    expected = _gravity_in_subprocess(cache_dir, path)  # builds the entry elsewhere
+    entry = _entry(cache_dir)
+    so = entry / json.loads((entry / "entry.json").read_text())["so"]
+    so.write_bytes(b"not a shared object")  # (never mapped by this process)
+    got = irb.Robot.from_dh(path).gravity(np.array([0.3, -0.7]))
+    assert repr(got.tolist()) == expected.strip()
+    assert so.read_bytes()[:4] == b"\x7fELF"
+
+
+def test_two_processes_building_the_same_robot_both_succeed(cache_dir: Path,
+                                                            tmp_path: Path) -> None:
+    path = tmp_path / "two_link.toml"
+    path.write_text(TWO_LINK)
+    script = ("import sys, irb140_fast as irb; r = irb.Robot.from_dh(sys.argv[1]); "
+              "print(repr(r.gravity([0.3, -0.7]).tolist()))")
+    env = dict(os.environ, IRB140_FAST_CACHE=str(cache_dir))
+    procs = [subprocess.Popen([sys.executable, "-c", script, str(path)], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [e for _, e in outs]
+    assert outs[0][0] == outs[1][0]
+    _entry(cache_dir)  # exactly one entry, no leftovers of the loser's build
