@@ -89,8 +89,16 @@ def _is_negative(t: sp.Expr) -> bool:
 
 
 def number(e: sp.Expr) -> str:
-    """A sympy number as an exact C double literal."""
+    """A sympy number as an exact C double literal.
+
+    An undefined constant (1/0 folded from a massless chain's mass matrix) prints as C99's
+    NAN so the kernel compiles and reports a non-finite result at run time.
+    """
+    if e is sp.nan or e is sp.zoo:
+        return "NAN"
     x = float(e)
+    if x in (float("inf"), float("-inf")):
+        return "INFINITY" if x > 0 else "(-INFINITY)"
     text = repr(x)
     if "e" not in text and "." not in text and "inf" not in text and "nan" not in text:
         text += ".0"

@@ -39,14 +39,19 @@ def _rel(path: Path) -> str:
         return str(path)
 
 
-def make_builder(module: str, gen_dir: Path) -> FFI:
-    """An FFI builder for extension ``module`` from the C in ``gen_dir`` and ``csrc/``."""
+def make_builder(module: str, gen_dir: Path, relative: bool = False) -> FFI:
+    """An FFI builder for extension ``module`` from the C in ``gen_dir`` and ``csrc/``.
+
+    ``relative`` (for setup.py) writes paths relative to the working directory; run-time
+    builds keep them absolute because cffi's ``compile`` changes into its temporary dir.
+    """
     gen_dir = Path(gen_dir).resolve()
+    rel = _rel if relative else str
     ffi = FFI()
     ffi.cdef("\n".join(cdef_text(h.read_text()) for h in headers(gen_dir)))
     includes = "\n".join(f'#include "{h.name}"' for h in headers(gen_dir))
     sources = sorted(gen_dir.glob("*.c")) + sorted(CSRC.glob("*.c"))
-    ffi.set_source(module, includes, sources=[_rel(s) for s in sources],
-                   include_dirs=[_rel(CSRC), _rel(gen_dir)], extra_compile_args=CFLAGS,
+    ffi.set_source(module, includes, sources=[rel(s) for s in sources],
+                   include_dirs=[rel(CSRC), rel(gen_dir)], extra_compile_args=CFLAGS,
                    libraries=["m"])
     return ffi

@@ -1,0 +1,1 @@
+"""Independent reference implementations the tests compare the generated code against."""
