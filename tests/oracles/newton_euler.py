@@ -121,26 +121,29 @@ class SerialOracle:
     def _link_motion(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, g: np.ndarray):
         """Per link: world com, angular velocity, angular acceleration, com acceleration.
 
-        The base "accelerates" at −g so gravity needs no separate term. Also returns the
-        placement and the last link's axis-point acceleration / angular state (for the tool).
+        ``qd`` and ``qdd`` may carry leading batch axes (..., n) sharing the one ``q``; the
+        vectors then have shape (..., 3). The base "accelerates" at −g so gravity needs no
+        separate term. Also returns the placement and the last axis point's motion.
         """
         pl = self.place(q)
         dtype = np.result_type(q, qd, qdd, float)
-        w = np.zeros(3, dtype=dtype)
-        dw = np.zeros(3, dtype=dtype)
-        acc = -np.asarray(g, dtype=dtype)     # acceleration of the previous axis point
+        lead = np.broadcast_shapes(np.shape(qd)[:-1], np.shape(qdd)[:-1])
+        w = np.zeros(lead + (3,), dtype=dtype)
+        dw = np.zeros(lead + (3,), dtype=dtype)
+        acc = np.broadcast_to(-np.asarray(g, dtype=dtype), lead + (3,))  # previous axis point
         prev = np.zeros(3, dtype=dtype)       # previous axis point (base: world origin)
         out = []
         for i, kind in enumerate(self.types):
             z, p = pl.axes[i], pl.axis_points[i]
+            zqd, zqdd = z * qd[..., i, None], z * qdd[..., i, None]
             r = p - prev
             # point of link i-1 coinciding with p
             acc = acc + np.cross(dw, r) + np.cross(w, np.cross(w, r))
             if kind == "revolute":
-                dw = dw + z * qdd[i] + np.cross(w, z * qd[i])
-                w = w + z * qd[i]
+                dw = dw + zqdd + np.cross(w, zqd)
+                w = w + zqd
             else:  # p slides along z relative to link i-1: Coriolis and relative terms
-                acc = acc + 2.0 * np.cross(w, z * qd[i]) + z * qdd[i]
+                acc = acc + 2.0 * np.cross(w, zqd) + zqdd
             pose = pl.link_poses[i]
             c = pose[:3, :3] @ self.coms[i] + pose[:3, 3]
             rc = c - p
@@ -151,27 +154,31 @@ class SerialOracle:
 
     def rnea(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, gravity: bool = True,
              friction: bool = True) -> np.ndarray:
-        """Joint torques (forces) for the motion; armature always included."""
+        """Joint torques (forces) for the motion; armature always included.
+
+        q (n,); qd, qdd (..., n) → (..., n).
+        """
         q, qd, qdd = (np.asarray(x) for x in (q, qd, qdd))
         g = self.gravity if gravity else np.zeros(3)
         pl, motion, _ = self._link_motion(q, qd, qdd, g)
         dtype = np.result_type(q, qd, qdd, float)
-        f = np.zeros(3, dtype=dtype)
-        moment = np.zeros(3, dtype=dtype)     # about the world origin
-        tau = np.zeros(self.n, dtype=dtype)
+        lead = np.broadcast_shapes(qd.shape[:-1], qdd.shape[:-1])
+        f = np.zeros(lead + (3,), dtype=dtype)
+        moment = np.zeros(lead + (3,), dtype=dtype)     # about the world origin
+        tau = np.zeros(lead + (self.n,), dtype=dtype)
         for i in reversed(range(self.n)):
             c, w, dw, acc_c = motion[i]
             rot = pl.link_poses[i][:3, :3]
             inertia = rot @ self.inertias[i] @ rot.T
             force = self.masses[i] * acc_c
-            torque_c = inertia @ dw + np.cross(w, inertia @ w)
+            torque_c = dw @ inertia.T + np.cross(w, w @ inertia.T)
             f = f + force
             moment = moment + torque_c + np.cross(c, force)
             z, p = pl.axes[i], pl.axis_points[i]
             if self.types[i] == "revolute":
-                tau[i] = z @ (moment - np.cross(p, f))
+                tau[..., i] = (moment - np.cross(p, f)) @ z
             else:
-                tau[i] = z @ f
+                tau[..., i] = f @ z
         tau = tau + self.armature * qdd
         if friction:
             tau = tau + self.viscous * qd + self.coulomb * np.sign(qd)
@@ -179,10 +186,9 @@ class SerialOracle:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) column by column: RNEA with unit accelerations, no velocity, gravity, friction."""
-        q = np.asarray(q)
-        zero = np.zeros(self.n)
-        cols = [self.rnea(q, zero, e, gravity=False, friction=False) for e in np.eye(self.n)]
-        return np.array(cols).T
+        n = self.n
+        cols = self.rnea(q, np.zeros((n, n)), np.eye(n), gravity=False, friction=False)
+        return cols.T  # row j of cols is column j of M
 
     def gravity_torques(self, q: np.ndarray) -> np.ndarray:
         zero = np.zeros(self.n)
