@@ -13,6 +13,8 @@ TESTS = Path(__file__).resolve().parent
 if str(TESTS) not in sys.path:  # so `from oracles import ...` works under any import mode
     sys.path.insert(0, str(TESTS))
 
+from figures import COUNTS, count  # noqa: E402
+
 DATA = TESTS / "data"
 
 
@@ -41,3 +43,61 @@ def urdf_path() -> Path:
     from irb140_fast.robot import DEFAULT_URDF
 
     return DEFAULT_URDF
+
+
+# Compiled robots, shared by every test file (each new robot costs a few seconds) ----------
+
+class RobotFactory:
+    """Compile descriptions through the public constructors, once per content."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.tmp = tmp
+        self._robots: dict = {}
+
+    def _get(self, key: object, build):
+        if key not in self._robots:
+            import warnings
+
+            from irb140_fast import ModelWarning
+
+            with warnings.catch_warnings():  # warnings are tested in test_descriptions
+                warnings.simplefilter("ignore", ModelWarning)
+                self._robots[key] = build()
+            count("robots compiled")
+        return self._robots[key]
+
+    def dh_file(self, path: Path):
+        import irb140_fast as irb
+
+        return self._get(("dh", str(path)), lambda: irb.Robot.from_dh(path))
+
+    def dh_text(self, text: str, name: str):
+        """Write the TOML to a file and load it with Robot.from_dh(path)."""
+        import irb140_fast as irb
+
+        path = self.tmp / f"{name}.toml"
+        path.write_text(text)
+        return self._get(("dh", text), lambda: irb.Robot.from_dh(path))
+
+    def urdf_text(self, text: str, name: str, tool: str = "tool0"):
+        import irb140_fast as irb
+
+        path = self.tmp / f"{name}.urdf"
+        path.write_text(text)
+        return self._get(("urdf", text, tool), lambda: irb.Robot.from_urdf(path, tool=tool))
+
+    def chain(self, chain):
+        import irb140_fast as irb
+
+        return self._get(("chain", chain.content_hash()), lambda: irb.Robot.from_chain(chain))
+
+
+@pytest.fixture(scope="session")
+def robots(tmp_path_factory: pytest.TempPathFactory, _kernel_cache) -> RobotFactory:
+    return RobotFactory(tmp_path_factory.mktemp("descriptions"))
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    figures = ", ".join(f"{k}: {v}" for k, v in COUNTS.items() if v)
+    if figures:
+        terminalreporter.write_line(f"irb140_fast verification figures: {figures}")

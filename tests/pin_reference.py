@@ -33,11 +33,12 @@ class PinReference:
         return pin.rnea(self.model, self.data, self.q_pin(q), qd, qdd).copy()
 
     def mass_matrix(self, q):
-        m = pin.crba(self.model, self.data, self.q_pin(q)).copy()
+        m = np.array(pin.crba(self.model, self.data, self.q_pin(q))).reshape(self.n, self.n)
         return np.triu(m) + np.triu(m, 1).T  # Pinocchio fills the upper triangle
 
     def coriolis(self, q, qd):
-        return pin.computeCoriolisMatrix(self.model, self.data, self.q_pin(q), qd).copy()
+        c = pin.computeCoriolisMatrix(self.model, self.data, self.q_pin(q), qd)
+        return np.array(c).reshape(self.n, self.n)
 
     def gravity(self, q):
         return pin.computeGeneralizedGravity(self.model, self.data, self.q_pin(q)).copy()
@@ -59,8 +60,9 @@ class PinReference:
         return np.array(joints + [self.data.oMf[self.frame].homogeneous.copy()])
 
     def jacobian(self, q):
-        return pin.computeFrameJacobian(self.model, self.data, self.q_pin(q), self.frame,
-                                        pin.LOCAL_WORLD_ALIGNED).copy()
+        j = pin.computeFrameJacobian(self.model, self.data, self.q_pin(q), self.frame,
+                                     pin.LOCAL_WORLD_ALIGNED)
+        return np.array(j).reshape(6, self.n)  # a (6, 1) Jacobian comes back as (6,)
 
     def jdot_qdot(self, q, qd):
         """Classical tool acceleration at qdd = 0 (linear; angular), base axes."""

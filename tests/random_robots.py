@@ -116,11 +116,11 @@ def _fmt(v: object) -> str:
 
 def _inertial(rng: np.random.Generator) -> str:
     mass, com, inertia = random_body(rng)
-    i = inertia
+    i = inertia.tolist()
     return (f'<inertial><origin xyz="{_fmt(com)}" rpy="{_fmt(_rpy(rng))}"/>'
             f'<mass value="{mass!r}"/>'
-            f'<inertia ixx="{i[0, 0]!r}" ixy="{i[0, 1]!r}" ixz="{i[0, 2]!r}" '
-            f'iyy="{i[1, 1]!r}" iyz="{i[1, 2]!r}" izz="{i[2, 2]!r}"/></inertial>')
+            f'<inertia ixx="{i[0][0]!r}" ixy="{i[0][1]!r}" ixz="{i[0][2]!r}" '
+            f'iyy="{i[1][1]!r}" iyz="{i[1][2]!r}" izz="{i[2][2]!r}"/></inertial>')
 
 
 def random_urdf(rng: np.random.Generator, n: int, *, continuous: bool = True,

@@ -18,17 +18,32 @@ ERR_INPUT, ERR_OUTPUT = 1, 2
 
 
 def as_array(x: object, name: str, tail: tuple[int, ...]) -> np.ndarray:
-    """Convert ``x`` to a C-contiguous float64 array of shape ``tail`` or ``(N,) + tail``."""
-    if isinstance(x, np.ndarray) and x.dtype.kind in "OUSV":
-        raise TypeError(f"{name}: expected numbers, got an array of dtype {x.dtype}")
+    """Convert ``x`` to a C-contiguous float64 array of shape ``tail`` or ``(N,) + tail``.
+
+    Only real numbers are accepted (bool, integer or floating dtypes): strings, which NumPy
+    would parse, complex values, whose imaginary part a cast would drop, objects and None
+    raise TypeError. The shape is checked before conversion, so a scalar reports shape ().
+    """
+    if x is None or isinstance(x, (str, bytes)):
+        raise TypeError(f"{name}: expected an array of numbers of shape {_expected(tail)}, "
+                        f"got {type(x).__name__}")
     try:
-        a = np.ascontiguousarray(x, dtype=F64)
-    except (TypeError, ValueError) as exc:
+        a = np.asarray(x)
+    except ValueError as exc:  # ragged nested sequences
+        raise ValueError(f"{name}: cannot form an array of shape {_expected(tail)} "
+                         f"({exc})") from None
+    except TypeError as exc:
         raise TypeError(f"{name}: cannot convert {type(x).__name__} to float64 ({exc})") from None
+    if a.dtype.kind not in "biuf":
+        raise TypeError(f"{name}: expected real numbers (convertible to float64), got an array "
+                        f"of dtype {a.dtype}")
     if a.shape != tail and not (a.ndim == len(tail) + 1 and a.shape[1:] == tail):
-        expected = f"{tail} or (N, {', '.join(map(str, tail))})"
-        raise ValueError(f"{name}: expected shape {expected}, got {a.shape}")
-    return a
+        raise ValueError(f"{name}: expected shape {_expected(tail)}, got {a.shape}")
+    return np.ascontiguousarray(a, dtype=F64)
+
+
+def _expected(tail: tuple[int, ...]) -> str:
+    return f"{tail} or (N, {', '.join(map(str, tail))})"
 
 
 def nonfinite_message(name: str, a: np.ndarray, tail: tuple[int, ...]) -> str | None:

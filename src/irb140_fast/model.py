@@ -206,7 +206,7 @@ def _validate_inertia(j: Joint, where: str, strict: bool) -> None:
     problems = []
     if j.mass == 0 and eig.max() > 0:
         problems.append("massless link with rotational inertia")
-    a, b, c = sorted(eig)
+    a, b, c = (float(x) for x in sorted(eig))
     if c > a + b + 1e-12 * scale:
         problems.append(f"principal moments {[a, b, c]} violate the triangle inequality")
     for p in problems:
