@@ -33,12 +33,12 @@ def compare_with_oracle(robot, oracle, rng: np.random.Generator, states: int = 6
     }
     want = {
         "fk": [oracle.fk(x) for x in q], "jacobian": [oracle.jacobian(x) for x in q],
-        "jdot_qdot": [oracle.jdot_qdot(x, v) for x, v in zip(q, qd)],
-        "inverse_dynamics": [oracle.rnea(*r) for r in zip(q, qd, qdd)],
+        "jdot_qdot": [oracle.jdot_qdot(x, v) for x, v in zip(q, qd, strict=True)],
+        "inverse_dynamics": [oracle.rnea(*r) for r in zip(q, qd, qdd, strict=True)],
         "mass_matrix": [oracle.mass_matrix(x) for x in q],
         "gravity": [oracle.gravity_torques(x) for x in q],
-        "nle": [oracle.nle(x, v) for x, v in zip(q, qd)],
-        "forward_dynamics": [oracle.forward_dynamics(*r) for r in zip(q, qd, tau)],
+        "nle": [oracle.nle(x, v) for x, v in zip(q, qd, strict=True)],
+        "forward_dynamics": [oracle.forward_dynamics(*r) for r in zip(q, qd, tau, strict=True)],
     }
     if frames_oracle is not None:
         want["fk_all"] = [frames_oracle.fk_all(x) for x in q]
@@ -48,7 +48,7 @@ def compare_with_oracle(robot, oracle, rng: np.random.Generator, states: int = 6
         assert_close(got[name], np.array(value), tol, batch=True, what=f"{robot.name} {name}")
     k = coriolis_states
     c = robot.coriolis(q[:k], qd[:k])
-    assert_close(c, np.array([oracle.coriolis(x, v) for x, v in zip(q[:k], qd[:k])]),
+    assert_close(c, np.array([oracle.coriolis(x, v) for x, v in zip(q[:k], qd[:k], strict=True)]),
                  DYNAMICS_RTOL, batch=True, what=f"{robot.name} coriolis")
     count("random states compared", states)
     if pin is not None:

@@ -25,7 +25,7 @@ class PinReference:
 
     def q_pin(self, q: np.ndarray) -> np.ndarray:
         out = []
-        for joint, x in zip(self.model.joints[1:], q):
+        for joint, x in zip(self.model.joints[1:], q, strict=True):
             out += [np.cos(x), np.sin(x)] if joint.nq == 2 else [x]
         return np.array(out)
 
@@ -75,4 +75,4 @@ class PinReference:
     def evaluate(self, name: str, *args: np.ndarray) -> np.ndarray:
         """Apply kernel ``name`` to each row of the batch arguments: (N, ...)."""
         f = getattr(self, name)
-        return np.array([f(*row) for row in zip(*args)])
+        return np.array([f(*row) for row in zip(*args, strict=True)])

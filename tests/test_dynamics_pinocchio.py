@@ -70,7 +70,7 @@ def test_batch_matches_pinocchio(irb140, states, reference, kernel):
 def test_single_state_matches_pinocchio(irb140, states, reference, kernel):
     ins, tol = KERNELS[kernel]
     f = getattr(irb140, kernel)
-    got = np.array([f(*row) for row in zip(*[states[a] for a in ins])])
+    got = np.array([f(*row) for row in zip(*[states[a] for a in ins], strict=True)])
     assert_close(got, reference[kernel], tol, batch=True, what=f"{kernel} (single)")
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ._arrays import KernelCall
 from .description import load_dh, load_urdf
-from .model import Chain
+from .model import Chain, validate_chain
 
 DATA = Path(__file__).resolve().parent / "data"
 DEFAULT_URDF = DATA / "irb140.urdf"
@@ -68,9 +68,9 @@ class Robot:
         return _compiled(load_dh(path, strict=strict))
 
     @classmethod
-    def from_chain(cls, chain: Chain) -> Robot:
-        """Compile (or fetch from the cache) the kernels of an in-memory chain."""
-        return _compiled(chain)
+    def from_chain(cls, chain: Chain, strict: bool = False) -> Robot:
+        """Validate an in-memory chain, then compile (or fetch from the cache) its kernels."""
+        return _compiled(validate_chain(chain, strict=strict))
 
     # Model data -----------------------------------------------------------------------------
 

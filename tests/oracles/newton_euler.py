@@ -109,7 +109,7 @@ class SerialOracle:
         pl = self.place(np.asarray(q))
         tip = pl.tool[:3, 3]
         cols = []
-        for kind, z, p in zip(self.types, pl.axes, pl.axis_points):
+        for kind, z, p in zip(self.types, pl.axes, pl.axis_points, strict=True):
             if kind == "revolute":
                 cols.append(np.concatenate([np.cross(z, tip - p), z]))
             else:
@@ -274,7 +274,7 @@ def from_chain(chain: object) -> SerialOracle:
         dtype = np.result_type(q, float)
         t = np.eye(4, dtype=dtype)
         poses, points, dirs = [], [], []
-        for j, f, a, qi in zip(joints, fixed, axes, q):
+        for j, f, a, qi in zip(joints, fixed, axes, q, strict=True):
             x = qi + j.offset
             if j.type == "revolute":
                 motion = hom(axis_angle(a, x), None, dtype)
@@ -313,7 +313,7 @@ def from_dh(doc: dict) -> SerialOracle:
         dtype = np.result_type(q, float)
         t = np.eye(4, dtype=dtype)
         poses, points, dirs = [], [], []
-        for r, kind, qi in zip(rows, kinds, q):
+        for r, kind, qi in zip(rows, kinds, q, strict=True):
             x = qi + r.get("offset", 0.0)
             theta, d = (x, r.get("d", 0.0)) if kind == "revolute" else (r.get("theta", 0.0), x)
             if modified:

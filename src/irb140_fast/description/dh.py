@@ -40,7 +40,7 @@ def _read(source: str | Path) -> tuple[str, str]:
                                     and source.endswith(".toml")):
         try:
             return Path(source).read_text(), str(source)
-        except OSError as exc:
+        except (OSError, ValueError) as exc:  # ValueError: NUL in the name, not UTF-8
             raise ModelError(f"cannot read DH table {str(source)!r}: {exc}") from None
     return str(source), "<toml string>"
 
@@ -54,7 +54,7 @@ def dh_chain(doc: dict, origin: str = "<dh>") -> Chain:
     rows = doc.get("link")
     if not isinstance(rows, list) or not rows:
         raise ModelError(f"{origin}: needs at least one [[link]] table")
-    name = str(doc.get("name", "dh_robot"))
+    name = _name(doc.get("name", "dh_robot"), f"{origin}: name")
     gravity = _vector(doc.get("gravity", [0.0, 0.0, -9.81]), 3, f"{origin}: gravity")
     parts = [_split(row, k, convention, origin) for k, row in enumerate(rows)]
     joints, post_prev = [], np.eye(4)
@@ -110,25 +110,41 @@ def _joint(row: dict, k: int, fixed: np.ndarray, post: np.ndarray, origin: str):
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     com, tensor = move_body(post, _vector(row["com"], 3, f"{where}: com"), tensor)
     return make_joint(
-        name=str(row.get("name", f"joint{k + 1}")), link=f"link{k + 1}", type=row["joint"],
+        name=_name(row.get("name", f"joint{k + 1}"), f"{where}: name"), link=f"link{k + 1}",
+        type=row["joint"],
         rotation=fixed[:3, :3], translation=fixed[:3, 3], axis=(0.0, 0.0, 1.0),
         offset=_scalar(row.get("offset", 0.0), f"{where}: offset"),
         lower=qlim[0], upper=qlim[1],
-        velocity_limit=_scalar(row.get("velocity_limit", math.inf), f"{where}: velocity_limit"),
-        effort_limit=_scalar(row.get("effort_limit", math.inf), f"{where}: effort_limit"),
+        velocity_limit=_scalar(row.get("velocity_limit", math.inf), f"{where}: velocity_limit",
+                               finite=False),
+        effort_limit=_scalar(row.get("effort_limit", math.inf), f"{where}: effort_limit",
+                             finite=False),
         mass=_scalar(row["mass"], f"{where}: mass"), com=com, inertia=tensor,
         armature=_scalar(row.get("armature", 0.0), f"{where}: armature"),
         viscous=_scalar(row.get("viscous", 0.0), f"{where}: viscous"),
         coulomb=_scalar(row.get("coulomb", 0.0), f"{where}: coulomb"))
 
 
-def _scalar(x: object, what: str) -> float:
+def _scalar(x: object, what: str, finite: bool = True) -> float:
+    """A TOML number as a float; NaN always, inf unless ``finite`` is False, is an error."""
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         raise ModelError(f"{what}: expected a number, got {x!r}")
-    value = float(x)
+    try:
+        value = float(x)
+    except OverflowError:  # TOML integers are unbounded in tomllib
+        raise ModelError(f"{what}: an integer of {len(str(x))} digits is out of the "
+                         "floating-point range") from None
     if math.isnan(value):
         raise ModelError(f"{what}: is NaN")
+    if finite and math.isinf(value):
+        raise ModelError(f"{what}: is infinite")
     return value
+
+
+def _name(x: object, what: str) -> str:
+    if not isinstance(x, str) or not x:
+        raise ModelError(f"{what}: expected a non-empty string, got {x!r}")
+    return x
 
 
 def _vector(x: object, n: int, what: str) -> np.ndarray:

@@ -69,7 +69,7 @@ def _read_source(source: str | Path) -> tuple[str, str]:
         path = Path(source)
         try:
             return path.read_text(), str(path)
-        except OSError as exc:
+        except (OSError, ValueError) as exc:  # ValueError: NUL in the name, not UTF-8
             raise ModelError(f"cannot read URDF {str(path)!r}: {exc}") from None
     return str(source), "<urdf string>"
 
@@ -191,30 +191,34 @@ def _build_chain(name: str, links: dict, joints: list[_Joint], tool: str | None,
     dup = sorted({x for x in names if names.count(x) > 1})
     if dup:
         raise ModelError(f"{origin}: duplicate joint names {dup}")
+    if not links:
+        raise ModelError(f"{origin}: no <link> elements")
     roots = [link for link in links if link not in by_child]
     if len(roots) != 1:
         raise ModelError(f"{origin}: expected one root link, found {roots or 'none (a loop)'}")
-    path = _path_to(_pick_tool(links, joints, by_child, tool, roots[0], origin), by_child,
-                    origin)
+    depth = _depths(by_child, links, origin)
+    tool_link = tool if tool is not None and tool in links else max(links, key=depth.get)
+    path = _path_to(tool_link, by_child, origin)
     _check_serial(joints, path, by_child, origin)
     return _lump(name, links, joints, path, origin)
 
 
-def _pick_tool(links: dict, joints: list[_Joint], by_child: dict, tool: str | None,
-               root: str, origin: str) -> str:
-    if tool is not None and tool in links:
-        return tool
-    # No such tool link: take the deepest link (the end of the longest branch).
-    depth = {}
+def _depths(by_child: dict, links: dict, origin: str) -> dict:
+    """Number of joints from the root to every link; a link that never reaches the root is
+    on a kinematic loop (with a single root, every other link must hang from it)."""
+    depth: dict = {}
     for link in links:
-        d, cur, seen = 0, link, set()
-        while cur in by_child:
-            if cur in seen:
+        walk, cur = [], link
+        while cur not in depth and cur in by_child:
+            if cur in walk:
                 raise ModelError(f"{origin}: kinematic loop through link {cur!r}")
-            seen.add(cur)
-            cur, d = by_child[cur].parent, d + 1
-        depth[link] = d
-    return max(links, key=lambda k: depth[k])
+            walk.append(cur)
+            cur = by_child[cur].parent
+        base = depth.get(cur, 0)
+        for k, item in enumerate(reversed(walk)):
+            depth[item] = base + k + 1
+        depth.setdefault(cur, base)
+    return depth
 
 
 def _path_to(tool: str, by_child: dict, origin: str) -> list[_Joint]:
@@ -238,11 +242,13 @@ def _check_serial(joints: list[_Joint], path: list[_Joint], by_child: dict, orig
 
 def _attached_links(link: str, joints: list[_Joint], path_names: set) -> list[tuple]:
     """Links hanging off ``link`` through fixed joints not on the path, with transforms."""
-    out = [(link, np.eye(4))]
-    for j in joints:
-        if j.parent == link and j.type == "fixed" and j.name not in path_names:
-            for sub, t in _attached_links(j.child, joints, path_names):
-                out.append((sub, j.origin @ t))
+    out, stack = [], [(link, np.eye(4))]
+    while stack:  # iterative: a long fixed side branch must not hit the recursion limit
+        cur, t = stack.pop()
+        out.append((cur, t))
+        children = [(j.child, t @ j.origin) for j in joints
+                    if j.parent == cur and j.type == "fixed" and j.name not in path_names]
+        stack.extend(reversed(children))  # depth first, in file order
     return out
 
 
