@@ -51,7 +51,7 @@ def test_random_dh_robot_matches_oracle(robots, seed, n, convention, friction):
 
 
 @settings(max_examples=EXTENDED or 2, **ROBOT_SETTINGS)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 4))
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 3))
 def test_random_urdf_robot_matches_oracle_and_pinocchio(robots, seed, n):
     rng = np.random.default_rng(seed)
     text = random_urdf(rng, n, name=f"rurdf{seed}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from figures import count
 from oracles.newton_euler import from_chain
 from pin_reference import PinReference
 from tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
@@ -54,6 +55,7 @@ def reference(pin_ref, states):
 
 
 def test_states_are_within_limits(irb140, states):
+    count("random states compared", N_STATES)
     lim = irb140.joint_limits
     assert states["q"].shape == (N_STATES, 6)
     assert np.all(states["q"] >= lim[:, 0]) and np.all(states["q"] <= lim[:, 1])
