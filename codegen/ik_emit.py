@@ -53,12 +53,12 @@ LIMIT_TOL = 1e-12  # rad of slack (then clamped) at the joint limits
 
 
 class _Printer(CPrinter):
-    """CPrinter plus atan2 and 1/sqrt."""
+    """CPrinter plus atan2 (the generated file's own, see ik.c.in) and 1/sqrt."""
 
     def _p(self, e: sp.Expr) -> str:
         if isinstance(e, sp.atan2):
             self.ops["call"] += 1
-            return f"atan2({self._p(e.args[0])}, {self._p(e.args[1])})"
+            return f"{{prefix}}_ik_atan2({self._p(e.args[0])}, {self._p(e.args[1])})"
         return super()._p(e)
 
     def _pow(self, e: sp.Expr) -> str:
@@ -182,7 +182,8 @@ class _IK:
         b.line(f"for (int k = 0; k < 8; ++k) status[k] = {P}_IK_UNREACHABLE;")
         if g.b:
             b.line(f"if (rad < {_c(-2.0 * abs(g.b) * ARM_EPS)}) return;  /* inside |b| of axis 1 */")
-        b.line(f"const double xp0 = sqrt(fmax({b.expr(w['rad'])}, 0.0));")
+        rad = b.expr(w["rad"])
+        b.line(f"const double xp0 = {rad} > 0.0 ? sqrt({rad}) : 0.0;")
         with b.block("for (int sh = 0; sh < 2; ++sh)", 2):
             b.line("const double xp = sh ? -xp0 : xp0;")
             self.shoulder(b, w, N)
@@ -208,10 +209,12 @@ class _IK:
         kappa = b.let("kappa", (d["d2"] - const(l2 * l2 + l3 * l3)) * const(1 / (2 * l2 * l3)))
         b.line(f"if ({b.expr(kappa)} > {_c(1 + KAPPA_TOL)} || {b.expr(kappa)} < "
                f"{_c(-1 - KAPPA_TOL)}) continue;")
-        b.line("const double kc = fmin(fmax(kappa, -1.0), 1.0);")
+        b.line("const double kc = kappa < -1.0 ? -1.0 : (kappa > 1.0 ? 1.0 : kappa);")
         sg = b.let("sg", sp.sqrt(1 - _sym("kc") ** 2))
+        gam = b.let("gam", sp.atan2(sg, _sym("kc")))
         with b.block("for (int el = 0; el < 2; ++el)", 2):
             b.line(f"const double sr = el ? -{sg} : {sg};")
+            b.line(f"const double rho = el ? -{gam} : {gam};")
             self.elbow(b, d, N, th1, c1, s1)
 
     def elbow(self, b: _Body, d: dict, N: list, th1: sp.Expr, c1: sp.Expr,
@@ -224,7 +227,7 @@ class _IK:
         kc, sr = _sym("kc"), _sym("sr")
         cpsi = b.let("cpsi", kc * cab - sr * sab)
         spsi = b.let("spsi", sr * cab + kc * sab)
-        th3 = b.let("th3", const(g.s3) * sp.atan2(spsi, cpsi))
+        th3 = b.let("th3", const(g.s3) * (_sym("rho") + const(ang)))
         eu = b.let("eu", const(a_u) + cpsi * const(b_u) - spsi * const(b_v))
         ev = b.let("ev", const(a_v) + spsi * const(b_u) + cpsi * const(b_v))
         c2r = b.let("c2r", eu * d["du"] + ev * d["dv"])
@@ -294,7 +297,8 @@ class _IK:
         w = self.wrist_centre(b)
         lmax, lmin = g.l2 + g.l3, abs(g.l2 - g.l3)
         b.line("double best = INFINITY;")
-        b.line(f"const double xp0 = sqrt(fmax({b.expr(w['rad'])}, 0.0));")
+        rad = b.expr(w["rad"])
+        b.line(f"const double xp0 = {rad} > 0.0 ? sqrt({rad}) : 0.0;")
         with b.block("for (int sh = 0; sh < 2; ++sh)", 2):
             b.line("const double xp = sh ? -xp0 : xp0;")
             d = self.plane(b, w, _sym("xp"))
@@ -344,7 +348,7 @@ def emit_ik(chain: Chain, prefix: str) -> tuple[str, str, dict] | None:
         l3=_c(g.l3), beta=_c(g.beta), offsets=", ".join(_c(x) for x in g.offsets),
         lower=", ".join(_c(x) for x in g.lower), upper=", ".join(_c(x) for x in g.upper),
         body="\n".join(body.lines).replace("{prefix}", prefix),
-        reach="\n".join(reach.lines), turn_helper=helper, turns=turns)
+        reach="\n".join(reach.lines).replace("{prefix}", prefix), turn_helper=helper, turns=turns)
     header = _template("ik.h.in").substitute(fill)
     source = _template("ik.c.in").substitute(fill)
     return header, source, ops

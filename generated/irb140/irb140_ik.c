@@ -8,6 +8,8 @@
 #include "irb140_ik.h"
 
 #define IK_PI 3.141592653589793
+#define IK_PI_2 1.5707963267948966
+#define IK_PI_4 0.7853981633974483
 #define IK_2PI 6.283185307179586
 
 static const double irb140_ik_offset[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
@@ -22,12 +24,39 @@ static int irb140_ik_finite(const double* x, int count)
     return 1;
 }
 
+/* atan2 to within a few ulp, about three times faster than glibc's correctly rounded one
+ * (18 calls make up most of the IK). Reduced to t = min/max in [0, 1], and above 0.66 to
+ * r = (t - 1)/(t + 1) (one division either way), then atan(r) = r + r z P(z)/Q(z), z = r^2, with the degree 4/5 rational
+ * of S. L. Moshier's Cephes library (relative error about 1e-16 on [-0.66, 0.66]). */
+static double irb140_ik_atan2(double y, double x)
+{
+    const double ax = fabs(x), ay = fabs(y);
+    const double hi = ax > ay ? ax : ay, lo = ax > ay ? ay : ax;
+    if (!(hi > 0.0)) return 0.0;
+    const int big = lo > 0.66 * hi;
+    const double r = big ? (lo - hi) / (lo + hi) : lo / hi;
+    const double z = r * r;
+    const double p = (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z
+                       - 7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z
+                     - 6.485021904942025371773e1;
+    const double qq = ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z
+                        + 4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z
+                      + 1.945506571482613964425e2;
+    double a = r + r * z * (p / qq);
+    if (big) a += IK_PI_4;
+    if (ay > ax) a = IK_PI_2 - a;
+    if (x < 0.0) a = IK_PI - a;
+    return signbit(y) ? -a : a;
+}
+
 /* Wrap to [-pi, pi] (stored even on failure); then, if outside [lo, hi] (with 1e-12 rad of slack), move by
  * whole turns to the first position inside; 0 if no turn fits. */
 static int irb140_ik_fit(double* q, double lo, double hi)
 {
     double x = *q;
-    if (fabs(x) > IK_PI) x = remainder(x, IK_2PI);
+    if (fabs(x) > 3.0 * IK_PI) x = remainder(x, IK_2PI);
+    if (x > IK_PI) x -= IK_2PI;
+    else if (x < -IK_PI) x += IK_2PI;
     *q = x;
     if (x < lo - 1e-12) {
         x += IK_2PI * ceil((lo - 1e-12 - x) / IK_2PI);
@@ -36,7 +65,7 @@ static int irb140_ik_fit(double* q, double lo, double hi)
         x -= IK_2PI * ceil((x - hi - 1e-12) / IK_2PI);
         if (x < lo - 1e-12) return 0;
     }
-    *q = fmin(fmax(x, lo), hi);
+    *q = x < lo ? lo : (x > hi ? hi : x);
     return 1;
 }
 
@@ -71,7 +100,7 @@ static void irb140_ik_eval(const double* T, const double* seed, double* q, int* 
     const double rk22 = T[10] + 4.8965888601467475e-12*T[8];
     for (int k = 0; k < 48; ++k) q[k] = NAN;
     for (int k = 0; k < 8; ++k) status[k] = IRB140_IK_UNREACHABLE;
-    const double xp0 = sqrt(fmax(r2, 0.0));
+    const double xp0 = r2 > 0.0 ? sqrt(r2) : 0.0;
     for (int sh = 0; sh < 2; ++sh) {
         const double xp = sh ? -xp0 : xp0;
         double c1, s1;
@@ -87,18 +116,20 @@ static void irb140_ik_eval(const double* T, const double* seed, double* q, int* 
             s1 = sin(a1);
             flags = IRB140_IK_ARM_SINGULAR;
         }
-        const double th1 = atan2(s1, c1);
+        const double th1 = irb140_ik_atan2(s1, c1);
         const double du = wz - 0.352;
         const double dv = xp - 0.07;
         const double d2 = (du*du) + (dv*dv);
         const double kappa = 3.6549707602339185*d2 - 1.0014619883040936;
         if (kappa > 1.000000000001 || kappa < -1.000000000001) continue;
-        const double kc = fmin(fmax(kappa, -1.0), 1.0);
+        const double kc = kappa < -1.0 ? -1.0 : (kappa > 1.0 ? 1.0 : kappa);
         const double sg = sqrt(1.0 - (kc*kc));
+        const double gam = irb140_ik_atan2(sg, kc);
         for (int el = 0; el < 2; ++el) {
             const double sr = el ? -sg : sg;
+            const double rho = el ? -gam : gam;
             const double spsi = -kc;
-            const double th3 = atan2(spsi, sr);
+            const double th3 = rho - 1.5707963267948966;
             const double eu = 0.36 - 0.37999999999999995*spsi;
             const double ev = 0.37999999999999995*sr;
             const double c2r = du*eu + dv*ev;
@@ -117,7 +148,7 @@ static void irb140_ik_eval(const double* T, const double* seed, double* q, int* 
                 s2 = sin(a2);
                 fl |= IRB140_IK_ARM_SINGULAR;
             }
-            const double th2 = atan2(s2, c2);
+            const double th2 = irb140_ik_atan2(s2, c2);
             const double cf = c2*sr - s2*spsi;
             const double sf = c2*spsi + s2*sr;
             const double rt0 = c1*rk00 + rk10*s1;
@@ -137,15 +168,15 @@ static void irb140_ik_eval(const double* T, const double* seed, double* q, int* 
             double a, bb;
             int wf = fl;
             if (sb > 1e-12) {
-                a = atan2(rt5, r02);
-                bb = atan2(sb, rt8);
+                a = irb140_ik_atan2(rt5, r02);
+                bb = irb140_ik_atan2(sb, rt8);
             }
             else {
                 a = (seed ? seed[3] : 0.0);
                 bb = rt8 >= 0.0 ? 0.0 : IK_PI;
                 wf |= IRB140_IK_WRIST_SINGULAR;
             }
-            const double c = rt8 >= 0.0 ? atan2(rt3 - r01, r00 + rt4) - a : a - atan2(-r01 - rt3, rt4 - r00);
+            const double c = rt8 >= 0.0 ? irb140_ik_atan2(rt3 - r01, r00 + rt4) - a : a - irb140_ik_atan2(-r01 - rt3, rt4 - r00);
             const int k = 4*sh + 2*el;
             double th[6] = {th1, th2, th3, a, bb, c};
             irb140_ik_store(q + 6*k, status + k, th, wf);
@@ -241,7 +272,7 @@ int irb140_ik_reach(const double* T, double* excess)
     const double wz = T[11] - 0.06499999999999995*T[10] - 3.1827827590953834e-13*T[8];
     const double r2 = (wx*wx) + (wy*wy);
     double best = INFINITY;
-    const double xp0 = sqrt(fmax(r2, 0.0));
+    const double xp0 = r2 > 0.0 ? sqrt(r2) : 0.0;
     for (int sh = 0; sh < 2; ++sh) {
         const double xp = sh ? -xp0 : xp0;
         const double du = wz - 0.352;

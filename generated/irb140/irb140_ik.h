@@ -32,7 +32,7 @@
  *   q      [out] (48) 8 solutions x 6 joints
  *   status [out] (8) status of each solution
  * Returns IRBF_OK or IRBF_ERR_INPUT (T or seed not finite; outputs untouched).
- * 331 floating-point operations on the regular path. */
+ * 333 floating-point operations on the regular path. */
 int irb140_ik(const double* T, const double* seed, double* q, int* status);
 /* Batch: T (count*16), seed (count*6) or NULL, q (count*48), status (count*8).
  * Returns 0, or 1 + the index of the first row with a non-finite input. */
