@@ -13,6 +13,8 @@ from types import ModuleType
 
 import numpy as np
 
+from . import cartesian as _cartesian
+from . import ik as _ik
 from ._arrays import KernelCall
 from .description import load_dh, load_urdf
 from .model import Chain
@@ -165,6 +167,36 @@ class Robot:
         return self._fd(q, qd, tau)
 
     aba = forward_dynamics
+
+    # Inverse kinematics and Jacobian tools (bodies in ik.py and cartesian.py) -------------
+
+    def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
+           all: bool = False) -> np.ndarray | list:
+        """Closed-form IK: the valid solution nearest ``seed`` (default 0), rad.
+
+        T (4, 4) → (n,); (N, 4, 4) → (N, n). With ``all=True``: every valid solution (k, n),
+        nearest the seed first, including the extra whole turns of joints with a range over
+        2π (a list of those for a batch). Raises :class:`irb140_fast.ik.IKError` for a pose
+        out of reach (saying by how much) or outside the joint limits, and
+        :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
+        Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.
+        """
+        return _ik.ik(self, T, seed=seed, all=all)
+
+    def manipulability(self, q: np.ndarray) -> np.ndarray | float:
+        """Yoshikawa's sqrt(det(J Jᵀ)): q (n,) → float, (N, n) → (N,); 0 at a singularity."""
+        return _cartesian.manipulability(self, q)
+
+    def dls_step(self, q: np.ndarray, T_des: np.ndarray, dt: float,
+                 twist: np.ndarray | None = None, gain: float = 10.0,
+                 damping: float = 0.05) -> np.ndarray:
+        """One damped-least-squares resolved-rate step toward pose T_des: next q (n,).
+
+        q + dt · Jᵀ (J Jᵀ + λ² I)⁻¹ (twist + gain · pose error); λ grows from 0 to
+        ``damping`` near singularities (:func:`irb140_fast.cartesian.dls_velocity`).
+        """
+        return _cartesian.resolved_rate_step(self, q, T_des, dt, twist=twist, gain=gain,
+                                             damping=damping)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
