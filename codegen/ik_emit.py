@@ -181,7 +181,8 @@ class _IK:
         b.line("for (int k = 0; k < 48; ++k) q[k] = NAN;")
         b.line(f"for (int k = 0; k < 8; ++k) status[k] = {P}_IK_UNREACHABLE;")
         if g.b:
-            b.line(f"if (rad < {_c(-2.0 * abs(g.b) * ARM_EPS)}) return;  /* inside |b| of axis 1 */")
+            tol = _c(-2.0 * abs(g.b) * ARM_EPS)
+            b.line(f"if (rad < {tol}) return;  /* closer than |b| to axis 1 */")
         rad = b.expr(w["rad"])
         b.line(f"const double xp0 = {rad} > 0.0 ? sqrt({rad}) : 0.0;")
         with b.block("for (int sh = 0; sh < 2; ++sh)", 2):
@@ -284,7 +285,7 @@ class _IK:
         beta = _c(g.beta) if g.beta else None
         q5 = f"bb - {beta}" if beta else "bb"
         b.line(f"double th[6] = {{{', '.join(str(t) for t in th)}, a, {q5}, c}};")
-        b.line(f"{{prefix}}_ik_store(q + 6*k, status + k, th, wf);")
+        b.line("{prefix}_ik_store(q + 6*k, status + k, th, wf);")
         with b.block(f"if (!(wf & {P}_IK_WRIST_SINGULAR))"):
             b.line("th[3] = {prefix}_ik_flip(a);")
             b.line(f"th[4] = -bb{' - ' + beta if beta else ''};")

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from irb140_fast.model import Chain
 
-__all__ = ["NotInClass", "OPWGeometry", "opw_geometry", "ik_class_reason"]
+__all__ = ["NotInClassError", "OPWGeometry", "opw_geometry", "ik_class_reason"]
 
 TOL_ANGLE = 1e-9  # |cos| of an angle that must be 90°, |sin| of one that must be 0°
 TOL_LENGTH = 1e-9  # m, relative to the arm's size
@@ -31,7 +31,7 @@ Vec = tuple[float, float, float]
 Mat = tuple[Vec, Vec, Vec]
 
 
-class NotInClass(ValueError):
+class NotInClassError(ValueError):
     """The chain is not a 6R arm with a spherical wrist of the OPW class (message says why)."""
 
 
@@ -86,18 +86,20 @@ def ik_class_reason(chain: Chain) -> str | None:
     """None if ``chain`` has a closed-form IK here, else why not (one sentence)."""
     try:
         opw_geometry(chain)
-    except NotInClass as exc:
+    except NotInClassError as exc:
         return str(exc)
     return None
 
 
 def opw_geometry(chain: Chain) -> OPWGeometry:
-    """Detect the class and extract its constants; raise :class:`NotInClass` otherwise."""
+    """Detect the class and extract its constants; raise :class:`NotInClassError` otherwise."""
     if chain.n != 6:
-        raise NotInClass(f"robot {chain.name!r} has {chain.n} joints; closed-form IK needs 6")
+        raise NotInClassError(f"robot {chain.name!r} has {chain.n} joints; closed-form IK "
+                              "needs 6")
     kinds = [j.type for j in chain.joints]
     if any(k != "revolute" for k in kinds):
-        raise NotInClass(f"robot {chain.name!r}: joints are {kinds}; closed-form IK needs 6R")
+        raise NotInClassError(f"robot {chain.name!r}: joints are {kinds}; closed-form IK "
+                              "needs 6R")
     origins, axes, tool_r, tool_p = _zero_configuration(chain)
     scale = max([1.0] + [_norm(o) for o in origins] + [_norm(tool_p)])
     tol_len = TOL_LENGTH * scale
@@ -141,7 +143,7 @@ def opw_geometry(chain: Chain) -> OPWGeometry:
 
 def _require(ok: bool, why: str) -> None:
     if not ok:
-        raise NotInClass(f"not an OPW-class 6R arm with a spherical wrist: {why}")
+        raise NotInClassError(f"not an OPW-class 6R arm with a spherical wrist: {why}")
 
 
 def _zero_configuration(chain: Chain) -> tuple[list[Vec], list[Vec], Mat, Vec]:

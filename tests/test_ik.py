@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import irb140_fast as irb
-from irb140_fast import ik as IK
+from irb140_fast import ik as ikm
 from irb140_fast.cartesian import min_singular_value
 
 TWO_PI = 2 * np.pi
@@ -35,12 +35,12 @@ def test_round_trip_100k_poses(robot: irb.Robot) -> None:
     rng = np.random.default_rng(20240601)
     q = uniform_in_limits(robot, 100_000, rng)
     T = robot.fk(q)
-    sols, status = IK.solutions(robot, T)
+    sols, status = ikm.solutions(robot, T)
     assert sols.shape == (100_000, 8, 6) and status.shape == (100_000, 8)
     kind = status & 3
-    assert np.all(np.isin(kind, [IK.VALID, IK.UNREACHABLE, IK.JOINT_LIMITS]))
-    assert np.all(np.isnan(sols[kind == IK.UNREACHABLE]))
-    solved = kind != IK.UNREACHABLE
+    assert np.all(np.isin(kind, [ikm.VALID, ikm.UNREACHABLE, ikm.JOINT_LIMITS]))
+    assert np.all(np.isnan(sols[kind == ikm.UNREACHABLE]))
+    solved = kind != ikm.UNREACHABLE
     err = np.abs(robot.fk(sols[solved]) - np.repeat(T[:, None], 8, axis=1)[solved])
     assert err.max() < 1e-10
     # The generating q is among the solutions (mod 2π) away from singularities.
@@ -50,7 +50,7 @@ def test_round_trip_100k_poses(robot: irb.Robot) -> None:
     assert np.all(gap.min(axis=1)[regular] < 1e-8)
     # Valid solutions lie inside the limits.
     lim = robot.joint_limits
-    v = sols[kind == IK.VALID]
+    v = sols[kind == ikm.VALID]
     assert np.all((v >= lim[:, 0]) & (v <= lim[:, 1]))
 
 
@@ -82,10 +82,10 @@ def expected_turns(x: float, lo: float, hi: float) -> list[float]:
 def test_all_lists_every_valid_solution_and_turn(robot: irb.Robot) -> None:
     q = np.array([0.4, 0.3, -0.5, 0.5, 0.9, 0.5])
     T = robot.fk(q)
-    sols, status = IK.solutions(robot, T)
+    sols, status = ikm.solutions(robot, T)
     lim = robot.joint_limits
     expected = 0
-    for s in sols[(status & 3) == IK.VALID]:
+    for s in sols[(status & 3) == ikm.VALID]:
         counts = [len(expected_turns(s[j], *lim[j])) for j in range(6)]
         expected += int(np.prod(counts))
     every = robot.ik(T, all=True)
@@ -105,8 +105,8 @@ def test_wrist_singularity_keeps_the_seed_q4(robot: irb.Robot) -> None:
     q = np.array([0.3, 0.2, -0.4, 0.7, 0.0, -0.2])  # q5 = 0
     T = robot.fk(q)
     seed = np.array([0.0, 0.0, 0.0, -1.1, 0.0, 0.0])
-    sols, status = IK.solutions(robot, T, seed)
-    singular = (status & IK.WRIST_SINGULAR) != 0
+    sols, status = ikm.solutions(robot, T, seed)
+    singular = (status & ikm.WRIST_SINGULAR) != 0
     assert singular.any()
     assert np.allclose(sols[singular][:, 3], -1.1)  # the seed's q4
     got = robot.ik(T, seed=seed)
@@ -132,9 +132,9 @@ def test_wrist_centre_on_axis_1_keeps_the_seed_q1(robot: irb.Robot) -> None:
     assert np.hypot(W[0], W[1]) < 1e-12
     T = robot.fk(q)
     seed = np.array([0.9, 0.0, 0.0, 0.0, 0.0, 0.0])
-    sols, status = IK.solutions(robot, T, seed)
-    assert np.all((status[(status & 3) != IK.UNREACHABLE] & IK.ARM_SINGULAR) != 0)
-    solved = (status & 3) != IK.UNREACHABLE
+    sols, status = ikm.solutions(robot, T, seed)
+    assert np.all((status[(status & 3) != ikm.UNREACHABLE] & ikm.ARM_SINGULAR) != 0)
+    solved = (status & 3) != ikm.UNREACHABLE
     q1 = sols[solved][:, 0]  # the seed's q1, or (back shoulder) a half turn from it
     assert np.all(np.minimum(np.abs(wrap(q1 - 0.9)), np.abs(wrap(q1 - 0.9 - np.pi))) < 1e-12)
     assert np.abs(robot.fk(sols[solved]) - T).max() < 1e-10
@@ -156,10 +156,10 @@ def test_at_limit_poses_are_valid(robot: irb.Robot, joint: int, side: int) -> No
 def test_just_outside_a_limit_is_joint_limits(robot: irb.Robot) -> None:
     q = np.array([0.2, 0.3, -0.6, 0.4, 0.9, -0.3])
     q[4] = robot.joint_limits[4, 1] + 1e-6  # q5 just above +115°
-    sols, status = IK.solutions(robot, robot.fk(q))
+    sols, status = ikm.solutions(robot, robot.fk(q))
     gap = np.nan_to_num(np.abs(wrap(sols - q)).max(axis=1), nan=np.inf)
     k = int(np.argmin(gap))
-    assert gap[k] < 1e-8 and (status[k] & 3) == IK.JOINT_LIMITS
+    assert gap[k] < 1e-8 and (status[k] & 3) == ikm.JOINT_LIMITS
 
 
 def test_all_solutions_outside_limits_is_a_clear_error(robot: irb.Robot) -> None:
@@ -167,13 +167,13 @@ def test_all_solutions_outside_limits_is_a_clear_error(robot: irb.Robot) -> None
     q = rng.uniform(-np.pi, np.pi, size=(4000, 6))
     q[:, 4] = rng.uniform(2.1, 3.0, size=4000)  # beyond the q5 limit of 2.007
     T = robot.fk(q)
-    _, status = IK.solutions(robot, T)
+    _, status = ikm.solutions(robot, T)
     kinds = status & 3
-    none_valid = np.all(kinds != IK.VALID, axis=1) & np.any(kinds == IK.JOINT_LIMITS, axis=1)
+    none_valid = np.all(kinds != ikm.VALID, axis=1) & np.any(kinds == ikm.JOINT_LIMITS, axis=1)
     k = int(np.flatnonzero(none_valid)[0])
-    with pytest.raises(IK.IKError, match="violates a joint limit"):
+    with pytest.raises(ikm.IKError, match="violates a joint limit"):
         robot.ik(T[k])
-    with pytest.raises(IK.IKError, match=r"batch row 1\) .*violates a joint limit"):
+    with pytest.raises(ikm.IKError, match=r"batch row 1\) .*violates a joint limit"):
         robot.ik(np.stack([robot.fk(np.zeros(6)), T[k]]))
 
 
@@ -184,21 +184,21 @@ def test_out_of_reach_names_the_distance(robot: irb.Robot) -> None:
     o2, W = frames[1, :3, 3], frames[4, :3, 3]  # joint-2 axis point, wrist centre
     d = (W - o2) / np.linalg.norm(W - o2)
     T = robot.fk(q)
-    assert IK.reach_excess(robot, T) == pytest.approx(0.0, abs=1e-12)
+    assert ikm.reach_excess(robot, T) == pytest.approx(0.0, abs=1e-12)
     for delta in (1e-4, 0.0123, 0.5):
         far = T.copy()
         far[:3, 3] += delta * d
-        assert IK.reach_excess(robot, far) == pytest.approx(delta, abs=1e-9)
-        with pytest.raises(IK.IKError, match=f"{delta * 1e3:.3f} mm"):
+        assert ikm.reach_excess(robot, far) == pytest.approx(delta, abs=1e-9)
+        with pytest.raises(ikm.IKError, match=f"{delta * 1e3:.3f} mm"):
             robot.ik(far)
     # The wrist centre on the front shoulder's joint-2 axis: the back shoulder reaches it
     # (geometrically; here only outside the joint limits).
     near = T.copy()
     near[:3, 3] += o2 - W
-    assert IK.reach_excess(robot, near) == 0.0
-    sols, status = IK.solutions(robot, near)
-    assert np.all((status[:4] & 3) == IK.UNREACHABLE)
-    assert np.all((status[4:] & 3) != IK.UNREACHABLE)
+    assert ikm.reach_excess(robot, near) == 0.0
+    sols, status = ikm.solutions(robot, near)
+    assert np.all((status[:4] & 3) == ikm.UNREACHABLE)
+    assert np.all((status[4:] & 3) != ikm.UNREACHABLE)
     assert np.abs(robot.fk(sols[4:]) - near).max() < 1e-10
 
 
@@ -231,6 +231,6 @@ def test_track_keeps_turns_continuous(robot: irb.Robot) -> None:
     # q6 sweeps across ±π: the nearest turn, not the wrapped angle, follows it.
     q = np.tile([0.1, 0.2, -0.5, 0.3, 0.8, 0.0], (200, 1))
     q[:, 5] = np.linspace(1.5, 6.5, 200)
-    got, branch = IK.track(robot, robot.fk(q), seed=q[0])
+    got, branch = ikm.track(robot, robot.fk(q), seed=q[0])
     assert np.abs(got - q).max() < 1e-9
     assert np.all(branch == branch[0])

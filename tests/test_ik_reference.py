@@ -13,7 +13,7 @@ import pytest
 from scipy.optimize import least_squares
 
 import irb140_fast as irb
-from irb140_fast import ik as IK
+from irb140_fast import ik as ikm
 
 SEEDS = 100
 
@@ -52,8 +52,8 @@ def within_limits(robot: irb.Robot, q: np.ndarray) -> bool:
 def check_against_reference(robot: irb.Robot, T: np.ndarray, rng: np.random.Generator) -> int:
     """Assert the closed form and the reference agree; return the solution count."""
     ref, _ = brute_force(robot, T, rng)
-    sols, status = IK.solutions(robot, T)
-    solved = [k for k in range(8) if status[k] & 3 != IK.UNREACHABLE]
+    sols, status = ikm.solutions(robot, T)
+    solved = [k for k in range(8) if status[k] & 3 != ikm.UNREACHABLE]
     # Duplicates (singular poses) are one solution for the reference too.
     distinct: list[int] = []
     for k in solved:
@@ -63,7 +63,7 @@ def check_against_reference(robot: irb.Robot, T: np.ndarray, rng: np.random.Gene
     for k in distinct:
         match = [r for r in ref if np.abs(wrap(sols[k] - r)).max() < 1e-6]
         assert len(match) == 1, f"branch {k} not in the reference"
-        expected = IK.VALID if within_limits(robot, match[0]) else IK.JOINT_LIMITS
+        expected = ikm.VALID if within_limits(robot, match[0]) else ikm.JOINT_LIMITS
         assert status[k] & 3 == expected, f"branch {k}: status {status[k]}, expected {expected}"
     return len(ref)
 
@@ -86,7 +86,7 @@ def test_unreachable_pose_has_no_reference_solution_either() -> None:
     T[:3, 3] *= 1.3
     ref, best = brute_force(robot, T, rng)
     assert not ref and best > 1e-3
-    _, status = IK.solutions(robot, T)
-    assert np.all(status == IK.UNREACHABLE)
-    with pytest.raises(IK.IKError, match="out of reach"):
+    _, status = ikm.solutions(robot, T)
+    assert np.all(status == ikm.UNREACHABLE)
+    with pytest.raises(ikm.IKError, match="out of reach"):
         robot.ik(T)

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_ik_reference import check_against_reference
-
-import irb140_fast as irb
-from irb140_fast import ik as IK
 from irb140_fast.codegen.extras import write_extras
 from irb140_fast.codegen.ik_emit import emit_ik
 from irb140_fast.codegen.ik_geometry import ik_class_reason, opw_geometry
+from test_ik_reference import check_against_reference
+
+import irb140_fast as irb
+from irb140_fast import ik as ikm
 from irb140_fast.description import load_urdf
 from irb140_fast.description.frames import rot_x, rot_y, rot_z
 from irb140_fast.robot import DEFAULT_URDF
@@ -131,8 +131,8 @@ def test_general_member_of_the_class(built: dict) -> None:
     lim = robot.joint_limits
     q = rng.uniform(lim[:, 0], lim[:, 1], size=(20_000, 6))
     T = robot.fk(q)
-    sols, status = IK.solutions(robot, T)
-    solved = (status & 3) != IK.UNREACHABLE
+    sols, status = ikm.solutions(robot, T)
+    solved = (status & 3) != ikm.UNREACHABLE
     err = np.abs(robot.fk(sols[solved]) - np.repeat(T[:, None], 8, axis=1)[solved])
     assert err.max() < 1e-10
     gap = np.nan_to_num(np.abs(np.remainder(sols - q[:, None] + np.pi, 2 * np.pi) - np.pi)
@@ -157,14 +157,14 @@ def test_wrist_singularity_of_the_general_member(built: dict) -> None:
 
 def test_robot_outside_the_class(built: dict) -> None:
     robot = built["offset_wrist"]
-    assert not IK.has_closed_form(robot)
+    assert not ikm.has_closed_form(robot)
     T = robot.fk(np.array([0.2, 0.3, -0.4, 0.5, 0.6, 0.7]))
-    with pytest.raises(IK.IKUnavailableError, match="no closed-form IK: .*do not meet in one "
+    with pytest.raises(ikm.IKUnavailableError, match="no closed-form IK: .*do not meet in one "
                                                     "point.*numerical_ik"):
         robot.ik(T)
-    q = IK.numerical_ik(robot, T, seed=np.array([0.25, 0.25, -0.35, 0.45, 0.65, 0.65]))
+    q = ikm.numerical_ik(robot, T, seed=np.array([0.25, 0.25, -0.35, 0.45, 0.65, 0.65]))
     assert np.abs(robot.fk(q) - T).max() < 1e-10
-    with pytest.raises(IK.IKError, match="numerical IK did not converge"):
+    with pytest.raises(ikm.IKError, match="numerical IK did not converge"):
         far = T.copy()
         far[:3, 3] *= 3
-        IK.numerical_ik(robot, far, max_iter=30)
+        ikm.numerical_ik(robot, far, max_iter=30)

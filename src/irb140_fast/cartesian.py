@@ -54,7 +54,8 @@ def log_so3(R: np.ndarray) -> np.ndarray:
     # Near π the axis comes from the symmetric part: R + Rᵀ = 2cI + 2(1 - c) a aᵀ.
     B = (R + R.T) / 2 - c * np.eye(3)
     k = int(np.argmax(np.diag(B)))
-    a = B[:, k] / np.sqrt(B[k, k])
+    a = B[:, k] / np.sqrt(B[k, k] * (1.0 - c))
+    a /= np.linalg.norm(a)
     if a @ v < 0:
         a = -a
     return a * th
@@ -307,8 +308,9 @@ def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: 
     q, branch = _ik.track(robot, ps.poses, seed)
     J = robot.jacobian(q)
     sigma = np.linalg.svd(J, compute_uv=False)[:, -1]
-    k = int(np.argmin(sigma))
-    if sigma[k] < min_sigma:
+    near = np.flatnonzero(sigma < min_sigma)
+    if near.size:
+        k = int(near[0])
         raise ValueError(f"path: passes a singularity at t = {ps.t[k]:.6g} s (smallest "
                          f"singular value of J {sigma[k]:.3g} < min_sigma = {min_sigma:g}); "
                          f"q = {np.round(q[k], 6).tolist()}")
@@ -344,9 +346,11 @@ def _check_continuity(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndar
 
 def manipulability(robot: Robot, q: np.ndarray) -> np.ndarray | float:
     """Yoshikawa's measure sqrt(det(J Jᵀ)) of the tool Jacobian: q (n,) → float,
-    (N, n) → (N,). Zero at a singularity (J mixes m and rad: compare values, not units)."""
-    J = robot.jacobian(q)
-    w = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, -1, -2)), 0.0))
+    (N, n) → (N,). Zero at a singularity (J mixes m and rad: compare values, not units).
+
+    Computed as the product of J's singular values, which keeps it accurate to rounding
+    near a singularity (the determinant of J Jᵀ is not)."""
+    w = np.linalg.svd(robot.jacobian(q), compute_uv=False).prod(axis=-1)
     return float(w) if np.ndim(w) == 0 else w
 
 
