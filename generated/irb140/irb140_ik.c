@@ -25,9 +25,10 @@ static int irb140_ik_finite(const double* x, int count)
 }
 
 /* atan2 to within a few ulp, about three times faster than glibc's correctly rounded one
- * (18 calls make up most of the IK). Reduced to t = min/max in [0, 1], and above 0.66 to
- * r = (t - 1)/(t + 1) (one division either way), then atan(r) = r + r z P(z)/Q(z), z = r^2, with the degree 4/5 rational
- * of S. L. Moshier's Cephes library (relative error about 1e-16 on [-0.66, 0.66]). */
+ * (its 20 calls per pose were most of the IK's time). With t = min/max of |y|, |x| in
+ * [0, 1], and r = t or, above 0.66, r = (t - 1)/(t + 1) (one division either way):
+ * atan(r) = r + r z P(z)/Q(z), z = r^2, the degree 4/5 rational of S. L. Moshier's Cephes
+ * library (relative error about 1e-16 on [-0.66, 0.66]). */
 static double irb140_ik_atan2(double y, double x)
 {
     const double ax = fabs(x), ay = fabs(y);
@@ -49,8 +50,9 @@ static double irb140_ik_atan2(double y, double x)
     return signbit(y) ? -a : a;
 }
 
-/* Wrap to [-pi, pi] (stored even on failure); then, if outside [lo, hi] (with 1e-12 rad of slack), move by
- * whole turns to the first position inside; 0 if no turn fits. */
+/* Wrap to [-pi, pi] (stored even on failure); then, if outside [lo, hi] (with
+ * 1e-12 rad of slack), move by whole turns to the first position inside; 0 if no
+ * turn fits. */
 static int irb140_ik_fit(double* q, double lo, double hi)
 {
     double x = *q;

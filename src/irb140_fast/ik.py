@@ -20,6 +20,8 @@ and explains failures. Rules, for every robot of the class:
 from __future__ import annotations
 
 import weakref
+from collections.abc import Callable
+from functools import reduce
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -104,23 +106,42 @@ def _unavailable_message(robot: Robot) -> str:
 def _poses(T: object) -> np.ndarray:
     """(4, 4) or (N, 4, 4) float64 rigid transforms, or a ValueError naming the fault."""
     a = as_array(T, "T", (4, 4))
-    msg = nonfinite_message("T", a, (4, 4))
-    if msg:
-        raise ValueError(msg)
-    b = a.reshape(-1, 4, 4)
-    bottom = np.abs(b[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
-    R = b[:, :3, :3]
-    ortho = np.abs(np.einsum("nki,nkj->nij", R, R) - np.eye(3)).max(axis=(1, 2))
-    det = np.linalg.det(R)
-    bad = np.flatnonzero((bottom > 1e-12) | (ortho > _ROTATION_TOL) | (det < 0))
-    if bad.size:
-        k = int(bad[0])
-        where = f" (batch row {k})" if a.ndim == 3 else ""
-        raise ValueError(
-            f"T: expected a rigid transform (rotation with RᵀR = I within {_ROTATION_TOL:g}, "
-            f"det +1, bottom row [0, 0, 0, 1]){where}; got |RᵀR - I| = {ortho[k]:.3g}, "
-            f"det = {det[k]:.6g}, bottom row {b[k, 3].tolist()}")
+    if not np.isfinite(a).all():
+        raise ValueError(nonfinite_message("T", a, (4, 4)))
+    if a.ndim == 2:  # plain floats: a few µs instead of numpy's per-call overhead
+        errors = _rigid_errors(a.ravel().tolist(), max)
+        if _not_rigid(*errors):
+            raise ValueError(_rigid_message(errors, ""))
+        return a
+    errors = _rigid_errors(a.reshape(-1, 16).T, lambda *x: reduce(np.maximum, x))
+    rows = np.flatnonzero(_not_rigid(*errors))
+    if rows.size:
+        k = int(rows[0])
+        raise ValueError(_rigid_message([float(e[k]) for e in errors], f" (batch row {k})"))
     return a
+
+
+def _rigid_errors(e: object, maximum: Callable) -> tuple:
+    """(max |RᵀR - I|, det R, bottom-row error) of 16 row-major entries (floats or rows)."""
+    r00, r01, r02, _, r10, r11, r12, _, r20, r21, r22, _, z0, z1, z2, one = e
+    ortho = (r00 * r00 + r10 * r10 + r20 * r20 - 1.0, r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
+             r02 * r02 + r12 * r12 + r22 * r22 - 1.0, r00 * r01 + r10 * r11 + r20 * r21,
+             r00 * r02 + r10 * r12 + r20 * r22, r01 * r02 + r11 * r12 + r21 * r22)
+    det = (r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20)
+           + r02 * (r10 * r21 - r11 * r20))
+    return (maximum(*(abs(x) for x in ortho)), det,
+            maximum(abs(z0), abs(z1), abs(z2), abs(one - 1.0)))
+
+
+def _not_rigid(ortho: object, det: object, bottom: object) -> object:
+    return (ortho > _ROTATION_TOL) | (det < 0) | (bottom > 1e-12)
+
+
+def _rigid_message(errors: tuple, where: str) -> str:
+    ortho, det, bottom = errors
+    return (f"T: expected a rigid transform (rotation with RᵀR = I within {_ROTATION_TOL:g}, "
+            f"det +1, bottom row [0, 0, 0, 1]){where}; got |RᵀR - I| = {ortho:.3g}, "
+            f"det = {det:.6g}, bottom-row error {bottom:.3g}")
 
 
 def _seeds(seed: object, n: int, count: int | None) -> np.ndarray:
@@ -128,9 +149,8 @@ def _seeds(seed: object, n: int, count: int | None) -> np.ndarray:
     if seed is None:
         return np.zeros(n) if count is None else np.zeros((count, n))
     s = as_array(seed, "seed", (n,))
-    msg = nonfinite_message("seed", s, (n,))
-    if msg:
-        raise ValueError(msg)
+    if not np.isfinite(s).all():
+        raise ValueError(nonfinite_message("seed", s, (n,)))
     if count is None:
         if s.ndim != 1:
             raise ValueError(f"seed: expected shape ({n},) for one pose, got {s.shape}")
@@ -283,9 +303,9 @@ def _expand(q: np.ndarray, status: np.ndarray, seed: np.ndarray,
 
 def _raise_if_missing(robot: Robot, T: np.ndarray, branch: np.ndarray, seeds: np.ndarray,
                       single: bool) -> None:
-    missing = np.flatnonzero(branch < 0)
-    if not missing.size:
+    if branch.min(initial=0) >= 0:
         return
+    missing = np.flatnonzero(branch < 0)
     k = int(missing[0])
     q, st = solutions(robot, T[k], seeds[k])
     msg = _failure(robot, T[k], q, st, None if single else k)
