@@ -214,3 +214,18 @@ def test_pose_error_sign_and_units() -> None:
     Td[:3, :3] = Rotation.from_rotvec([0, 0, 0.1]).as_matrix()
     Td[:3, 3] = [0.01, 0, 0]
     assert np.allclose(cart.pose_error(Td, T), [0.01, 0, 0, 0, 0, 0.1], atol=1e-15)
+
+
+def test_task_space_feedback_pulls_a_perturbed_start_onto_the_line(robot: irb.Robot) -> None:
+    # Exact model: the flat controller makes q̈ equal the commanded one (double integrator).
+    sc = task_line(robot, rate=1000.0)
+    ref, dt = sc.reference, 1e-3
+    q = ref.q[0] + [0.004, -0.003, 0.002, 0.003, -0.002, 0.004]
+    qd = np.zeros(6)
+    err = []
+    for k in range(len(ref.t) - 1):
+        p = ref.path
+        qdd = cart.task_space_acceleration(robot, q, qd, p.poses[k], p.twist[k], p.accel[k])
+        q, qd = q + dt * qd + 0.5 * dt * dt * qdd, qd + dt * qdd
+        err.append(np.abs(cart.pose_error(p.poses[k + 1], robot.fk(q))).max())
+    assert err[0] > 1e-3 and max(err[-500:]) < 1e-5  # decays with kp = 400, kd = 40

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 __all__ = ["Line", "Arc", "arc_through", "Slerp", "CartesianPath", "quintic", "PathSamples",
            "JointTrajectory", "sample_path", "joint_trajectory", "pose_error", "log_so3",
            "exp_so3", "manipulability", "min_singular_value", "dls_velocity",
-           "resolved_rate_step"]
+           "resolved_rate_step", "task_space_acceleration"]
 
 
 # Rotations ------------------------------------------------------------------------------------
@@ -392,3 +392,20 @@ def resolved_rate_step(robot: Robot, q: np.ndarray, T_des: np.ndarray, dt: float
     ff = np.zeros(6) if twist is None else np.asarray(twist, dtype=float)
     return np.asarray(q, dtype=float) + dt * dls_velocity(robot, q, ff + gain * e, damping,
                                                           epsilon)
+
+
+def task_space_acceleration(robot: Robot, q: np.ndarray, qd: np.ndarray, T_des: np.ndarray,
+                            twist_des: np.ndarray, accel_des: np.ndarray, kp: float = 400.0,
+                            kd: float = 40.0) -> np.ndarray:
+    """Joint acceleration closing the loop on the Cartesian error through J⁻¹, (n,) rad/s².
+
+    q̈ = J⁻¹ (ẍ_d + kd (ẋ_d − J q̇) + kp e − J̇ q̇), e = :func:`pose_error` (m; rad). Fed to
+    an exact inverse-dynamics (flat) controller τ = M q̈ + h, the tool error obeys
+    ë + kd ė + kp e = 0 (to first order in the rotation error): kp 1/s², kd 1/s.
+    """
+    J = robot.jacobian(q)
+    e = pose_error(np.asarray(T_des, dtype=float), robot.fk(q))
+    rhs = (np.asarray(accel_des, dtype=float) + kd * (np.asarray(twist_des, dtype=float)
+                                                      - J @ qd) + kp * e
+           - robot.jdot_qdot(q, qd))
+    return np.linalg.solve(J, rhs)
