@@ -180,10 +180,10 @@ class _IK:
         N = self.wrist_frame(b)
         b.line("for (int k = 0; k < 48; ++k) q[k] = NAN;")
         b.line(f"for (int k = 0; k < 8; ++k) status[k] = {P}_IK_UNREACHABLE;")
-        if g.b:
-            tol = _c(-2.0 * abs(g.b) * ARM_EPS)
-            b.line(f"if (rad < {tol}) return;  /* closer than |b| to axis 1 */")
+        tol = _c(-2.0 * abs(g.b) * ARM_EPS)
         rad = b.expr(w["rad"])
+        if g.b:
+            b.line(f"if ({rad} < {tol}) return;  /* closer than |b| to axis 1 */")
         b.line(f"const double xp0 = {rad} > 0.0 ? sqrt({rad}) : 0.0;")
         with b.block("for (int sh = 0; sh < 2; ++sh)", 2):
             b.line("const double xp = sh ? -xp0 : xp0;")

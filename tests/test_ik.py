@@ -222,7 +222,7 @@ def test_bad_input_is_named(robot: irb.Robot) -> None:
         robot.ik(T, seed=np.full(6, np.nan))
     with pytest.raises(ValueError, match=r"seed: expected shape \(6,\) or \(2, 6\)"):
         robot.ik(np.stack([T, T]), seed=np.zeros((3, 6)))
-    with pytest.raises(TypeError, match="T: expected numbers"):
+    with pytest.raises(TypeError, match="T: expected real numbers"):
         robot.ik(np.array([["a"] * 4] * 4))
     assert robot.ik(np.empty((0, 4, 4))).shape == (0, 6)
 

@@ -56,10 +56,15 @@ def cache_key(chain: Chain) -> str:
 
 
 def _csrc_digest() -> str:
+    """Digest of the shared C and of the compiler's own source (so an edited generator
+    never reuses an entry built by the old one, whatever its version string says)."""
     from ._cffi_build import CSRC
 
+    codegen = Path(__file__).resolve().parent / "codegen"
+    files = sorted(CSRC.glob("*.[ch]")) + sorted(codegen.rglob("*.py")) \
+        + sorted(codegen.rglob("*.in"))
     h = hashlib.sha256()
-    for p in sorted(CSRC.glob("*.[ch]")):
+    for p in files:
         h.update(p.name.encode() + p.read_bytes())
     return h.hexdigest()
 
