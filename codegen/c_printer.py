@@ -26,7 +26,7 @@ class CPrinter:
     def _p(self, e: sp.Expr) -> str:
         if e.is_Symbol:
             return e.name
-        if e.is_Number:
+        if e.is_Number or e is sp.zoo:  # zoo (1/0) is not is_Number
             return number(e)
         if e.is_Add:
             return self._add(e)

@@ -139,7 +139,8 @@ def random_urdf(rng: np.random.Generator, n: int, *, continuous: bool = True,
             parent = mid
         kind = str(rng.choice(kinds))
         child = f"link_{i + 1}"
-        body = _inertial(rng) if rng.random() < 0.9 else ""
+        # some massless links, but never the last: a joint moving nothing makes M singular
+        body = _inertial(rng) if rng.random() < 0.9 or i == n - 1 else ""
         links.append(f'<link name="{child}">{body}</link>')
         joints.append(_joint(f"joint_{i + 1}", kind, parent, child, rng))
         if rng.random() < 0.3:  # a side branch on fixed joints only

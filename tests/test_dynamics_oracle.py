@@ -21,6 +21,7 @@ from oracle_checks import compare_with_oracle
 from oracles.newton_euler import from_chain, from_dh
 from pin_reference import PinReference
 from random_robots import random_dh_doc, random_urdf, to_toml
+from tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
 
 EXTENDED = int(os.environ.get("IRB140_FAST_RANDOM_ROBOTS", "0"))
 # No shrinking: every example compiles a robot (seconds); a failure reports its seed as is.
@@ -59,3 +60,43 @@ def test_random_urdf_robot_matches_oracle_and_pinocchio(robots, seed, n):
     assert robot.n == n
     oracle = from_chain(robot.chain)
     compare_with_oracle(robot, oracle, rng, frames_oracle=oracle, pin=PinReference(text))
+
+
+DEGENERATE_URDF = """<?xml version="1.0"?>
+<robot name="massless_tip">
+  <link name="base"/>
+  <link name="upper"><inertial><origin xyz="0.1 0.02 0.3" rpy="0.3 0 0"/><mass value="3.0"/>
+    <inertia ixx="0.05" ixy="0.001" ixz="0" iyy="0.04" iyz="0" izz="0.03"/></inertial></link>
+  <link name="tip"/>
+  <link name="tool0"/>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+    <origin xyz="0 0 0.2" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+  <joint name="wrist" type="revolute"><parent link="upper"/><child link="tip"/>
+    <origin xyz="0.3 0 0.1" rpy="0 0.4 0"/><axis xyz="0.6 0 0.8"/>
+    <limit lower="-2" upper="2" effort="10" velocity="1"/>
+  </joint>
+  <joint name="flange" type="fixed"><parent link="tip"/><child link="tool0"/>
+    <origin xyz="0 0 0.05" rpy="0 0 0"/></joint>
+</robot>
+"""
+
+
+def test_joint_moving_no_mass_compiles_and_reports_singular_dynamics(robots):
+    """A massless last link (common in URDFs) makes M singular: the kernels still compile,
+    everything but forward dynamics matches Pinocchio, and forward dynamics raises."""
+    robot = robots.urdf_text(DEGENERATE_URDF, "massless_tip")
+    pin = PinReference(DEGENERATE_URDF)
+    rng = np.random.default_rng(3)
+    q, qd, qdd = robot.random_configuration(20, rng), rng.normal(size=(20, 2)), \
+        rng.normal(size=(20, 2))
+    m = robot.mass_matrix(q)
+    assert np.all(m[:, 1, :] == 0) and np.all(m[:, :, 1] == 0)
+    assert_close(m, pin.evaluate("mass_matrix", q), DYNAMICS_RTOL, batch=True, what="M")
+    assert_close(robot.inverse_dynamics(q, qd, qdd), pin.evaluate("rnea", q, qd, qdd),
+                 DYNAMICS_RTOL, batch=True, what="ID")
+    assert_close(robot.fk(q), pin.evaluate("fk", q), KINEMATICS_TOL, batch=True, what="fk")
+    with pytest.raises(FloatingPointError, match="mass matrix is singular"):
+        robot.forward_dynamics(q[0], qd[0], qdd[0])
+    with pytest.raises(FloatingPointError, match="at batch row 0"):
+        robot.forward_dynamics(q, qd, qdd)
