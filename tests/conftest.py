@@ -14,8 +14,6 @@ if str(TESTS) not in sys.path:  # so `from oracles import ...` works under any i
 
 from figures import COUNTS, count  # noqa: E402
 
-DATA = TESTS / "data"
-
 
 @pytest.fixture(scope="session", autouse=True)
 def _kernel_cache(tmp_path_factory: pytest.TempPathFactory):

@@ -12,10 +12,10 @@ import math
 import os
 import warnings
 
-from conftest import DATA
 from figures import count
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from paths import DATA
 from random_robots import to_toml
 
 import irb140_fast as irb

@@ -13,8 +13,8 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import DATA
 from figures import count
+from paths import DATA
 
 import irb140_fast as irb
 from irb140_fast.description import load_dh, load_urdf

@@ -14,11 +14,11 @@ import tomllib
 
 import numpy as np
 import pytest
-from conftest import DATA
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from oracle_checks import compare_with_oracle
 from oracles.newton_euler import from_chain, from_dh
+from paths import DATA
 from pin_reference import PinReference
 from random_robots import random_dh_doc, random_urdf, to_toml
 from tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close

@@ -11,10 +11,10 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import DATA
 from figures import count
 from oracle_checks import random_states
 from oracles.newton_euler import from_chain
+from paths import DATA
 from tolerances import DYNAMICS_RTOL, assert_close
 
 PROPERTY_ROBOTS = ["irb140", "puma560_standard.toml", "scara_modified.toml",

@@ -1,0 +1,5 @@
+"""Where the test descriptions live."""
+
+from pathlib import Path
+
+DATA = Path(__file__).resolve().parent / "data"
