@@ -1,0 +1,395 @@
+"""``irb140-bench``: what the generated C buys, measured on this machine in one run.
+
+Every path computes the same quantities on the same states: generated C in a C loop (the
+extension's build, and standalone -O2/-O3 builds), the Robot API from Python (one state, and
+per row of a batch), Pinocchio from Python and in C++, and the naive symbolic paths (expanded
+closed forms by subs/evalf and lambdify, the recursive sympy model lambdified without CSE).
+Whole scenarios: the paper's 5 s tracking run at 1 kHz with RK4. Figures are medians over
+repeats after a warm-up, with the interquartile range; anything too slow to run in full is
+timed on a prefix and marked extrapolated, with its basis. ``--quick`` (CI) runs in < 30 s.
+
+    irb140-bench                       # full run (a few minutes), table on stdout
+    irb140-bench --quick --json out.json
+    irb140-bench --baseline pin-cpp    # ratios to Pinocchio C++ instead of the generated C
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import bench_c as bc
+from . import bench_naive, bench_pinocchio, bench_report
+from . import bench_scenario as bs
+from .bench_timing import Progress, Result, Skip, summarise, time_calls, time_interleaved, time_once
+from .robot import IRB140, Robot
+
+KERNELS = ("fk", "fk_all", "jacobian", "jdot_qdot", "rnea", "mass_matrix", "coriolis",
+           "gravity", "nle", "forward_dynamics")
+STANDALONE_KERNELS = ("fk", "rnea", "mass_matrix", "forward_dynamics")
+
+
+@dataclass(frozen=True)
+class Config:
+    quick: bool
+    c_calls: int
+    c_repeats: int
+    py_calls: int
+    py_repeats: int
+    batch_rows: int
+    batch_repeats: int
+    loop_repeats: int
+    naive: bench_naive.NaiveConfig
+
+    @classmethod
+    def make(cls, quick: bool) -> Config:
+        if quick:
+            return cls(True, 5000, 9, 1000, 7, 10_000, 5, 1,
+                       bench_naive.NaiveConfig(True, 5, 2, 0, 0, 200))
+        return cls(False, 20_000, 41, 5000, 21, 100_000, 11, 5,
+                   bench_naive.NaiveConfig(False, 30, 3, 20, 1, 1000))
+
+
+class Run:
+    """Collects results, skips and checks while the stages run."""
+
+    def __init__(self, robot: Robot, cfg: Config, progress: Progress) -> None:
+        self.robot, self.cfg, self.progress = robot, cfg, progress
+        self.results: list[Result] = []
+        self.skips: list[Skip] = []
+        self.checks: dict = {}
+        self.extra: dict = {}
+        self.states = bc.state_pool(robot, 256)
+        self.scenario = bs.paper_tracking(robot.n)
+
+    def add(self, item: Result | Skip | list) -> None:
+        for x in item if isinstance(item, list) else [item]:
+            (self.results if isinstance(x, Result) else self.skips).append(x)
+
+
+# Stages -------------------------------------------------------------------------------------
+
+
+def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[bc.Target]:
+    """Time code generation and the C compile; standalone builds to time in the C loop."""
+    run.progress.step("codegen: sympy → C for every kernel")
+    robot = run.robot
+    try:
+        from .codegen.emit import write
+    except ImportError as exc:
+        run.add(Skip("codegen", "sympy", "code generation", f"needs sympy: {exc}"))
+        gen = bc.find_generated(robot, explicit)
+    else:
+        t0 = time.perf_counter()
+        write(robot.chain, work / "gen", robot.prefix)
+        run.add(summarise("codegen", "sympy", "python -m irb140_fast.codegen (all kernels)",
+                          [time.perf_counter() - t0], 1, per="build"))
+        gen = bc.find_generated(robot, explicit)
+        if isinstance(gen, Skip):
+            gen = work / "gen"  # the sources just generated
+    if isinstance(gen, Skip):
+        run.add(gen)
+        return []
+    run.extra["generated_dir"] = str(gen)
+    run.extra["ops"] = json.loads((gen / "manifest.json").read_text())["kernels"]
+    targets = []
+    for opt in ("-O2", "-O3"):
+        run.progress.step(f"C compile of the generated C, gcc {opt}")
+        try:
+            h, seconds = bc.standalone(gen, robot.prefix, opt, work)
+        except bc.CompileError as exc:
+            run.add(Skip("compile", f"gcc{opt}", "C compile", str(exc)))
+            continue
+        run.add(summarise("compile", f"gcc{opt}", f"gcc {opt} -c of the generated C",
+                          [seconds], 1, per="build"))
+        addr = int(h.ffi.cast("uintptr_t", getattr(h.lib, f"{robot.prefix}_model")()))
+        targets.append(bc.Target(f"c{opt}", f"generated C, C loop (standalone gcc {opt})", h,
+                                 addr, STANDALONE_KERNELS))
+    return targets
+
+
+def prepare_pinocchio(run: Run, work: Path) -> tuple[tuple | None, object]:
+    """(Pinocchio loaded in Python or None, CppLoop or None); compiles the C++ loop once."""
+    run.progress.step("Pinocchio: model, C++ loop (compiled once, then cached)")
+    loaded = bench_pinocchio.load(run.robot)
+    if isinstance(loaded, Skip):
+        for path in ("pin-python", "pin-cpp"):
+            run.add(Skip("*", path, loaded.label, loaded.reason))
+        return None, None
+    run.checks["pinocchio_agreement"] = bench_pinocchio.agreement(run.robot, loaded,
+                                                                  run.states)
+    built = bench_pinocchio.cpp_binary(allow_compile=not run.cfg.quick)
+    if isinstance(built, Skip):
+        run.add(built)
+        return loaded, None
+    binary, compile_s = built
+    if compile_s is not None:
+        run.add(summarise("compile", "pin-cpp", "g++ -O3 of the Pinocchio C++ loop "
+                          "(bench_pinocchio.cpp)", [compile_s], 1, per="build"))
+    scn = run.scenario
+    return loaded, bench_pinocchio.CppLoop(binary, loaded, run.robot, run.states, scn.q0,
+                                           scn.dq, work)
+
+
+def stage_c(run: Run, harness: bc.Harness, standalone: list[bc.Target], cpp: object) -> None:
+    run.progress.step("C loops: generated kernels (extension, standalone) and Pinocchio C++")
+    cfg = bc.CLoopConfig(run.cfg.c_calls, run.cfg.c_repeats)
+    label = f"generated C, C loop (extension: gcc {bc.EXTENSION_FLAGS})"
+    targets = [bc.Target("c", label, harness, run.robot.model_table, (*KERNELS, "terms")),
+               *standalone]
+    chunks = 1 if run.cfg.quick else 3
+    per_chunk = -(-cfg.repeats // chunks)
+
+    def pinocchio_chunk(c: int) -> None:
+        if cpp is not None:  # tracking runs only once, in the last chunk
+            cpp.run(cfg.calls, per_chunk, run.scenario.steps if c == chunks - 1 else 0)
+
+    run.add(bc.time_targets(targets, run.states, cfg, chunks, pinocchio_chunk))
+    if cpp is not None:
+        run.add(cpp.results())
+        if cpp.runs:
+            run.add(summarise("tracking", "pin-cpp", "C++ RK4 loop over Pinocchio",
+                              [s for s, _ in cpp.runs], run.scenario.steps, per="run"))
+            run.extra.setdefault("tracking_final_state", {})["pin-cpp"] = cpp.runs[-1][1]
+    _c_ik(run, harness, cfg)
+
+
+def _c_ik(run: Run, harness: bc.Harness, cfg: bc.CLoopConfig) -> None:
+    ik = bc.ik_symbol(run.robot)
+    if isinstance(ik, Skip):
+        run.add(ik)
+        return
+    addr, nptr = ik
+    poses = np.ascontiguousarray(run.robot.fk(run.states[:, :run.robot.n]).reshape(-1, 16))
+    harness.ik_ns(addr, nptr, poses, max(1, cfg.calls // 10))
+    ns = [harness.ik_ns(addr, nptr, poses, cfg.calls) for _ in range(cfg.repeats)]
+    run.add(summarise("ik", "c", f"generated C, C loop ({nptr} output buffers)",
+                      [x * 1e-9 for x in ns], cfg.calls))
+
+
+def _python_ops(robot: Robot) -> dict:
+    return {
+        "fk": lambda q, qd, x: robot.fk(q),
+        "fk_all": lambda q, qd, x: robot.fk_all(q),
+        "jacobian": lambda q, qd, x: robot.jacobian(q),
+        "jdot_qdot": lambda q, qd, x: robot.jdot_qdot(q, qd),
+        "rnea": lambda q, qd, x: robot.inverse_dynamics(q, qd, x),
+        "mass_matrix": lambda q, qd, x: robot.mass_matrix(q),
+        "coriolis": lambda q, qd, x: robot.coriolis(q, qd),
+        "gravity": lambda q, qd, x: robot.gravity(q),
+        "nle": lambda q, qd, x: robot.nle(q, qd),
+        "forward_dynamics": lambda q, qd, x: robot.forward_dynamics(q, qd, x),
+        "terms": lambda q, qd, x: (robot.mass_matrix(q), robot.nle(q, qd), robot.gravity(q)),
+    }
+
+
+def stage_python(run: Run, loaded: tuple | None) -> None:
+    run.progress.step("from Python: Robot API and Pinocchio, one state; batches")
+    robot, cfg, n = run.robot, run.cfg, run.robot.n
+    rows = [(s[:n].copy(), s[n:2 * n].copy(), s[2 * n:].copy()) for s in run.states]
+    count = len(rows)
+    fns = {}
+    for op, fn in _python_ops(robot).items():
+        def call(i: int, fn=fn) -> object:
+            return fn(*rows[i % count])
+        fns[(op, "python")] = call
+    if loaded is not None:
+        for op, call in bench_pinocchio.python_calls(robot, loaded, run.states).items():
+            fns[(op, "pin-python")] = call
+    labels = {"python": "Robot API from Python, one state (float64 arrays)",
+              "pin-python": bench_pinocchio.python_label(loaded) if loaded else ""}
+    for (op, path), xs in time_interleaved(fns, cfg.py_calls, cfg.py_repeats).items():
+        run.add(summarise(op, path, labels[path], xs, cfg.py_calls))
+    reps = -(-cfg.batch_rows // count)
+    big = np.tile(run.states, (reps, 1))[: cfg.batch_rows]
+    Q, QD, X = (np.ascontiguousarray(big[:, k * n:(k + 1) * n]) for k in range(3))
+    for op, fn in _python_ops(robot).items():
+        if op == "terms":
+            continue
+        samples = time_once(lambda fn=fn: fn(Q, QD, X), cfg.batch_repeats)
+        run.add(summarise(op, "python-batch", f"Robot API, batch of {cfg.batch_rows} "
+                          "(per row, one C call)", [s / cfg.batch_rows for s in samples],
+                          cfg.batch_rows, per="row"))
+    _python_ik(run)
+
+
+def _python_ik(run: Run) -> None:
+    robot = run.robot
+    if not hasattr(robot, "ik"):
+        run.add(Skip("ik", "python", "Robot API", "robot.ik is not in this build"))
+        return
+    poses = robot.fk(run.states[:, :robot.n])
+    try:
+        robot.ik(poses[0], all=True)
+    except Exception as exc:  # noqa: BLE001 - report why, never fail the run
+        run.add(Skip("ik", "python", "Robot API", f"robot.ik(T, all=True) failed: {exc}"))
+        return
+    count = len(poses)
+    run.add(summarise("ik", "python", "robot.ik(T, all=True), one pose",
+                      time_calls(lambda i: robot.ik(poses[i % count], all=True),
+                                 run.cfg.py_calls, run.cfg.py_repeats), run.cfg.py_calls))
+    samples = time_once(lambda: robot.ik(poses, all=True), run.cfg.batch_repeats)
+    run.add(summarise("ik", "python-batch", f"robot.ik(T, all=True), batch of {count} "
+                      "(per pose)", [s / count for s in samples], count, per="row"))
+
+
+def stage_scenario(run: Run, harness: bc.Harness, loaded: tuple | None) -> None:
+    import irb140_fast as irb
+
+    scn, robot = run.scenario, run.robot
+    run.progress.step("tracking: C loop (harness), simulate, Stepper")
+    reps = max(3, run.cfg.loop_repeats * 2)
+    harness.tracking(robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps, bs.K1, bs.K0)
+    out = [harness.tracking(robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps,
+                            bs.K1, bs.K0) for _ in range(reps)]
+    run.add(summarise("tracking", "c", "C loop over the generated kernels (bench harness, "
+                      "the work simulate does)", [s for s, _ in out], scn.steps, per="run"))
+    run.extra.setdefault("tracking_final_state", {})["c"] = out[-1][1]
+    for path, entry, label in (
+            ("simulate", bs.simulate_entry(irb), "irb.run_scenario (simulator, C loop)"),
+            ("stepper", bs.stepper_entry(irb, robot, scn), "irb.Stepper from a Python loop")):
+        if isinstance(entry, str):
+            run.add(Skip("tracking", path, label, entry))
+            continue
+        try:
+            samples = time_once(entry, reps if path == "simulate" else run.cfg.loop_repeats)
+        except Exception as exc:  # noqa: BLE001 - an API mismatch is reported, not fatal
+            run.add(Skip("tracking", path, label, f"call failed: {type(exc).__name__}: {exc}"))
+            continue
+        run.add(summarise("tracking", path, label, samples, scn.steps, per="run"))
+    run.progress.step("tracking: Python loops over the Robot API and Pinocchio")
+    loops = {"python": ("Python RK4 loop over the Robot API", robot.inverse_dynamics,
+                        robot.forward_dynamics)}
+    if loaded is not None:
+        pin, model, data = loaded
+        loops["pin-python"] = (f"Python RK4 loop over Pinocchio {pin.__version__}",
+                               lambda q, v, a: pin.rnea(model, data, q, v, a),
+                               lambda q, v, t: pin.aba(model, data, q, v, t))
+    samples: dict[str, list[float]] = {k: [] for k in loops}
+    for _ in range(run.cfg.loop_repeats):  # interleaved, as the kernels are
+        for path, (_, rnea, fd) in loops.items():
+            s, final = bs.python_loop(scn, rnea, fd)
+            samples[path].append(s)
+            run.extra.setdefault("tracking_final_state", {})[path] = final
+    for path, (label, _, _) in loops.items():
+        run.add(summarise("tracking", path, label, samples[path], scn.steps, per="run"))
+
+
+def stage_naive(run: Run) -> None:
+    rep = bench_naive.run(run.robot, run.scenario, run.cfg.naive, run.progress)
+    run.add(rep.results)
+    run.add(rep.skips)
+    run.checks.update(rep.checks)
+    run.extra["naive"] = rep.info
+
+
+def _final_state_checks(run: Run) -> None:
+    finals = run.extra.get("tracking_final_state", {})
+    if "c" in finals:
+        ref = np.asarray(finals["c"])
+        run.checks["tracking_final_state_max_abs_diff_vs_c"] = {
+            k: float(np.max(np.abs(np.asarray(v) - ref))) for k, v in finals.items() if k != "c"}
+        target = run.scenario.q0 + run.scenario.dq
+        run.checks["tracking_final_error_rad"] = float(np.max(np.abs(ref[:run.robot.n]
+                                                                     - target)))
+
+
+# CLI ----------------------------------------------------------------------------------------
+
+
+def parse(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="irb140-bench", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true",
+                    help="CI mode: fewer repeats, naive paths on subsets (< 30 s)")
+    ap.add_argument("--json", type=Path, metavar="FILE", help="write every figure as JSON")
+    ap.add_argument("--baseline", default="c,pin-cpp",
+                    help="comma-separated paths to give ratios to (default: c,pin-cpp); "
+                         "e.g. c, pin-cpp, pin-python, python")
+    ap.add_argument("--generated", type=Path, metavar="DIR",
+                    help="generated C of the robot (default: ./generated/irb140 if present)")
+    ap.add_argument("--skip", default="", help="comma-separated stages to leave out: "
+                    "codegen,pinocchio,c,python,scenario,naive")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    return ap.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+    started = time.perf_counter()
+    cfg = Config.make(args.quick)
+    skip = {s for s in args.skip.split(",") if s}
+    baselines = [b for b in args.baseline.split(",") if b]
+    stages = {"codegen": 3, "pinocchio": 1, "c": 1, "python": 1, "scenario": 2,
+              "naive": 5 if cfg.quick else 9}
+    progress = Progress(sum(v for k, v in stages.items() if k not in skip),
+                        enabled=not args.no_progress)
+    run = Run(IRB140(), cfg, progress)
+    harness = bc.Harness.build()
+    work = bc.scratch_dir()
+    try:
+        standalone = prepare_codegen(run, args.generated, work) if "codegen" not in skip else []
+        loaded, cpp = (prepare_pinocchio(run, work) if "pinocchio" not in skip
+                       else (None, None))
+        if "c" not in skip:
+            stage_c(run, harness, standalone, cpp)
+        if "python" not in skip:
+            stage_python(run, loaded)
+        if "scenario" not in skip:
+            stage_scenario(run, harness, loaded)
+        if "naive" not in skip:
+            stage_naive(run)
+    finally:
+        bc.remove(work)
+        progress.close()
+    _final_state_checks(run)
+    total = time.perf_counter() - started
+    machine = bench_report.machine_info({
+        "c_compiler": bc.compiler_version("gcc"), "cxx_compiler": bc.compiler_version("g++"),
+        "extension_cflags": bc.EXTENSION_FLAGS, "harness_cflags": " ".join(bc.HARNESS_FLAGS),
+        "pinocchio_cxxflags": " ".join(bench_pinocchio.CPP_FLAGS)})
+    _print(run, baselines, machine, total, args.quick)
+    if args.json:
+        extra = {"quick": args.quick, "baselines": baselines, "checks": run.checks,
+                 "total_seconds": total, "published_ops": bench_report.PUBLISHED_OPS,
+                 "config": {k: v for k, v in vars(cfg).items() if k != "naive"},
+                 **run.extra}
+        doc = bench_report.document(run.results, run.skips, baselines, machine, extra)
+        bench_report.write_json(doc, args.json)
+    return 0
+
+
+def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: bool) -> None:
+    out = sys.stdout
+    mode = "quick (CI)" if quick else "full"
+    out.write(f"irb140-bench ({mode}) {bench_report.now_utc()}: {machine['cpu']}, "
+              f"{machine['logical_cpus']} logical CPUs; {machine['c_compiler']}\n")
+    out.write("versions: " + ", ".join(f"{k} {v}" for k, v in machine["versions"].items()
+                                       if v) + "\n\n")
+    out.write(bench_report.table(run.results, run.skips, baselines) + "\n\n")
+    src = run.extra.get("generated_dir", "")
+    out.write(bench_report.ops_table(run.extra.get("ops", {}),
+                                     f"manifest of {src}" if src else "no generated C found")
+              + "\n\n")
+    if run.checks:
+        out.write("sanity checks: " + "; ".join(f"{k} = {_short(v)}"
+                                                for k, v in run.checks.items()) + "\n")
+    out.write(f"total wall time {total:.1f} s\n")
+
+
+def _short(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.2g}"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_short(x)}" for k, x in v.items()) + "}"
+    return str(v)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,123 @@
+"""The paper's tracking run as a benchmark: 5 s at 1 kHz, flat feedback, RK4.
+
+Reference: the paper's rest-to-rest move from 0 to (−π/2, 0, π/2, −π, π/3, π) (paper angles,
+converted to ABB angles) along the quintic 10τ³ − 15τ⁴ + 6τ⁵, τ = t/5 s. Each 1 ms step
+computes the flat feedback torque once (``rnea(q, qd, q̈* − K1 ė − K0 e)``, the paper's gains
+K1 = 400, K0 = 40) and holds it over an RK4 step (four forward dynamics). The same loop is
+run in C (``bench_harness.c``), through the Robot API, through Pinocchio, in Pinocchio C++,
+and through each naive path; the simulator's own entry points are used when they exist.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .conventions import paper_to_abb
+
+PAPER_TARGET = np.array([-np.pi / 2, 0.0, np.pi / 2, -np.pi, np.pi / 3, np.pi])
+K1, K0 = 400.0, 40.0
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """The scenario: start q0 (at rest), displacement dq, duration (s), steps."""
+
+    q0: np.ndarray
+    dq: np.ndarray
+    duration: float = 5.0
+    steps: int = 5000
+
+    @property
+    def dt(self) -> float:
+        return self.duration / self.steps
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q*, q̇*, q̈* at time t (s): (n,) each."""
+        T = self.duration
+        u = t / T
+        s = u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        ds = 30.0 * u * u * (1.0 - 2.0 * u + u * u) / T
+        dds = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u * u) / (T * T)
+        return self.q0 + self.dq * s, self.dq * ds, self.dq * dds
+
+
+def paper_tracking(n: int = 6) -> Tracking:
+    """The paper's move in ABB joint angles (the IRB 140's convention)."""
+    q0 = paper_to_abb(np.zeros(n))
+    return Tracking(q0, paper_to_abb(PAPER_TARGET) - q0)
+
+
+Dynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def python_loop(scn: Tracking, rnea: Dynamics, fd: Dynamics, steps: int | None = None
+                ) -> tuple[float, np.ndarray]:
+    """Run ``steps`` steps (default all) in a Python loop: (seconds, final q ‖ qd)."""
+    steps = scn.steps if steps is None else steps
+    q, v, dt = scn.q0.copy(), np.zeros_like(scn.q0), scn.dt
+    half = 0.5 * dt
+    t0 = time.perf_counter()
+    for k in range(steps):
+        r, rd, rdd = scn.reference(k * dt)
+        tau = rnea(q, v, rdd - K1 * (v - rd) - K0 * (q - r))
+        a1 = fd(q, v, tau)
+        q2, v2 = q + half * v, v + half * a1
+        a2 = fd(q2, v2, tau)
+        q3, v3 = q + half * v2, v + half * a2
+        a3 = fd(q3, v3, tau)
+        q4, v4 = q + dt * v3, v + dt * a3
+        a4 = fd(q4, v4, tau)
+        q = q + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return time.perf_counter() - t0, np.concatenate([q, v])
+
+
+def terms_dynamics(evaluate: Callable[[np.ndarray, np.ndarray], dict]
+                   ) -> tuple[Dynamics, Dynamics]:
+    """rnea and fd from an evaluator of M, C·qd and G (the naive paths' interface)."""
+    def rnea(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        t = evaluate(q, qd)
+        return t["M"] @ qdd + t["cqd"] + t["G"]
+
+    def fd(q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        t = evaluate(q, qd)
+        return np.linalg.solve(t["M"], tau - t["cqd"] - t["G"])
+
+    return rnea, fd
+
+
+def simulate_entry(irb: object) -> Callable[[], object] | str:
+    """A zero-argument call of the simulator on this scenario, or why there is none."""
+    if not hasattr(irb, "run_scenario"):
+        return "irb.run_scenario is not in this build (simulator not merged yet)"
+
+    def run() -> object:
+        res = irb.run_scenario("tracking-pid-vs-flat", controller="flat", duration=5.0,
+                               dt=1e-3, control="zoh", control_rate=1000.0, integrator="rk4")
+        status = getattr(res, "status", "ok")
+        if str(status).lower() not in ("ok", "0", "success", "completed"):
+            raise RuntimeError(f"run_scenario status {status!r}")
+        return res
+
+    return run
+
+
+def stepper_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], object] | str:
+    """A Python loop over ``irb.Stepper`` doing this scenario's work, or why there is none."""
+    if not hasattr(irb, "Stepper"):
+        return "irb.Stepper is not in this build (simulator not merged yet)"
+
+    def run() -> object:
+        st = irb.Stepper(robot, dt=scn.dt, integrator="rk4", q0=scn.q0)
+        dt = scn.dt
+        for k in range(scn.steps):
+            q, v = st.q, st.qd
+            r, rd, rdd = scn.reference(k * dt)
+            st.step(robot.inverse_dynamics(q, v, rdd - K1 * (v - rd) - K0 * (q - r)))
+        return st
+
+    return run

@@ -1,0 +1,156 @@
+/* bench_harness.c: C-loop timing of generated kernels, for `irb140-bench`.
+ *
+ * Compiled at run time into a small shared library and loaded with cffi (ABI mode). Kernels
+ * are reached through a robot's irbf_model table, so the code being timed is exactly the one
+ * in the Python extension (or in a standalone build of the generated C, when linked in).
+ * Each timing call runs `calls` kernel calls cycling over `count` varied states and returns
+ * nanoseconds per call (CLOCK_MONOTONIC); one output entry is summed into *checksum so that
+ * every call has an observable effect. Status codes are checked: a failing call returns -1.
+ */
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <string.h>
+#include <time.h>
+
+#include "irbf_model.h"
+
+/* Kernel ids, in the order of KERNEL_IDS in bench_c.py. */
+enum {
+    K_FK, K_FK_ALL, K_JACOBIAN, K_JDOT_QDOT, K_RNEA, K_MASS, K_CORIOLIS, K_GRAVITY, K_NLE,
+    K_FD, K_TERMS, K_COUNT
+};
+
+#define SCRATCH (IRBF_MAX_DOF * IRBF_MAX_DOF * 4 + 256)
+
+static double now_ns(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
+}
+
+static int call_kernel(const irbf_model* m, int k, const double* s, double* out)
+{
+    const int n = m->n;
+    const double *q = s, *qd = s + n, *x = s + 2 * n;
+    switch (k) {
+    case K_FK: return m->fk(q, out);
+    case K_FK_ALL: return m->fk_all(q, out);
+    case K_JACOBIAN: return m->jacobian(q, out);
+    case K_JDOT_QDOT: return m->jdot_qdot(q, qd, out);
+    case K_RNEA: return m->rnea(q, qd, x, out);
+    case K_MASS: return m->mass_matrix(q, out);
+    case K_CORIOLIS: return m->coriolis(q, qd, out);
+    case K_GRAVITY: return m->gravity(q, out);
+    case K_NLE: return m->nle(q, qd, out);
+    case K_FD: return m->forward_dynamics(q, qd, x, out);
+    case K_TERMS: /* what the naive path evaluates: M, C qd + G, and G */
+        return m->mass_matrix(q, out) | m->nle(q, qd, out + n * n)
+               | m->gravity(q, out + n * n + n);
+    default: return -1;
+    }
+}
+
+/* Time `calls` calls of kernel k; states holds `count` rows of 3n doubles (q, qd, qdd|tau). */
+double irbf_bench_kernel(const void* model, int k, const double* states, long count,
+                         long calls, double* checksum)
+{
+    const irbf_model* m = (const irbf_model*)model;
+    double out[SCRATCH];
+    double acc = 0.0;
+    const long stride = 3L * m->n;
+    if (k < 0 || k >= K_COUNT || count <= 0 || calls <= 0) return -1.0;
+    memset(out, 0, sizeof out);
+    const double t0 = now_ns();
+    for (long i = 0, r = 0; i < calls; ++i) {
+        if (call_kernel(m, k, states + r * stride, out) != IRBF_OK) return -1.0;
+        acc += out[0];
+        if (++r == count) r = 0;
+    }
+    const double t1 = now_ns();
+    *checksum += acc;
+    return (t1 - t0) / (double)calls;
+}
+
+/* Closed-form IK, when the robot has one: int ik(const double* T, <up to 3 pointers>).
+ * Every argument after the pose gets its own zeroed scratch buffer; nptr is their number.
+ * The return value (a status or a solution count) is summed into *checksum. */
+typedef int (*ik1_fn)(const double*, void*);
+typedef int (*ik2_fn)(const double*, void*, void*);
+typedef int (*ik3_fn)(const double*, void*, void*, void*);
+
+double irbf_bench_ik(const void* fn, int nptr, const double* poses, long count, long calls,
+                     double* checksum)
+{
+    static double b1[4096], b2[4096], b3[4096];
+    long acc = 0;
+    if (nptr < 1 || nptr > 3 || count <= 0 || calls <= 0) return -1.0;
+    const double t0 = now_ns();
+    for (long i = 0, r = 0; i < calls; ++i) {
+        const double* T = poses + 16 * r;
+        int rc;
+        if (nptr == 1) rc = ((ik1_fn)fn)(T, b1);
+        else if (nptr == 2) rc = ((ik2_fn)fn)(T, b1, b2);
+        else rc = ((ik3_fn)fn)(T, b1, b2, b3);
+        acc += rc;
+        if (++r == count) r = 0;
+    }
+    const double t1 = now_ns();
+    *checksum += (double)acc + b1[0];
+    return (t1 - t0) / (double)calls;
+}
+
+/* The tracking scenario, the same work as the Python loops in bench_scenario.py:
+ * reference q*(t) = q0 + dq * s(t/T), s the rest-to-rest quintic 10τ³ − 15τ⁴ + 6τ⁵;
+ * flat feedback held over each step, tau = rnea(q, qd, qdd* − k1 ė − k0 e) (one rnea);
+ * RK4 on (q, qd) with tau fixed (four forward_dynamics). Starts at rest at q0.
+ * Writes q, qd after `steps` steps (2n doubles) and returns the wall time in ns. */
+static void reference(int n, const double* q0, const double* dq, double T, double t,
+                      double* q, double* qd, double* qdd)
+{
+    const double u = t / T, u2 = u * u, u3 = u2 * u;
+    const double s = u3 * (10.0 - 15.0 * u + 6.0 * u2);
+    const double ds = 30.0 * u2 * (1.0 - 2.0 * u + u2) / T;
+    const double dds = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u2) / (T * T);
+    for (int i = 0; i < n; ++i) {
+        q[i] = q0[i] + dq[i] * s;
+        qd[i] = dq[i] * ds;
+        qdd[i] = dq[i] * dds;
+    }
+}
+
+double irbf_bench_tracking(const void* model, const double* q0, const double* dq,
+                           double duration, long steps, double k1, double k0, double* state)
+{
+    const irbf_model* m = (const irbf_model*)model;
+    const int n = m->n;
+    const double dt = duration / (double)steps;
+    double q[IRBF_MAX_DOF], v[IRBF_MAX_DOF], r[IRBF_MAX_DOF], rd[IRBF_MAX_DOF];
+    double rdd[IRBF_MAX_DOF], cmd[IRBF_MAX_DOF], tau[IRBF_MAX_DOF];
+    double kq[4][IRBF_MAX_DOF], kv[4][IRBF_MAX_DOF], qs[IRBF_MAX_DOF], vs[IRBF_MAX_DOF];
+    static const double stage[4] = {0.0, 0.5, 0.5, 1.0};
+    if (n > IRBF_MAX_DOF || steps <= 0) return -1.0;
+    for (int i = 0; i < n; ++i) { q[i] = q0[i]; v[i] = 0.0; }
+    const double t0 = now_ns();
+    for (long k = 0; k < steps; ++k) {
+        reference(n, q0, dq, duration, (double)k * dt, r, rd, rdd);
+        for (int i = 0; i < n; ++i) cmd[i] = rdd[i] - k1 * (v[i] - rd[i]) - k0 * (q[i] - r[i]);
+        if (m->rnea(q, v, cmd, tau) != IRBF_OK) return -1.0;
+        for (int j = 0; j < 4; ++j) {
+            for (int i = 0; i < n; ++i) {
+                const double h = j ? stage[j] * dt : 0.0;
+                qs[i] = q[i] + h * (j ? kq[j - 1][i] : 0.0);
+                vs[i] = v[i] + h * (j ? kv[j - 1][i] : 0.0);
+                kq[j][i] = vs[i];
+            }
+            if (m->forward_dynamics(qs, vs, tau, kv[j]) != IRBF_OK) return -1.0;
+        }
+        for (int i = 0; i < n; ++i) {
+            q[i] += dt / 6.0 * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
+            v[i] += dt / 6.0 * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
+        }
+    }
+    const double t1 = now_ns();
+    for (int i = 0; i < n; ++i) { state[i] = q[i]; state[n + i] = v[i]; }
+    return t1 - t0;
+}
