@@ -13,8 +13,9 @@ import pytest
 sp = pytest.importorskip("sympy")
 pin = pytest.importorskip("pinocchio")
 
-from irb140_fast import IRB140  # noqa: E402
 from irb140_fast.codegen import naive  # noqa: E402
+
+from irb140_fast import IRB140  # noqa: E402
 from irb140_fast.robot import DEFAULT_URDF  # noqa: E402
 
 
