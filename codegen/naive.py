@@ -222,13 +222,14 @@ def cache_path(chain: Chain) -> Path:
 
 
 def load_or_build(chain: Chain, parts: Sequence[str] = PARTS, budget_s: float | None = None,
-                  use_cache: bool = True) -> NaiveModel:
+                  use_cache: bool = True, rebuild: bool = False) -> NaiveModel:
     """The cached model if it has every requested part, else build (and cache) it.
 
-    Build times recorded in the cache are carried in ``build_seconds`` either way.
+    ``rebuild`` builds afresh (timing the expansion) and rewrites the cache. Build times
+    recorded in the cache are carried in ``build_seconds`` either way.
     """
     path = cache_path(chain)
-    if use_cache:
+    if use_cache and not rebuild:
         model = _load(path, chain)
         if model is not None and all(p in model.polys for p in parts):
             return model

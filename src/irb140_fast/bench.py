@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -220,23 +221,28 @@ def stage_python(run: Run, loaded: tuple | None) -> None:
 
 
 def _python_ik(run: Run) -> None:
-    robot = run.robot
+    robot, cfg = run.robot, run.cfg
     if not hasattr(robot, "ik"):
         run.add(Skip("ik", "python", "Robot API", "robot.ik is not in this build"))
         return
-    poses = robot.fk(run.states[:, :robot.n])
+    poses = robot.fk(run.states[:, :robot.n])  # reachable and within limits by construction
     try:
+        robot.ik(poses[0])
         robot.ik(poses[0], all=True)
     except Exception as exc:  # noqa: BLE001 - report why, never fail the run
-        run.add(Skip("ik", "python", "Robot API", f"robot.ik(T, all=True) failed: {exc}"))
+        run.add(Skip("ik", "python", "Robot API", f"robot.ik(T) failed: {exc}"))
         return
     count = len(poses)
-    run.add(summarise("ik", "python", "robot.ik(T, all=True), one pose",
-                      time_calls(lambda i: robot.ik(poses[i % count], all=True),
-                                 run.cfg.py_calls, run.cfg.py_repeats), run.cfg.py_calls))
-    samples = time_once(lambda: robot.ik(poses, all=True), run.cfg.batch_repeats)
-    run.add(summarise("ik", "python-batch", f"robot.ik(T, all=True), batch of {count} "
-                      "(per pose)", [s / count for s in samples], count, per="row"))
+    fns = {"python": lambda i: robot.ik(poses[i % count]),
+           "python-all": lambda i: robot.ik(poses[i % count], all=True)}
+    labels = {"python": "robot.ik(T), nearest solution, one pose",
+              "python-all": "robot.ik(T, all=True), every solution, one pose"}
+    calls = max(1, cfg.py_calls // 10)  # a pose costs microseconds to milliseconds here
+    for path, xs in time_interleaved(fns, calls, cfg.py_repeats).items():
+        run.add(summarise("ik", path, labels[path], xs, calls))
+    samples = time_once(lambda: robot.ik(poses), cfg.batch_repeats)
+    run.add(summarise("ik", "python-batch", f"robot.ik(T), nearest, batch of {count} (per "
+                      "pose)", [s / count for s in samples], count, per="row"))
 
 
 def stage_scenario(run: Run, harness: bc.Harness, loaded: tuple | None) -> None:
@@ -252,7 +258,7 @@ def stage_scenario(run: Run, harness: bc.Harness, loaded: tuple | None) -> None:
                       "the work simulate does)", [s for s, _ in out], scn.steps, per="run"))
     run.extra.setdefault("tracking_final_state", {})["c"] = out[-1][1]
     for path, entry, label in (
-            ("simulate", bs.simulate_entry(irb), "irb.run_scenario (simulator, C loop)"),
+            ("simulate", bs.simulate_entry(irb, robot, scn), "irb.simulate (whole loop in C)"),
             ("stepper", bs.stepper_entry(irb, robot, scn), "irb.Stepper from a Python loop")):
         if isinstance(entry, str):
             run.add(Skip("tracking", path, label, entry))
@@ -263,6 +269,8 @@ def stage_scenario(run: Run, harness: bc.Harness, loaded: tuple | None) -> None:
             run.add(Skip("tracking", path, label, f"call failed: {type(exc).__name__}: {exc}"))
             continue
         run.add(summarise("tracking", path, label, samples, scn.steps, per="run"))
+        if getattr(entry, "final", None) is not None:
+            run.extra.setdefault("tracking_final_state", {})[path] = entry.final
     run.progress.step("tracking: Python loops over the Robot API and Pinocchio")
     loops = {"python": ("Python RK4 loop over the Robot API", robot.inverse_dynamics,
                         robot.forward_dynamics)}
@@ -331,6 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     progress = Progress(sum(v for k, v in stages.items() if k not in skip),
                         enabled=not args.no_progress)
     run = Run(IRB140(), cfg, progress)
+    run.extra["load_average_at_start"] = [round(x, 2) for x in os.getloadavg()]
     harness = bc.Harness.build()
     work = bc.scratch_dir()
     try:
@@ -373,6 +382,11 @@ def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: b
     out.write("versions: " + ", ".join(f"{k} {v}" for k, v in machine["versions"].items()
                                        if v) + "\n\n")
     out.write(bench_report.table(run.results, run.skips, baselines) + "\n\n")
+    paths = {r.path for r in run.results}
+    for b in baselines:
+        if b not in paths:
+            out.write(f"note: baseline {b!r} matched no measured path (paths: "
+                      f"{', '.join(sorted(paths))})\n")
     src = run.extra.get("generated_dir", "")
     out.write(bench_report.ops_table(run.extra.get("ops", {}),
                                      f"manifest of {src}" if src else "no generated C found")
@@ -380,7 +394,9 @@ def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: b
     if run.checks:
         out.write("sanity checks: " + "; ".join(f"{k} = {_short(v)}"
                                                 for k, v in run.checks.items()) + "\n")
-    out.write(f"total wall time {total:.1f} s\n")
+    out.write(f"load average (1, 5, 15 min) at start {run.extra['load_average_at_start']}, "
+              f"at end {machine['load_average_1_5_15min_at_end']} on {machine['logical_cpus']} "
+              f"CPUs\ntotal wall time {total:.1f} s\n")
 
 
 def _short(v: object) -> str:

@@ -72,9 +72,10 @@ def run(robot: Robot, scn: Tracking, cfg: NaiveConfig, progress: Progress) -> Na
             rep.skips.append(Skip("terms", path, "naive symbolic path",
                                   f"needs sympy (pip install 'irb140-fast[codegen]'): {exc}"))
         return rep
-    progress.step("naive: expanded closed forms (load or build)")
+    progress.step("naive: expanded closed forms (" + ("load or build" if cfg.quick
+                                                     else "build, timed") + ")")
     t0 = time.perf_counter()
-    model = naive.load_or_build(robot.chain)
+    model = naive.load_or_build(robot.chain, rebuild=not cfg.quick)
     load_s = time.perf_counter() - t0
     rep.info.update(terms=model.terms(), cached=model.cached,
                     cache_file=str(naive.cache_path(robot.chain)),

@@ -154,7 +154,9 @@ def cpp_binary(allow_compile: bool) -> tuple[Path, float | None] | Skip:
     lib = prefix / "lib"
     args = [*CPP_FLAGS, f"-I{prefix / 'include'}", f"-I{eigen}", str(CPP_SOURCE),
             f"-L{lib}", f"-Wl,-rpath,{lib}", "-lpinocchio_default"]
-    key = [CPP_SOURCE.read_text(), pinocchio.__version__, gxx, str(eigen), *args]
+    # keyed by content and toolchain, not by where this package is installed
+    key = [CPP_SOURCE.read_text(), pinocchio.__version__, gxx, str(eigen), str(prefix),
+           *CPP_FLAGS]
     cached = cached_path("pinocchio", key)
     if cached.exists():
         return cached, None

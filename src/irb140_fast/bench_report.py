@@ -31,7 +31,8 @@ SCHEMA = 1
 def machine_info(extra: dict) -> dict:
     """CPU, OS, Python and library versions, plus the compiler details in ``extra``."""
     info = {"cpu": _cpu_model(), "logical_cpus": os.cpu_count(),
-            "platform": platform.platform(), "python": platform.python_version()}
+            "platform": platform.platform(), "python": platform.python_version(),
+            "load_average_1_5_15min_at_end": [round(x, 2) for x in os.getloadavg()]}
     versions = {}
     for mod in ("numpy", "cffi", "sympy", "pinocchio", "irb140_fast"):
         try:

@@ -90,17 +90,23 @@ def terms_dynamics(evaluate: Callable[[np.ndarray, np.ndarray], dict]
     return rnea, fd
 
 
-def simulate_entry(irb: object) -> Callable[[], object] | str:
-    """A zero-argument call of the simulator on this scenario, or why there is none."""
-    if not hasattr(irb, "run_scenario"):
-        return "irb.run_scenario is not in this build (simulator not merged yet)"
+def simulate_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], object] | str:
+    """A zero-argument call of ``irb.simulate`` on this scenario, or why there is none.
+
+    Same work as the loops here: flat feedback with the paper's gains held at 1 kHz, RK4 at
+    1 ms, no torque saturation (the simulator also records every step's state).
+    """
+    if not (hasattr(irb, "simulate") and hasattr(irb, "paper_trajectory")):
+        return "irb.simulate is not in this build (simulator not merged yet)"
+    traj = irb.paper_trajectory()
 
     def run() -> object:
-        res = irb.run_scenario("tracking-pid-vs-flat", controller="flat", duration=5.0,
-                               dt=1e-3, control="zoh", control_rate=1000.0, integrator="rk4")
-        status = getattr(res, "status", "ok")
-        if str(status).lower() not in ("ok", "0", "success", "completed"):
-            raise RuntimeError(f"run_scenario status {status!r}")
+        res = irb.simulate(robot, traj, "flat", duration=scn.duration, dt=scn.dt,
+                           integrator="rk4", control="zoh", control_rate=1.0 / scn.dt,
+                           saturate=False)
+        if getattr(res, "status", "ok") != "ok":
+            raise RuntimeError(f"simulate status {res.status!r}")
+        run.final = np.concatenate([res.q[-1], res.qd[-1]])  # for the cross-check
         return res
 
     return run
@@ -112,12 +118,13 @@ def stepper_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], obj
         return "irb.Stepper is not in this build (simulator not merged yet)"
 
     def run() -> object:
-        st = irb.Stepper(robot, dt=scn.dt, integrator="rk4", q0=scn.q0)
+        st = irb.Stepper(robot, dt=scn.dt, integrator="rk4", q0=scn.q0, saturate=False)
         dt = scn.dt
         for k in range(scn.steps):
             q, v = st.q, st.qd
             r, rd, rdd = scn.reference(k * dt)
             st.step(robot.inverse_dynamics(q, v, rdd - K1 * (v - rd) - K0 * (q - r)))
+        run.final = np.concatenate([st.q, st.qd])  # for the cross-check
         return st
 
     return run

@@ -169,6 +169,9 @@ class Progress:
         self.done += 1
 
     def close(self) -> None:
-        if self.enabled and sys.stderr.isatty():
-            sys.stderr.write("\n")
+        if self.enabled:
+            self.done = max(self.done, self.total)
+            self.step("done")
+            if sys.stderr.isatty():
+                sys.stderr.write("\n")
             sys.stderr.flush()
