@@ -28,7 +28,7 @@ import numpy as np
 from . import bench_c as bc
 from . import bench_naive, bench_pinocchio, bench_report
 from . import bench_scenario as bs
-from .bench_timing import Progress, Result, Skip, summarise, time_calls, time_interleaved, time_once
+from .bench_timing import Progress, Result, Skip, summarise, time_interleaved, time_once
 from .robot import IRB140, Robot
 
 KERNELS = ("fk", "fk_all", "jacobian", "jdot_qdot", "rnea", "mass_matrix", "coriolis",
