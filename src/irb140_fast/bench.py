@@ -53,7 +53,7 @@ class Config:
         if quick:
             return cls(True, 5000, 9, 1000, 7, 10_000, 5, 1,
                        bench_naive.NaiveConfig(True, 5, 2, 0, 0, 200))
-        return cls(False, 20_000, 41, 5000, 21, 100_000, 11, 5,
+        return cls(False, 20_000, 42, 5000, 21, 100_000, 11, 5,
                    bench_naive.NaiveConfig(False, 30, 3, 20, 1, 1000))
 
 
@@ -144,7 +144,7 @@ def stage_c(run: Run, harness: bc.Harness, standalone: list[bc.Target], cpp: obj
     label = f"generated C, C loop (extension: gcc {bc.EXTENSION_FLAGS})"
     targets = [bc.Target("c", label, harness, run.robot.model_table, (*KERNELS, "terms")),
                *standalone]
-    chunks = 1 if run.cfg.quick else 3
+    chunks = 1 if run.cfg.quick else 7  # the C++ process alternates with our loops
     per_chunk = -(-cfg.repeats // chunks)
 
     def pinocchio_chunk(c: int) -> None:
