@@ -1,7 +1,7 @@
 """Render the README's benchmark section from one `irb140-bench --json` document.
 
     irb140-bench --json bench.json          # one full run (a few minutes)
-    python benchmarks/readme_section.py bench.json > benchmarks/README_SECTION.md
+    python benchmarks/readme_section.py bench.json [--note TEXT] > benchmarks/README_SECTION.md
 
 Every number comes from that JSON; extrapolated figures keep their mark and basis.
 """
@@ -14,27 +14,20 @@ from pathlib import Path
 
 KERNELS = ("fk", "jacobian", "rnea", "mass_matrix", "coriolis", "gravity", "nle",
            "forward_dynamics", "ik")
-TERMS_PATHS = (
-    ("c", "generated C, C loop"),
-    ("python", "generated C via the Robot API (3 calls from Python)"),
-    ("pin-cpp", "Pinocchio C++ (crba + nle + gravity)"),
+# One row per path: M, C·qd, G at one state (op "terms") beside the whole scenario.
+ROWS = (
+    ("c", "generated C, C loop (bench harness)"),
+    ("simulate", "irb.simulate: the whole loop in C"),
+    ("stepper", "irb.Stepper: controller in a Python loop"),
+    ("pin-cpp", "Pinocchio C++ (crba + nle + gravity; rnea + 4 aba per step)"),
+    ("python", "Robot API from Python (3 calls; rnea + 4 fd per step)"),
     ("pin-python", "Pinocchio from Python"),
-    ("naive-recursive", "recursive sympy model, lambdify (math), no CSE"),
+    ("naive-lambdify-numpy-batch", "expanded closed form, lambdify (numpy), vectorised batch, "
+                                   "per state"),
     ("naive-lambdify-math", "expanded closed form, lambdify (math)"),
+    ("naive-recursive", "recursive sympy model, lambdify (math), no CSE"),
     ("naive-lambdify-numpy", "expanded closed form, lambdify (numpy)"),
     ("naive-subs", "expanded closed form, subs/evalf"),
-)
-TRACKING_PATHS = (
-    ("simulate", "irb.run_scenario (simulator)"),
-    ("c", "C loop over the generated kernels (bench harness)"),
-    ("stepper", "irb.Stepper from Python"),
-    ("pin-cpp", "C++ loop over Pinocchio"),
-    ("python", "Python loop over the Robot API"),
-    ("pin-python", "Python loop over Pinocchio"),
-    ("naive-recursive", "Python loop, recursive sympy model lambdified"),
-    ("naive-lambdify-math", "Python loop, expanded closed form, lambdify (math)"),
-    ("naive-lambdify-numpy", "Python loop, expanded closed form, lambdify (numpy)"),
-    ("naive-subs", "Python loop, expanded closed form, subs/evalf"),
 )
 
 
@@ -94,17 +87,12 @@ def side_by_side(d: Doc) -> list[str]:
     rows = ["| path | M, C·qd, G at one state | × C | 5 s tracking run (1 kHz RK4) | × C |",
             "|---|---:|---:|---:|---:|"]
     c_terms, c_run = d.med("terms", "c"), d.med("tracking", "c")
-    tracking = dict(TRACKING_PATHS)
-    for path, label in TERMS_PATHS:
-        if d.med("terms", path) is None and d.med("tracking", path) is None:
+    for path, label in ROWS:
+        t, r = d.med("terms", path), d.med("tracking", path)
+        if t is None and r is None:
             continue
-        rows.append(f"| {label} | {d.cell('terms', path)} | "
-                    f"{ratio(d.med('terms', path), c_terms)} | {d.cell('tracking', path)} | "
-                    f"{ratio(d.med('tracking', path), c_run)} |")
-    for path in ("simulate", "stepper"):
-        if d.med("tracking", path) is not None:
-            rows.append(f"| {tracking[path]} | — | — | {d.cell('tracking', path)} | "
-                        f"{ratio(d.med('tracking', path), c_run)} |")
+        rows.append(f"| {label} | {d.cell('terms', path) if t else '—'} | {ratio(t, c_terms)} | "
+                    f"{d.cell('tracking', path) if r else '—'} | {ratio(r, c_run)} |")
     return rows
 
 
@@ -153,7 +141,7 @@ def ops(d: Doc) -> list[str]:
     return rows
 
 
-def render(doc: dict) -> str:
+def render(doc: dict, note: str = "") -> str:
     d = Doc(doc)
     m = doc["machine"]
     v = m["versions"]
@@ -164,7 +152,10 @@ def render(doc: dict) -> str:
         f"CPUs ({m['platform']}), {m['c_compiler']}; generated C built with "
         f"`{m['extension_cflags']}`; Python {m['python']}, numpy {v.get('numpy')}, "
         f"sympy {v.get('sympy')}, Pinocchio {v.get('pinocchio')}. Medians over repeats after "
-        "a warm-up; the machine is shared, so expect some noise (the JSON has the quartiles).",
+        "a warm-up, repeats of competing paths interleaved; the machine is shared (load "
+        f"average {doc.get('load_average_at_start', ['?'])[0]} at the start on "
+        f"{m['logical_cpus']} CPUs), so absolute times are noisy (the JSON has the "
+        "quartiles)." + (f" {note}" if note else ""),
         "",
         "### Per evaluation and for the whole paper scenario",
         "",
@@ -201,11 +192,14 @@ def render(doc: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print(__doc__, file=sys.stderr)
-        return 2
-    sys.stdout.write(render(json.loads(Path(args[0]).read_text())))
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("json", type=Path, help="output of irb140-bench --json")
+    ap.add_argument("--note", default="", help="a sentence appended to the run description")
+    args = ap.parse_args(argv)
+    sys.stdout.write(render(json.loads(args.json.read_text()), args.note))
     return 0
 
 

@@ -8,10 +8,11 @@ used to compute anything else in the package.
 Building: the recursive programs of :mod:`.dynamics` (CRBA for M, RNEA without gravity for
 C·qd, RNEA at rest for G) are expanded assignment by assignment in a sparse polynomial ring
 whose generators are sin, cos of each revolute joint (qᵢ itself for prismatic joints) and the
-joint velocities. That yields exactly ``sympy.expand`` of the inlined expression, in seconds
-rather than the hours ``expand`` needs, because each temporary is expanded once. Results are
-cached as term lists (JSON, gzip) under the user cache directory, keyed by the chain hash,
-the sympy version and this module's format version.
+joint velocities. That yields ``sympy.expand`` of the inlined expression (the tests compare
+them), but each temporary is expanded once: about 1 s for all of M, C·qd and G on the IRB 140,
+where ``sympy.expand`` of the inlined C·qd[0] alone took 60 s. Results are cached as term
+lists (JSON, gzip) under the user cache directory, keyed by the chain hash, the sympy version
+and this module's format version.
 
 A middle point, ``recursive_expressions``, inlines the same programs without expanding and
 without common subexpressions (the plain recursive sympy model) for ``lambdify``.

@@ -202,10 +202,14 @@ def _scenario(robot: Robot, scn: Tracking, cfg: NaiveConfig, model: object, naiv
     for path, (fn, steps) in paths.items():
         progress.step(f"naive scenario: {labels[path]} ({steps} steps)")
         rnea, fd = terms_dynamics(fn)
-        seconds, _ = python_loop(scn, rnea, fd, steps)
+        # a window mid-run: at the start the robot rests at angles whose sines are exactly
+        # 0, which would make subs/evalf unrepresentatively cheap
+        start = scn.steps // 2
+        seconds, _ = python_loop(scn, rnea, fd, steps, start=start)
         base = summarise("tracking", path, labels[path], [seconds], steps, per="run")
         rep.results.append(extrapolate(
             base, scn.steps / steps, "tracking", path,
             f"{labels[path]}, Python RK4 loop",
-            basis=f"first {steps} of {scn.steps} steps timed ({seconds:.3g} s, 5 evaluations "
-                  f"of M, C·qd, G per step), scaled by {scn.steps // steps}"))
+            basis=f"{steps} of {scn.steps} steps timed from t = {start * scn.dt:g} s "
+                  f"({seconds:.3g} s; 5 evaluations of M, C·qd, G per step), scaled by "
+                  f"{scn.steps // steps}"))

@@ -54,14 +54,22 @@ def paper_tracking(n: int = 6) -> Tracking:
 Dynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-def python_loop(scn: Tracking, rnea: Dynamics, fd: Dynamics, steps: int | None = None
-                ) -> tuple[float, np.ndarray]:
-    """Run ``steps`` steps (default all) in a Python loop: (seconds, final q ‖ qd)."""
+def python_loop(scn: Tracking, rnea: Dynamics, fd: Dynamics, steps: int | None = None,
+                start: int = 0) -> tuple[float, np.ndarray]:
+    """Run ``steps`` steps (default all) in a Python loop: (seconds, final q ‖ qd).
+
+    ``start`` > 0 begins at that step on the reference state there (a window for timing a
+    slow path mid-run, where no joint sits at an angle whose sine or cosine is exactly 0).
+    """
     steps = scn.steps if steps is None else steps
-    q, v, dt = scn.q0.copy(), np.zeros_like(scn.q0), scn.dt
+    if start:
+        q, v, _ = (x.copy() for x in scn.reference(start * scn.dt))
+    else:
+        q, v = scn.q0.copy(), np.zeros_like(scn.q0)
+    dt = scn.dt
     half = 0.5 * dt
     t0 = time.perf_counter()
-    for k in range(steps):
+    for k in range(start, start + steps):
         r, rd, rdd = scn.reference(k * dt)
         tau = rnea(q, v, rdd - K1 * (v - rd) - K0 * (q - r))
         a1 = fd(q, v, tau)
