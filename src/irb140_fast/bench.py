@@ -138,8 +138,11 @@ def prepare_pinocchio(run: Run, work: Path) -> tuple[tuple | None, object]:
                                            scn.dq, work)
 
 
-def stage_c(run: Run, harness: bc.Harness, standalone: list[bc.Target], cpp: object) -> None:
+def stage_c(run: Run, harness: bc.Harness | None, standalone: list[bc.Target],
+            cpp: object) -> None:
     run.progress.step("C loops: generated kernels (extension, standalone) and Pinocchio C++")
+    if harness is None:
+        return
     cfg = bc.CLoopConfig(run.cfg.c_calls, run.cfg.c_repeats)
     label = f"generated C, C loop (extension: gcc {bc.EXTENSION_FLAGS})"
     targets = [bc.Target("c", label, harness, run.robot.model_table, (*KERNELS, "terms")),
@@ -245,18 +248,20 @@ def _python_ik(run: Run) -> None:
                       "pose)", [s / count for s in samples], count, per="row"))
 
 
-def stage_scenario(run: Run, harness: bc.Harness, loaded: tuple | None) -> None:
+def stage_scenario(run: Run, harness: bc.Harness | None, loaded: tuple | None) -> None:
     import irb140_fast as irb
 
     scn, robot = run.scenario, run.robot
     run.progress.step("tracking: C loop (harness), simulate, Stepper")
     reps = max(3, run.cfg.loop_repeats * 2)
-    harness.tracking(robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps, bs.K1, bs.K0)
-    out = [harness.tracking(robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps,
-                            bs.K1, bs.K0) for _ in range(reps)]
-    run.add(summarise("tracking", "c", "C loop over the generated kernels (bench harness, "
-                      "the work simulate does)", [s for s, _ in out], scn.steps, per="run"))
-    run.extra.setdefault("tracking_final_state", {})["c"] = out[-1][1]
+    if harness is not None:
+        args = (robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps, bs.K1, bs.K0)
+        harness.tracking(*args)
+        out = [harness.tracking(*args) for _ in range(reps)]
+        run.add(summarise("tracking", "c", "C loop over the generated kernels (bench "
+                          "harness, the work simulate does)", [s for s, _ in out], scn.steps,
+                          per="run"))
+        run.extra.setdefault("tracking_final_state", {})["c"] = out[-1][1]
     for path, entry, label in (
             ("simulate", bs.simulate_entry(irb, robot, scn), "irb.simulate (whole loop in C)"),
             ("stepper", bs.stepper_entry(irb, robot, scn), "irb.Stepper from a Python loop")):
@@ -340,7 +345,11 @@ def main(argv: list[str] | None = None) -> int:
                         enabled=not args.no_progress)
     run = Run(IRB140(), cfg, progress)
     run.extra["load_average_at_start"] = [round(x, 2) for x in os.getloadavg()]
-    harness = bc.Harness.build()
+    try:
+        harness = bc.Harness.build()
+    except (bc.CompileError, OSError) as exc:  # no C compiler: every C-loop row is a Skip
+        harness = None
+        run.add(Skip("*", "c", "C-loop harness", f"cannot compile bench_harness.c: {exc}"))
     work = bc.scratch_dir()
     try:
         standalone = prepare_codegen(run, args.generated, work) if "codegen" not in skip else []

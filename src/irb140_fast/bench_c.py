@@ -62,7 +62,10 @@ def compiler_version(cc: str = "gcc") -> str:
 def run_compiler(args: list[str]) -> float:
     """Run a compiler command; seconds it took. Raises :class:`CompileError` on failure."""
     t0 = time.perf_counter()
-    proc = subprocess.run(args, capture_output=True, text=True)
+    try:
+        proc = subprocess.run(args, capture_output=True, text=True)
+    except OSError as exc:  # no such compiler
+        raise CompileError(f"{args[0]}: {exc}") from None
     if proc.returncode != 0:
         raise CompileError(f"{' '.join(args[:3])} ...: {proc.stderr.strip()[-2000:]}")
     return time.perf_counter() - t0
