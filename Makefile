@@ -25,7 +25,7 @@ test: $(STAMP)
 	$(BIN)/ruff check src codegen tests benchmarks
 	$(MAKE) --no-print-directory check-generated
 	$(BIN)/python -m pytest
-	if $(BIN)/python -c "import irb140_fast.bench" 2>/dev/null; then $(BIN)/irb140-bench --quick --json $(VENV)/bench-quick.json; fi
+	$(BIN)/irb140-bench --quick --no-progress --json $(VENV)/bench-quick.json
 
 ## generate: rewrite generated/ from the packaged descriptions
 generate: $(STAMP)

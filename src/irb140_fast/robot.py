@@ -53,6 +53,11 @@ class Robot:
         self._gravity = k("gravity", ("q",), (n,))
         self._nle = k("nle", ("q", "qd"), (n,))
         self._fd = k("forward_dynamics", ("q", "qd", "tau"), (n,))
+        # The documented methods below are shadowed per instance by the kernel closures
+        # themselves: one Python frame less is ~0.1 µs of a ~1.7 µs single-state call.
+        for names, call in _FAST_METHODS(self):
+            for name in names:
+                setattr(self, name, call)
 
     def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]):
         return fast_kernel(KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins,
@@ -201,6 +206,14 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
+
+
+def _FAST_METHODS(r: Robot) -> list[tuple[tuple[str, ...], object]]:
+    return [(("fk",), r._fk), (("fk_all",), r._fk_all), (("jacobian",), r._jacobian),
+            (("jdot_qdot",), r._jdot_qdot), (("inverse_dynamics", "rnea"), r._rnea),
+            (("mass_matrix", "crba"), r._mass), (("coriolis",), r._coriolis),
+            (("gravity",), r._gravity), (("nonlinear_effects", "nle"), r._nle),
+            (("forward_dynamics", "aba"), r._fd)]
 
 
 def IRB140() -> Robot:
