@@ -1,0 +1,479 @@
+/* sim.c: trajectories, controllers and integrators of the irb140_fast simulator (see sim.h). */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "sim.h"
+
+/* ---- Trajectories ------------------------------------------------------------------------ */
+
+static int traj_valid(const irbf_traj* tr)
+{
+    return tr && tr->breaks && tr->coef && tr->n >= 1 && tr->n <= IRBF_MAX_DOF
+        && tr->segments >= 1 && tr->ncoef >= 1 && tr->ncoef <= IRBF_TRAJ_MAX_COEF;
+}
+
+/* Index of the segment holding t (breaks are increasing), by bisection. */
+static int traj_segment(const irbf_traj* tr, double t)
+{
+    int lo = 0, hi = tr->segments - 1;
+    while (lo < hi) {
+        int mid = (lo + hi + 1) / 2;
+        if (t >= tr->breaks[mid]) lo = mid; else hi = mid - 1;
+    }
+    return lo;
+}
+
+/* Horner for the polynomial and its first three derivatives at local time s. */
+static void poly_eval(const double* c, int ncoef, double s, double* out)
+{
+    double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
+    for (int i = ncoef - 1; i >= 0; --i) {
+        p3 = p3 * s + 3.0 * p2;
+        p2 = p2 * s + p1;
+        p1 = p1 * s + p0;
+        p0 = p0 * s + c[i];
+    }
+    out[0] = p0; out[1] = p1; out[2] = 2.0 * p2; out[3] = 6.0 * p3;
+}
+
+int irbf_traj_eval(const irbf_traj* tr, double t, double* q, double* qd, double* qdd,
+                   double* qddd)
+{
+    if (!traj_valid(tr) || !isfinite(t)) return IRBF_ERR_INPUT;
+    const int n = tr->n, nc = tr->ncoef;
+    double t_first = tr->breaks[0], t_last = tr->breaks[tr->segments];
+    int hold = (t < t_first) || (t > t_last);
+    double tc = t < t_first ? t_first : (t > t_last ? t_last : t);
+    int k = traj_segment(tr, tc);
+    double s = tc - tr->breaks[k];
+    for (int j = 0; j < n; ++j) {
+        double v[4];
+        poly_eval(tr->coef + ((size_t)k * n + j) * nc, nc, s, v);
+        if (hold) v[1] = v[2] = v[3] = 0.0;  /* at rest outside the planned interval */
+        if (q) q[j] = v[0];
+        if (qd) qd[j] = v[1];
+        if (qdd) qdd[j] = v[2];
+        if (qddd) qddd[j] = v[3];
+    }
+    return IRBF_OK;
+}
+
+long irbf_traj_eval_batch(const irbf_traj* tr, long count, const double* t, double* q,
+                          double* qd, double* qdd, double* qddd)
+{
+    if (!traj_valid(tr) || !t) return count > 0 ? 1 : 0;
+    const size_t n = (size_t)tr->n;
+    for (long i = 0; i < count; ++i) {
+        size_t o = (size_t)i * n;
+        if (irbf_traj_eval(tr, t[i], q ? q + o : NULL, qd ? qd + o : NULL,
+                           qdd ? qdd + o : NULL, qddd ? qddd + o : NULL) != IRBF_OK)
+            return i + 1;
+    }
+    return 0;
+}
+
+/* ---- Controllers --------------------------------------------------------------------------- */
+
+static double gain(const double* k, int j) { return k ? k[j] : 0.0; }
+
+/* tau -= G(q): the kernels return full dynamics; dropping G is the paper's "without gravity". */
+static int drop_gravity(const irbf_model* m, const double* q, double* tau)
+{
+    double g[IRBF_MAX_DOF];
+    int rc = m->gravity(q, g);
+    for (int j = 0; j < m->n; ++j) tau[j] -= g[j];
+    return rc;
+}
+
+int irbf_control(const irbf_controller* c, const double* q, const double* qd, const double* z,
+                 const double* qr, const double* qdr, const double* qddr, double* tau)
+{
+    if (!c || !c->model || c->model->n < 1 || c->model->n > IRBF_MAX_DOF) return IRBF_ERR_INPUT;
+    const irbf_model* m = c->model;
+    const int n = m->n;
+    double v[IRBF_MAX_DOF];
+    int rc = IRBF_OK;
+    switch (c->kind) {
+    case IRBF_CTRL_ZERO:
+        for (int j = 0; j < n; ++j) tau[j] = 0.0;
+        return IRBF_OK;
+    case IRBF_CTRL_GRAVITY:
+        return m->gravity(q, tau);
+    case IRBF_CTRL_FEEDFORWARD:
+        rc = m->rnea(qr, qdr, qddr, tau);
+        if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, qr, tau);
+        return rc;
+    case IRBF_CTRL_FLAT:
+        /* Exact linearisation: with the exact model the error obeys
+         * e'' + k1 e' + k0 e + ki z = 0; one RNEA gives M v + C qd + G. */
+        for (int j = 0; j < n; ++j)
+            v[j] = qddr[j] - gain(c->k1, j) * (qd[j] - qdr[j]) - gain(c->k0, j) * (q[j] - qr[j])
+                 - gain(c->ki, j) * z[j];
+        rc = m->rnea(q, qd, v, tau);
+        if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, q, tau);
+        return rc;
+    case IRBF_CTRL_PD:
+        if (c->gravity) {
+            rc = m->gravity(q, tau);
+            if (rc != IRBF_OK) return rc;
+        } else {
+            for (int j = 0; j < n; ++j) tau[j] = 0.0;
+        }
+        for (int j = 0; j < n; ++j)
+            tau[j] -= gain(c->k0, j) * (q[j] - qr[j]) + gain(c->k1, j) * (qd[j] - qdr[j])
+                    + gain(c->ki, j) * z[j];
+        return IRBF_OK;
+    default:
+        return IRBF_ERR_INPUT;
+    }
+}
+
+/* ---- Noise: xoshiro256** seeded by splitmix64, Gaussian by Box-Muller ----------------------- */
+
+static unsigned long long rotl(unsigned long long x, int k) { return (x << k) | (x >> (64 - k)); }
+
+static unsigned long long rng_next(unsigned long long* s)
+{
+    unsigned long long result = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
+    s[2] ^= s[0]; s[3] ^= s[1]; s[1] ^= s[2]; s[0] ^= s[3];
+    s[2] ^= t; s[3] = rotl(s[3], 45);
+    return result;
+}
+
+static double rng_uniform(unsigned long long* s)  /* in (0, 1) */
+{
+    return ((double)(rng_next(s) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+}
+
+static double rng_normal(unsigned long long* s)
+{
+    double u1 = rng_uniform(s), u2 = rng_uniform(s);
+    return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
+}
+
+void irbf_sim_seed(irbf_sim_state* st, unsigned long long seed)
+{
+    for (int i = 0; i < 4; ++i) {  /* splitmix64 */
+        unsigned long long z = (seed += 0x9E3779B97F4A7C15ULL);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+        st->rng[i] = z ^ (z >> 31);
+    }
+    st->steps = 0;
+    st->status = IRBF_SIM_OK;
+    st->bad_joint = -1;
+    st->bad_what = IRBF_BAD_Q;
+    st->bad_time = 0.0;
+    st->first_limit_time = -1.0;
+    st->first_limit_joint = -1;
+    memset(st->tau, 0, sizeof st->tau);
+    memset(st->noise, 0, sizeof st->noise);
+    memset(st->sat_time, 0, sizeof st->sat_time);
+    memset(st->limit_time, 0, sizeof st->limit_time);
+}
+
+static void draw_noise(const irbf_sim* s, irbf_sim_state* st)
+{
+    const int n = s->plant->n;
+    for (int j = 0; j < n; ++j) {
+        st->noise[j] = s->noise_q ? s->noise_q[j] * rng_normal(st->rng) : 0.0;
+        st->noise[n + j] = s->noise_qd ? s->noise_qd[j] * rng_normal(st->rng) : 0.0;
+    }
+}
+
+/* ---- The closed loop ------------------------------------------------------------------------ */
+
+static double now(const irbf_sim* s, const irbf_sim_state* st, long extra_steps)
+{
+    return st->t0 + (double)(st->steps + extra_steps) * s->dt;
+}
+
+static int setup_valid(const irbf_sim* s, int need_loop)
+{
+    if (!s || !s->plant) return 0;
+    const int n = s->plant->n;
+    if (n < 1 || n > IRBF_MAX_DOF || !(s->dt > 0.0) || !isfinite(s->dt) || s->substeps < 1)
+        return 0;
+    if (s->integrator != IRBF_INT_RK4 && s->integrator != IRBF_INT_EULER) return 0;
+    if (s->mode != IRBF_CONTROL_CONTINUOUS && s->mode != IRBF_CONTROL_ZOH) return 0;
+    if (!(s->blowup > 0.0)) return 0;
+    if (!need_loop) return 1;
+    if (!s->control || !s->control->model || s->control->model->n != n) return 0;
+    if (s->control->kind == IRBF_CTRL_EXTERNAL) return 0;
+    return traj_valid(s->traj) && s->traj->n == n;
+}
+
+/* Clamp tau to the effort limits; flags[j] = 1 where it was clipped. */
+static void saturate(const irbf_sim* s, double* tau, int* flags)
+{
+    const int n = s->plant->n;
+    for (int j = 0; j < n; ++j) {
+        double lim = s->tau_limit ? s->tau_limit[j] : INFINITY;
+        int clipped = 0;
+        if (tau[j] > lim) { tau[j] = lim; clipped = 1; }
+        else if (tau[j] < -lim) { tau[j] = -lim; clipped = 1; }
+        if (flags) flags[j] = clipped;
+    }
+}
+
+/* Controller torque (saturated) at time t for the state x seen with `noise` (or none).
+ * e_meas [out] (n): the measured tracking error, the derivative of z. */
+static int control_torque(const irbf_sim* s, double t, const double* x, const double* noise,
+                          double* tau, double* e_meas, int* flags)
+{
+    const int n = s->plant->n;
+    double qr[IRBF_MAX_DOF], qdr[IRBF_MAX_DOF], qddr[IRBF_MAX_DOF];
+    double xm[2 * IRBF_MAX_DOF];  /* the measured q, qd */
+    int rc = irbf_traj_eval(s->traj, t, qr, qdr, qddr, NULL);
+    if (rc != IRBF_OK) return rc;
+    memcpy(xm, x, 2 * (size_t)n * sizeof(double));
+    if (noise && (s->noise_q || s->noise_qd))
+        for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
+    for (int j = 0; j < n; ++j) e_meas[j] = xm[j] - qr[j];
+    rc = irbf_control(s->control, xm, xm + n, x + 2 * n, qr, qdr, qddr, tau);
+    if (rc != IRBF_OK) return rc;
+    for (int j = 0; j < n; ++j)
+        if (!isfinite(tau[j])) return IRBF_ERR_OUTPUT;
+    saturate(s, tau, flags);
+    return IRBF_OK;
+}
+
+/* x' = (qd, qdd, z') with qdd from the plant. tau_held != NULL: apply it, z' = 0; else
+ * evaluate the controller (continuous control), z' = measured error. */
+static int derivative(const irbf_sim* s, double t, const double* x, const double* noise,
+                      const double* tau_held, double* xdot, double* tau_out, int* flags)
+{
+    const int n = s->plant->n;
+    double tau[IRBF_MAX_DOF], e[IRBF_MAX_DOF];
+    if (tau_held) {
+        memcpy(tau, tau_held, (size_t)n * sizeof(double));
+        for (int j = 0; j < n; ++j) e[j] = 0.0;
+    } else {
+        int rc = control_torque(s, t, x, noise, tau, e, flags);
+        if (rc != IRBF_OK) return rc;
+    }
+    int rc = s->plant->forward_dynamics(x, x + n, tau, xdot + n);
+    if (rc != IRBF_OK) return rc;
+    memcpy(xdot, x + n, (size_t)n * sizeof(double));
+    memcpy(xdot + 2 * n, e, (size_t)n * sizeof(double));
+    if (tau_out) memcpy(tau_out, tau, (size_t)n * sizeof(double));
+    return IRBF_OK;
+}
+
+/* The joint with the largest |q| or |qd| in x (non-finite counts as infinite), and which. */
+static int worst_joint(const irbf_sim* s, const double* x, int* what)
+{
+    const int n = s->plant->n;
+    int best = 0;
+    double worst = -1.0;
+    for (int i = 0; i < 2 * n; ++i) {
+        double a = isfinite(x[i]) ? fabs(x[i]) : INFINITY;
+        if (a > worst) { worst = a; best = i; }
+    }
+    *what = best < n ? IRBF_BAD_Q : IRBF_BAD_QD;
+    return best % n;
+}
+
+static int mark_diverged(const irbf_sim* s, irbf_sim_state* st, const double* x, int what,
+                         double t)
+{
+    int which = IRBF_BAD_Q;
+    st->status = IRBF_SIM_DIVERGED;
+    st->bad_joint = worst_joint(s, x, &which);
+    st->bad_what = what < 0 ? which : what;
+    st->bad_time = t;
+    return st->status;
+}
+
+/* Is the candidate state usable? Fails on NaN/inf or |q|, |qd| beyond blowup. */
+static int state_ok(const irbf_sim* s, const double* x)
+{
+    const int n = s->plant->n;
+    for (int i = 0; i < 2 * n; ++i)
+        if (!isfinite(x[i]) || fabs(x[i]) > s->blowup) return 0;
+    for (int i = 2 * n; i < 3 * n; ++i)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+static void track_limits(const irbf_sim* s, irbf_sim_state* st)
+{
+    const int n = s->plant->n;
+    for (int j = 0; j < n; ++j) {
+        double qj = st->x[j];
+        int out = (s->q_lower && qj < s->q_lower[j]) || (s->q_upper && qj > s->q_upper[j]);
+        if (!out) continue;
+        st->limit_time[j] += s->dt;
+        if (st->first_limit_joint < 0) {
+            st->first_limit_joint = j;
+            st->first_limit_time = now(s, st, 0);
+        }
+    }
+}
+
+/* One integrator step from st->x with the measurement noise of st->noise. k1 (3n): the
+ * derivative at the step start if already known, else NULL. The new state is committed only
+ * if it is valid, so st->x always holds the last valid state. */
+static int integrate_step(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
+                          const double* k1_known)
+{
+    const int n = s->plant->n, m = 3 * n;
+    const double h = s->dt, t = now(s, st, 0);
+    const double* noise = st->noise;
+    double k1[3 * IRBF_MAX_DOF], k2[3 * IRBF_MAX_DOF], k3[3 * IRBF_MAX_DOF];
+    double k4[3 * IRBF_MAX_DOF], xs[3 * IRBF_MAX_DOF], xn[3 * IRBF_MAX_DOF];
+    double* x = st->x;
+    int rc = IRBF_OK;
+    memcpy(xs, x, (size_t)m * sizeof(double));
+    if (k1_known) memcpy(k1, k1_known, (size_t)m * sizeof(double));
+    else rc = derivative(s, t, x, noise, tau_held, k1, NULL, NULL);
+    if (rc == IRBF_OK && s->integrator == IRBF_INT_EULER) {
+        for (int i = 0; i < n; ++i) {
+            xn[n + i] = x[n + i] + h * k1[n + i];
+            xn[i] = x[i] + h * xn[n + i];
+            xn[2 * n + i] = x[2 * n + i] + h * k1[2 * n + i];
+        }
+    } else if (rc == IRBF_OK) {
+        for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
+        rc = derivative(s, t + 0.5 * h, xs, noise, tau_held, k2, NULL, NULL);
+        if (rc == IRBF_OK) {
+            for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
+            rc = derivative(s, t + 0.5 * h, xs, noise, tau_held, k3, NULL, NULL);
+        }
+        if (rc == IRBF_OK) {
+            for (int i = 0; i < m; ++i) xs[i] = x[i] + h * k3[i];
+            rc = derivative(s, t + h, xs, noise, tau_held, k4, NULL, NULL);
+        }
+        if (rc == IRBF_OK)
+            for (int i = 0; i < m; ++i)
+                xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+    if (rc != IRBF_OK)  /* a stage state overflowed the dynamics */
+        return mark_diverged(s, st, xs, IRBF_BAD_DYNAMICS, t + h);
+    if (!state_ok(s, xn)) return mark_diverged(s, st, xn, -1, t + h);
+    memcpy(x, xn, (size_t)m * sizeof(double));
+    st->steps += 1;
+    track_limits(s, st);
+    return IRBF_OK;
+}
+
+/* Start of a sample period: draw the noise, evaluate the controller (into st->tau) and the
+ * plant derivative k1 (3n) at the current state. e (n): the measured error (ZOH). */
+static int sample(const irbf_sim* s, irbf_sim_state* st, double* k1, double* e, int* flags)
+{
+    const double t = now(s, st, 0);
+    int rc;
+    draw_noise(s, st);
+    if (s->mode == IRBF_CONTROL_ZOH) {
+        rc = control_torque(s, t, st->x, st->noise, st->tau, e, flags);
+        if (rc == IRBF_OK) rc = derivative(s, t, st->x, NULL, st->tau, k1, NULL, NULL);
+    } else {
+        rc = derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags);
+    }
+    if (rc != IRBF_OK) return mark_diverged(s, st, st->x, IRBF_BAD_DYNAMICS, t);
+    return IRBF_OK;
+}
+
+/* Integrate one sample period from the sample taken by `sample` (k1, e, flags). */
+static int advance(const irbf_sim* s, irbf_sim_state* st, double* k1, const double* e,
+                   int* flags)
+{
+    const int n = s->plant->n;
+    if (s->mode == IRBF_CONTROL_ZOH) {
+        const double period = s->dt * s->substeps;
+        for (int j = 0; j < n; ++j) {
+            if (flags[j]) st->sat_time[j] += period;
+            st->x[2 * n + j] += period * e[j];  /* the discrete controller's integrator */
+        }
+        for (int sub = 0; sub < s->substeps; ++sub)
+            if (integrate_step(s, st, st->tau, sub == 0 ? k1 : NULL) != IRBF_OK)
+                return st->status;
+        return IRBF_OK;
+    }
+    for (int sub = 0; sub < s->substeps; ++sub) {
+        if (sub > 0) {  /* continuous control: fresh noise and control at every step */
+            draw_noise(s, st);
+            double t = now(s, st, 0);
+            if (derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags) != IRBF_OK)
+                return mark_diverged(s, st, st->x, IRBF_BAD_DYNAMICS, t);
+        }
+        for (int j = 0; j < n; ++j)
+            if (flags[j]) st->sat_time[j] += s->dt;
+        if (integrate_step(s, st, NULL, k1) != IRBF_OK) return st->status;
+    }
+    return IRBF_OK;
+}
+
+/* Write sample i: time, state, reference, applied torque and plant acceleration. */
+static void record(const irbf_sim* s, const irbf_sim_state* st, long i, const double* qdd,
+                   double* t_out, double* q_out, double* qd_out, double* qdd_out,
+                   double* tau_out, double* qref_out)
+{
+    const int n = s->plant->n;
+    const size_t o = (size_t)i * (size_t)n, bytes = (size_t)n * sizeof(double);
+    double t = now(s, st, 0);
+    if (t_out) t_out[i] = t;
+    if (q_out) memcpy(q_out + o, st->x, bytes);
+    if (qd_out) memcpy(qd_out + o, st->x + n, bytes);
+    if (qdd_out) memcpy(qdd_out + o, qdd, bytes);
+    if (tau_out) memcpy(tau_out + o, st->tau, bytes);
+    if (qref_out) irbf_traj_eval(s->traj, t, qref_out + o, NULL, NULL, NULL);
+}
+
+long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t, double* q,
+                  double* qd, double* qdd, double* tau, double* q_ref)
+{
+    if (!st) return 0;
+    if (!setup_valid(s, 1) || periods < 0) {
+        st->status = IRBF_SIM_BAD_SETUP;
+        return 0;
+    }
+    if (st->status != IRBF_SIM_OK) return 0;
+    const int n = s->plant->n;
+    double k1[3 * IRBF_MAX_DOF], e[IRBF_MAX_DOF];
+    int flags[IRBF_MAX_DOF];
+    long k = 0;
+    for (; k <= periods; ++k) {
+        if (sample(s, st, k1, e, flags) != IRBF_OK) break;
+        record(s, st, k, k1 + n, t, q, qd, qdd, tau, q_ref);
+        if (k == periods || advance(s, st, k1, e, flags) != IRBF_OK) { ++k; break; }
+    }
+    return k;
+}
+
+int irbf_sim_step_torque(const irbf_sim* s, irbf_sim_state* st, const double* tau)
+{
+    if (!st) return IRBF_SIM_BAD_SETUP;
+    if (!setup_valid(s, 0) || !tau) return st->status = IRBF_SIM_BAD_SETUP;
+    if (st->status != IRBF_SIM_OK) return st->status;
+    const int n = s->plant->n;
+    int flags[IRBF_MAX_DOF];
+    for (int j = 0; j < n; ++j)
+        if (!isfinite(tau[j])) return IRBF_SIM_BAD_SETUP;  /* refused; the state is untouched */
+    for (int j = 0; j < n; ++j) st->tau[j] = tau[j];
+    saturate(s, st->tau, flags);
+    for (int j = 0; j < n; ++j)
+        if (flags[j]) st->sat_time[j] += s->dt * s->substeps;
+    for (int sub = 0; sub < s->substeps; ++sub)
+        if (integrate_step(s, st, st->tau, NULL) != IRBF_OK) return st->status;
+    return IRBF_OK;
+}
+
+int irbf_sim_rhs(const irbf_sim* s, double t, const double* x, const double* tau_held,
+                 double* xdot, double* tau)
+{
+    if (!setup_valid(s, tau_held == NULL) || !x || !xdot) return IRBF_ERR_INPUT;
+    return derivative(s, t, x, NULL, tau_held, xdot, tau, NULL);
+}
+
+long irbf_sim_rhs_batch(const irbf_sim* s, long count, double t, const double* x,
+                        const double* tau_held, double* xdot)
+{
+    if (!setup_valid(s, tau_held == NULL) || !x || !xdot) return count > 0 ? 1 : 0;
+    const size_t m = 3 * (size_t)s->plant->n;
+    for (long i = 0; i < count; ++i)
+        if (derivative(s, t, x + i * m, NULL, tau_held, xdot + i * m, NULL, NULL) != IRBF_OK)
+            return i + 1;
+    return 0;
+}

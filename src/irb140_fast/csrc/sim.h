@@ -1,0 +1,142 @@
+/* sim.h: the closed loop of irb140_fast in C: reference trajectories in the flat output
+ * (the joint angles), model-based controllers, and fixed-step integrators, so that a whole
+ * simulation is one C call. Every function takes its model through `const irbf_model*`, so the
+ * same code runs any generated robot, and the controller may use a different model from the
+ * plant. Arrays are float64, contiguous, row-major; n = plant->n <= IRBF_MAX_DOF.
+ * Nothing here allocates; all mutable data lives in the caller's irbf_sim_state. */
+#ifndef IRBF_SIM_H
+#define IRBF_SIM_H
+
+#include "irbf_model.h"
+
+/* ---- Trajectories: piecewise polynomials in time, per joint ------------------------------ */
+
+#define IRBF_TRAJ_MAX_COEF 16
+
+/* Segment k covers [breaks[k], breaks[k+1]]; joint j on it is
+ *   q_j(t) = sum_p coef[(k*n + j)*ncoef + p] * (t - breaks[k])^p.
+ * Before breaks[0] and after breaks[segments] the trajectory holds its end position with
+ * zero derivatives. */
+typedef struct irbf_traj {
+    int n;                  /* joints */
+    int segments;           /* >= 1 */
+    int ncoef;              /* coefficients per joint and segment, 1..IRBF_TRAJ_MAX_COEF */
+    const double* breaks;   /* (segments + 1) strictly increasing times, s */
+    const double* coef;     /* (segments * n * ncoef) ascending powers of local time */
+} irbf_traj;
+
+/* Position, velocity, acceleration and jerk at time t; any output may be NULL.
+ *   q, qd, qdd, qddd [out] (n) rad, rad/s, rad/s^2, rad/s^3
+ * Returns IRBF_OK, or IRBF_ERR_INPUT for a malformed trajectory or non-finite t. */
+int irbf_traj_eval(const irbf_traj* tr, double t, double* q, double* qd, double* qdd,
+                   double* qddd);
+/* `count` times t (count); outputs (count * n) or NULL. Returns 0, or 1 + first failed row. */
+long irbf_traj_eval_batch(const irbf_traj* tr, long count, const double* t, double* q,
+                          double* qd, double* qdd, double* qddd);
+
+/* ---- Controllers -------------------------------------------------------------------------- */
+
+#define IRBF_CTRL_ZERO 0         /* tau = 0 */
+#define IRBF_CTRL_GRAVITY 1      /* tau = G(q) at the measured q */
+#define IRBF_CTRL_FEEDFORWARD 2  /* tau = M(q*) qdd* + C(q*, qd*) qd* [+ G(q*)], reference only */
+#define IRBF_CTRL_FLAT 3         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v = qdd* - k1 e' - k0 e - ki z */
+#define IRBF_CTRL_PD 4           /* tau = -k0 e - k1 e' - ki z [+ G(q)] */
+#define IRBF_CTRL_EXTERNAL 5     /* the caller supplies tau (irbf_sim_step_torque) */
+
+/* e = q - q*, e' = qd - qd*, z = integral of e. `gravity` selects the bracketed G terms.
+ * Gains are per joint: for FLAT k0 in 1/s^2, k1 in 1/s, ki in 1/s^3 (error dynamics
+ * e'' + k1 e' + k0 e + ki z = 0); for PD k0 in N m/rad, k1 in N m s/rad, ki in N m/(rad s). */
+typedef struct irbf_controller {
+    int kind;                  /* IRBF_CTRL_* */
+    int gravity;               /* 1: include the controller model's G */
+    const irbf_model* model;   /* the controller's model of the robot (may differ from plant) */
+    const double* k0;          /* (n) or NULL (zero) */
+    const double* k1;          /* (n) or NULL */
+    const double* ki;          /* (n) or NULL */
+} irbf_controller;
+
+/* Controller torque from the measured state and the reference.
+ *   q, qd, z [in] (n) measured position, velocity, error integral
+ *   qr, qdr, qddr [in] (n) reference position, velocity, acceleration
+ *   tau [out] (n) N m (before saturation)
+ * Returns IRBF_OK, IRBF_ERR_INPUT (bad controller) or the model kernel's status. */
+int irbf_control(const irbf_controller* c, const double* q, const double* qd, const double* z,
+                 const double* qr, const double* qdr, const double* qddr, double* tau);
+
+/* ---- Simulation ---------------------------------------------------------------------------- */
+
+#define IRBF_INT_RK4 0           /* classical 4th-order Runge-Kutta */
+#define IRBF_INT_EULER 1         /* semi-implicit (symplectic) Euler: qd first, then q */
+#define IRBF_CONTROL_CONTINUOUS 0  /* control evaluated at every integrator stage */
+#define IRBF_CONTROL_ZOH 1         /* control sampled once per period, held (zero-order hold) */
+
+#define IRBF_SIM_OK 0
+#define IRBF_SIM_DIVERGED 3      /* a state became non-finite or exceeded `blowup` */
+#define IRBF_SIM_BAD_SETUP 4     /* NULL pointer, size mismatch, dt <= 0, unknown mode... */
+
+#define IRBF_BAD_Q 0             /* what blew up: position, velocity, error integral, */
+#define IRBF_BAD_QD 1            /* or the dynamics (non-finite acceleration or torque) */
+#define IRBF_BAD_Z 2
+#define IRBF_BAD_DYNAMICS 3
+
+/* One simulation setup (constant during a run). The sample period is substeps * dt: in ZOH
+ * mode it is the control period; in both modes it is the recording period. */
+typedef struct irbf_sim {
+    const irbf_model* plant;         /* the simulated robot */
+    const irbf_controller* control;  /* NULL only for irbf_sim_step_torque */
+    const irbf_traj* traj;           /* reference; NULL only for irbf_sim_step_torque */
+    int integrator;                  /* IRBF_INT_* */
+    int mode;                        /* IRBF_CONTROL_* */
+    double dt;                       /* integrator step, s */
+    int substeps;                    /* integrator steps per sample period, >= 1 */
+    const double* tau_limit;         /* (n) |tau_j| <= tau_limit[j] (saturation), or NULL */
+    const double* q_lower;           /* (n) joint limits, reported not enforced, or NULL */
+    const double* q_upper;           /* (n) or NULL */
+    const double* noise_q;           /* (n) std of measurement noise on q, rad, or NULL */
+    const double* noise_qd;          /* (n) std on qd, rad/s, or NULL */
+    double blowup;                   /* |q_j| or |qd_j| above this means divergence */
+} irbf_sim;
+
+/* Everything that changes during a run. Set t0, steps = 0 and x, then call irbf_sim_seed. */
+typedef struct irbf_sim_state {
+    double t0;                       /* time of step 0, s; t = t0 + steps * dt */
+    long steps;                      /* integrator steps taken */
+    int status;                      /* IRBF_SIM_* */
+    int bad_joint;                   /* joint index that blew up, or -1 */
+    int bad_what;                    /* IRBF_BAD_* */
+    double bad_time;                 /* time of the failed step, s */
+    double x[3 * IRBF_MAX_DOF];      /* q (n), qd (n), z (n): the last valid state */
+    double tau[IRBF_MAX_DOF];        /* last applied (saturated) torque, N m */
+    double noise[2 * IRBF_MAX_DOF];  /* current measurement noise on q, qd */
+    double sat_time[IRBF_MAX_DOF];   /* time spent saturated, per joint, s */
+    double limit_time[IRBF_MAX_DOF]; /* time spent outside the joint limits, per joint, s */
+    double first_limit_time;         /* first joint-limit violation, s (or -1) */
+    int first_limit_joint;           /* its joint, or -1 */
+    unsigned long long rng[4];       /* xoshiro256** state for the noise */
+} irbf_sim_state;
+
+/* Reset counters, status and noise generator (x, t0 are kept). */
+void irbf_sim_seed(irbf_sim_state* st, unsigned long long seed);
+
+/* Run `periods` sample periods, recording periods + 1 samples (the first at the current
+ * state): t (count), q, qd, qdd, tau, q_ref (count * n); qdd and tau are the plant
+ * acceleration and the applied torque at the sample. Stops early on divergence (st->status,
+ * st->bad_*) without recording the failed step; st->x keeps the last valid state.
+ * Returns the number of samples written. */
+long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t, double* q,
+                  double* qd, double* qdd, double* tau, double* q_ref);
+
+/* Advance one sample period with the torque tau (n) held (saturated first). Returns st->status,
+ * or IRBF_SIM_BAD_SETUP without touching the state when tau holds NaN/inf. */
+int irbf_sim_step_torque(const irbf_sim* s, irbf_sim_state* st, const double* tau);
+
+/* Closed-loop derivative for external integrators: x = (q, qd, z) (3n) at time t, noise-free.
+ * tau_held (n): torque to apply, or NULL to evaluate the controller (continuous control).
+ * xdot [out] (3n); tau [out] (n) applied torque, or NULL. Returns IRBF_OK or an error status. */
+int irbf_sim_rhs(const irbf_sim* s, double t, const double* x, const double* tau_held,
+                 double* xdot, double* tau);
+/* `count` states x (count * 3n) at the same t; xdot (count * 3n). Returns 0 or 1 + failed row. */
+long irbf_sim_rhs_batch(const irbf_sim* s, long count, double t, const double* x,
+                        const double* tau_held, double* xdot);
+
+#endif

@@ -1,0 +1,39 @@
+"""Flatness-based control and fast simulation (the reference paper's study).
+
+Trajectories are planned in the flat output (the joint angles) and evaluated in C; the
+controllers, the integrators and the whole loop run in C (csrc/sim.c). See ``simulate``,
+``run_scenario``, ``Stepper`` and the ``irb140-fast`` command.
+"""
+
+from .controllers import (
+    PAPER_K0,
+    PAPER_K1,
+    Controller,
+    by_name,
+    error_poles,
+    flat_feedback,
+    flat_feedforward,
+    gains_from_bandwidth,
+    gains_from_poles,
+    gravity_compensation,
+    pd,
+    zero_torque,
+)
+from .result import SimResult
+from .simulate import simulate
+from .trajectory import (
+    Trajectory,
+    hermite_coefficients,
+    hold,
+    paper_trajectory,
+    quintic,
+    rest_to_rest,
+    via_points,
+)
+
+__all__ = [
+    "Controller", "PAPER_K0", "PAPER_K1", "SimResult", "Trajectory", "by_name", "error_poles",
+    "flat_feedback", "flat_feedforward", "gains_from_bandwidth", "gains_from_poles",
+    "gravity_compensation", "hermite_coefficients", "hold", "paper_trajectory", "pd",
+    "quintic", "rest_to_rest", "simulate", "via_points", "zero_torque",
+]

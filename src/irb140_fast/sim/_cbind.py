@@ -1,0 +1,98 @@
+"""The C structs of one simulation setup (``irbf_sim``, ``irbf_controller``, state), built in
+the plant robot's cffi module, with every buffer they point to kept alive here."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .controllers import KINDS, Controller
+from .trajectory import Trajectory
+
+INTEGRATORS = {"rk4": 0, "euler": 1}
+MODES = {"continuous": 0, "zoh": 1}
+SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP = 0, 3, 4
+BAD_WHAT = {0: "q", 1: "qd", 2: "integral", 3: "dynamics"}
+MAX_DOF = 16
+
+
+class CSim:
+    """A ready-to-run C simulation: ``sim`` (irbf_sim*), ``state`` (irbf_sim_state*).
+
+    Args:
+        plant: the simulated Robot.
+        controller: a Controller, or None (the caller supplies torques: Stepper).
+        trajectory: the reference, or None with controller None.
+        integrator, mode: keys of INTEGRATORS and MODES.
+        dt: integrator step, s; substeps: integrator steps per sample period.
+        tau_limit: (n,) saturation or None; noise_q, noise_qd: (n,) std or None.
+    """
+
+    def __init__(self, plant: object, controller: Controller | None,
+                 trajectory: Trajectory | None, *, integrator: str, mode: str, dt: float,
+                 substeps: int, tau_limit: np.ndarray | None, noise_q: np.ndarray | None,
+                 noise_qd: np.ndarray | None, blowup: float) -> None:
+        ffi = plant._ffi
+        self.ffi, self.lib, self.n = ffi, plant._lib, plant.n
+        self._keep: list[object] = [plant]
+        s = ffi.new("irbf_sim*")
+        s.plant = self._model(plant)
+        s.integrator, s.mode = INTEGRATORS[integrator], MODES[mode]
+        s.dt, s.substeps, s.blowup = dt, substeps, blowup
+        s.tau_limit = self._vector(tau_limit)
+        lim = plant.joint_limits
+        s.q_lower, s.q_upper = self._vector(lim[:, 0]), self._vector(lim[:, 1])
+        s.noise_q, s.noise_qd = self._vector(noise_q), self._vector(noise_qd)
+        if controller is not None:
+            s.control = self._controller(controller, plant)
+            s.traj = trajectory.c_struct(ffi)
+            self._keep.append(trajectory)
+        self.sim = s
+        self.state = ffi.new("irbf_sim_state*")
+        self.x = np.frombuffer(ffi.buffer(self.state.x), dtype=np.float64)  # (3 * MAX_DOF,)
+
+    def _model(self, robot: object) -> object:
+        self._keep.append(robot)
+        return self.ffi.cast("const irbf_model*", robot.model_table)
+
+    def _vector(self, a: np.ndarray | None) -> object:
+        if a is None:
+            return self.ffi.NULL
+        arr = np.ascontiguousarray(a, dtype=np.float64)
+        ptr = self.ffi.from_buffer("double[]", arr)
+        self._keep += [arr, ptr]
+        return ptr
+
+    def _controller(self, c: Controller, plant: object) -> object:
+        model = c.model if c.model is not None else plant
+        if model.n != plant.n:
+            raise ValueError(f"controller model: expected {plant.n} joints like the plant, "
+                             f"got {model.n} ({model!r})")
+        k0, k1, ki = c.gains(plant.n)
+        cs = self.ffi.new("irbf_controller*")
+        cs.kind, cs.gravity, cs.model = KINDS[c.kind], int(bool(c.gravity)), self._model(model)
+        cs.k0, cs.k1, cs.ki = self._vector(k0), self._vector(k1), self._vector(ki)
+        self._keep.append(cs)
+        return cs
+
+    def reset(self, q0: np.ndarray, qd0: np.ndarray, t0: float, seed: int) -> None:
+        """Initial state (q0, qd0, zero error integral) at time t0; counters and noise reset."""
+        n = self.n
+        self.x[:] = 0.0
+        self.x[:n], self.x[n:2 * n] = q0, qd0
+        self.state.t0 = t0
+        self.lib.irbf_sim_seed(self.state, seed & 0xFFFFFFFFFFFFFFFF)
+
+    # Results ------------------------------------------------------------------------------
+
+    def time(self) -> float:
+        return self.state.t0 + self.state.steps * self.sim.dt
+
+    def per_joint(self, field_name: str) -> np.ndarray:
+        return np.array(list(getattr(self.state, field_name))[:self.n], dtype=float)
+
+    def divergence(self) -> tuple[float, int, str] | None:
+        """(time s, joint index, what) when the run diverged, else None."""
+        st = self.state
+        if st.status != SIM_DIVERGED:
+            return None
+        return float(st.bad_time), int(st.bad_joint), BAD_WHAT.get(st.bad_what, "state")

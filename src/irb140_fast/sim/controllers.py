@@ -1,0 +1,154 @@
+"""Controllers of the paper's study, run in C (``irbf_control`` in csrc/sim.c).
+
+With e = q − q*, ė = q̇ − q̇* and z = ∫e dt:
+
+- ``zero_torque``: τ = 0 (open loop).
+- ``gravity_compensation``: τ = G(q), measured q (the plant then moves as without gravity).
+- ``flat_feedforward``: τ* = M(q*) q̈* + C(q*, q̇*) q̇* [+ G(q*)], from the reference alone.
+- ``flat_feedback`` (exact linearisation): τ = M(q) v + C(q, q̇) q̇ [+ G(q)] with
+  v = q̈* − k1 ė − k0 e [− ki z]; on the exact model ë + k1 ė + k0 e = 0.
+- ``pd``: τ = −k0 e − k1 ė [− ki z] [+ G(q)], the paper's comparison, same gains.
+
+The paper's gains are k1 = 400, k0 = 40 (Section 4). As error dynamics s² + 400 s + 40 they
+put the poles at about −0.1 and −400 rad/s: the slow one has a 10 s time constant, longer
+than the 5 s trajectory. ``gains_from_poles`` and ``gains_from_bandwidth`` give other choices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PAPER_K0 = 40.0   # 1/s² for the flat controller; N·m/rad for PD
+PAPER_K1 = 400.0  # 1/s; N·m·s/rad for PD
+PAPER_KI = 20.0   # integral gain of the study's PID (the paper gives none), N·m/(rad·s)
+
+KINDS = {"zero": 0, "gravity": 1, "feedforward": 2, "flat": 3, "pd": 4}
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A controller specification; the simulator evaluates it in C.
+
+    Attributes:
+        kind: "zero", "gravity", "feedforward", "flat" or "pd".
+        gravity: include the model's G(q) term (feedforward, flat, pd).
+        k0, k1, ki: per-joint gains (scalar or (n,)); units in the module docstring.
+        model: the controller's Robot (its model of the plant); None means the plant itself.
+        name: label used in tables and JSON.
+    """
+
+    kind: str
+    gravity: bool = True
+    k0: float | np.ndarray = 0.0
+    k1: float | np.ndarray = 0.0
+    ki: float | np.ndarray = 0.0
+    model: object = field(default=None, compare=False)
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"kind: expected one of {sorted(KINDS)}, got {self.kind!r}")
+        if not self.name:
+            object.__setattr__(self, "name", self.kind)
+
+    def gains(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(k0, k1, ki) as (n,) float arrays; ValueError on a wrong size or NaN."""
+        out = []
+        for label in ("k0", "k1", "ki"):
+            g = np.asarray(getattr(self, label), dtype=float)
+            g = np.full(n, float(g)) if g.ndim == 0 else np.ascontiguousarray(g)
+            if g.shape != (n,):
+                raise ValueError(f"{label}: expected a scalar or shape ({n},), got {g.shape}")
+            if not np.all(np.isfinite(g)):
+                raise ValueError(f"{label}: contains NaN or inf: {g.tolist()}")
+            out.append(g)
+        return tuple(out)
+
+
+def zero_torque() -> Controller:
+    """τ = 0."""
+    return Controller("zero", gravity=False, name="zero-torque")
+
+
+def gravity_compensation(model: object = None) -> Controller:
+    """τ = G(q) at the measured q."""
+    return Controller("gravity", model=model, name="gravity-comp")
+
+
+def flat_feedforward(gravity: bool = True, model: object = None) -> Controller:
+    """Open-loop flat control τ* = M(q*) q̈* + C(q*, q̇*) q̇* [+ G(q*)]."""
+    return Controller("feedforward", gravity=gravity, model=model,
+                      name="flat-feedforward" + ("" if gravity else "-no-gravity"))
+
+
+def flat_feedback(k0: float | np.ndarray = PAPER_K0, k1: float | np.ndarray = PAPER_K1,
+                  ki: float | np.ndarray = 0.0, gravity: bool = True,
+                  model: object = None, name: str = "") -> Controller:
+    """Flat (exact-linearisation) feedback; gains of ë + k1 ė + k0 e (+ ki ∫e) = 0."""
+    default = "flat" + ("" if gravity else "-no-gravity")
+    return Controller("flat", gravity=gravity, k0=k0, k1=k1, ki=ki, model=model,
+                      name=name or default)
+
+
+def pd(kp: float | np.ndarray = PAPER_K0, kd: float | np.ndarray = PAPER_K1,
+       ki: float | np.ndarray = 0.0, gravity: bool = False, model: object = None,
+       name: str = "") -> Controller:
+    """PD (ki = 0) or PID, optionally with gravity compensation G(q); N·m/rad, N·m·s/rad."""
+    default = ("pid" if np.any(np.asarray(ki) != 0) else "pd") + ("-gravity" if gravity else "")
+    return Controller("pd", gravity=gravity, k0=kp, k1=kd, ki=ki, model=model,
+                      name=name or default)
+
+
+def gains_from_poles(poles: tuple[complex, complex] | np.ndarray) -> tuple[float, float]:
+    """(k0, k1) whose error dynamics s² + k1 s + k0 have the given two poles (rad/s).
+
+    Poles must have negative real parts and be real or a conjugate pair.
+    """
+    p = np.asarray(poles, dtype=complex).ravel()
+    if p.size != 2:
+        raise ValueError(f"poles: expected two poles, got {p.size}")
+    if np.any(p.real >= 0):
+        raise ValueError(f"poles: expected negative real parts (stable), got {p.tolist()}")
+    k1, k0 = -(p[0] + p[1]), p[0] * p[1]
+    if abs(k1.imag) > 1e-12 * max(1.0, abs(k1)) or abs(k0.imag) > 1e-12 * max(1.0, abs(k0)):
+        raise ValueError(f"poles: expected real poles or a conjugate pair, got {p.tolist()}")
+    return float(k0.real), float(k1.real)
+
+
+def gains_from_bandwidth(omega: float, zeta: float = 1.0) -> tuple[float, float]:
+    """(k0, k1) = (ω², 2ζω): natural frequency ω rad/s, damping ζ (1: critically damped)."""
+    if not (np.isfinite(omega) and omega > 0):
+        raise ValueError(f"omega: expected a finite frequency > 0 rad/s, got {omega!r}")
+    if not (np.isfinite(zeta) and zeta > 0):
+        raise ValueError(f"zeta: expected a finite damping ratio > 0, got {zeta!r}")
+    return float(omega ** 2), float(2.0 * zeta * omega)
+
+
+def error_poles(k0: float, k1: float) -> np.ndarray:
+    """The two roots of s² + k1 s + k0 (rad/s), sorted by real part, slowest last."""
+    r = np.roots([1.0, k1, k0])
+    return r[np.argsort(r.real)]
+
+
+def by_name(name: str, **gains: float) -> Controller:
+    """A controller from its label: zero, gravity, feedforward[-no-gravity], flat[-no-gravity],
+    pd, pd-gravity, pid (PD + gravity + integral). Gains: k0, k1, ki (flat) or kp, kd, ki."""
+    flat_g = {k: gains[k] for k in ("k0", "k1", "ki") if k in gains}
+    pd_g = {k: gains[k] for k in ("kp", "kd", "ki") if k in gains}
+    table = {
+        "zero": zero_torque, "zero-torque": zero_torque,
+        "gravity": gravity_compensation, "gravity-comp": gravity_compensation,
+        "feedforward": flat_feedforward, "flat-feedforward": flat_feedforward,
+        "feedforward-no-gravity": lambda: flat_feedforward(gravity=False),
+        "flat-feedforward-no-gravity": lambda: flat_feedforward(gravity=False),
+        "flat": lambda: flat_feedback(**flat_g),
+        "flat-no-gravity": lambda: flat_feedback(gravity=False, **flat_g),
+        "pd": lambda: pd(**pd_g),
+        "pd-gravity": lambda: pd(gravity=True, **pd_g),
+        "pid": lambda: pd(gravity=True, **{"ki": PAPER_KI, **pd_g}),
+    }
+    if name not in table:
+        raise ValueError(f"controller: expected one of {sorted(table)}, got {name!r}")
+    return table[name]()

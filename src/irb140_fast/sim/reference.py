@@ -1,0 +1,204 @@
+"""Adaptive reference integration: scipy ``solve_ivp`` on the simulator's C right-hand side.
+
+The same controller, trajectory, saturation and plant (``irbf_sim_rhs``) as the fixed-step
+C loop, integrated to tight tolerances: the yardstick for integration error, and a way
+through stiff cases (``"radau"``, ``"bdf"``) where explicit fixed steps blow up. Without
+noise. With zero-order hold it integrates each control period separately.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._cbind import CSim
+from .trajectory import Trajectory
+
+SCIPY_METHODS = {"rk23": "RK23", "rk45": "RK45", "dop853": "DOP853", "radau": "Radau",
+                 "bdf": "BDF", "lsoda": "LSODA"}
+
+
+@dataclass
+class Outcome:
+    """What an integration produced (shared by the C loop and the reference)."""
+
+    arrays: dict
+    steps: int
+    divergence: tuple[float, int, str] | None
+    saturation_time_s: np.ndarray
+    joint_limit_time_s: np.ndarray
+    first_joint_limit: tuple[float, int] | None
+
+
+class _RhsError(ArithmeticError):
+    def __init__(self, t: float, x: np.ndarray) -> None:
+        super().__init__(f"right-hand side failed at t = {t}")
+        self.t, self.x = t, x
+
+
+class _Rhs:
+    """x' = f(t, x) through irbf_sim_rhs; ``held`` (n,) torque or None (continuous)."""
+
+    def __init__(self, csim: CSim) -> None:
+        self.csim, self.n = csim, csim.n
+        m = 3 * self.n
+        buf = csim.ffi.from_buffer
+        self.x, self.xdot, self.tau = np.empty(m), np.empty(m), np.empty(self.n)
+        self.held = np.empty(self.n)
+        self._px, self._pd, self._pt = buf("double[]", self.x), buf("double[]", self.xdot), \
+            buf("double[]", self.tau)
+        self._ph = buf("double[]", self.held)
+        self.hold = False
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        lib, sim = self.csim.lib, self.csim.sim
+        held = self._ph if self.hold else self.csim.ffi.NULL
+        if x.ndim == 1:
+            self.x[:] = x
+            if lib.irbf_sim_rhs(sim, t, self._px, held, self._pd, self.csim.ffi.NULL):
+                raise _RhsError(t, x)
+            return self.xdot.copy()
+        xs = np.ascontiguousarray(x.T)  # vectorized calls (finite-difference Jacobians)
+        out = np.empty_like(xs)
+        buf = self.csim.ffi.from_buffer
+        if lib.irbf_sim_rhs_batch(sim, xs.shape[0], t, buf("double[]", xs), held,
+                                  buf("double[]", out)):
+            raise _RhsError(t, x[:, 0])
+        return out.T
+
+    def sample(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(tau, qdd, zdot) at a sample, with the held torque if holding."""
+        lib = self.csim.lib
+        self.x[:] = x
+        held = self._ph if self.hold else self.csim.ffi.NULL
+        if lib.irbf_sim_rhs(self.csim.sim, t, self._px, held, self._pd, self._pt):
+            raise _RhsError(t, x)
+        n = self.n
+        tau = self.held.copy() if self.hold else self.tau.copy()
+        return tau, self.xdot[n:2 * n].copy(), self.xdot[2 * n:].copy()
+
+
+def _solve_ivp() -> object:
+    try:
+        from scipy.integrate import solve_ivp
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError("the reference integrators need scipy: pip install "
+                          "'irb140-fast[study]'") from None
+    return solve_ivp
+
+
+def run_reference(csim: CSim, traj: Trajectory, t0: float, period: float, periods: int,
+                  q0: np.ndarray, qd0: np.ndarray, method: str, control: str, rtol: float,
+                  atol: float) -> Outcome:
+    """Integrate with ``solve_ivp(method)``; samples every ``period`` from t0."""
+    n = csim.n
+    x0 = np.zeros(3 * n)
+    x0[:n], x0[n:2 * n] = q0, qd0
+    t_grid = t0 + period * np.arange(periods + 1)
+    rhs = _Rhs(csim)
+    run = _continuous if control == "continuous" else _zoh
+    xs, taus, qdds, steps, failed_at = run(rhs, x0, t_grid, SCIPY_METHODS[method], rtol, atol)
+    blowup = csim.sim.blowup
+    bad = ~np.all(np.isfinite(xs[:, :2 * n]) & (np.abs(xs[:, :2 * n]) <= blowup), axis=1)
+    count = int(np.argmax(bad)) if bad.any() else xs.shape[0]
+    divergence = None
+    if failed_at is not None or count < t_grid.size:
+        t_bad = t_grid[count] if count < t_grid.size else failed_at[0]
+        x_bad = xs[count] if count < t_grid.size else failed_at[1]
+        mag = np.where(np.isfinite(x_bad[:2 * n]), np.abs(x_bad[:2 * n]), np.inf)
+        worst = int(np.argmax(mag))
+        divergence = (float(t_bad), worst % n, "q" if worst < n else "qd")
+    xs, taus, qdds, t = xs[:count], taus[:count], qdds[:count], t_grid[:count]
+    arrays = {"t": t, "q": xs[:, :n].copy(), "qd": xs[:, n:2 * n].copy(), "qdd": qdds,
+              "tau": taus, "q_ref": traj(t) if t.size else np.empty((0, n))}
+    sat, lim, first = _sample_statistics(csim, arrays, period)
+    return Outcome(arrays, steps, divergence, sat, lim, first)
+
+
+def _continuous(rhs: _Rhs, x0: np.ndarray, t_grid: np.ndarray, method: str, rtol: float,
+                atol: float) -> tuple:
+    solve_ivp = _solve_ivp()
+    failed_at = None
+    try:
+        sol = solve_ivp(rhs, (t_grid[0], t_grid[-1]), x0, method=method, rtol=rtol, atol=atol,
+                        dense_output=True, vectorized=True)
+    except _RhsError as exc:
+        return _empty_after(rhs, x0, t_grid, (exc.t, exc.x))
+    if not sol.success:
+        failed_at = (float(sol.t[-1]), sol.y[:, -1])
+    reached = t_grid <= sol.t[-1]
+    xs = np.full((t_grid.size, x0.size), np.nan)
+    xs[reached] = sol.sol(t_grid[reached]).T
+    taus, qdds = _samples(rhs, t_grid, xs)
+    return xs, taus, qdds, int(sol.t.size - 1), failed_at
+
+
+def _empty_after(rhs: _Rhs, x0: np.ndarray, t_grid: np.ndarray, failed_at: tuple) -> tuple:
+    xs = np.full((t_grid.size, x0.size), np.nan)
+    taus, qdds = _samples(rhs, t_grid, xs)
+    return xs, taus, qdds, 0, failed_at
+
+
+def _samples(rhs: _Rhs, t_grid: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = rhs.n
+    taus, qdds = np.full((t_grid.size, n), np.nan), np.full((t_grid.size, n), np.nan)
+    for i, (t, x) in enumerate(zip(t_grid, xs)):
+        if not np.all(np.isfinite(x)):
+            break
+        try:
+            taus[i], qdds[i], _ = rhs.sample(t, x)
+        except _RhsError:
+            xs[i] = np.nan
+            break
+    return taus, qdds
+
+
+def _zoh(rhs: _Rhs, x0: np.ndarray, t_grid: np.ndarray, method: str, rtol: float,
+         atol: float) -> tuple:
+    solve_ivp = _solve_ivp()
+    n, period = rhs.n, t_grid[1] - t_grid[0]
+    xs = np.full((t_grid.size, x0.size), np.nan)
+    taus, qdds = np.full((t_grid.size, n), np.nan), np.full((t_grid.size, n), np.nan)
+    x, steps = x0.copy(), 0
+    for i, t in enumerate(t_grid):
+        try:
+            rhs.hold = False
+            tau, _, e = rhs.sample(t, x)
+            rhs.held[:] = tau
+            rhs.hold = True
+            _, qdd, _ = rhs.sample(t, x)
+        except _RhsError:
+            return xs, taus, qdds, steps, (float(t), x)
+        xs[i], taus[i], qdds[i] = x, tau, qdd
+        if i + 1 == t_grid.size:
+            break
+        x = x.copy()
+        x[2 * n:] += period * e  # the discrete controller's integrator
+        try:
+            sol = solve_ivp(rhs, (t, t_grid[i + 1]), x, method=method, rtol=rtol, atol=atol,
+                            vectorized=True)
+        except _RhsError as exc:
+            return xs, taus, qdds, steps, (exc.t, exc.x)
+        steps += sol.t.size - 1
+        if not sol.success:
+            return xs, taus, qdds, steps, (float(sol.t[-1]), sol.y[:, -1])
+        x = sol.y[:, -1]
+    return xs, taus, qdds, steps, None
+
+
+def _sample_statistics(csim: CSim, arrays: dict, period: float) -> tuple:
+    """Saturation and joint-limit times estimated from the samples (period each)."""
+    n = csim.n
+    tau, q, t = arrays["tau"], arrays["q"], arrays["t"]
+    limit = np.array([csim.sim.tau_limit[j] for j in range(n)]) if csim.sim.tau_limit != csim.ffi.NULL \
+        else np.full(n, np.inf)
+    sat = period * np.sum(np.abs(tau) >= limit * (1 - 1e-12), axis=0).astype(float)
+    lo = np.array([csim.sim.q_lower[j] for j in range(n)])
+    hi = np.array([csim.sim.q_upper[j] for j in range(n)])
+    out = (q < lo) | (q > hi)
+    first = None
+    if out.any():
+        i, j = np.argwhere(out)[0]
+        first = (float(t[i]), int(j))
+    return sat, period * np.sum(out, axis=0).astype(float), first

@@ -1,0 +1,234 @@
+"""``simulate``: one closed-loop run, the whole loop in one C call.
+
+The time grid: the integrator step ``dt``; the sample period 1/``control_rate`` (default
+``dt``), a whole number of steps. With ``control="zoh"`` the controller runs once per sample
+period and its torque is held; with ``"continuous"`` it runs at every integrator stage (as
+the paper's Simulink model) and samples are only recorded at that rate. Adaptive scipy
+integrators (``integrator="dop853"``, ``"radau"``, …) run the same C right-hand side as a
+reference, for integration-error measurements and stiff cases.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
+from .controllers import Controller, by_name
+from .reference import SCIPY_METHODS, Outcome, run_reference
+from .result import SimResult
+from .stability import check_loop
+from .trajectory import Trajectory
+
+DEFAULT_BLOWUP = 1e6        # |q| (rad) or |qd| (rad/s) beyond this is divergence
+DEFAULT_MAX_STEPS = 20_000_000
+DEFAULT_MAX_SAMPLES = 2_000_000
+
+
+@dataclass(frozen=True)
+class _Grid:
+    dt: float
+    substeps: int
+    periods: int
+    t0: float
+
+    @property
+    def period(self) -> float:
+        return self.dt * self.substeps
+
+
+def simulate(robot: object, trajectory: Trajectory, controller: Controller | str = "flat", *,
+             duration: float | None = None, dt: float = 1e-3, integrator: str = "rk4",
+             control: str = "continuous", control_rate: float | None = None,
+             q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
+             saturate: bool | np.ndarray = True, noise_q: object = None,
+             noise_qd: object = None, seed: int = 0, blowup: float = DEFAULT_BLOWUP,
+             max_steps: int = DEFAULT_MAX_STEPS, rtol: float = 1e-10,
+             atol: float = 1e-12) -> SimResult:
+    """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
+
+    Args:
+        robot: the plant (an irb140_fast Robot). The controller uses ``controller.model`` if
+            set (a different model: perturbed inertias, payload), else the plant.
+        trajectory: reference in the robot's joint angles, n joints.
+        controller: a Controller, or a name for ``controllers.by_name`` ("flat", "pd", …).
+        duration: simulated time, s (default: the trajectory's).
+        dt: integrator step, s (fixed-step integrators; the default sample period).
+        integrator: "rk4" or "euler" (semi-implicit) in C; or a scipy ``solve_ivp`` method
+            ("dop853", "rk45", "radau", "bdf", "lsoda") on the same C right-hand side.
+        control: "continuous" or "zoh" (zero-order hold at ``control_rate``).
+        control_rate: control (zoh) and sampling rate, Hz; 1/(control_rate dt) must be whole.
+        q0, qd0: initial state (n,) (default: the reference at its start: matching ICs).
+        saturate: clip torques at ``robot.effort_limits`` (True), not at all (False), or at
+            the given (n,) limits, N·m.
+        noise_q, noise_qd: standard deviation of Gaussian measurement noise (scalar or (n,)),
+            rad and rad/s; drawn per control evaluation from ``seed``.
+        blowup: |q| or |qd| beyond this ends the run as diverged.
+        max_steps: refuse runs needing more integrator steps than this.
+        rtol, atol: tolerances of the scipy integrators.
+
+    Returns:
+        A SimResult: arrays, error summaries, status ("ok" or "diverged").
+    """
+    _check_robot(robot)
+    n = robot.n
+    traj = _check_trajectory(trajectory, n)
+    ctrl = by_name(controller) if isinstance(controller, str) else controller
+    if not isinstance(ctrl, Controller):
+        raise TypeError(f"controller: expected a Controller or a name, got {type(ctrl).__name__}")
+    if control not in MODES:
+        raise ValueError(f"control: expected one of {sorted(MODES)}, got {control!r}")
+    if integrator not in INTEGRATORS and integrator not in SCIPY_METHODS:
+        raise ValueError(f"integrator: expected one of "
+                         f"{sorted(INTEGRATORS) + sorted(SCIPY_METHODS)}, got {integrator!r}")
+    grid = _grid(traj, dt, control_rate, duration, max_steps, integrator in SCIPY_METHODS)
+    qr0, qdr0 = traj.evaluate(grid.t0)[:2]
+    q0 = qr0 if q0 is None else _vector(q0, "q0", n)
+    qd0 = qdr0 if qd0 is None else _vector(qd0, "qd0", n)
+    limits = _tau_limits(robot, saturate)
+    nq, nqd = _noise(noise_q, "noise_q", n), _noise(noise_qd, "noise_qd", n)
+    blowup = _positive(blowup, "blowup")
+    csim = CSim(robot, ctrl, traj, integrator=integrator if integrator in INTEGRATORS else "rk4",
+                mode=control, dt=grid.dt, substeps=grid.substeps, tau_limit=limits,
+                noise_q=nq, noise_qd=nqd, blowup=blowup)
+    csim.reset(q0, qd0, grid.t0, int(seed))
+    start = time.perf_counter()
+    if integrator in SCIPY_METHODS:
+        if nq is not None or nqd is not None:
+            raise ValueError(f"noise_q/noise_qd: not supported with integrator={integrator!r}")
+        outcome = run_reference(csim, traj, grid.t0, grid.period, grid.periods, q0, qd0,
+                                integrator, control, rtol, atol)
+    else:
+        outcome = _run_c(csim, grid, n)
+    wall = time.perf_counter() - start
+    loop = None
+    if control == "zoh" or integrator in INTEGRATORS:  # adaptive steps resolve any pole
+        loop = check_loop(robot, ctrl, traj, integrator, control, grid.dt, grid.period)
+    return _result(robot, ctrl, outcome, wall, integrator, control, grid, loop)
+
+
+def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
+    count = grid.periods + 1
+    out = {"t": np.empty(count)}
+    for key in ("q", "qd", "qdd", "tau", "q_ref"):
+        out[key] = np.empty((count, n))
+    buf = csim.ffi.from_buffer
+    written = csim.lib.irbf_sim_run(csim.sim, csim.state, grid.periods,
+                                    *[buf("double[]", out[k]) for k in
+                                      ("t", "q", "qd", "qdd", "tau", "q_ref")])
+    if csim.state.status == SIM_BAD_SETUP:  # pragma: no cover - validated in Python first
+        raise RuntimeError("irbf_sim_run rejected the setup (bad size, step or mode)")
+    st = csim.state
+    first = None
+    if st.first_limit_joint >= 0:
+        first = (float(st.first_limit_time), int(st.first_limit_joint))
+    return Outcome({k: v[:written] for k, v in out.items()}, int(st.steps), csim.divergence(),
+                   csim.per_joint("sat_time"), csim.per_joint("limit_time"), first)
+
+
+def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
+            control: str, grid: _Grid, loop: dict | None) -> SimResult:
+    div = outcome.divergence
+    status = "ok" if div is None else "diverged"
+    if status == "ok" and loop is not None and not loop["stable"]:
+        status = "unstable"  # bounded only by saturation: not a solution of the model
+    return SimResult(
+        **outcome.arrays, status=status, steps=outcome.steps, loop=loop,
+        wall_time_s=wall, controller=ctrl.name, integrator=integrator, control=control,
+        dt=grid.dt, sample_period_s=grid.period, joint_names=robot.joint_names,
+        saturation_time_s=outcome.saturation_time_s,
+        joint_limit_time_s=outcome.joint_limit_time_s,
+        first_joint_limit=outcome.first_joint_limit,
+        diverged_at_s=None if div is None else div[0],
+        diverged_joint=(loop["joint"] if status == "unstable" else None) if div is None
+        else div[1],
+        diverged_quantity=None if div is None else div[2])
+
+
+# Argument checks ------------------------------------------------------------------------------
+
+
+def _check_robot(robot: object) -> None:
+    if not all(hasattr(robot, a) for a in ("_ffi", "_lib", "model_table", "n")):
+        raise TypeError(f"robot: expected an irb140_fast Robot, got {type(robot).__name__}")
+
+
+def _check_trajectory(trajectory: object, n: int) -> Trajectory:
+    if not isinstance(trajectory, Trajectory):
+        raise TypeError(f"trajectory: expected a Trajectory (see irb.rest_to_rest, "
+                        f"irb.quintic), got {type(trajectory).__name__}")
+    if trajectory.n != n:
+        raise ValueError(f"trajectory: expected {n} joints like the robot, got {trajectory.n}")
+    return trajectory
+
+
+def _positive(x: object, name: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a number, got {x!r}") from None
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"{name}: expected a finite value > 0, got {x!r}")
+    return v
+
+
+def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: float | None,
+          max_steps: int, adaptive: bool) -> _Grid:
+    dt = _positive(dt, "dt")
+    rate = 1.0 / dt if control_rate is None else _positive(control_rate, "control_rate")
+    ratio = 1.0 / (rate * dt)
+    substeps = max(1, round(ratio))
+    if not adaptive and abs(substeps - ratio) > 1e-6 * ratio:
+        raise ValueError(f"control_rate: 1/(control_rate*dt) must be a whole number of "
+                         f"integrator steps, got control_rate={rate:g} Hz with dt={dt:g} s")
+    if adaptive:  # the scipy integrators choose their own steps; only the samples matter
+        dt, substeps = 1.0 / rate, 1
+    span = traj.duration if duration is None else _positive(duration, "duration")
+    period = dt * substeps
+    periods = max(1, round(span / period))
+    if abs(periods * period - span) > 1e-9 * max(1.0, span):
+        periods = int(np.ceil(span / period))
+    if periods * substeps > max_steps:
+        raise ValueError(f"duration/dt: {periods * substeps} integrator steps exceed "
+                         f"max_steps={max_steps}; increase dt or max_steps")
+    if periods + 1 > DEFAULT_MAX_SAMPLES:
+        raise ValueError(f"duration/control_rate: {periods + 1} samples exceed "
+                         f"{DEFAULT_MAX_SAMPLES}; lower control_rate")
+    return _Grid(dt=dt, substeps=substeps, periods=periods, t0=traj.t_start)
+
+
+def _vector(x: object, name: str, n: int) -> np.ndarray:
+    try:
+        a = np.ascontiguousarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a vector of {n} numbers, got {x!r}") from None
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: contains NaN or inf: {a.tolist()}")
+    return a
+
+
+def _tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
+    if saturate is True:
+        return np.asarray(robot.effort_limits, dtype=float)
+    if saturate is False or saturate is None:
+        return None
+    lim = np.ascontiguousarray(saturate, dtype=float)
+    if lim.shape != (robot.n,) or np.any(np.isnan(lim)) or np.any(lim <= 0):
+        raise ValueError(f"saturate: expected True, False or ({robot.n},) positive limits "
+                         f"(N·m), got {saturate!r}")
+    return lim
+
+
+def _noise(x: object, name: str, n: int) -> np.ndarray | None:
+    if x is None:
+        return None
+    a = np.asarray(x, dtype=float)
+    a = np.full(n, float(a)) if a.ndim == 0 else a
+    if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise ValueError(f"{name}: expected a standard deviation >= 0, scalar or ({n},), "
+                         f"got {x!r}")
+    return None if not np.any(a) else np.ascontiguousarray(a)

@@ -1,0 +1,89 @@
+"""Is a fixed-step run resolvable at all? Linearised closed-loop stability per step.
+
+The paper's PD gains (k1 = 400 N·m·s/rad) on a wrist of inertia ~1e-5 kg·m² put a loop pole
+near −4e7 1/s: explicit RK4 at 1 ms is then unstable by a factor ~1e17 per step, and a
+digital PD sampled at 1 kHz is unstable as a sampled-data loop. With torque saturation the
+state may stay bounded while being meaningless (a limit cycle at the torque limits), so a
+blow-up check alone cannot catch it. This module computes the spectral radius of the one-step
+map of the loop linearised about the reference (error dynamics; gravity, Coriolis and
+saturation neglected): above 1 the run's numbers are not a solution of the model.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .controllers import Controller
+from .trajectory import Trajectory
+
+#: Spectral radius above which a one-step map is unstable (round-off margin).
+UNSTABLE = 1.0 + 1e-9
+
+
+def loop_blocks(plant: object, ctrl: Controller, q: np.ndarray) -> np.ndarray | None:
+    """The (3n, 3n) error-dynamics matrix A of (e, ė, z) at q, or None for open loop."""
+    n = plant.n
+    if ctrl.kind not in ("flat", "pd"):
+        return None
+    k0, k1, ki = ctrl.gains(n)
+    m_inv = np.linalg.inv(plant.mass_matrix(q))
+    if ctrl.kind == "flat":  # tau = Mc v: the plant sees M^-1 Mc v
+        model = ctrl.model if ctrl.model is not None else plant
+        b = m_inv @ model.mass_matrix(q)
+    else:
+        b = m_inv
+    a = np.zeros((3 * n, 3 * n))
+    a[:n, n:2 * n] = np.eye(n)
+    a[n:2 * n, :n], a[n:2 * n, n:2 * n], a[n:2 * n, 2 * n:] = -b * k0, -b * k1, -b * ki
+    a[2 * n:, :n] = np.eye(n)
+    return a
+
+
+def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
+             period: float) -> np.ndarray:
+    """One-step (continuous control) or one-period (zoh) map of ẋ = A x."""
+    if control == "zoh":  # exact double integrator with the acceleration held over the period
+        acc = a[n:2 * n]
+        s = np.eye(3 * n)
+        s[:n] += period * np.eye(3 * n)[n:2 * n] + 0.5 * period ** 2 * acc
+        s[n:2 * n] += period * acc
+        s[2 * n:, :n] += period * np.eye(n)
+        return s
+    if integrator == "euler":  # semi-implicit: v first, then x with the new v
+        acc = a[n:2 * n]
+        s = np.eye(3 * n)
+        s[n:2 * n] += h * acc
+        s[:n] += h * s[n:2 * n]
+        s[2 * n:, :n] += h * np.eye(n)
+        return s
+    z = h * a  # RK4: the stability polynomial of the matrix
+    z2 = z @ z
+    return np.eye(3 * n) + z + z2 / 2 + z2 @ z / 6 + z2 @ z2 / 24
+
+
+def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: str, control: str,
+               h: float, period: float, samples: int = 5) -> dict | None:
+    """Worst spectral radius of the linearised loop's step map along the reference.
+
+    Returns None for open-loop controllers, else a dict: ``spectral_radius``,
+    ``fastest_pole_per_s`` (largest |eigenvalue| of A), ``joint`` (0-based, dominating the
+    worst mode), ``stable`` (bool) and ``basis`` (what was linearised).
+    """
+    worst = None
+    for t in np.linspace(traj.t_start, traj.t_end, samples):
+        a = loop_blocks(plant, ctrl, traj(t))
+        if a is None:
+            return None
+        s = step_map(a, plant.n, integrator, control, h, period)
+        mu, vec = np.linalg.eig(s)
+        i = int(np.argmax(np.abs(mu)))
+        lam = np.linalg.eigvals(a)
+        rho = float(np.abs(mu[i]))
+        if worst is None or rho > worst["spectral_radius"]:
+            mode = np.abs(vec[:, i]).reshape(3, plant.n)[:2].max(axis=0)
+            worst = {"spectral_radius": rho, "fastest_pole_per_s": float(np.max(np.abs(lam))),
+                     "joint": int(np.argmax(mode)), "stable": rho <= UNSTABLE}
+    worst["basis"] = ("error dynamics linearised along the reference; gravity, Coriolis and "
+                      "saturation neglected; " + ("per control period (zoh)" if control == "zoh"
+                                                  else f"per {integrator} step"))
+    return worst

@@ -1,0 +1,104 @@
+"""``Stepper``: the plant in C, the controller in Python, one C call per control period."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._cbind import INTEGRATORS, SIM_BAD_SETUP, CSim
+from .simulate import DEFAULT_BLOWUP, _positive, _tau_limits, _vector
+
+_NDARRAY, _COPYTO = np.ndarray, np.copyto
+
+
+class SimulationDiverged(FloatingPointError):
+    """The simulated state became non-finite or exceeded the blow-up bound."""
+
+    def __init__(self, message: str, t: float, joint: int, quantity: str) -> None:
+        super().__init__(message)
+        self.t, self.joint, self.quantity = t, joint, quantity
+
+
+class Stepper:
+    """Advance a robot one control period at a time under torques chosen in Python.
+
+    Args:
+        robot: the plant (an irb140_fast Robot).
+        dt: control period, s; the torque passed to ``step`` is held over it.
+        substeps: integrator steps per period (step dt / substeps).
+        integrator: "rk4" or "euler" (semi-implicit).
+        q0, qd0: initial state (n,), rad and rad/s (default zero).
+        t0: initial time, s.
+        saturate: clip at ``robot.effort_limits`` (True), not at all (False), or (n,) limits.
+        blowup: |q| or |qd| beyond this raises SimulationDiverged.
+
+    ``q``, ``qd`` are read-only views of the C state, updated in place by ``step`` (no
+    allocation per step); copy them to keep a history.
+    """
+
+    def __init__(self, robot: object, *, dt: float = 1e-3, substeps: int = 1,
+                 integrator: str = "rk4", q0: np.ndarray | None = None,
+                 qd0: np.ndarray | None = None, t0: float = 0.0,
+                 saturate: bool | np.ndarray = True, blowup: float = DEFAULT_BLOWUP) -> None:
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator: expected one of {sorted(INTEGRATORS)}, "
+                             f"got {integrator!r}")
+        if not isinstance(substeps, int | np.integer) or substeps < 1:
+            raise ValueError(f"substeps: expected an integer >= 1, got {substeps!r}")
+        self.robot, self.n = robot, robot.n
+        self.dt = _positive(dt, "dt")
+        self._c = CSim(robot, None, None, integrator=integrator, mode="zoh",
+                       dt=self.dt / int(substeps), substeps=int(substeps),
+                       tau_limit=_tau_limits(robot, saturate), noise_q=None, noise_qd=None,
+                       blowup=_positive(blowup, "blowup"))
+        self._tau = np.zeros(self.n)
+        self._tau_ptr = self._c.ffi.from_buffer("double[]", self._tau)
+        self._call = self._c.lib.irbf_sim_step_torque
+        self._args = (self._c.sim, self._c.state, self._tau_ptr)
+        self._shape = (self.n,)
+        self.q = self._c.x[:self.n].view()
+        self.qd = self._c.x[self.n:2 * self.n].view()
+        self.q.flags.writeable = self.qd.flags.writeable = False
+        self.reset(q0, qd0, t0)
+
+    def reset(self, q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
+              t0: float = 0.0) -> None:
+        """Restart from (q0, qd0) at t0 (default zero state)."""
+        n = self.n
+        q0 = np.zeros(n) if q0 is None else _vector(q0, "q0", n)
+        qd0 = np.zeros(n) if qd0 is None else _vector(qd0, "qd0", n)
+        self._c.reset(q0, qd0, float(t0), 0)
+
+    def step(self, tau: np.ndarray) -> np.ndarray:
+        """Apply tau (n,) N·m (saturated) for one period; returns ``q`` (the live view)."""
+        if type(tau) is _NDARRAY and tau.shape == self._shape:
+            _COPYTO(self._tau, tau)
+        else:
+            self._tau[:] = _vector(tau, "tau", self.n)
+        status = self._call(*self._args)
+        if status:
+            self._raise(status)
+        return self.q
+
+    def _raise(self, status: int) -> None:
+        if status == SIM_BAD_SETUP:
+            raise ValueError(f"tau: contains NaN or inf: {self._tau.tolist()}")
+        t, joint, what = self._c.divergence()
+        raise SimulationDiverged(
+            f"diverged at t = {t:.6g} s: {what} of joint {joint + 1} "
+            f"({self.robot.joint_names[joint]}) became non-finite or exceeded the blow-up "
+            "bound; call reset()", t, joint, what)
+
+    @property
+    def t(self) -> float:
+        """Current time, s."""
+        return self._c.time()
+
+    @property
+    def steps(self) -> int:
+        """Integrator steps taken since the last reset."""
+        return int(self._c.state.steps)
+
+    @property
+    def saturation_time_s(self) -> np.ndarray:
+        """(n,) time each joint's torque was clipped, s."""
+        return self._c.per_joint("sat_time")
