@@ -191,8 +191,9 @@ def _sample_statistics(csim: CSim, arrays: dict, period: float) -> tuple:
     """Saturation and joint-limit times estimated from the samples (period each)."""
     n = csim.n
     tau, q, t = arrays["tau"], arrays["q"], arrays["t"]
-    limit = np.array([csim.sim.tau_limit[j] for j in range(n)]) if csim.sim.tau_limit != csim.ffi.NULL \
-        else np.full(n, np.inf)
+    limit = np.full(n, np.inf)
+    if csim.sim.tau_limit != csim.ffi.NULL:
+        limit = np.array([csim.sim.tau_limit[j] for j in range(n)])
     sat = period * np.sum(np.abs(tau) >= limit * (1 - 1e-12), axis=0).astype(float)
     lo = np.array([csim.sim.q_lower[j] for j in range(n)])
     hi = np.array([csim.sim.q_upper[j] for j in range(n)])

@@ -60,13 +60,13 @@ class SimResult:
             return f"ok: {self.steps} steps to t = {self.t[-1]:.6g} s"
         name = self.joint_names[self.diverged_joint]
         if self.status == "unstable":
-            what = ("the sampled-data loop at this control rate" if self.control == "zoh" else
-                    f"{self.integrator} at dt = {self.dt:g} s")
-            return (f"unstable: {what} is unstable for this loop (one-step spectral radius "
-                    f"{self.loop['spectral_radius']:.3g}, fastest pole "
+            how = (f"the loop sampled at {1 / self.sample_period_s:g} Hz (zero-order hold)"
+                   if self.control == "zoh" else f"{self.integrator} at dt = {self.dt:g} s")
+            return (f"unstable: {how} is unstable for this controller (one-step spectral radius "
+                    f"{self.loop['spectral_radius']:.3g}; fastest loop pole "
                     f"{self.loop['fastest_pole_per_s']:.3g} 1/s, joint {self.diverged_joint + 1}"
-                    f" ({name})); the state stayed bounded only through saturation, so no "
-                    f"figures are reported")
+                    f" ({name})); the state stayed bounded only through torque saturation, so "
+                    "no figures are reported")
         return (f"diverged at t = {self.diverged_at_s:.6g} s: {self.diverged_quantity} of joint "
                 f"{self.diverged_joint + 1} ({name}) became non-finite or exceeded the blow-up "
                 f"bound after {self.steps} steps ({self.integrator}, dt = {self.dt:g} s)")

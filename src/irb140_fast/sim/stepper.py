@@ -10,7 +10,7 @@ from .simulate import DEFAULT_BLOWUP, _positive, _tau_limits, _vector
 _NDARRAY, _COPYTO = np.ndarray, np.copyto
 
 
-class SimulationDiverged(FloatingPointError):
+class SimulationDivergedError(FloatingPointError):
     """The simulated state became non-finite or exceeded the blow-up bound."""
 
     def __init__(self, message: str, t: float, joint: int, quantity: str) -> None:
@@ -29,7 +29,7 @@ class Stepper:
         q0, qd0: initial state (n,), rad and rad/s (default zero).
         t0: initial time, s.
         saturate: clip at ``robot.effort_limits`` (True), not at all (False), or (n,) limits.
-        blowup: |q| or |qd| beyond this raises SimulationDiverged.
+        blowup: |q| or |qd| beyond this raises SimulationDivergedError.
 
     ``q``, ``qd`` are read-only views of the C state, updated in place by ``step`` (no
     allocation per step); copy them to keep a history.
@@ -83,7 +83,7 @@ class Stepper:
         if status == SIM_BAD_SETUP:
             raise ValueError(f"tau: contains NaN or inf: {self._tau.tolist()}")
         t, joint, what = self._c.divergence()
-        raise SimulationDiverged(
+        raise SimulationDivergedError(
             f"diverged at t = {t:.6g} s: {what} of joint {joint + 1} "
             f"({self.robot.joint_names[joint]}) became non-finite or exceeded the blow-up "
             "bound; call reset()", t, joint, what)

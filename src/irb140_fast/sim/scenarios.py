@@ -1,0 +1,317 @@
+"""The paper's scenarios by name (Section 5, Figs. 7–13), each a list of runs (cases).
+
+``SCENARIOS`` maps a name to a builder ``builder(robot, **options) -> Scenario``; adding a
+scenario is one entry. ``run_scenario(name, **options)`` runs one case and returns its
+SimResult; ``scenario_report(name, **options)`` runs them all (tables, figures).
+
+Angles: scenarios are planned in the paper's joint angles and run in the model's (ABB's),
+through ``irb.paper_to_abb``; figures show the paper's angles again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..conventions import abb_to_paper, paper_to_abb
+from .controllers import (
+    PAPER_K0,
+    PAPER_K1,
+    PAPER_KI,
+    Controller,
+    by_name,
+    flat_feedback,
+    flat_feedforward,
+    gains_from_bandwidth,
+    gravity_compensation,
+    pd,
+    zero_torque,
+)
+from .result import SimResult
+from .simulate import simulate
+from .trajectory import PAPER_REST, Trajectory, hold, paper_trajectory
+
+#: Keyword options that go to ``simulate`` (the rest configure the scenario).
+SIM_OPTIONS = {"duration", "dt", "control", "control_rate", "integrator", "saturate", "noise_q",
+               "noise_qd", "seed", "blowup", "max_steps", "rtol", "atol", "q0", "qd0"}
+#: Tolerances of the adaptive implicit integrator used where explicit steps cannot resolve PD.
+STIFF = {"integrator": "radau", "rtol": 1e-8, "atol": 1e-10}
+
+
+@dataclass
+class Case:
+    """One run of a scenario: a controller on a trajectory with simulation defaults."""
+
+    label: str
+    controller: Controller
+    trajectory: Trajectory
+    robot: object
+    defaults: dict = field(default_factory=dict)
+    note: str = ""
+
+    def run(self, **overrides: object) -> SimResult:
+        options = {**self.defaults, **overrides}
+        return simulate(self.robot, self.trajectory, self.controller, **options)
+
+
+@dataclass
+class Scenario:
+    """A named study: its cases, what it reproduces, and how to draw it."""
+
+    name: str
+    title: str
+    figure: str
+    description: str
+    cases: list[Case]
+    make_case: Callable[[Controller], Case]
+    plots: tuple[str, ...] = ("angles",)
+    display: Callable[[np.ndarray], np.ndarray] | None = None
+    plot: Callable | None = None  # custom figure: plot(report, path) -> list of paths
+
+
+def _default_robot(robot: object) -> object:
+    if robot is not None:
+        return robot
+    from ..robot import IRB140
+
+    return IRB140()
+
+
+def _paper_display(robot: object) -> Callable | None:
+    return abb_to_paper if robot.n == 6 and robot.name == "abb_irb140" else None
+
+
+def _abb(q_paper: np.ndarray, robot: object) -> np.ndarray:
+    """Paper angles to the model's: the mapping for the IRB 140, identity otherwise."""
+    return paper_to_abb(q_paper) if _paper_display(robot) else np.asarray(q_paper, float)
+
+
+def _rest(robot: object, duration: float) -> Trajectory:
+    return hold(_abb(PAPER_REST, robot), duration)
+
+
+def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callable:
+    def make(ctrl: Controller) -> Case:
+        return Case(ctrl.name, ctrl, traj, robot, dict(defaults))
+    return make
+
+
+# Builders ------------------------------------------------------------------------------------
+
+
+def open_loop_zero_torque(robot: object = None, duration: float = 5.0) -> Scenario:
+    """Fig. 8: no torque at all; the arm falls from the rest posture under gravity."""
+    robot = _default_robot(robot)
+    rest = _rest(robot, duration)
+    start = hold(_abb(np.zeros(robot.n), robot), duration)
+    cases = [Case("zero torque, from rest posture", zero_torque(), rest, robot),
+             Case("zero torque, from the trajectory start", zero_torque(), start, robot)]
+    return Scenario("open-loop-zero-torque", "Open loop without gravity compensation", "Fig. 8",
+                    "τ = 0 with gravity: the arm leaves the rest posture at once and moves "
+                    "chaotically, through the joint limits (reported, not enforced).",
+                    cases, _case_factory(robot, rest), display=_paper_display(robot))
+
+
+def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
+                           perturbation: float = 1e-3, velocity: float = 0.05) -> Scenario:
+    """Fig. 7: gravity-compensating torque only; equilibrium, but not a stable one."""
+    robot = _default_robot(robot)
+    rest = _rest(robot, duration)
+    q_rest = rest(0.0)
+    cases = [
+        Case(f"τ = G(q_rest) held, start {perturbation:g} rad off",
+             Controller("feedforward", name="gravity-feedforward"), rest, robot,
+             {"q0": q_rest + perturbation}),
+        Case(f"τ = G(q) measured, start at {velocity:g} rad/s", gravity_compensation(), rest,
+             robot, {"qd0": np.full(robot.n, velocity)}),
+    ]
+    return Scenario("open-loop-gravity-comp", "Open loop with gravity compensation", "Fig. 7",
+                    "The constant torque G(q_rest) holds the rest posture only exactly; a small "
+                    "offset grows. Feedback gravity compensation G(q) cancels gravity, so the "
+                    "arm coasts with its initial velocity (free, coupled motion).",
+                    cases, _case_factory(robot, rest), plots=("errors",),
+                    display=_paper_display(robot))
+
+
+def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Scenario:
+    """Figs. 9–10: the flat open-loop control τ*(t) along the paper's trajectory."""
+    robot = _default_robot(robot)
+    traj = _paper_reference(robot)
+    q_start = traj(traj.t_start)
+    cases = [
+        Case("feedforward + G, matching IC", flat_feedforward(), traj, robot),
+        Case(f"feedforward + G, IC off by {offset:g} rad", flat_feedforward(), traj, robot,
+             {"q0": q_start + offset}),
+        Case("feedforward without G, matching IC", flat_feedforward(gravity=False), traj, robot),
+    ]
+    return Scenario("flat-feedforward", "Open loop using flatness", "Figs. 9–10",
+                    "τ* = M(q*) q̈* + C(q*, q̇*) q̇* + G(q*) reproduces the trajectory when "
+                    "the robot starts on it (Fig. 9a) and drifts when it does not (Fig. 9b); "
+                    "without G the arm falls (Fig. 10).",
+                    cases, _case_factory(robot, traj), display=_paper_display(robot))
+
+
+def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float = 5.0,
+                        bandwidth: float = 20.0) -> Scenario:
+    """Fig. 11: regulation to a set point, PD against flat control, the paper's gains."""
+    robot = _default_robot(robot)
+    start = _abb(PAPER_REST, robot)
+    target = hold(_abb(PAPER_REST + step, robot), duration)
+    k0c, k1c = gains_from_bandwidth(bandwidth)
+    cases = [
+        Case("flat, paper gains", flat_feedback(), target, robot, {"q0": start}),
+        Case(f"flat, critically damped ω = {bandwidth:g} rad/s",
+             flat_feedback(k0c, k1c, name="flat-critical"), target, robot, {"q0": start}),
+        Case("PD + G, paper gains, RK4 1 ms", pd(gravity=True), target, robot, {"q0": start}),
+        Case("PD + G, paper gains, Radau", pd(gravity=True), target, robot,
+             {"q0": start, **STIFF}),
+        Case("PD, paper gains, Radau", pd(), target, robot, {"q0": start, **STIFF}),
+    ]
+    return Scenario("setpoint-pd-vs-flat", "Set-point regulation: PD versus flat control",
+                    "Fig. 11",
+                    f"From rest to rest + {step:g} rad on every joint. With k1 = {PAPER_K1:g}, "
+                    f"k0 = {PAPER_K0:g} the flat error poles are −0.1 and −400 rad/s: it "
+                    "settles with a 10 s time constant. PD with the same gains has a pole near "
+                    "−k1/M ≈ −4e7 1/s on the wrist: explicit RK4 at 1 ms cannot resolve it "
+                    "(reported as unstable/diverged); the implicit Radau integrator can.",
+                    cases, _case_factory(robot, target, q0=start),
+                    display=_paper_display(robot))
+
+
+def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
+    """Figs. 12–13: tracking the paper's trajectory, PID against flat feedback."""
+    robot = _default_robot(robot)
+    traj = _paper_reference(robot)
+    zoh = {"control": "zoh", "control_rate": 1000.0}
+    cases = [
+        Case("flat, continuous control", flat_feedback(), traj, robot),
+        Case("flat, 1 kHz zero-order hold", flat_feedback(), traj, robot, zoh),
+        Case(f"flat, 1 kHz ZOH, noise σ = {noise:g} rad", flat_feedback(), traj, robot,
+             {**zoh, "noise_q": noise, "seed": 1}),
+        Case("flat without G (gravity as disturbance)", flat_feedback(gravity=False), traj,
+             robot),
+        Case("PID + G, paper gains, Radau", pd(ki=PAPER_KI, gravity=True), traj, robot, STIFF),
+        Case("PD + G, paper gains, Radau", pd(gravity=True), traj, robot, STIFF),
+        Case("PID + G, paper gains, 1 kHz ZOH", pd(ki=PAPER_KI, gravity=True), traj, robot, zoh),
+    ]
+    return Scenario("tracking-pid-vs-flat", "Trajectory tracking: PID versus flat control",
+                    "Figs. 12–13",
+                    "The flat controller on the exact model cancels the dynamics: the error is "
+                    "integration round-off. PID with gravity compensation (paper gains) lags "
+                    "on the heavy joints; at 1 kHz its sampled loop is unstable on the wrist.",
+                    cases, _case_factory(robot, traj), plots=("errors",),
+                    display=_paper_display(robot))
+
+
+def _paper_reference(robot: object) -> Trajectory:
+    if _paper_display(robot):
+        return paper_trajectory("abb")
+    if robot.n != 6:
+        raise ValueError(f"robot: the paper's trajectory has 6 joints, got {robot.n}")
+    return paper_trajectory("paper")
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    "open-loop-zero-torque": open_loop_zero_torque,
+    "open-loop-gravity-comp": open_loop_gravity_comp,
+    "flat-feedforward": flat_feedforward_scenario,
+    "setpoint-pd-vs-flat": setpoint_pd_vs_flat,
+    "tracking-pid-vs-flat": tracking_pid_vs_flat,
+}
+
+
+# Running -------------------------------------------------------------------------------------
+
+
+def build(name: str, robot: object = None, **options: object) -> tuple[Scenario, dict]:
+    """The scenario ``name`` and the options left for ``simulate``."""
+    if name not in SCENARIOS:
+        raise ValueError(f"scenario: expected one of {sorted(SCENARIOS)}, got {name!r}")
+    sim_opts = {k: v for k, v in options.items() if k in SIM_OPTIONS}
+    own = {k: v for k, v in options.items() if k not in SIM_OPTIONS}
+    try:
+        scenario = SCENARIOS[name](robot, **own)
+    except TypeError as exc:
+        raise TypeError(f"scenario {name!r}: {exc} (simulation options: "
+                        f"{sorted(SIM_OPTIONS)})") from None
+    return scenario, sim_opts
+
+
+def select(scenario: Scenario, controller: Controller | str | None = None,
+           case: str | None = None) -> list[Case]:
+    """Cases whose label is ``case`` or whose controller is named ``controller``; a named
+    controller the scenario has no case for runs on the scenario's default set-up."""
+    cases = scenario.cases
+    if case is not None:
+        cases = [c for c in cases if c.label == case]
+        if not cases:
+            labels = [c.label for c in scenario.cases]
+            raise ValueError(f"case: expected one of {labels}, got {case!r}")
+    if controller is None:
+        return cases
+    name = controller.name if isinstance(controller, Controller) else controller
+    matching = [c for c in cases if c.controller.name == name]
+    if matching and not isinstance(controller, Controller):
+        return matching
+    ctrl = controller if isinstance(controller, Controller) else by_name(controller)
+    return [scenario.make_case(ctrl)]
+
+
+def _tag(result: SimResult, scenario: Scenario, case: Case) -> SimResult:
+    result.scenario, result.case = scenario.name, case.label
+    if case.note:
+        result.notes["case"] = case.note
+    return result
+
+
+def run_scenario(name: str, controller: Controller | str | None = None,
+                 case: str | None = None, robot: object = None,
+                 **options: object) -> SimResult:
+    """Run one case of scenario ``name`` and return its SimResult.
+
+    Args:
+        name: a key of SCENARIOS.
+        controller: pick the case with this controller (name or Controller); a controller
+            the scenario has no case for runs on its default set-up. Default: the first case.
+        case: pick the case by its label instead.
+        robot: the plant (default the IRB 140).
+        options: ``simulate`` options (duration, dt, control, control_rate, integrator, …)
+            override the case's; other keywords go to the scenario builder.
+    """
+    scenario, sim_opts = build(name, robot, **options)
+    chosen = select(scenario, controller, case)[0]
+    return _tag(chosen.run(**sim_opts), scenario, chosen)
+
+
+@dataclass
+class ScenarioReport:
+    """Every run of one scenario, with its table and figures."""
+
+    scenario: Scenario
+    runs: list[tuple[Case, SimResult]]
+
+    def table(self) -> str:
+        from .study import scenario_table
+
+        return scenario_table(self)
+
+    def plot(self, path: str, dpi: int = 80) -> list[str]:
+        from .plots import plot_report
+
+        return plot_report(self, path, dpi=dpi)
+
+
+def scenario_report(name: str, controller: Controller | str | None = None,
+                    case: str | None = None, robot: object = None,
+                    progress: Callable[[str], None] | None = None,
+                    **options: object) -> ScenarioReport:
+    """Run every (selected) case of scenario ``name``."""
+    scenario, sim_opts = build(name, robot, **options)
+    runs = []
+    for c in select(scenario, controller, case):
+        runs.append((c, _tag(c.run(**sim_opts), scenario, c)))
+        if progress:
+            progress(c.label)
+    return ScenarioReport(scenario, runs)

@@ -1,0 +1,172 @@
+"""The whole paper study: every scenario, its tables and figures, summary.md and summary.json."""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .controllers import PAPER_K0, PAPER_K1, error_poles
+from .scenarios import SCENARIOS, ScenarioReport, scenario_report
+
+
+def _fmt(x: float) -> str:
+    return "—" if x is None or not np.isfinite(x) else f"{x:.3g}"
+
+
+def _status_cell(res: object) -> str:
+    if res.ok:
+        return "ok"
+    if res.status == "unstable":
+        return (f"**unstable** ({res.integrator if res.control != 'zoh' else 'sampled loop'}, "
+                f"ρ = {res.loop['spectral_radius']:.2g}, joint {res.diverged_joint + 1})")
+    return (f"**diverged** at t = {res.diverged_at_s:.4g} s, joint {res.diverged_joint + 1} "
+            f"({res.diverged_quantity})")
+
+
+def _saturation_cell(res: object) -> str:
+    busy = [(j, s) for j, s in enumerate(res.saturation_time_s) if s > 0]
+    if not res.ok:
+        return "—"
+    return ", ".join(f"j{j + 1} {s:.3g}" for j, s in busy) or "0"
+
+
+def scenario_table(report: ScenarioReport) -> str:
+    """Markdown table: per joint max / RMS error (rad), peak torque, saturation, steps."""
+    n = len(report.runs[0][1].joint_names) if report.runs else 6
+    head = (["case", "controller", "integration", "status"]
+            + [f"j{j + 1} max / RMS (rad)" for j in range(n)]
+            + ["final max \\|e\\| (rad)", "peak \\|τ\\| (N·m)", "saturated (s)", "steps",
+               "wall (ms)"])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for case, res in report.runs:
+        how = (f"{res.integrator}, {res.control}" + (f" {1 / res.sample_period_s:g} Hz"
+                                                    if res.control == "zoh" else "")
+               + (f", dt {res.dt:g} s" if res.integrator in ("rk4", "euler") else ""))
+        cells = [case.label, res.controller, how, _status_cell(res)]
+        emax, erms = res.max_abs_error_rad_per_joint, res.rms_error_rad_per_joint
+        cells += [f"{_fmt(a)} / {_fmt(b)}" if res.ok else "—" for a, b in zip(emax, erms)]
+        cells += [_fmt(float(np.max(res.final_error_rad_per_joint))), _fmt(res.max_abs_torque_nm),
+                  _saturation_cell(res), str(res.steps),
+                  f"{res.wall_time_s * 1e3:.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+class _Progress:
+    """A one-line progress bar on stderr."""
+
+    def __init__(self, total: int, stream: object = None, width: int = 30) -> None:
+        self.total, self.done, self.width = total, 0, width
+        self.stream = stream or sys.stderr
+
+    def __call__(self, label: str) -> None:
+        self.done += 1
+        filled = int(self.width * self.done / self.total)
+        bar = "#" * filled + "." * (self.width - filled)
+        self.stream.write(f"\r[{bar}] {self.done}/{self.total} {label[:50]:<50}")
+        self.stream.flush()
+        if self.done == self.total:
+            self.stream.write("\n")
+
+
+def study_notes(robot: object) -> dict:
+    """Facts the study states, computed (not transcribed): gain poles, wrist stiffness."""
+    poles = error_poles(PAPER_K0, PAPER_K1)
+    m66 = float(np.min(np.diag(robot.mass_matrix(np.zeros(robot.n)))))
+    fast = PAPER_K1 / m66
+    return {
+        "paper_gains": {"k1": PAPER_K1, "k0": PAPER_K0},
+        "flat_error_poles_per_s": [float(p.real) for p in poles],
+        "slow_time_constant_s": float(-1.0 / poles[-1].real),
+        "smallest_joint_inertia_kgm2": m66,
+        "pd_fast_pole_estimate_per_s": -fast,
+        "rk4_stable_step_bound_s": 2.785 / fast,
+    }
+
+
+def run_study(out: str | Path, robot: object = None, names: list[str] | None = None,
+              progress: bool = True, dpi: int = 80,
+              stream: object = None) -> dict:
+    """Run every scenario, write figures, summary.md and summary.json into ``out``."""
+    start = time.perf_counter()
+    from .plots import warm_up
+
+    threading.Thread(target=warm_up, daemon=True).start()  # overlaps the C simulations
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if robot is None:
+        from ..robot import IRB140
+
+        robot = IRB140()
+    names = list(SCENARIOS) if names is None else names
+    counts = {name: len(SCENARIOS[name](robot).cases) for name in names}
+    bar: Callable | None = _Progress(sum(counts.values()), stream) if progress else None
+    reports, figures = [], {}
+    for name in names:
+        rep = scenario_report(name, robot=robot, progress=bar)
+        reports.append(rep)
+        figures[name] = [p.name for p in rep.plot(out / f"{name}.png", dpi=dpi)]
+    sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
+    notes = study_notes(robot)
+    summary = {
+        "robot": robot.name,
+        "notes": notes,
+        "scenarios": [{"scenario": rep.scenario.name, "title": rep.scenario.title,
+                       "paper_figure": rep.scenario.figure,
+                       "figures": figures[rep.scenario.name],
+                       "runs": [res.summary() for _, res in rep.runs]} for rep in reports],
+        "simulation_time_s": sim_time,
+    }
+    summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes))
+    return summary
+
+
+def _json_default(x: object) -> object:
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes: dict) -> str:
+    p = notes["flat_error_poles_per_s"]
+    lines = [
+        f"# Flat control of the {summary['robot']}: the paper's study",
+        "",
+        f"Generated by `irb140-fast paper`: {sum(len(r.runs) for r in reports)} runs, "
+        f"{summary['simulation_time_s']:.2f} s simulating, {summary['wall_time_s']:.2f} s "
+        "wall time in all (figures included).",
+        "",
+        "## Notes",
+        "",
+        f"- The paper's gains k1 = {PAPER_K1:g}, k0 = {PAPER_K0:g} give the flat error "
+        f"dynamics s² + {PAPER_K1:g} s + {PAPER_K0:g}: poles at {p[0]:.4g} and {p[1]:.4g} "
+        f"rad/s. The slow one has a {notes['slow_time_constant_s']:.3g} s time constant, "
+        "longer than the 5 s trajectory: initial errors decay slowly.",
+        f"- PD with the same gains: k1 = {PAPER_K1:g} N·m·s/rad on the lightest joint "
+        f"(inertia {notes['smallest_joint_inertia_kgm2']:.3g} kg·m²) is a pole near "
+        f"{notes['pd_fast_pole_estimate_per_s']:.3g} 1/s. Explicit RK4 needs dt < "
+        f"{notes['rk4_stable_step_bound_s']:.2g} s; at 1 ms the run is reported unstable or "
+        "diverged, never with numbers. The numerically sound setting used for the PD/PID "
+        "comparison is continuous control integrated by the implicit adaptive Radau method "
+        "(scipy `solve_ivp`, rtol 1e-8, on the generated C). A digital PD sampled at 1 kHz is "
+        "unstable as a sampled-data loop: that is physics of this model, not numerics.",
+        "- Joint angles in the figures are the paper's (through `irb.abb_to_paper`); the "
+        "simulation runs in the model's (ABB) angles.",
+        "",
+    ]
+    for rep in reports:
+        sc = rep.scenario
+        lines += [f"## {sc.name}: {sc.title} ({sc.figure})", "", sc.description, "",
+                  scenario_table(rep), ""]
+        lines += [f"![{sc.name}]({f})" for f in figures[sc.name]] + [""]
+    return "\n".join(lines)
