@@ -8,8 +8,23 @@
 from .conventions import abb_to_paper, paper_to_abb
 from .model import Chain, Joint, ModelError, ModelWarning
 from .robot import IRB140, Robot
+from .sim import (
+    SimResult,
+    Trajectory,
+    hold,
+    paper_trajectory,
+    quintic,
+    rest_to_rest,
+    simulate,
+    via_points,
+)
+from .sim.scenarios import SCENARIOS, run_scenario, scenario_report
+from .sim.stepper import SimulationDivergedError, Stepper
 
 __version__ = "0.1.0"
 
 __all__ = ["IRB140", "Robot", "Chain", "Joint", "ModelError", "ModelWarning",
-           "paper_to_abb", "abb_to_paper", "__version__"]
+           "paper_to_abb", "abb_to_paper", "__version__",
+           "simulate", "run_scenario", "scenario_report", "SCENARIOS", "Stepper",
+           "SimulationDivergedError", "SimResult", "Trajectory", "quintic", "rest_to_rest",
+           "via_points", "hold", "paper_trajectory"]

@@ -32,6 +32,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--out", type=Path, default=Path("paper-study"), help="output directory")
     a.add_argument("--dpi", type=int, default=80, help="figure resolution")
     a.add_argument("--quiet", action="store_true", help="no progress bar")
+    a.add_argument("--all", action="store_true",
+                   help="every registered scenario, also those that compile a model variant")
     sub.add_parser("list", help="list scenarios and their cases")
     return p
 
@@ -59,22 +61,28 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _paper(args: argparse.Namespace) -> int:
+    from .sim.scenarios import SCENARIOS
     from .sim.study import run_study
 
     start = time.perf_counter()
-    summary = run_study(args.out, progress=not args.quiet, dpi=args.dpi)
+    names = list(SCENARIOS) if args.all else None
+    summary = run_study(args.out, names=names, progress=not args.quiet, dpi=args.dpi)
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
-    bad = [r for r in runs if r["status"] != "ok"]
-    print(f"{len(runs)} runs ({len(bad)} reported unstable or diverged, as expected for PD "
-          f"at explicit 1 ms steps), {summary['simulation_time_s']:.2f} s simulating, "
+    print(f"{len(runs)} runs, {summary['simulation_time_s']:.2f} s simulating, "
           f"{time.perf_counter() - start:.2f} s in all; see {args.out / 'summary.md'}")
+    for r in runs:
+        if r["status"] != "ok":
+            print(f"  {r['scenario']} / {r['case']}: {r['message']}")
     return 0
 
 
 def _list() -> int:
-    from .sim.scenarios import SCENARIOS
+    from .sim.scenarios import PAPER_STUDY, SCENARIOS
 
     for name, builder in SCENARIOS.items():
+        if name not in PAPER_STUDY:
+            print(f"{name}  (compiles a model variant on first use; see `paper --all`)")
+            continue
         sc = builder()
         print(f"{name}  ({sc.figure}) {sc.title}")
         for c in sc.cases:

@@ -29,7 +29,7 @@ static void poly_eval(const double* c, int ncoef, double s, double* out)
 {
     double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
     for (int i = ncoef - 1; i >= 0; --i) {
-        p3 = p3 * s + 3.0 * p2;
+        p3 = p3 * s + p2;
         p2 = p2 * s + p1;
         p1 = p1 * s + p0;
         p0 = p0 * s + c[i];

@@ -80,7 +80,7 @@ def _default_robot(robot: object) -> object:
 
 
 def _paper_display(robot: object) -> Callable | None:
-    return abb_to_paper if robot.n == 6 and robot.name == "abb_irb140" else None
+    return abb_to_paper if robot.n == 6 and robot.name.startswith("abb_irb140") else None
 
 
 def _abb(q_paper: np.ndarray, robot: object) -> np.ndarray:
@@ -205,6 +205,33 @@ def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
                     display=_paper_display(robot))
 
 
+def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0) -> Scenario:
+    """Tracking with an unmodelled payload: the plant carries it, the controllers do not.
+
+    Compiles the payload variant on first use (a few seconds; cached after), so it is not
+    part of the default study (``PAPER_STUDY``).
+    """
+    from .models import with_payload
+
+    nominal = _default_robot(robot)
+    plant = with_payload(nominal, payload_kg)
+    traj = _paper_reference(nominal)
+    zoh = {"control": "zoh", "control_rate": 1000.0}
+    cases = [
+        Case("flat (nominal model), continuous", flat_feedback(model=nominal), traj, plant),
+        Case("flat (nominal model), 1 kHz ZOH", flat_feedback(model=nominal), traj, plant, zoh),
+        Case("feedforward (nominal model)", flat_feedforward(model=nominal), traj, plant),
+        Case("PID + G (nominal model), Radau", pd(ki=PAPER_KI, gravity=True, model=nominal),
+             traj, plant, STIFF),
+    ]
+    return Scenario("tracking-model-mismatch", f"Tracking with an unmodelled {payload_kg:g} kg "
+                    "payload", "Section 5.2",
+                    "The plant carries a point mass at the flange that the controllers' model "
+                    "lacks: the flat feedback keeps the error bounded, the feedforward drifts.",
+                    cases, _case_factory(plant, traj), plots=("errors",),
+                    display=_paper_display(nominal))
+
+
 def _paper_reference(robot: object) -> Trajectory:
     if _paper_display(robot):
         return paper_trajectory("abb")
@@ -219,7 +246,11 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "flat-feedforward": flat_feedforward_scenario,
     "setpoint-pd-vs-flat": setpoint_pd_vs_flat,
     "tracking-pid-vs-flat": tracking_pid_vs_flat,
+    "tracking-model-mismatch": tracking_model_mismatch,
 }
+#: The scenarios ``irb140-fast paper`` runs by default (no compilation needed).
+PAPER_STUDY = ["open-loop-zero-torque", "open-loop-gravity-comp", "flat-feedforward",
+               "setpoint-pd-vs-flat", "tracking-pid-vs-flat"]
 
 
 # Running -------------------------------------------------------------------------------------

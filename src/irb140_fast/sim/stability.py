@@ -18,6 +18,8 @@ from .trajectory import Trajectory
 
 #: Spectral radius above which a one-step map is unstable (round-off margin).
 UNSTABLE = 1.0 + 1e-9
+#: Growth per step beyond the exact flow's exp(h max Re λ) that marks a step artefact.
+EXCESS = 1e-7
 
 
 def loop_blocks(plant: object, ctrl: Controller, q: np.ndarray) -> np.ndarray | None:
@@ -66,10 +68,13 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
     """Worst spectral radius of the linearised loop's step map along the reference.
 
     Returns None for open-loop controllers, else a dict: ``spectral_radius``,
+    ``exact_growth`` (exp(h max Re λ), the model's own growth per step),
     ``fastest_pole_per_s`` (largest |eigenvalue| of A), ``joint`` (0-based, dominating the
-    worst mode), ``stable`` (bool) and ``basis`` (what was linearised).
+    worst mode), ``stable`` (False when the step map grows faster than the model: the run is
+    an artefact), ``continuous_loop_stable`` and ``basis`` (what was linearised).
     """
     worst = None
+    h_eff = period if control == "zoh" else h
     for t in np.linspace(traj.t_start, traj.t_end, samples):
         a = loop_blocks(plant, ctrl, traj(t))
         if a is None:
@@ -79,10 +84,16 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
         i = int(np.argmax(np.abs(mu)))
         lam = np.linalg.eigvals(a)
         rho = float(np.abs(mu[i]))
-        if worst is None or rho > worst["spectral_radius"]:
+        # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
+        # artefact of the step (or of the sampling), not the model's own (in)stability.
+        exact = float(np.exp(h_eff * np.max(lam.real)))
+        if worst is None or rho - exact > worst["spectral_radius"] - worst["exact_growth"]:
             mode = np.abs(vec[:, i]).reshape(3, plant.n)[:2].max(axis=0)
-            worst = {"spectral_radius": rho, "fastest_pole_per_s": float(np.max(np.abs(lam))),
-                     "joint": int(np.argmax(mode)), "stable": rho <= UNSTABLE}
+            worst = {"spectral_radius": rho, "exact_growth": exact,
+                     "fastest_pole_per_s": float(np.max(np.abs(lam))),
+                     "joint": int(np.argmax(mode)),
+                     "stable": not (rho > UNSTABLE and rho > exact + EXCESS),
+                     "continuous_loop_stable": bool(np.max(lam.real) <= 0.0)}
     worst["basis"] = ("error dynamics linearised along the reference; gravity, Coriolis and "
                       "saturation neglected; " + ("per control period (zoh)" if control == "zoh"
                                                   else f"per {integrator} step"))

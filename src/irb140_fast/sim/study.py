@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .controllers import PAPER_K0, PAPER_K1, error_poles
-from .scenarios import SCENARIOS, ScenarioReport, scenario_report
+from .scenarios import PAPER_STUDY, SCENARIOS, ScenarioReport, scenario_report
 
 
 def _fmt(x: float) -> str:
@@ -104,7 +104,7 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
         from ..robot import IRB140
 
         robot = IRB140()
-    names = list(SCENARIOS) if names is None else names
+    names = list(PAPER_STUDY) if names is None else names
     counts = {name: len(SCENARIOS[name](robot).cases) for name in names}
     bar: Callable | None = _Progress(sum(counts.values()), stream) if progress else None
     reports, figures = [], {}
