@@ -467,13 +467,14 @@ int irbf_sim_rhs(const irbf_sim* s, double t, const double* x, const double* tau
     return derivative(s, t, x, NULL, tau_held, xdot, tau, NULL);
 }
 
-long irbf_sim_rhs_batch(const irbf_sim* s, long count, double t, const double* x,
-                        const double* tau_held, double* xdot)
+long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const double* x,
+                        const double* tau_held, double* xdot, double* tau)
 {
-    if (!setup_valid(s, tau_held == NULL) || !x || !xdot) return count > 0 ? 1 : 0;
-    const size_t m = 3 * (size_t)s->plant->n;
+    if (!setup_valid(s, tau_held == NULL) || !t || !x || !xdot) return count > 0 ? 1 : 0;
+    const size_t n = (size_t)s->plant->n, m = 3 * n;
     for (long i = 0; i < count; ++i)
-        if (derivative(s, t, x + i * m, NULL, tau_held, xdot + i * m, NULL, NULL) != IRBF_OK)
+        if (derivative(s, t[i], x + i * m, NULL, tau_held, xdot + i * m,
+                       tau ? tau + i * n : NULL, NULL) != IRBF_OK)
             return i + 1;
     return 0;
 }

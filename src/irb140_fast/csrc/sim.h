@@ -135,8 +135,9 @@ int irbf_sim_step_torque(const irbf_sim* s, irbf_sim_state* st, const double* ta
  * xdot [out] (3n); tau [out] (n) applied torque, or NULL. Returns IRBF_OK or an error status. */
 int irbf_sim_rhs(const irbf_sim* s, double t, const double* x, const double* tau_held,
                  double* xdot, double* tau);
-/* `count` states x (count * 3n) at the same t; xdot (count * 3n). Returns 0 or 1 + failed row. */
-long irbf_sim_rhs_batch(const irbf_sim* s, long count, double t, const double* x,
-                        const double* tau_held, double* xdot);
+/* `count` states x (count * 3n) at times t (count); xdot (count * 3n); tau (count * n) or
+ * NULL. tau_held: one torque (n) for every row, or NULL. Returns 0 or 1 + the failed row. */
+long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const double* x,
+                        const double* tau_held, double* xdot, double* tau);
 
 #endif

@@ -60,12 +60,21 @@ class _Rhs:
                 raise _RhsError(t, x)
             return self.xdot.copy()
         xs = np.ascontiguousarray(x.T)  # vectorized calls (finite-difference Jacobians)
-        out = np.empty_like(xs)
-        buf = self.csim.ffi.from_buffer
-        if lib.irbf_sim_rhs_batch(sim, xs.shape[0], t, buf("double[]", xs), held,
-                                  buf("double[]", out)):
-            raise _RhsError(t, x[:, 0])
+        out, _ = self.batch(np.full(xs.shape[0], float(t)), xs)
         return out.T
+
+    def batch(self, ts: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """xdot (k, 3n) and applied tau (k, n) for states xs (k, 3n) at times ts (k,)."""
+        ffi, buf = self.csim.ffi, self.csim.ffi.from_buffer
+        xs, ts = np.ascontiguousarray(xs), np.ascontiguousarray(ts, dtype=float)
+        out, tau = np.empty_like(xs), np.empty((xs.shape[0], self.n))
+        held = self._ph if self.hold else ffi.NULL
+        bad = self.csim.lib.irbf_sim_rhs_batch(self.csim.sim, xs.shape[0], buf("double[]", ts),
+                                               buf("double[]", xs), held, buf("double[]", out),
+                                               buf("double[]", tau))
+        if bad:
+            raise _RhsError(float(ts[bad - 1]), xs[bad - 1])
+        return out, (np.broadcast_to(self.held, tau.shape).copy() if self.hold else tau)
 
     def sample(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(tau, qdd, zdot) at a sample, with the held torque if holding."""
@@ -141,16 +150,20 @@ def _empty_after(rhs: _Rhs, x0: np.ndarray, t_grid: np.ndarray, failed_at: tuple
 
 
 def _samples(rhs: _Rhs, t_grid: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Applied torque and plant acceleration at every valid sample (one C call)."""
     n = rhs.n
     taus, qdds = np.full((t_grid.size, n), np.nan), np.full((t_grid.size, n), np.nan)
-    for i, (t, x) in enumerate(zip(t_grid, xs)):
-        if not np.all(np.isfinite(x)):
-            break
+    valid = np.all(np.isfinite(xs), axis=1)
+    count = int(np.argmin(valid)) if not valid.all() else t_grid.size
+    while count:
         try:
-            taus[i], qdds[i], _ = rhs.sample(t, x)
-        except _RhsError:
-            xs[i] = np.nan
+            xdot, tau = rhs.batch(t_grid[:count], xs[:count])
             break
+        except _RhsError as exc:  # keep the rows before the one that failed
+            count = int(np.searchsorted(t_grid, exc.t))
+            xs[count:] = np.nan
+    if count:
+        taus[:count], qdds[:count] = tau, xdot[:, n:2 * n]
     return taus, qdds
 
 

@@ -157,7 +157,7 @@ def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes
         f"{notes['pd_fast_pole_estimate_per_s']:.3g} 1/s. Explicit RK4 needs dt < "
         f"{notes['rk4_stable_step_bound_s']:.2g} s; at 1 ms the run is reported unstable or "
         "diverged, never with numbers. The numerically sound setting used for the PD/PID "
-        "comparison is continuous control integrated by the implicit adaptive Radau method "
+        "comparison is continuous control integrated by the implicit adaptive BDF method "
         "(scipy `solve_ivp`, rtol 1e-8, on the generated C). A digital PD sampled at 1 kHz is "
         "unstable as a sampled-data loop: that is physics of this model, not numerics.",
         "- Joint angles in the figures are the paper's (through `irb.abb_to_paper`); the "
