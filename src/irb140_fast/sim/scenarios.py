@@ -145,6 +145,8 @@ def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Sce
         Case(f"feedforward + G, IC off by {offset:g} rad", flat_feedforward(), traj, robot,
              {"q0": q_start + offset}),
         Case("feedforward without G, matching IC", flat_feedforward(gravity=False), traj, robot),
+        Case(f"feedforward without G, IC off by {offset:g} rad", flat_feedforward(gravity=False),
+             traj, robot, {"q0": q_start + offset}),
     ]
     return Scenario("flat-feedforward", "Open loop using flatness", "Figs. 9–10",
                     "τ* = M(q*) q̈* + C(q*, q̇*) q̇* + G(q*) reproduces the trajectory when "

@@ -28,17 +28,21 @@ def loop_blocks(plant: object, ctrl: Controller, q: np.ndarray) -> np.ndarray | 
     if ctrl.kind not in ("flat", "pd"):
         return None
     k0, k1, ki = ctrl.gains(n)
-    m_inv = np.linalg.inv(plant.mass_matrix(q))
-    if ctrl.kind == "flat":  # tau = Mc v: the plant sees M^-1 Mc v
-        model = ctrl.model if ctrl.model is not None else plant
-        b = m_inv @ model.mass_matrix(q)
+    if ctrl.kind == "flat" and _exact_model(plant, ctrl):
+        b = np.eye(n)  # exact linearisation: the plant sees v itself
+    elif ctrl.kind == "flat":  # tau = Mc v: the plant sees M^-1 Mc v
+        b = np.linalg.solve(plant.mass_matrix(q), ctrl.model.mass_matrix(q))
     else:
-        b = m_inv
+        b = np.linalg.inv(plant.mass_matrix(q))
     a = np.zeros((3 * n, 3 * n))
     a[:n, n:2 * n] = np.eye(n)
     a[n:2 * n, :n], a[n:2 * n, n:2 * n], a[n:2 * n, 2 * n:] = -b * k0, -b * k1, -b * ki
     a[2 * n:, :n] = np.eye(n)
     return a
+
+
+def _exact_model(plant: object, ctrl: Controller) -> bool:
+    return ctrl.model is None or ctrl.model is plant
 
 
 def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
@@ -64,36 +68,39 @@ def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
 
 
 def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: str, control: str,
-               h: float, period: float, samples: int = 5) -> dict | None:
+               h: float, period: float, samples: int = 3) -> dict | None:
     """Worst spectral radius of the linearised loop's step map along the reference.
 
     Returns None for open-loop controllers, else a dict: ``spectral_radius``,
     ``exact_growth`` (exp(h max Re λ), the model's own growth per step),
     ``fastest_pole_per_s`` (largest |eigenvalue| of A), ``joint`` (0-based, dominating the
-    worst mode), ``stable`` (False when the step map grows faster than the model: the run is
-    an artefact), ``continuous_loop_stable`` and ``basis`` (what was linearised).
+    runaway mode; None when stable), ``stable`` (False when the step map grows faster than
+    the model: the run is an artefact), ``continuous_loop_stable`` and ``basis``.
     """
     worst = None
     h_eff = period if control == "zoh" else h
+    if ctrl.kind == "flat" and _exact_model(plant, ctrl):
+        samples = 1  # A does not depend on q
     for t in np.linspace(traj.t_start, traj.t_end, samples):
         a = loop_blocks(plant, ctrl, traj(t))
         if a is None:
             return None
         s = step_map(a, plant.n, integrator, control, h, period)
-        mu, vec = np.linalg.eig(s)
-        i = int(np.argmax(np.abs(mu)))
         lam = np.linalg.eigvals(a)
-        rho = float(np.abs(mu[i]))
+        rho = float(np.max(np.abs(np.linalg.eigvals(s))))
         # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
         # artefact of the step (or of the sampling), not the model's own (in)stability.
         exact = float(np.exp(h_eff * np.max(lam.real)))
         if worst is None or rho - exact > worst["spectral_radius"] - worst["exact_growth"]:
-            mode = np.abs(vec[:, i]).reshape(3, plant.n)[:2].max(axis=0)
             worst = {"spectral_radius": rho, "exact_growth": exact,
-                     "fastest_pole_per_s": float(np.max(np.abs(lam))),
-                     "joint": int(np.argmax(mode)),
+                     "fastest_pole_per_s": float(np.max(np.abs(lam))), "joint": None,
                      "stable": not (rho > UNSTABLE and rho > exact + EXCESS),
-                     "continuous_loop_stable": bool(np.max(lam.real) <= 0.0)}
+                     "continuous_loop_stable": bool(np.max(lam.real) <= 0.0), "_s": s}
+    s = worst.pop("_s")
+    if not worst["stable"]:  # name the joint that dominates the runaway mode
+        mu, vec = np.linalg.eig(s)
+        mode = np.abs(vec[:, int(np.argmax(np.abs(mu)))]).reshape(3, plant.n)[:2].max(axis=0)
+        worst["joint"] = int(np.argmax(mode))
     worst["basis"] = ("error dynamics linearised along the reference; gravity, Coriolis and "
                       "saturation neglected; " + ("per control period (zoh)" if control == "zoh"
                                                   else f"per {integrator} step"))

@@ -36,13 +36,22 @@ def _saturation_cell(res: object) -> str:
     return ", ".join(f"j{j + 1} {s:.3g}" for j, s in busy) or "0"
 
 
+def _limit_cell(res: object) -> str:
+    if not res.ok:
+        return "—"
+    if res.first_joint_limit is None:
+        return "none"
+    t, j = res.first_joint_limit
+    return f"j{j + 1} at {t:.3g} s"
+
+
 def scenario_table(report: ScenarioReport) -> str:
     """Markdown table: per joint max / RMS error (rad), peak torque, saturation, steps."""
     n = len(report.runs[0][1].joint_names) if report.runs else 6
     head = (["case", "controller", "integration", "status"]
             + [f"j{j + 1} max / RMS (rad)" for j in range(n)]
-            + ["final max \\|e\\| (rad)", "peak \\|τ\\| (N·m)", "saturated (s)", "steps",
-               "wall (ms)"])
+            + ["final max \\|e\\| (rad)", "peak \\|τ\\| (N·m)", "saturated (s)",
+               "first joint-limit exit", "steps", "wall (ms)"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case, res in report.runs:
         how = (f"{res.integrator}, {res.control}" + (f" {1 / res.sample_period_s:g} Hz"
@@ -52,7 +61,7 @@ def scenario_table(report: ScenarioReport) -> str:
         emax, erms = res.max_abs_error_rad_per_joint, res.rms_error_rad_per_joint
         cells += [f"{_fmt(a)} / {_fmt(b)}" if res.ok else "—" for a, b in zip(emax, erms)]
         cells += [_fmt(float(np.max(res.final_error_rad_per_joint))), _fmt(res.max_abs_torque_nm),
-                  _saturation_cell(res), str(res.steps),
+                  _saturation_cell(res), _limit_cell(res), str(res.steps),
                   f"{res.wall_time_s * 1e3:.1f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
