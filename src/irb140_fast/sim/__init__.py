@@ -19,6 +19,7 @@ from .controllers import (
     pd,
     zero_torque,
 )
+from .models import scaled_inertia, with_payload
 from .result import SimResult
 from .simulate import simulate
 from .trajectory import (
@@ -35,5 +36,6 @@ __all__ = [
     "Controller", "PAPER_K0", "PAPER_K1", "SimResult", "Trajectory", "by_name", "error_poles",
     "flat_feedback", "flat_feedforward", "gains_from_bandwidth", "gains_from_poles",
     "gravity_compensation", "hermite_coefficients", "hold", "paper_trajectory", "pd",
-    "quintic", "rest_to_rest", "simulate", "via_points", "zero_torque",
+    "quintic", "rest_to_rest", "scaled_inertia", "simulate", "via_points", "with_payload",
+    "zero_torque",
 ]

@@ -64,6 +64,9 @@ class CSim:
 
     def _controller(self, c: Controller, plant: object) -> object:
         model = c.model if c.model is not None else plant
+        if not hasattr(model, "n"):
+            raise TypeError(f"controller model: expected an irb140_fast Robot, got "
+                            f"{type(model).__name__}")
         if model.n != plant.n:
             raise ValueError(f"controller model: expected {plant.n} joints like the plant, "
                              f"got {model.n} ({model!r})")

@@ -89,7 +89,8 @@ def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
 def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
     """One panel per joint: |q − q*| on a log scale for every valid run."""
     sc, runs = report.scenario, report.runs
-    fig, axes = _figure(f"{sc.title} ({sc.figure} of the paper): tracking error |q − q*|")
+    fig, axes = _figure(f"{sc.title} ({sc.figure} of the paper): |q − q*|, deviation from "
+                        "the reference")
     for k, (case, res) in enumerate(runs):
         if not res.ok:
             continue
