@@ -8,11 +8,7 @@ seconds once, then cached).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import os
-import tempfile
-from collections.abc import Iterator
 
 import numpy as np
 
@@ -56,25 +52,7 @@ def _shift(mass: float, d: np.ndarray) -> np.ndarray:
 
 
 def compile_chain(chain: object) -> object:
-    """``Robot.from_chain`` from a neutral working directory.
-
-    The runtime build passes source paths relative to the working directory while cffi
-    compiles from its own temporary directory; from a directory that contains the install
-    (a checkout with its .venv) the include paths then break. A fresh temporary directory
-    contains neither, so the paths stay absolute.
-    """
+    """``Robot.from_chain``: generate and compile the variant (cached by content hash)."""
     from ..robot import Robot
 
-    with _neutral_cwd():
-        return Robot.from_chain(chain)
-
-
-@contextlib.contextmanager
-def _neutral_cwd() -> Iterator[None]:
-    here = os.getcwd()
-    with tempfile.TemporaryDirectory(prefix="irb140_fast_build_") as tmp:
-        os.chdir(tmp)
-        try:
-            yield
-        finally:
-            os.chdir(here)
+    return Robot.from_chain(chain)
