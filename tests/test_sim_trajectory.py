@@ -148,3 +148,19 @@ def test_bad_trajectory_inputs_are_refused_by_name(call: object, match: str) -> 
 def test_non_numeric_duration_is_a_type_error() -> None:
     with pytest.raises(TypeError, match="duration"):
         irb.quintic(np.zeros(2), np.ones(2), "long")
+
+
+def test_via_points_from_samples_with_velocities_and_accelerations() -> None:
+    # A sampled reference (e.g. from inverse kinematics) becomes C2 quintic pieces.
+    t = np.linspace(0.0, 2.0, 41)
+    q, qd, qdd = np.sin(t)[:, None] * [1, 2], np.cos(t)[:, None] * [1, 2], \
+        -np.sin(t)[:, None] * [1, 2]
+    tr = irb.via_points(t, q, qd, qdd)
+    got = tr.evaluate(t)
+    for g, e in zip(got[:3], (q, qd, qdd)):
+        np.testing.assert_allclose(g, e, atol=1e-12)
+    left = tr.evaluate(t[1:-1] - 1e-9)  # the previous segment's end meets the point too
+    np.testing.assert_allclose(left[1], qd[1:-1], atol=1e-7)
+    np.testing.assert_allclose(left[2], qdd[1:-1], atol=1e-6)
+    mid = 0.5 * (t[:-1] + t[1:])  # and in between it interpolates the sine to ~h^6
+    np.testing.assert_allclose(tr(mid), np.sin(mid)[:, None] * [1, 2], atol=1e-10)

@@ -143,11 +143,12 @@ def _default_lib() -> tuple[object, object]:
 # Construction ---------------------------------------------------------------------------------
 
 
-def hermite_coefficients(duration: float, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+def hermite_coefficients(duration: float | np.ndarray, start: np.ndarray,
+                         end: np.ndarray) -> np.ndarray:
     """Monomial coefficients of the Hermite interpolant on [0, duration].
 
     Args:
-        duration: segment length T > 0, s.
+        duration: segment length T > 0, s; a scalar, or (n,) one per column.
         start: (m0, n) position, velocity, acceleration, … at local time 0 (rows by order).
         end: (m1, n) the same at local time T.
 
@@ -156,23 +157,23 @@ def hermite_coefficients(duration: float, start: np.ndarray, end: np.ndarray) ->
         m0 + m1 - 1 meeting every condition (Newton's divided differences on repeated nodes).
     """
     start, end = np.atleast_2d(start).astype(float), np.atleast_2d(end).astype(float)
-    nodes = np.array([0.0] * len(start) + [float(duration)] * len(end))
-    m = nodes.size
+    m0, m = len(start), len(start) + len(end)
+    length = np.broadcast_to(np.asarray(duration, dtype=float), start.shape[1:])
+    nodes = [0.0] * m0 + [length] * (m - m0)  # z_0 .. z_m-1: the ends, repeated
 
     def equal_nodes(i: int, k: int) -> np.ndarray:
         """f[z_i, ..., z_i+k] over k+1 equal nodes: f^(k)(z_i) / k!."""
-        rows = start if nodes[i] == 0.0 else end
-        return rows[k] / factorial(k)
+        return (start if i < m0 else end)[k] / factorial(k)
 
     table = [equal_nodes(i, 0) for i in range(m)]  # column 0: f[z_i]
     newton = [table[0]]
     for k in range(1, m):
         col = []
         for i in range(m - k):
-            if nodes[i + k] == nodes[i]:
+            if (i < m0) == (i + k < m0):  # both ends of the run at the same node
                 col.append(equal_nodes(i, k))
             else:
-                col.append((table[i + 1] - table[i]) / (nodes[i + k] - nodes[i]))
+                col.append((table[i + 1] - table[i]) / length)
         table = col
         newton.append(table[0])
     # Newton form sum_k a_k prod_{i<k} (s - z_i) -> ascending monomials, by Horner.
@@ -274,10 +275,12 @@ def via_points(times: Sequence[float], positions: np.ndarray,
                                                                       "velocities")
     a = np.zeros_like(p) if accelerations is None else _points(accelerations, p.shape,
                                                                "accelerations")
-    coef = [hermite_coefficients(t[k + 1] - t[k], np.array([p[k], v[k], a[k]]),
-                                 np.array([p[k + 1], v[k + 1], a[k + 1]]))
-            for k in range(t.size - 1)]
-    return Trajectory(t, np.array(coef))
+    segments, n = t.size - 1, p.shape[1]
+    # every (segment, joint) pair is one column of a single divided-difference table
+    start = np.stack([x[:-1].ravel() for x in (p, v, a)])
+    end = np.stack([x[1:].ravel() for x in (p, v, a)])
+    coef = hermite_coefficients(np.repeat(np.diff(t), n), start, end)
+    return Trajectory(t, coef.reshape(segments, n, 6))
 
 
 def _points(x: np.ndarray, shape: tuple, name: str) -> np.ndarray:
