@@ -78,6 +78,53 @@ def test_the_implicit_reference_resolves_the_stiff_pd(robot: irb.Robot,
     assert radau.loop is None  # adaptive steps: no fixed-step stability question
 
 
+def test_sdirk3_at_1ms_matches_radau_on_the_stiff_pd(robot: irb.Robot,
+                                                    paper: irb.Trajectory) -> None:
+    # The L-stable implicit step in C resolves what RK4 at the same step cannot.
+    kw = dict(q0=paper(0.0) + 0.01, saturate=False)
+    sdirk = irb.simulate(robot, paper, pd(gravity=True), integrator="sdirk3", dt=1e-3, **kw)
+    radau = irb.simulate(robot, paper, pd(gravity=True), integrator="radau", dt=1e-3,
+                         rtol=1e-11, atol=1e-13, **kw)
+    assert sdirk.ok and sdirk.loop["stable"] and sdirk.loop["spectral_radius"] <= 1.0
+    np.testing.assert_allclose(sdirk.q, radau.q, atol=1e-8)
+    np.testing.assert_allclose(sdirk.max_abs_error_rad_per_joint,
+                               radau.max_abs_error_rad_per_joint, rtol=1e-2)
+    assert sdirk.notes["jacobians"] >= 1 and sdirk.notes["newton_iterations"] >= 3 * 5000
+    rk4 = irb.simulate(robot, paper, pd(gravity=True), integrator="rk4", dt=1e-3, **kw)
+    assert rk4.status == "diverged"
+
+
+def test_sdirk3_is_third_order(robot: irb.Robot, paper: irb.Trajectory) -> None:
+    from irb140_fast.sim import flat_feedforward
+
+    kw = dict(duration=1.0, q0=paper(0.0) + 0.05, qd0=np.full(6, 0.1))
+    ref = irb.simulate(robot, paper, flat_feedforward(), integrator="dop853", dt=1e-2,
+                       rtol=1e-13, atol=1e-13, **kw)
+    errors = [np.max(np.abs(irb.simulate(robot, paper, flat_feedforward(), dt=dt,
+                                         integrator="sdirk3", **kw).q[-1] - ref.q[-1]))
+              for dt in (1e-2, 5e-3, 2.5e-3)]
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 6) & (ratios < 10)), (errors, ratios)  # 2^3 = 8
+
+
+def test_stability_maps_match_the_textbook_stability_functions() -> None:
+    from irb140_fast.sim.stability import step_map
+
+    for z in (-0.5, -3.0, -1e4):  # one scalar mode x' = λ x, hλ = z, as a 3x3 block
+        a = np.zeros((3, 3))
+        a[0, 1], a[1, 1], a[2, 0] = 1.0, z, 1.0  # e' = v, v' = z v: eigenvalues 0, z, 0
+        rk4 = step_map(a, 1, "rk4", "continuous", 1.0, 1.0)
+        r_z = 1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24
+        assert np.any(np.isclose(np.linalg.eigvals(rk4), r_z, rtol=1e-9, atol=0))
+        sd = step_map(a, 1, "sdirk3", "continuous", 1.0, 1.0)
+        assert np.max(np.abs(np.linalg.eigvals(sd))) <= 1.0 + 1e-12  # A-stable
+    # L-stable: the unresolved mode is damped, not amplified
+    big = np.zeros((3, 3))
+    big[0, 1], big[1, 1], big[2, 0] = 1.0, -1e8, 1.0
+    sd = step_map(big, 1, "sdirk3", "continuous", 1.0, 1.0)
+    assert sorted(np.abs(np.linalg.eigvals(sd)))[0] < 1e-6
+
+
 def test_explicit_rk4_resolves_the_pd_below_its_stability_bound(robot: irb.Robot,
                                                                 paper: irb.Trajectory) -> None:
     # The same PD with a 1e-4 N·m·s/rad wrist-friendly derivative gain is not stiff at 1 ms.

@@ -171,6 +171,10 @@ void irbf_sim_seed(irbf_sim_state* st, unsigned long long seed)
     memset(st->noise, 0, sizeof st->noise);
     memset(st->sat_time, 0, sizeof st->sat_time);
     memset(st->limit_time, 0, sizeof st->limit_time);
+    st->jac_valid = 0;
+    st->k_valid = 0;
+    st->jacobians = 0;
+    st->newton_iterations = 0;
 }
 
 static void draw_noise(const irbf_sim* s, irbf_sim_state* st)
@@ -195,7 +199,8 @@ static int setup_valid(const irbf_sim* s, int need_loop)
     const int n = s->plant->n;
     if (n < 1 || n > IRBF_MAX_DOF || !(s->dt > 0.0) || !isfinite(s->dt) || s->substeps < 1)
         return 0;
-    if (s->integrator != IRBF_INT_RK4 && s->integrator != IRBF_INT_EULER) return 0;
+    if (s->integrator != IRBF_INT_RK4 && s->integrator != IRBF_INT_EULER
+        && s->integrator != IRBF_INT_SDIRK3) return 0;
     if (s->mode != IRBF_CONTROL_CONTINUOUS && s->mode != IRBF_CONTROL_ZOH) return 0;
     if (!(s->blowup > 0.0)) return 0;
     if (!need_loop) return 1;
@@ -312,46 +317,207 @@ static void track_limits(const irbf_sim* s, irbf_sim_state* st)
     }
 }
 
+/* ---- Explicit steps: candidate xn from x; xs receives the last stage state ----------------- */
+
+static int step_euler(const irbf_sim* s, const double* x, const double* k1, double* xn)
+{
+    const int n = s->plant->n;
+    const double h = s->dt;
+    for (int i = 0; i < n; ++i) {
+        xn[n + i] = x[n + i] + h * k1[n + i];
+        xn[i] = x[i] + h * xn[n + i];
+        xn[2 * n + i] = x[2 * n + i] + h * k1[2 * n + i];
+    }
+    return IRBF_OK;
+}
+
+static int step_rk4(const irbf_sim* s, const irbf_sim_state* st, const double* tau_held,
+                    const double* x, const double* k1, double* xs, double* xn)
+{
+    const int m = 3 * s->plant->n;
+    const double h = s->dt, t = now(s, st, 0);
+    double k2[3 * IRBF_MAX_DOF], k3[3 * IRBF_MAX_DOF], k4[3 * IRBF_MAX_DOF];
+    for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
+    int rc = derivative(s, t + 0.5 * h, xs, st->noise, tau_held, k2, NULL, NULL);
+    if (rc != IRBF_OK) return rc;
+    for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
+    rc = derivative(s, t + 0.5 * h, xs, st->noise, tau_held, k3, NULL, NULL);
+    if (rc != IRBF_OK) return rc;
+    for (int i = 0; i < m; ++i) xs[i] = x[i] + h * k3[i];
+    rc = derivative(s, t + h, xs, st->noise, tau_held, k4, NULL, NULL);
+    if (rc != IRBF_OK) return rc;
+    for (int i = 0; i < m; ++i)
+        xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    return IRBF_OK;
+}
+
+/* ---- SDIRK3: Alexander's 3-stage, L-stable, stiffly accurate, order 3 --------------------
+ * Stage i solves Y = base_i + h gamma f(t + c_i h, Y) by simplified Newton with the matrix
+ * I - h gamma J, J = df/dx by forward differences, kept while Newton converges in a few
+ * iterations. L-stability damps the unresolved poles (PD on a light wrist) instead of
+ * amplifying them as an explicit step does. */
+
+#define SDIRK_GAMMA 0.43586652150845899942
+#define NEWTON_MAX 8          /* iterations before refactoring with a fresh Jacobian */
+#define NEWTON_SLOW 4         /* more than this: refresh the Jacobian for the next stage */
+#define NEWTON_TOL 1e-12      /* on |dY| / (1 + |Y|) */
+#define NEWTON_FLOOR 1e3      /* a stalled iteration below NEWTON_FLOOR * tol is round-off */
+
+static const double SDIRK_C[3] = {SDIRK_GAMMA, 0.71793326075422949971, 1.0};
+static const double SDIRK_A[3][2] = {
+    {0.0, 0.0},
+    {0.28206673924577050029, 0.0},
+    {1.20849664917601007033, -0.64436317068446906975},
+};
+
+/* LU with partial pivoting of the m x m row-major matrix a, in place. 0 if singular. */
+static int lu_factor(double* a, int* piv, int m)
+{
+    for (int k = 0; k < m; ++k) {
+        int p = k;
+        for (int i = k + 1; i < m; ++i)
+            if (fabs(a[i * m + k]) > fabs(a[p * m + k])) p = i;
+        piv[k] = p;
+        if (!(fabs(a[p * m + k]) > 0.0) || !isfinite(a[p * m + k])) return 0;
+        if (p != k)
+            for (int j = 0; j < m; ++j) {
+                double tmp = a[k * m + j]; a[k * m + j] = a[p * m + j]; a[p * m + j] = tmp;
+            }
+        for (int i = k + 1; i < m; ++i) {
+            double l = a[i * m + k] /= a[k * m + k];
+            for (int j = k + 1; j < m; ++j) a[i * m + j] -= l * a[k * m + j];
+        }
+    }
+    return 1;
+}
+
+/* Solve with the factors of lu_factor: every row swap first (the factorisation swapped whole
+ * rows, multipliers included), then L and U. */
+static void lu_solve(const double* a, const int* piv, int m, double* b)
+{
+    for (int k = 0; k < m; ++k) {
+        double tmp = b[k]; b[k] = b[piv[k]]; b[piv[k]] = tmp;
+    }
+    for (int k = 0; k < m; ++k)
+        for (int i = k + 1; i < m; ++i) b[i] -= a[i * m + k] * b[k];
+    for (int k = m - 1; k >= 0; --k) {
+        for (int j = k + 1; j < m; ++j) b[k] -= a[k * m + j] * b[j];
+        b[k] /= a[k * m + k];
+    }
+}
+
+/* Factor I - h gamma J at (t, x), J by forward differences of the closed-loop derivative. */
+static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
+                          double t, const double* x)
+{
+    const int m = 3 * s->plant->n;
+    const double hg = s->dt * SDIRK_GAMMA;
+    double f0[3 * IRBF_MAX_DOF], f1[3 * IRBF_MAX_DOF], xp[3 * IRBF_MAX_DOF];
+    double* a = st->jac_lu;
+    int rc = derivative(s, t, x, st->noise, tau_held, f0, NULL, NULL);
+    if (rc != IRBF_OK) return rc;
+    memcpy(xp, x, (size_t)m * sizeof(double));
+    for (int j = 0; j < m; ++j) {
+        double delta = 1.4901161193847656e-08 * (fabs(x[j]) > 1.0 ? fabs(x[j]) : 1.0);
+        xp[j] = x[j] + delta;
+        rc = derivative(s, t, xp, st->noise, tau_held, f1, NULL, NULL);
+        xp[j] = x[j];
+        if (rc != IRBF_OK) return rc;
+        for (int i = 0; i < m; ++i)
+            a[i * m + j] = (i == j ? 1.0 : 0.0) - hg * (f1[i] - f0[i]) / delta;
+    }
+    st->jacobians += 1;
+    st->jac_valid = lu_factor(a, st->jac_piv, m);
+    return st->jac_valid ? IRBF_OK : IRBF_ERR_OUTPUT;
+}
+
+/* Solve stage Y = base + h gamma f(t, Y) from the guess in y. Returns the iterations used
+ * (> 0) once converged, 0 if not (or stalled on a stale Jacobian), < 0 on a dynamics error.
+ * Converged: the update is below tolerance, or, with a fresh Jacobian, it has stalled at the
+ * round-off floor of f (the wrist's M^-1 is ~1e5, so f carries absolute round-off far above
+ * eps |Y|). */
+static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
+                        double t, const double* base, double* y, int fresh)
+{
+    const int m = 3 * s->plant->n;
+    const double hg = s->dt * SDIRK_GAMMA;
+    double f[3 * IRBF_MAX_DOF], r[3 * IRBF_MAX_DOF], previous = INFINITY;
+    for (int it = 1; it <= NEWTON_MAX; ++it) {
+        if (derivative(s, t, y, st->noise, tau_held, f, NULL, NULL) != IRBF_OK) return -1;
+        st->newton_iterations += 1;
+        for (int i = 0; i < m; ++i) r[i] = base[i] + hg * f[i] - y[i];
+        lu_solve(st->jac_lu, st->jac_piv, m, r);
+        double worst = 0.0;
+        for (int i = 0; i < m; ++i) {
+            y[i] += r[i];
+            double w = fabs(r[i]) / (NEWTON_TOL * (1.0 + fabs(y[i])));
+            if (!(w <= worst)) worst = w;  /* NaN counts as not converged */
+        }
+        if (worst <= 1.0) return it;
+        if (worst > 0.5 * previous)  /* stalled: round-off if J is fresh, else J is stale */
+            return fresh && worst <= NEWTON_FLOOR ? it : 0;
+        previous = worst;
+    }
+    return 0;
+}
+
+static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
+                       const double* x, double* xs, double* xn)
+{
+    const int m = 3 * s->plant->n;
+    const double h = s->dt, t = now(s, st, 0), hg = h * SDIRK_GAMMA;
+    double k[3][3 * IRBF_MAX_DOF], base[3 * IRBF_MAX_DOF];
+    for (int stage = 0; stage < 3; ++stage) {
+        for (int i = 0; i < m; ++i) {
+            base[i] = x[i];
+            for (int j = 0; j < stage; ++j) base[i] += h * SDIRK_A[stage][j] * k[j][i];
+            const double* kp = stage ? k[stage - 1] : (st->k_valid ? st->k_last : NULL);
+            xs[i] = base[i] + (kp ? hg * kp[i] : 0.0);  /* predictor */
+        }
+        double ts = t + SDIRK_C[stage] * h;
+        int used = 0;
+        for (int attempt = 0; attempt < 2 && used == 0; ++attempt) {
+            int fresh = !st->jac_valid || attempt;
+            if (fresh && sdirk_refactor(s, st, tau_held, t, x) != IRBF_OK)
+                return IRBF_ERR_OUTPUT;
+            if (attempt) memcpy(xs, base, (size_t)m * sizeof(double));
+            used = sdirk_newton(s, st, tau_held, ts, base, xs, fresh);
+            if (used < 0) return IRBF_ERR_OUTPUT;
+        }
+        if (used == 0) return IRBF_ERR_OUTPUT;  /* Newton fails even with a fresh Jacobian */
+        if (used > NEWTON_SLOW) st->jac_valid = 0;  /* J has aged: refresh it next stage */
+        for (int i = 0; i < m; ++i) k[stage][i] = (xs[i] - base[i]) / hg;
+    }
+    memcpy(xn, xs, (size_t)m * sizeof(double));  /* stiffly accurate: x_n+1 = Y_3 */
+    memcpy(st->k_last, k[2], (size_t)m * sizeof(double));
+    st->k_valid = 1;
+    return IRBF_OK;
+}
+
 /* One integrator step from st->x with the measurement noise of st->noise. k1 (3n): the
  * derivative at the step start if already known, else NULL. The new state is committed only
  * if it is valid, so st->x always holds the last valid state. */
 static int integrate_step(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
                           const double* k1_known)
 {
-    const int n = s->plant->n, m = 3 * n;
-    const double h = s->dt, t = now(s, st, 0);
-    const double* noise = st->noise;
-    double k1[3 * IRBF_MAX_DOF], k2[3 * IRBF_MAX_DOF], k3[3 * IRBF_MAX_DOF];
-    double k4[3 * IRBF_MAX_DOF], xs[3 * IRBF_MAX_DOF], xn[3 * IRBF_MAX_DOF];
+    const int m = 3 * s->plant->n;
+    const double t = now(s, st, 0);
+    double k1[3 * IRBF_MAX_DOF], xs[3 * IRBF_MAX_DOF], xn[3 * IRBF_MAX_DOF];
     double* x = st->x;
     int rc = IRBF_OK;
     memcpy(xs, x, (size_t)m * sizeof(double));
-    if (k1_known) memcpy(k1, k1_known, (size_t)m * sizeof(double));
-    else rc = derivative(s, t, x, noise, tau_held, k1, NULL, NULL);
-    if (rc == IRBF_OK && s->integrator == IRBF_INT_EULER) {
-        for (int i = 0; i < n; ++i) {
-            xn[n + i] = x[n + i] + h * k1[n + i];
-            xn[i] = x[i] + h * xn[n + i];
-            xn[2 * n + i] = x[2 * n + i] + h * k1[2 * n + i];
-        }
-    } else if (rc == IRBF_OK) {
-        for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
-        rc = derivative(s, t + 0.5 * h, xs, noise, tau_held, k2, NULL, NULL);
-        if (rc == IRBF_OK) {
-            for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
-            rc = derivative(s, t + 0.5 * h, xs, noise, tau_held, k3, NULL, NULL);
-        }
-        if (rc == IRBF_OK) {
-            for (int i = 0; i < m; ++i) xs[i] = x[i] + h * k3[i];
-            rc = derivative(s, t + h, xs, noise, tau_held, k4, NULL, NULL);
-        }
+    if (s->integrator == IRBF_INT_SDIRK3) {
+        rc = step_sdirk3(s, st, tau_held, x, xs, xn);
+    } else {
+        if (k1_known) memcpy(k1, k1_known, (size_t)m * sizeof(double));
+        else rc = derivative(s, t, x, st->noise, tau_held, k1, NULL, NULL);
         if (rc == IRBF_OK)
-            for (int i = 0; i < m; ++i)
-                xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+            rc = s->integrator == IRBF_INT_EULER ? step_euler(s, x, k1, xn)
+                                                 : step_rk4(s, st, tau_held, x, k1, xs, xn);
     }
-    if (rc != IRBF_OK)  /* a stage state overflowed the dynamics */
-        return mark_diverged(s, st, xs, IRBF_BAD_DYNAMICS, t + h);
-    if (!state_ok(s, xn)) return mark_diverged(s, st, xn, -1, t + h);
+    if (rc != IRBF_OK)  /* a stage state overflowed the dynamics (or Newton failed) */
+        return mark_diverged(s, st, xs, IRBF_BAD_DYNAMICS, t + s->dt);
+    if (!state_ok(s, xn)) return mark_diverged(s, st, xn, -1, t + s->dt);
     memcpy(x, xn, (size_t)m * sizeof(double));
     st->steps += 1;
     track_limits(s, st);

@@ -67,6 +67,7 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
 
 #define IRBF_INT_RK4 0           /* classical 4th-order Runge-Kutta */
 #define IRBF_INT_EULER 1         /* semi-implicit (symplectic) Euler: qd first, then q */
+#define IRBF_INT_SDIRK3 2        /* 3-stage L-stable SDIRK (Alexander), order 3: stiff loops */
 #define IRBF_CONTROL_CONTINUOUS 0  /* control evaluated at every integrator stage */
 #define IRBF_CONTROL_ZOH 1         /* control sampled once per period, held (zero-order hold) */
 
@@ -113,6 +114,15 @@ typedef struct irbf_sim_state {
     double first_limit_time;         /* first joint-limit violation, s (or -1) */
     int first_limit_joint;           /* its joint, or -1 */
     unsigned long long rng[4];       /* xoshiro256** state for the noise */
+    /* SDIRK3 only: LU factors of I - h gamma J (J = df/dx by finite differences, reused
+     * while the simplified Newton iteration converges fast), and counters. */
+    double jac_lu[9 * IRBF_MAX_DOF * IRBF_MAX_DOF];
+    int jac_piv[3 * IRBF_MAX_DOF];
+    int jac_valid;                   /* 0: refactor before the next implicit stage */
+    int k_valid;                     /* 1: k_last predicts the next step's first stage */
+    double k_last[3 * IRBF_MAX_DOF]; /* last stage derivative of the previous step */
+    long jacobians;                  /* Jacobians computed */
+    long newton_iterations;          /* simplified-Newton iterations, all stages */
 } irbf_sim_state;
 
 /* Reset counters, status and noise generator (x, t0 are kept). */

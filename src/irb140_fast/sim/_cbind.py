@@ -8,7 +8,7 @@ import numpy as np
 from .controllers import KINDS, Controller
 from .trajectory import Trajectory
 
-INTEGRATORS = {"rk4": 0, "euler": 1}
+INTEGRATORS = {"rk4": 0, "euler": 1, "sdirk3": 2}
 MODES = {"continuous": 0, "zoh": 1}
 SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP = 0, 3, 4
 BAD_WHAT = {0: "q", 1: "qd", 2: "integral", 3: "dynamics"}

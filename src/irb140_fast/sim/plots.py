@@ -111,18 +111,12 @@ PLOTTERS = {"angles": plot_angles, "errors": plot_errors}
 
 
 def warm_up() -> None:
-    """Import matplotlib and scipy.integrate (about a second), e.g. in a thread while the
-    C simulations run."""
+    """Import matplotlib (about half a second), e.g. in a thread while the C simulations run."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.figure  # noqa: F401
     import matplotlib.ticker  # noqa: F401
-
-    try:  # the stiff runs' integrator, imported here to overlap too
-        import scipy.integrate  # noqa: F401
-    except ImportError:  # pragma: no cover - the study extra is missing
-        pass
 
 
 def plot_report(report: object, path: str | Path, dpi: int = 80) -> list[Path]:

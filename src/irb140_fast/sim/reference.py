@@ -8,7 +8,7 @@ noise. With zero-order hold it integrates each control period separately.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,6 +29,7 @@ class Outcome:
     saturation_time_s: np.ndarray
     joint_limit_time_s: np.ndarray
     first_joint_limit: tuple[float, int] | None
+    notes: dict = field(default_factory=dict)
 
 
 class _RhsError(ArithmeticError):

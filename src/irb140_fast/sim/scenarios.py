@@ -36,8 +36,9 @@ from .trajectory import PAPER_REST, Trajectory, hold, paper_trajectory
 #: Keyword options that go to ``simulate`` (the rest configure the scenario).
 SIM_OPTIONS = {"duration", "dt", "control", "control_rate", "integrator", "saturate", "noise_q",
                "noise_qd", "seed", "blowup", "max_steps", "rtol", "atol", "q0", "qd0"}
-#: The adaptive implicit integrator (scipy BDF) where explicit steps cannot resolve PD.
-STIFF = {"integrator": "bdf", "rtol": 1e-8, "atol": 1e-10}
+#: Where explicit steps cannot resolve PD: the L-stable implicit SDIRK3 in C, same 1 ms step
+#: (tests cross-check it against scipy's Radau and BDF).
+STIFF = {"integrator": "sdirk3", "dt": 1e-3}
 
 
 @dataclass
@@ -167,9 +168,9 @@ def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float
         Case(f"flat, critically damped ω = {bandwidth:g} rad/s",
              flat_feedback(k0c, k1c, name="flat-critical"), target, robot, {"q0": start}),
         Case("PD + G, paper gains, RK4 1 ms", pd(gravity=True), target, robot, {"q0": start}),
-        Case("PD + G, paper gains, BDF", pd(gravity=True), target, robot,
+        Case("PD + G, paper gains, SDIRK3 1 ms", pd(gravity=True), target, robot,
              {"q0": start, **STIFF}),
-        Case("PD, paper gains, BDF", pd(), target, robot, {"q0": start, **STIFF}),
+        Case("PD, paper gains, SDIRK3 1 ms", pd(), target, robot, {"q0": start, **STIFF}),
     ]
     return Scenario("setpoint-pd-vs-flat", "Set-point regulation: PD versus flat control",
                     "Fig. 11",
@@ -177,7 +178,8 @@ def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float
                     f"k0 = {PAPER_K0:g} the flat error poles are −0.1 and −400 rad/s: it "
                     "settles with a 10 s time constant. PD with the same gains has a pole near "
                     "−k1/M ≈ −4e7 1/s on the wrist: explicit RK4 at 1 ms cannot resolve it "
-                    "(reported as unstable/diverged); the implicit BDF integrator can.",
+                    "(reported as unstable/diverged); the L-stable implicit SDIRK3 at the "
+                    "same step can.",
                     cases, _case_factory(robot, target, q0=start),
                     display=_paper_display(robot))
 
@@ -194,8 +196,9 @@ def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
              {**zoh, "noise_q": noise, "seed": 1}),
         Case("flat without G (gravity as disturbance)", flat_feedback(gravity=False), traj,
              robot),
-        Case("PID + G, paper gains, BDF", pd(ki=PAPER_KI, gravity=True), traj, robot, STIFF),
-        Case("PD + G, paper gains, BDF", pd(gravity=True), traj, robot, STIFF),
+        Case("PID + G, paper gains, SDIRK3 1 ms", pd(ki=PAPER_KI, gravity=True), traj, robot,
+             STIFF),
+        Case("PD + G, paper gains, SDIRK3 1 ms", pd(gravity=True), traj, robot, STIFF),
         Case("PID + G, paper gains, 1 kHz ZOH", pd(ki=PAPER_KI, gravity=True), traj, robot, zoh),
     ]
     return Scenario("tracking-pid-vs-flat", "Trajectory tracking: PID versus flat control",
@@ -223,7 +226,7 @@ def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0) -> Sc
         Case("flat (nominal model), continuous", flat_feedback(model=nominal), traj, plant),
         Case("flat (nominal model), 1 kHz ZOH", flat_feedback(model=nominal), traj, plant, zoh),
         Case("feedforward (nominal model)", flat_feedforward(model=nominal), traj, plant),
-        Case("PID + G (nominal model), BDF", pd(ki=PAPER_KI, gravity=True, model=nominal),
+        Case("PID + G (nominal model), SDIRK3 1 ms", pd(ki=PAPER_KI, gravity=True, model=nominal),
              traj, plant, STIFF),
     ]
     return Scenario("tracking-model-mismatch", f"Tracking with an unmodelled {payload_kg:g} kg "

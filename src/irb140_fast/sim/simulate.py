@@ -56,7 +56,8 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
         controller: a Controller, or a name for ``controllers.by_name`` ("flat", "pd", …).
         duration: simulated time, s (default: the trajectory's).
         dt: integrator step, s (fixed-step integrators; the default sample period).
-        integrator: "rk4" or "euler" (semi-implicit) in C; or a scipy ``solve_ivp`` method
+        integrator: "rk4", "euler" (semi-implicit) or "sdirk3" (L-stable implicit, order 3,
+            for stiff loops such as PD on a light wrist) in C; or a scipy ``solve_ivp`` method
             ("dop853", "rk45", "radau", "bdf", "lsoda") on the same C right-hand side.
         control: "continuous" or "zoh" (zero-order hold at ``control_rate``).
         control_rate: control (zoh) and sampling rate, Hz; 1/(control_rate dt) must be whole.
@@ -124,8 +125,13 @@ def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
     first = None
     if st.first_limit_joint >= 0:
         first = (float(st.first_limit_time), int(st.first_limit_joint))
-    return Outcome({k: v[:written] for k, v in out.items()}, int(st.steps), csim.divergence(),
-                   csim.per_joint("sat_time"), csim.per_joint("limit_time"), first)
+    outcome = Outcome({k: v[:written] for k, v in out.items()}, int(st.steps),
+                      csim.divergence(), csim.per_joint("sat_time"),
+                      csim.per_joint("limit_time"), first)
+    if csim.sim.integrator == INTEGRATORS["sdirk3"]:
+        outcome.notes = {"jacobians": int(st.jacobians),
+                         "newton_iterations": int(st.newton_iterations)}
+    return outcome
 
 
 def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
@@ -144,7 +150,7 @@ def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, inte
         diverged_at_s=None if div is None else div[0],
         diverged_joint=(loop["joint"] if status == "unstable" else None) if div is None
         else div[1],
-        diverged_quantity=None if div is None else div[2])
+        diverged_quantity=None if div is None else div[2], notes=dict(outcome.notes))
 
 
 # Argument checks ------------------------------------------------------------------------------

@@ -62,9 +62,26 @@ def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
         s[:n] += h * s[n:2 * n]
         s[2 * n:, :n] += h * np.eye(n)
         return s
+    if integrator == "sdirk3":  # stage by stage on x' = A x: (I - γZ) K_i = Z (x + Σ a_ij K_j)
+        return _sdirk3_map(h * a)
     z = h * a  # RK4: the stability polynomial of the matrix
     z2 = z @ z
     return np.eye(3 * n) + z + z2 / 2 + z2 @ z / 6 + z2 @ z2 / 24
+
+
+_GAMMA = 0.43586652150845899942
+_SDIRK_A = ((0.0, 0.0), (0.28206673924577050029, 0.0),
+            (1.20849664917601007033, -0.64436317068446906975))
+
+
+def _sdirk3_map(z: np.ndarray) -> np.ndarray:
+    eye = np.eye(z.shape[0])
+    solve = np.linalg.inv(eye - _GAMMA * z) @ z
+    ks: list[np.ndarray] = []
+    for i in range(3):
+        ks.append(solve @ (eye + sum(_SDIRK_A[i][j] * ks[j] for j in range(i))))
+    b = (_SDIRK_A[2][0], _SDIRK_A[2][1], _GAMMA)
+    return eye + sum(bj * kj for bj, kj in zip(b, ks))
 
 
 def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: str, control: str,

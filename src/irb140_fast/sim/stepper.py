@@ -25,7 +25,7 @@ class Stepper:
         robot: the plant (an irb140_fast Robot).
         dt: control period, s; the torque passed to ``step`` is held over it.
         substeps: integrator steps per period (step dt / substeps).
-        integrator: "rk4" or "euler" (semi-implicit).
+        integrator: "rk4", "euler" (semi-implicit) or "sdirk3" (L-stable implicit).
         q0, qd0: initial state (n,), rad and rad/s (default zero).
         t0: initial time, s.
         saturate: clip at ``robot.effort_limits`` (True), not at all (False), or (n,) limits.

@@ -56,7 +56,7 @@ def scenario_table(report: ScenarioReport) -> str:
     for case, res in report.runs:
         how = (f"{res.integrator}, {res.control}" + (f" {1 / res.sample_period_s:g} Hz"
                                                     if res.control == "zoh" else "")
-               + (f", dt {res.dt:g} s" if res.integrator in ("rk4", "euler") else ""))
+               + (f", dt {res.dt:g} s" if res.integrator in ("rk4", "euler", "sdirk3") else ""))
         cells = [case.label, res.controller, how, _status_cell(res)]
         emax, erms = res.max_abs_error_rad_per_joint, res.rms_error_rad_per_joint
         cells += [f"{_fmt(a)} / {_fmt(b)}" if res.ok else "—" for a, b in zip(emax, erms)]
@@ -166,8 +166,9 @@ def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes
         f"{notes['pd_fast_pole_estimate_per_s']:.3g} 1/s. Explicit RK4 needs dt < "
         f"{notes['rk4_stable_step_bound_s']:.2g} s; at 1 ms the run is reported unstable or "
         "diverged, never with numbers. The numerically sound setting used for the PD/PID "
-        "comparison is continuous control integrated by the implicit adaptive BDF method "
-        "(scipy `solve_ivp`, rtol 1e-8, on the generated C). A digital PD sampled at 1 kHz is "
+        "comparison is continuous control integrated at the same 1 ms step by an L-stable "
+        "implicit method in C (3-stage SDIRK, order 3; the tests check it against scipy's "
+        "Radau and BDF on the generated C). A digital PD sampled at 1 kHz is "
         "unstable as a sampled-data loop: that is physics of this model, not numerics.",
         "- Joint angles in the figures are the paper's (through `irb.abb_to_paper`); the "
         "simulation runs in the model's (ABB) angles.",
