@@ -223,15 +223,20 @@ static void saturate(const irbf_sim* s, double* tau, int* flags)
 }
 
 /* Controller torque (saturated) at time t for the state x seen with `noise` (or none).
+ * ref (3n): the reference (q*, qd*, qdd*) at t if already evaluated, else NULL.
  * e_meas [out] (n): the measured tracking error, the derivative of z. */
 static int control_torque(const irbf_sim* s, double t, const double* x, const double* noise,
-                          double* tau, double* e_meas, int* flags)
+                          const double* ref, double* tau, double* e_meas, int* flags)
 {
     const int n = s->plant->n;
-    double qr[IRBF_MAX_DOF], qdr[IRBF_MAX_DOF], qddr[IRBF_MAX_DOF];
-    double xm[2 * IRBF_MAX_DOF];  /* the measured q, qd */
-    int rc = irbf_traj_eval(s->traj, t, qr, qdr, qddr, NULL);
-    if (rc != IRBF_OK) return rc;
+    double own[3 * IRBF_MAX_DOF], xm[2 * IRBF_MAX_DOF];  /* reference; measured q, qd */
+    if (!ref) {
+        int rc = irbf_traj_eval(s->traj, t, own, own + n, own + 2 * n, NULL);
+        if (rc != IRBF_OK) return rc;
+        ref = own;
+    }
+    const double *qr = ref, *qdr = ref + n, *qddr = ref + 2 * n;
+    int rc;
     memcpy(xm, x, 2 * (size_t)n * sizeof(double));
     if (noise && (s->noise_q || s->noise_qd))
         for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
@@ -247,7 +252,8 @@ static int control_torque(const irbf_sim* s, double t, const double* x, const do
 /* x' = (qd, qdd, z') with qdd from the plant. tau_held != NULL: apply it, z' = 0; else
  * evaluate the controller (continuous control), z' = measured error. */
 static int derivative(const irbf_sim* s, double t, const double* x, const double* noise,
-                      const double* tau_held, double* xdot, double* tau_out, int* flags)
+                      const double* tau_held, double* xdot, double* tau_out, int* flags,
+                      const double* ref)
 {
     const int n = s->plant->n;
     double tau[IRBF_MAX_DOF], e[IRBF_MAX_DOF];
@@ -255,7 +261,7 @@ static int derivative(const irbf_sim* s, double t, const double* x, const double
         memcpy(tau, tau_held, (size_t)n * sizeof(double));
         for (int j = 0; j < n; ++j) e[j] = 0.0;
     } else {
-        int rc = control_torque(s, t, x, noise, tau, e, flags);
+        int rc = control_torque(s, t, x, noise, ref, tau, e, flags);
         if (rc != IRBF_OK) return rc;
     }
     int rc = s->plant->forward_dynamics(x, x + n, tau, xdot + n);
@@ -338,13 +344,13 @@ static int step_rk4(const irbf_sim* s, const irbf_sim_state* st, const double* t
     const double h = s->dt, t = now(s, st, 0);
     double k2[3 * IRBF_MAX_DOF], k3[3 * IRBF_MAX_DOF], k4[3 * IRBF_MAX_DOF];
     for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k1[i];
-    int rc = derivative(s, t + 0.5 * h, xs, st->noise, tau_held, k2, NULL, NULL);
+    int rc = derivative(s, t + 0.5 * h, xs, st->noise, tau_held, k2, NULL, NULL, NULL);
     if (rc != IRBF_OK) return rc;
     for (int i = 0; i < m; ++i) xs[i] = x[i] + 0.5 * h * k2[i];
-    rc = derivative(s, t + 0.5 * h, xs, st->noise, tau_held, k3, NULL, NULL);
+    rc = derivative(s, t + 0.5 * h, xs, st->noise, tau_held, k3, NULL, NULL, NULL);
     if (rc != IRBF_OK) return rc;
     for (int i = 0; i < m; ++i) xs[i] = x[i] + h * k3[i];
-    rc = derivative(s, t + h, xs, st->noise, tau_held, k4, NULL, NULL);
+    rc = derivative(s, t + h, xs, st->noise, tau_held, k4, NULL, NULL, NULL);
     if (rc != IRBF_OK) return rc;
     for (int i = 0; i < m; ++i)
         xn[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
@@ -414,13 +420,13 @@ static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* t
     const double hg = s->dt * SDIRK_GAMMA;
     double f0[3 * IRBF_MAX_DOF], f1[3 * IRBF_MAX_DOF], xp[3 * IRBF_MAX_DOF];
     double* a = st->jac_lu;
-    int rc = derivative(s, t, x, st->noise, tau_held, f0, NULL, NULL);
+    int rc = derivative(s, t, x, st->noise, tau_held, f0, NULL, NULL, NULL);
     if (rc != IRBF_OK) return rc;
     memcpy(xp, x, (size_t)m * sizeof(double));
     for (int j = 0; j < m; ++j) {
         double delta = 1.4901161193847656e-08 * (fabs(x[j]) > 1.0 ? fabs(x[j]) : 1.0);
         xp[j] = x[j] + delta;
-        rc = derivative(s, t, xp, st->noise, tau_held, f1, NULL, NULL);
+        rc = derivative(s, t, xp, st->noise, tau_held, f1, NULL, NULL, NULL);
         xp[j] = x[j];
         if (rc != IRBF_OK) return rc;
         for (int i = 0; i < m; ++i)
@@ -443,7 +449,7 @@ static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau
     const double hg = s->dt * SDIRK_GAMMA;
     double f[3 * IRBF_MAX_DOF], r[3 * IRBF_MAX_DOF], previous = INFINITY;
     for (int it = 1; it <= NEWTON_MAX; ++it) {
-        if (derivative(s, t, y, st->noise, tau_held, f, NULL, NULL) != IRBF_OK) return -1;
+        if (derivative(s, t, y, st->noise, tau_held, f, NULL, NULL, NULL) != IRBF_OK) return -1;
         st->newton_iterations += 1;
         for (int i = 0; i < m; ++i) r[i] = base[i] + hg * f[i] - y[i];
         lu_solve(st->jac_lu, st->jac_piv, m, r);
@@ -510,7 +516,7 @@ static int integrate_step(const irbf_sim* s, irbf_sim_state* st, const double* t
         rc = step_sdirk3(s, st, tau_held, x, xs, xn);
     } else {
         if (k1_known) memcpy(k1, k1_known, (size_t)m * sizeof(double));
-        else rc = derivative(s, t, x, st->noise, tau_held, k1, NULL, NULL);
+        else rc = derivative(s, t, x, st->noise, tau_held, k1, NULL, NULL, NULL);
         if (rc == IRBF_OK)
             rc = s->integrator == IRBF_INT_EULER ? step_euler(s, x, k1, xn)
                                                  : step_rk4(s, st, tau_held, x, k1, xs, xn);
@@ -524,18 +530,21 @@ static int integrate_step(const irbf_sim* s, irbf_sim_state* st, const double* t
     return IRBF_OK;
 }
 
-/* Start of a sample period: draw the noise, evaluate the controller (into st->tau) and the
- * plant derivative k1 (3n) at the current state. e (n): the measured error (ZOH). */
-static int sample(const irbf_sim* s, irbf_sim_state* st, double* k1, double* e, int* flags)
+/* Start of a sample period: evaluate the reference into ref (3n), draw the noise, evaluate the
+ * controller (into st->tau) and the plant derivative k1 (3n) at the current state.
+ * e (n): the measured error (ZOH). */
+static int sample(const irbf_sim* s, irbf_sim_state* st, double* k1, double* e, int* flags,
+                  double* ref)
 {
+    const int n = s->plant->n;
     const double t = now(s, st, 0);
-    int rc;
+    int rc = irbf_traj_eval(s->traj, t, ref, ref + n, ref + 2 * n, NULL);
     draw_noise(s, st);
-    if (s->mode == IRBF_CONTROL_ZOH) {
-        rc = control_torque(s, t, st->x, st->noise, st->tau, e, flags);
-        if (rc == IRBF_OK) rc = derivative(s, t, st->x, NULL, st->tau, k1, NULL, NULL);
-    } else {
-        rc = derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags);
+    if (rc == IRBF_OK && s->mode == IRBF_CONTROL_ZOH) {
+        rc = control_torque(s, t, st->x, st->noise, ref, st->tau, e, flags);
+        if (rc == IRBF_OK) rc = derivative(s, t, st->x, NULL, st->tau, k1, NULL, NULL, NULL);
+    } else if (rc == IRBF_OK) {
+        rc = derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags, ref);
     }
     if (rc != IRBF_OK) return mark_diverged(s, st, st->x, IRBF_BAD_DYNAMICS, t);
     return IRBF_OK;
@@ -561,7 +570,7 @@ static int advance(const irbf_sim* s, irbf_sim_state* st, double* k1, const doub
         if (sub > 0) {  /* continuous control: fresh noise and control at every step */
             draw_noise(s, st);
             double t = now(s, st, 0);
-            if (derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags) != IRBF_OK)
+            if (derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags, NULL) != IRBF_OK)
                 return mark_diverged(s, st, st->x, IRBF_BAD_DYNAMICS, t);
         }
         for (int j = 0; j < n; ++j)
@@ -573,8 +582,8 @@ static int advance(const irbf_sim* s, irbf_sim_state* st, double* k1, const doub
 
 /* Write sample i: time, state, reference, applied torque and plant acceleration. */
 static void record(const irbf_sim* s, const irbf_sim_state* st, long i, const double* qdd,
-                   double* t_out, double* q_out, double* qd_out, double* qdd_out,
-                   double* tau_out, double* qref_out)
+                   const double* ref, double* t_out, double* q_out, double* qd_out,
+                   double* qdd_out, double* tau_out, double* qref_out)
 {
     const int n = s->plant->n;
     const size_t o = (size_t)i * (size_t)n, bytes = (size_t)n * sizeof(double);
@@ -584,7 +593,7 @@ static void record(const irbf_sim* s, const irbf_sim_state* st, long i, const do
     if (qd_out) memcpy(qd_out + o, st->x + n, bytes);
     if (qdd_out) memcpy(qdd_out + o, qdd, bytes);
     if (tau_out) memcpy(tau_out + o, st->tau, bytes);
-    if (qref_out) irbf_traj_eval(s->traj, t, qref_out + o, NULL, NULL, NULL);
+    if (qref_out) memcpy(qref_out + o, ref, bytes);
 }
 
 long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t, double* q,
@@ -597,12 +606,12 @@ long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t
     }
     if (st->status != IRBF_SIM_OK) return 0;
     const int n = s->plant->n;
-    double k1[3 * IRBF_MAX_DOF], e[IRBF_MAX_DOF];
+    double k1[3 * IRBF_MAX_DOF], e[IRBF_MAX_DOF], ref[3 * IRBF_MAX_DOF];
     int flags[IRBF_MAX_DOF];
     long k = 0;
     for (; k <= periods; ++k) {
-        if (sample(s, st, k1, e, flags) != IRBF_OK) break;
-        record(s, st, k, k1 + n, t, q, qd, qdd, tau, q_ref);
+        if (sample(s, st, k1, e, flags, ref) != IRBF_OK) break;
+        record(s, st, k, k1 + n, ref, t, q, qd, qdd, tau, q_ref);
         if (k == periods || advance(s, st, k1, e, flags) != IRBF_OK) { ++k; break; }
     }
     return k;
@@ -630,7 +639,7 @@ int irbf_sim_rhs(const irbf_sim* s, double t, const double* x, const double* tau
                  double* xdot, double* tau)
 {
     if (!setup_valid(s, tau_held == NULL) || !x || !xdot) return IRBF_ERR_INPUT;
-    return derivative(s, t, x, NULL, tau_held, xdot, tau, NULL);
+    return derivative(s, t, x, NULL, tau_held, xdot, tau, NULL, NULL);
 }
 
 long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const double* x,
@@ -640,7 +649,7 @@ long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const do
     const size_t n = (size_t)s->plant->n, m = 3 * n;
     for (long i = 0; i < count; ++i)
         if (derivative(s, t[i], x + i * m, NULL, tau_held, xdot + i * m,
-                       tau ? tau + i * n : NULL, NULL) != IRBF_OK)
+                       tau ? tau + i * n : NULL, NULL, NULL) != IRBF_OK)
             return i + 1;
     return 0;
 }
