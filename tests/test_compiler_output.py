@@ -132,3 +132,22 @@ def test_c_matches_python_evaluation_of_the_program(kernel: str) -> None:
         got = np.ravel(method(*args))
         scale = max(1.0, float(np.abs(expected).max()))
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * scale)
+
+
+def test_fk_over_the_whole_angle_range() -> None:
+    """Angles at and near multiples of π/2 and up to 1e6 rad: the kernels' trigonometry
+    against Pinocchio's, to 2e-15 absolute."""
+    pin = pytest.importorskip("pinocchio")
+    robot = irb.IRB140()
+    model = pin.buildModelFromUrdf(str(DEFAULT_URDF))
+    data = model.createData()
+    tool = model.getFrameId("tool0")
+    rng = np.random.default_rng(11)
+    k = rng.integers(-60000, 60000, size=(400, 6))
+    special = k * (np.pi / 2) + rng.choice([0.0, 1e-9, -1e-9, np.pi / 4, -np.pi / 4],
+                                            size=(400, 6))
+    wide = rng.uniform(-1.0, 1.0, size=(400, 6)) * 10.0 ** rng.integers(-8, 7, size=(400, 1))
+    for q in np.vstack([special, wide]):
+        pin.framesForwardKinematics(model, data, q)
+        np.testing.assert_allclose(robot.fk(q), data.oMf[tool].homogeneous, rtol=0,
+                                   atol=2e-15)
