@@ -39,17 +39,32 @@ check-generated: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check src codegen tests benchmarks
 
-## sanitize: the generated C under AddressSanitizer + UBSan, then valgrind memcheck
-SAN_DIR := $(VENV)/sanitize
-SAN_SRC := $(wildcard generated/irb140/*.c src/irb140_fast/csrc/*.c) tests/c/kernel_driver.c
-SAN_INC := -Igenerated/irb140 -Isrc/irb140_fast/csrc
+## sanitize: every C file (generated and csrc) with -Werror, driven under ASan + UBSan, then
+## valgrind memcheck: tests/c/*_driver.c (kernels, IK, simulator) with exact-size buffers
+SAN_DIR     := $(VENV)/sanitize
+SAN_LIB     := $(wildcard generated/irb140/*.c src/irb140_fast/csrc/*.c) tests/c/check.c
+SAN_DRIVERS := kernel_driver ik_driver sim_driver
+SAN_CFLAGS  := -std=c99 -g -Wall -Wextra -Werror -pedantic -Igenerated/irb140 \
+               -Isrc/irb140_fast/csrc -Itests/c
+SAN_ASAN    := -O1 -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow \
+               -fno-sanitize-recover=all
 sanitize:
-	mkdir -p $(SAN_DIR)
-	gcc -std=c99 -g -O1 -fno-omit-frame-pointer -fsanitize=address,undefined \
-	    -fno-sanitize-recover=all -Wall -Wextra -Werror $(SAN_INC) $(SAN_SRC) -lm -o $(SAN_DIR)/driver-asan
-	$(SAN_DIR)/driver-asan
-	gcc -std=c99 -g -O2 -Wall -Wextra -Werror $(SAN_INC) $(SAN_SRC) -lm -o $(SAN_DIR)/driver
-	valgrind -q --error-exitcode=1 --leak-check=full $(SAN_DIR)/driver
+	rm -rf $(SAN_DIR) && mkdir -p $(SAN_DIR)/asan $(SAN_DIR)/plain
+	for src in $(SAN_LIB); do \
+	    obj=$$(basename $$src .c).o; \
+	    gcc $(SAN_CFLAGS) $(SAN_ASAN) -c $$src -o $(SAN_DIR)/asan/$$obj || exit 1; \
+	    gcc $(SAN_CFLAGS) -O2 -c $$src -o $(SAN_DIR)/plain/$$obj || exit 1; \
+	done
+	for d in $(SAN_DRIVERS); do \
+	    gcc $(SAN_CFLAGS) $(SAN_ASAN) tests/c/$$d.c $(SAN_DIR)/asan/*.o -lm \
+	        -o $(SAN_DIR)/asan/$$d || exit 1; \
+	    ASAN_OPTIONS=detect_leaks=1 $(SAN_DIR)/asan/$$d || exit 1; \
+	done
+	for d in $(SAN_DRIVERS); do \
+	    gcc $(SAN_CFLAGS) -O2 tests/c/$$d.c $(SAN_DIR)/plain/*.o -lm -o $(SAN_DIR)/plain/$$d \
+	        || exit 1; \
+	    valgrind -q --error-exitcode=1 --leak-check=full $(SAN_DIR)/plain/$$d || exit 1; \
+	done
 
 bench: $(STAMP)
 	$(BIN)/irb140-bench

@@ -1,109 +1,171 @@
-/* Memory-safety driver for the generated kernels, run under ASan+UBSan and valgrind
- * (make sanitize). Every buffer is heap-allocated at exactly the documented size, so any
- * read or write past it is reported. Exercises single and batch entry points, NaN/inf
- * inputs (must be refused, not read past), and empty batches. */
+/* Memory-safety driver for the generated kinematics and dynamics kernels, run under
+ * ASan+UBSan and valgrind (make sanitize). Every buffer is heap-allocated at exactly the
+ * documented size. For every kernel: single-state calls (finite, NaN/inf in each argument:
+ * refused with the output untouched; overflowing inputs: status 2), batches equal to the
+ * single-state results bit for bit, a NaN in the last row of each argument (reported as that
+ * row, later rows untouched), empty batches with NULL buffers, and the irbf_model table. */
 #include <math.h>
-#include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
+
+#include "check.h"
 #include "irb140.h"
 
 #define N IRB140_NDOF
 #define ROWS 257
 
-static double* filled(long count, unsigned* seed)
-{
-    double* p = malloc(sizeof(double) * (size_t)(count > 0 ? count : 1));
-    for (long i = 0; i < count; ++i) {
-        *seed = *seed * 1103515245u + 12345u;
-        p[i] = ((double)(*seed >> 8) / 16777216.0 - 0.5) * 4.0;
-    }
-    return p;
-}
-
-static int failures = 0;
-
-static void expect(int ok, const char* what)
-{
-    if (!ok) {
-        fprintf(stderr, "FAIL: %s\n", what);
-        ++failures;
-    }
-}
-
+typedef int (*single1)(const double*, double*);
+typedef int (*single2)(const double*, const double*, double*);
+typedef int (*single3)(const double*, const double*, const double*, double*);
 typedef long (*batch1)(long, const double*, double*);
 typedef long (*batch2)(long, const double*, const double*, double*);
 typedef long (*batch3)(long, const double*, const double*, const double*, double*);
 
-static void run_batch1(const char* name, batch1 f, long out, unsigned* seed)
+typedef struct kernel {
+    const char* name;
+    int arity;        /* array inputs, each (N) per state */
+    long out;         /* output doubles per state */
+    single1 s1;
+    single2 s2;
+    single3 s3;
+    batch1 b1;
+    batch2 b2;
+    batch3 b3;
+    int dynamic;      /* 1: quadratic in qd, so qd ~ 1e200 overflows (status 2) */
+} kernel;
+
+static const kernel KERNELS[] = {
+    {"fk", 1, 16, irb140_fk, NULL, NULL, irb140_fk_batch, NULL, NULL, 0},
+    {"fk_all", 1, (N + 1) * 16, irb140_fk_all, NULL, NULL, irb140_fk_all_batch, NULL, NULL, 0},
+    {"jacobian", 1, 6 * N, irb140_jacobian, NULL, NULL, irb140_jacobian_batch, NULL, NULL, 0},
+    {"jdot_qdot", 2, 6, NULL, irb140_jdot_qdot, NULL, NULL, irb140_jdot_qdot_batch, NULL, 1},
+    {"rnea", 3, N, NULL, NULL, irb140_rnea, NULL, NULL, irb140_rnea_batch, 1},
+    {"mass_matrix", 1, N * N, irb140_mass_matrix, NULL, NULL, irb140_mass_matrix_batch, NULL,
+     NULL, 0},
+    {"coriolis", 2, N * N, NULL, irb140_coriolis, NULL, NULL, irb140_coriolis_batch, NULL, 0},
+    {"gravity", 1, N, irb140_gravity, NULL, NULL, irb140_gravity_batch, NULL, NULL, 0},
+    {"nle", 2, N, NULL, irb140_nle, NULL, NULL, irb140_nle_batch, NULL, 1},
+    {"forward_dynamics", 3, N, NULL, NULL, irb140_forward_dynamics, NULL, NULL,
+     irb140_forward_dynamics_batch, 1},
+};
+
+static int single(const kernel* k, double* const* in, double* out)
 {
-    double* q = filled(ROWS * N, seed);
-    double* o = malloc(sizeof(double) * (size_t)(ROWS * out));
-    expect(f(ROWS, q, o) == 0, name);
-    expect(f(0, q, o) == 0, name);
-    q[(ROWS - 1) * N + 2] = NAN;
-    expect(f(ROWS, q, o) == ROWS, name);  /* last row refused, reported as row + 1 */
-    free(q);
-    free(o);
+    check_called(k->name, 1);
+    if (k->arity == 1) return k->s1(in[0], out);
+    if (k->arity == 2) return k->s2(in[0], in[1], out);
+    return k->s3(in[0], in[1], in[2], out);
 }
 
-static void run_batch2(const char* name, batch2 f, long out, unsigned* seed)
+static long batch(const kernel* k, long count, double* const* in, double* out)
 {
-    double* q = filled(ROWS * N, seed);
-    double* qd = filled(ROWS * N, seed);
-    double* o = malloc(sizeof(double) * (size_t)(ROWS * out));
-    expect(f(ROWS, q, qd, o) == 0, name);
-    expect(f(0, q, qd, o) == 0, name);
-    qd[5] = INFINITY;
-    expect(f(ROWS, q, qd, o) == 1, name);
+    check_called(k->name, count);
+    if (k->arity == 1) return k->b1(count, in[0], out);
+    if (k->arity == 2) return k->b2(count, in[0], in[1], out);
+    return k->b3(count, in[0], in[1], in[2], out);
+}
+
+static void single_states(const kernel* k, unsigned* seed)
+{
+    double* in[3];
+    for (int a = 0; a < k->arity; ++a) in[a] = check_doubles(N, 2.0, seed);
+    double* out = check_fill(k->out, -7.0);
+    double* keep = check_fill(k->out, -7.0);
+    check(single(k, in, out) == IRBF_OK, k->name);
+    for (long i = 0; i < k->out; ++i) check(isfinite(out[i]), "finite output");
+    for (int a = 0; a < k->arity; ++a)
+        for (int j = 0; j < N; ++j) {
+            static const double BAD[3] = {NAN, INFINITY, -INFINITY};
+            double saved = in[a][j];
+            for (int b = 0; b < 3; ++b) {
+                double* fresh = check_fill(k->out, -7.0);
+                in[a][j] = BAD[b];
+                check(single(k, in, fresh) == IRBF_ERR_INPUT, "non-finite input refused");
+                check(check_same(fresh, keep, k->out), "output untouched on refused input");
+                free(fresh);
+            }
+            in[a][j] = saved;
+        }
+    if (k->dynamic) {  /* qd ~ 1e200: products of velocities overflow */
+        for (int j = 0; j < N; ++j) in[1][j] = 1e200;
+        check(single(k, in, out) == IRBF_ERR_OUTPUT, "overflow reported as status 2");
+    }
+    for (int a = 0; a < k->arity; ++a) free(in[a]);
+    free(out);
+    free(keep);
+}
+
+static void batches(const kernel* k, unsigned* seed)
+{
+    double* in[3];
+    double* row_in[3];
+    for (int a = 0; a < k->arity; ++a) in[a] = check_doubles(ROWS * N, 2.0, seed);
+    double* out = check_fill(ROWS * k->out, -7.0);
+    double* one = check_fill(k->out, 0.0);
+    check(batch(k, ROWS, in, out) == 0, k->name);
+    for (long r = 0; r < ROWS; ++r) {  /* a batch row is the single-state result */
+        for (int a = 0; a < k->arity; ++a) row_in[a] = in[a] + r * N;
+        single(k, row_in, one);
+        check(check_same(one, out + r * k->out, k->out), "batch row == single state");
+    }
+    double* none[3] = {NULL, NULL, NULL};
+    check(batch(k, 0, none, NULL) == 0, "empty batch, NULL buffers");
+    for (int a = 0; a < k->arity; ++a) {  /* NaN in the last row of argument a */
+        double* fresh = check_fill(ROWS * k->out, -7.0);
+        in[a][(ROWS - 1) * N + (a + 2) % N] = NAN;
+        check(batch(k, ROWS, in, fresh) == ROWS, "failing row reported as row + 1");
+        check(check_same(fresh, out, (ROWS - 1) * k->out), "rows before it computed");
+        in[a][(ROWS - 1) * N + (a + 2) % N] = 0.5;
+        /* and in row 7: rows after it are left alone */
+        double* later = check_fill(ROWS * k->out, -7.0);
+        double saved = in[a][7 * N];
+        in[a][7 * N] = INFINITY;
+        check(batch(k, ROWS, in, later) == 8, "row 7 reported as 8");
+        check(later[8 * k->out] == -7.0 && later[ROWS * k->out - 1] == -7.0,
+              "rows after the failure untouched");
+        in[a][7 * N] = saved;
+        free(fresh);
+        free(later);
+    }
+    for (int a = 0; a < k->arity; ++a) free(in[a]);
+    free(out);
+    free(one);
+}
+
+static void model_table(unsigned* seed)
+{
+    const irbf_model* m = irb140_model();
+    check(m->n == N, "model table size");
+    double* q = check_doubles(N, 2.0, seed);
+    double* qd = check_doubles(N, 2.0, seed);
+    double* qdd = check_doubles(N, 2.0, seed);
+    double* tau = check_fill(N, 0.0);
+    double* back = check_fill(N, 0.0);
+    double* direct = check_fill(N, 0.0);
+    check(m->rnea(q, qd, qdd, tau) == IRBF_OK, "table rnea");
+    check(irb140_rnea(q, qd, qdd, direct) == IRBF_OK && check_same(tau, direct, N),
+          "table rnea == irb140_rnea");
+    check(m->forward_dynamics(q, qd, tau, back) == IRBF_OK, "table forward_dynamics");
+    for (int i = 0; i < N; ++i)  /* FD(ID(qdd)) = qdd */
+        check(fabs(back[i] - qdd[i]) < 1e-8 * (1 + fabs(qdd[i])), "FD(ID(qdd)) == qdd");
+    check_called("model->rnea", 1);
+    check_called("model->forward_dynamics", 1);
     free(q);
     free(qd);
-    free(o);
-}
-
-static void run_batch3(const char* name, batch3 f, long out, unsigned* seed)
-{
-    double* a = filled(ROWS * N, seed);
-    double* b = filled(ROWS * N, seed);
-    double* c = filled(ROWS * N, seed);
-    double* o = malloc(sizeof(double) * (size_t)(ROWS * out));
-    expect(f(ROWS, a, b, c, o) == 0, name);
-    expect(f(0, a, b, c, o) == 0, name);
-    c[N * 7] = -INFINITY;
-    expect(f(ROWS, a, b, c, o) == 8, name);
-    free(a);
-    free(b);
-    free(c);
-    free(o);
+    free(qdd);
+    free(tau);
+    free(back);
+    free(direct);
 }
 
 int main(void)
 {
     unsigned seed = 12345u;
-    const irbf_model* m = irb140_model();
-    expect(m->n == N, "model table size");
-    run_batch1("fk", irb140_fk_batch, 16, &seed);
-    run_batch1("fk_all", irb140_fk_all_batch, (N + 1) * 16, &seed);
-    run_batch1("jacobian", irb140_jacobian_batch, 6 * N, &seed);
-    run_batch2("jdot_qdot", irb140_jdot_qdot_batch, 6, &seed);
-    run_batch3("rnea", irb140_rnea_batch, N, &seed);
-    run_batch1("mass_matrix", irb140_mass_matrix_batch, N * N, &seed);
-    run_batch2("coriolis", irb140_coriolis_batch, N * N, &seed);
-    run_batch1("gravity", irb140_gravity_batch, N, &seed);
-    run_batch2("nle", irb140_nle_batch, N, &seed);
-    run_batch3("forward_dynamics", irb140_forward_dynamics_batch, N, &seed);
-    /* The table's entries are the single-state kernels. */
-    double* q = filled(N, &seed);
-    double* qd = filled(N, &seed);
-    double* tau = malloc(sizeof(double) * N);
-    double* qdd = malloc(sizeof(double) * N);
-    expect(m->rnea(q, qd, q, tau) == IRBF_OK, "table rnea");
-    expect(m->forward_dynamics(q, qd, tau, qdd) == IRBF_OK, "table forward_dynamics");
-    for (int i = 0; i < N; ++i) expect(fabs(qdd[i] - q[i]) < 1e-8 * (1 + fabs(q[i])), "FD(ID)");
-    free(q);
-    free(qd);
-    free(tau);
-    free(qdd);
-    printf("kernel_driver: %d failures\n", failures);
-    return failures != 0;
+    for (size_t i = 0; i < sizeof KERNELS / sizeof KERNELS[0]; ++i) {
+        check_context(KERNELS[i].name);
+        single_states(&KERNELS[i], &seed);
+        batches(&KERNELS[i], &seed);
+    }
+    check_context("model table");
+    model_table(&seed);
+    return check_report("kernel_driver");
 }

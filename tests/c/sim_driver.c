@@ -1,0 +1,502 @@
+/* Memory-safety driver for the simulator C (sim.h), run under ASan+UBSan and valgrind
+ * (make sanitize). Every array (trajectory breaks and coefficients, gains, limits, noise,
+ * recorded samples, the state itself) is heap-allocated at exactly its documented size.
+ * Covers every entry point: trajectory evaluation (inside, before, after, NaN time, NULL
+ * outputs, malformed trajectories), every controller kind, full runs for every integrator x
+ * control mode x controller, zero and long runs, every rejected setup, divergence to a
+ * bound and to inf (stopping early without writing past the last sample), NaN states,
+ * torque stepping (NaN torques refused, state kept) and the right-hand side (single, batch,
+ * empty, NaN rows). */
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "irb140.h"
+#include "sim.h"
+
+#define N IRB140_NDOF
+#define SEGMENTS 3
+#define NCOEF 6
+
+static const double LOWER[N] = {-3.14159265, -1.57079633, -4.01425728, -3.4906585,
+                                -2.00712864, -6.98131701};
+static const double UPPER[N] = {3.14159265, 1.91986218, 0.87266463, 3.4906585, 2.00712864,
+                                6.98131701};
+static const double EFFORT[N] = {200, 350, 150, 40, 40, 25};
+
+typedef struct setup {
+    irbf_traj traj;
+    irbf_controller ctrl;
+    irbf_sim sim;
+    double *breaks, *coef, *k0, *k1, *ki, *tau_limit, *lower, *upper, *noise_q, *noise_qd;
+} setup;
+
+static double* copy_of(const double* src, long count)
+{
+    double* p = check_fill(count, 0.0);
+    memcpy(p, src, sizeof(double) * (size_t)count);
+    return p;
+}
+
+/* A smooth reference: SEGMENTS segments of small random polynomials about 0.2 rad. */
+static void make_setup(setup* s, unsigned* seed, int kind, int integrator, int mode)
+{
+    memset(s, 0, sizeof *s);
+    s->breaks = check_fill(SEGMENTS + 1, 0.0);
+    for (int k = 0; k <= SEGMENTS; ++k) s->breaks[k] = 0.05 * k;
+    s->coef = check_doubles(SEGMENTS * N * NCOEF, 0.1, seed);
+    for (long i = 0; i < SEGMENTS * N * NCOEF; i += NCOEF) s->coef[i] += 0.2;
+    s->traj.n = N;
+    s->traj.segments = SEGMENTS;
+    s->traj.ncoef = NCOEF;
+    s->traj.breaks = s->breaks;
+    s->traj.coef = s->coef;
+    s->k0 = check_fill(N, kind == IRBF_CTRL_PD ? 50.0 : 400.0);
+    s->k1 = check_fill(N, kind == IRBF_CTRL_PD ? 0.5 : 40.0);
+    s->ki = check_fill(N, 1.0);
+    s->ctrl.kind = kind;
+    s->ctrl.gravity = 1;
+    s->ctrl.model = irb140_model();
+    s->ctrl.k0 = s->k0;
+    s->ctrl.k1 = s->k1;
+    s->ctrl.ki = s->ki;
+    s->tau_limit = copy_of(EFFORT, N);
+    s->lower = copy_of(LOWER, N);
+    s->upper = copy_of(UPPER, N);
+    s->noise_q = check_fill(N, 1e-4);
+    s->noise_qd = check_fill(N, 1e-3);
+    s->sim.plant = irb140_model();
+    s->sim.control = &s->ctrl;
+    s->sim.traj = &s->traj;
+    s->sim.integrator = integrator;
+    s->sim.mode = mode;
+    s->sim.dt = 5e-4;
+    s->sim.substeps = 2;
+    s->sim.tau_limit = s->tau_limit;
+    s->sim.q_lower = s->lower;
+    s->sim.q_upper = s->upper;
+    s->sim.noise_q = s->noise_q;
+    s->sim.noise_qd = s->noise_qd;
+    s->sim.blowup = 1e6;
+}
+
+static void free_setup(setup* s)
+{
+    double* all[] = {s->breaks, s->coef, s->k0, s->k1, s->ki, s->tau_limit, s->lower,
+                     s->upper, s->noise_q, s->noise_qd};
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; ++i) free(all[i]);
+}
+
+static irbf_sim_state* new_state(const double* q0, double t0)
+{
+    irbf_sim_state* st = malloc(sizeof *st);
+    memset(st, 0, sizeof *st);
+    st->t0 = t0;
+    for (int j = 0; j < N; ++j) st->x[j] = q0 ? q0[j] : 0.2;
+    irbf_sim_seed(st, 42u);
+    check_called("irbf_sim_seed", 1);
+    return st;
+}
+
+/* Recorded samples: exactly count rows of each output. */
+typedef struct samples {
+    long count;
+    double *t, *q, *qd, *qdd, *tau, *q_ref;
+} samples;
+
+static samples new_samples(long count)
+{
+    samples r = {count, check_fill(count, -7.0), check_fill(count * N, -7.0),
+                 check_fill(count * N, -7.0), check_fill(count * N, -7.0),
+                 check_fill(count * N, -7.0), check_fill(count * N, -7.0)};
+    return r;
+}
+
+static void free_samples(samples* r)
+{
+    free(r->t);
+    free(r->q);
+    free(r->qd);
+    free(r->qdd);
+    free(r->tau);
+    free(r->q_ref);
+}
+
+static long run(const irbf_sim* s, irbf_sim_state* st, long periods, samples* r)
+{
+    long written = r ? irbf_sim_run(s, st, periods, r->t, r->q, r->qd, r->qdd, r->tau, r->q_ref)
+                     : irbf_sim_run(s, st, periods, NULL, NULL, NULL, NULL, NULL, NULL);
+    check_called("irbf_sim_run", written);  /* samples written */
+    return written;
+}
+
+static int all_finite(const double* a, long count)
+{
+    for (long i = 0; i < count; ++i)
+        if (!isfinite(a[i])) return 0;
+    return 1;
+}
+
+/* ---- Trajectories ------------------------------------------------------------------------ */
+
+static void trajectories(unsigned* seed)
+{
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, IRBF_CONTROL_CONTINUOUS);
+    double* q = check_fill(N, -7.0);
+    double* qd = check_fill(N, -7.0);
+    double* qdd = check_fill(N, -7.0);
+    double* qddd = check_fill(N, -7.0);
+    static const double TIMES[] = {-1.0, 0.0, 0.01, 0.05, 0.0999999, 0.1, 0.15, 1e300, -1e300};
+    for (size_t i = 0; i < sizeof TIMES / sizeof TIMES[0]; ++i) {
+        check(irbf_traj_eval(&s.traj, TIMES[i], q, qd, qdd, qddd) == IRBF_OK, "traj_eval");
+        check(irbf_traj_eval(&s.traj, TIMES[i], NULL, NULL, NULL, NULL) == IRBF_OK,
+              "traj_eval, NULL outputs");
+        check(all_finite(q, N) && all_finite(qddd, N), "finite reference");
+        check_called("irbf_traj_eval", 1);
+        check_called("irbf_traj_eval", 1);
+    }
+    check(qd[0] == 0.0 && qddd[N - 1] == 0.0, "at rest after the end");
+    static const double BAD[] = {NAN, INFINITY, -INFINITY};
+    for (int i = 0; i < 3; ++i) {
+        check(irbf_traj_eval(&s.traj, BAD[i], q, qd, qdd, qddd) == IRBF_ERR_INPUT, "bad t");
+        check_called("irbf_traj_eval", 1);
+    }
+    const long count = 101;
+    double* t = check_doubles(count, 0.2, seed);
+    double* Q = check_fill(count * N, -7.0);
+    double* QDDD = check_fill(count * N, -7.0);
+    check(irbf_traj_eval_batch(&s.traj, count, t, Q, NULL, NULL, QDDD) == 0, "eval_batch");
+    check(irbf_traj_eval_batch(&s.traj, 0, NULL, NULL, NULL, NULL, NULL) == 0, "empty batch");
+    t[50] = NAN;
+    Q[51 * N] = -7.0;
+    check(irbf_traj_eval_batch(&s.traj, count, t, Q, NULL, NULL, NULL) == 51, "NaN row 50");
+    check(irbf_traj_eval_batch(&s.traj, count, NULL, Q, NULL, NULL, NULL) == 1, "NULL times");
+    check_called("irbf_traj_eval_batch", count);
+    check_called("irbf_traj_eval_batch", 0);
+    check_called("irbf_traj_eval_batch", count);
+    check_called("irbf_traj_eval_batch", count);
+    /* Malformed trajectories are refused. */
+    irbf_traj bad[6];
+    for (int i = 0; i < 6; ++i) bad[i] = s.traj;
+    bad[0].n = 0;
+    bad[1].n = IRBF_MAX_DOF + 1;
+    bad[2].segments = 0;
+    bad[3].ncoef = 0;
+    bad[4].ncoef = IRBF_TRAJ_MAX_COEF + 1;
+    bad[5].breaks = NULL;
+    for (int i = 0; i < 6; ++i) {
+        check(irbf_traj_eval(&bad[i], 0.0, q, qd, qdd, qddd) == IRBF_ERR_INPUT, "bad traj");
+        check(irbf_traj_eval_batch(&bad[i], count, t, Q, NULL, NULL, NULL) == 1, "bad traj");
+        check_called("irbf_traj_eval", 1);
+        check_called("irbf_traj_eval_batch", count);
+    }
+    check(irbf_traj_eval(NULL, 0.0, q, qd, qdd, qddd) == IRBF_ERR_INPUT, "NULL traj");
+    check_called("irbf_traj_eval", 1);
+    /* The largest coefficient count. */
+    double* big = check_doubles(1 * N * IRBF_TRAJ_MAX_COEF, 1.0, seed);
+    double* br = check_fill(2, 0.0);
+    br[1] = 1.0;
+    irbf_traj wide = {N, 1, IRBF_TRAJ_MAX_COEF, br, big};
+    check(irbf_traj_eval(&wide, 0.7, q, qd, qdd, qddd) == IRBF_OK, "16 coefficients");
+    check_called("irbf_traj_eval", 1);
+    free(big);
+    free(br);
+    free(q);
+    free(qd);
+    free(qdd);
+    free(qddd);
+    free(t);
+    free(Q);
+    free(QDDD);
+    free_setup(&s);
+}
+
+/* ---- Controllers ------------------------------------------------------------------------- */
+
+static void controllers(unsigned* seed)
+{
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, IRBF_CONTROL_CONTINUOUS);
+    double* x[6];
+    for (int i = 0; i < 6; ++i) x[i] = check_doubles(N, 1.0, seed);
+    double* tau = check_fill(N, -7.0);
+    for (int kind = IRBF_CTRL_ZERO; kind <= IRBF_CTRL_PD; ++kind)
+        for (int grav = 0; grav < 2; ++grav)
+            for (int gains = 0; gains < 2; ++gains) {
+                irbf_controller c = s.ctrl;
+                c.kind = kind;
+                c.gravity = grav;
+                if (!gains) c.k0 = c.k1 = c.ki = NULL;
+                check(irbf_control(&c, x[0], x[1], x[2], x[3], x[4], x[5], tau) == IRBF_OK,
+                      "control");
+                check(all_finite(tau, N), "finite torque");
+                check_called("irbf_control", 1);
+            }
+    irbf_controller c = s.ctrl;
+    int bad_kinds[] = {IRBF_CTRL_EXTERNAL, -1, 99};
+    for (int i = 0; i < 3; ++i) {
+        c.kind = bad_kinds[i];
+        check(irbf_control(&c, x[0], x[1], x[2], x[3], x[4], x[5], tau) == IRBF_ERR_INPUT,
+              "unknown kind refused");
+        check_called("irbf_control", 1);
+    }
+    c = s.ctrl;
+    c.model = NULL;
+    check(irbf_control(&c, x[0], x[1], x[2], x[3], x[4], x[5], tau) == IRBF_ERR_INPUT, "model");
+    check(irbf_control(NULL, x[0], x[1], x[2], x[3], x[4], x[5], tau) == IRBF_ERR_INPUT, "NULL");
+    x[0][1] = NAN;
+    c = s.ctrl;
+    check(irbf_control(&c, x[0], x[1], x[2], x[3], x[4], x[5], tau) != IRBF_OK, "NaN q");
+    check_called("irbf_control", 1);
+    check_called("irbf_control", 1);
+    check_called("irbf_control", 1);
+    for (int i = 0; i < 6; ++i) free(x[i]);
+    free(tau);
+    free_setup(&s);
+}
+
+/* ---- Runs ---------------------------------------------------------------------------------- */
+
+static void runs(unsigned* seed)
+{
+    static const int KINDS[] = {IRBF_CTRL_ZERO, IRBF_CTRL_GRAVITY, IRBF_CTRL_FEEDFORWARD,
+                                IRBF_CTRL_FLAT, IRBF_CTRL_PD};
+    const long periods = 40;
+    for (int integ = IRBF_INT_RK4; integ <= IRBF_INT_SDIRK3; ++integ)
+        for (int mode = IRBF_CONTROL_CONTINUOUS; mode <= IRBF_CONTROL_ZOH; ++mode)
+            for (int k = 0; k < 5; ++k) {
+                setup s;
+                make_setup(&s, seed, KINDS[k], integ, mode);
+                irbf_sim_state* st = new_state(NULL, 0.0);
+                samples r = new_samples(periods + 1);
+                long written = run(&s.sim, st, periods, &r);
+                check(written == periods + 1 && st->status == IRBF_SIM_OK, "full run");
+                check(all_finite(r.q, r.count * N) && all_finite(r.tau, r.count * N)
+                      && all_finite(r.qdd, r.count * N), "finite samples");
+                check(st->steps == periods * s.sim.substeps, "steps taken");
+                for (int j = 0; j < N; ++j)
+                    check(fabs(r.tau[periods * N + j]) <= EFFORT[j], "saturated torque");
+                check(run(&s.sim, st, 0, NULL) == 1, "zero periods: one sample, NULL outputs");
+                free_samples(&r);
+                free(st);
+                free_setup(&s);
+            }
+}
+
+/* A long run with every output: 3000 steps of continuous flat control along one smooth
+ * segment, started on the reference, so the exact model tracks it to round-off. */
+static void long_run(unsigned* seed)
+{
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, IRBF_CONTROL_CONTINUOUS);
+    double* breaks = check_fill(2, 0.0);
+    double* coef = check_doubles(N * NCOEF, 0.3, seed);
+    breaks[1] = 0.3;
+    irbf_traj smooth = {N, 1, NCOEF, breaks, coef};
+    s.sim.traj = &smooth;
+    s.sim.dt = 1e-4;
+    s.sim.substeps = 1;
+    s.sim.noise_q = s.sim.noise_qd = NULL;
+    const long periods = 3000;
+    irbf_sim_state* st = new_state(NULL, 0.0);
+    check(irbf_traj_eval(&smooth, 0.0, st->x, st->x + N, NULL, NULL) == IRBF_OK, "start");
+    check_called("irbf_traj_eval", 1);
+    samples r = new_samples(periods + 1);
+    check(run(&s.sim, st, periods, &r) == periods + 1, "long run");
+    check(fabs(r.t[periods] - 0.3) < 1e-12, "time of the last sample");
+    double worst = 0.0;
+    for (long i = 0; i < r.count * N; ++i) worst = fmax(worst, fabs(r.q[i] - r.q_ref[i]));
+    check(worst < 1e-8, "flat control on the exact model tracks");
+    free_samples(&r);
+    free(st);
+    free(breaks);
+    free(coef);
+    free_setup(&s);
+}
+
+static void rejected(const irbf_sim* s, const char* what)
+{
+    irbf_sim_state* st = new_state(NULL, 0.0);
+    samples r = new_samples(3);
+    check(run(s, st, 2, &r) == 0 && st->status == IRBF_SIM_BAD_SETUP, what);
+    check(r.t[0] == -7.0 && r.q[0] == -7.0, "nothing recorded");
+    free_samples(&r);
+    free(st);
+}
+
+static void bad_setups(unsigned* seed)
+{
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, IRBF_CONTROL_CONTINUOUS);
+    irbf_sim b;
+    irbf_controller c;
+    irbf_traj t;
+    const double dts[] = {0.0, -1e-3, NAN, INFINITY};
+    for (int i = 0; i < 4; ++i) {
+        b = s.sim;
+        b.dt = dts[i];
+        rejected(&b, "bad dt");
+    }
+    b = s.sim; b.substeps = 0; rejected(&b, "substeps 0");
+    b = s.sim; b.integrator = 3; rejected(&b, "unknown integrator");
+    b = s.sim; b.mode = 2; rejected(&b, "unknown mode");
+    b = s.sim; b.blowup = 0.0; rejected(&b, "blowup 0");
+    b = s.sim; b.blowup = NAN; rejected(&b, "blowup NaN");
+    b = s.sim; b.plant = NULL; rejected(&b, "no plant");
+    b = s.sim; b.control = NULL; rejected(&b, "no controller");
+    b = s.sim; b.traj = NULL; rejected(&b, "no trajectory");
+    c = s.ctrl; c.kind = IRBF_CTRL_EXTERNAL; b = s.sim; b.control = &c;
+    rejected(&b, "external controller in a run");
+    c = s.ctrl; c.model = NULL; b = s.sim; b.control = &c; rejected(&b, "no controller model");
+    t = s.traj; t.n = N - 1; b = s.sim; b.traj = &t; rejected(&b, "trajectory size");
+    t = s.traj; t.segments = 0; b = s.sim; b.traj = &t; rejected(&b, "no segments");
+    rejected(NULL, "NULL setup");
+    irbf_sim_state* st = new_state(NULL, 0.0);
+    check(run(&s.sim, st, -1, NULL) == 0 && st->status == IRBF_SIM_BAD_SETUP, "periods < 0");
+    check(run(&s.sim, NULL, 5, NULL) == 0, "NULL state");
+    free(st);
+    free_setup(&s);
+}
+
+/* ---- Faults -------------------------------------------------------------------------------- */
+
+static void divergence(unsigned* seed)
+{
+    const double bounds[] = {1e6, DBL_MAX};  /* the blow-up bound, then only inf/NaN */
+    for (int integ = IRBF_INT_RK4; integ <= IRBF_INT_EULER; ++integ)
+        for (int b = 0; b < 2; ++b) {
+            setup s;
+            make_setup(&s, seed, IRBF_CTRL_PD, integ, IRBF_CONTROL_CONTINUOUS);
+            for (int j = 0; j < N; ++j) s.k1[j] = 400.0;  /* explicit steps cannot take it */
+            s.sim.tau_limit = NULL;
+            s.sim.blowup = bounds[b];
+            s.sim.dt = 1e-3;
+            s.sim.substeps = 1;
+            const long periods = 2000;
+            irbf_sim_state* st = new_state(NULL, 0.0);
+            samples r = new_samples(periods + 1);
+            long written = run(&s.sim, st, periods, &r);
+            check(st->status == IRBF_SIM_DIVERGED && written > 0 && written < periods,
+                  "diverges early");
+            check(st->bad_joint >= 0 && st->bad_joint < N && st->bad_time > 0.0,
+                  "where and when");
+            check(all_finite(r.q, written * N) && all_finite(st->x, 2 * N), "valid prefix");
+            check(r.t[written] == -7.0 && r.q[written * N] == -7.0, "nothing past it");
+            check(run(&s.sim, st, 5, &r) == 0, "a diverged state does not run on");
+            free_samples(&r);
+            free(st);
+            free_setup(&s);
+        }
+    /* A NaN initial state: diverged at t0 before the first sample. */
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_SDIRK3, IRBF_CONTROL_ZOH);
+    double q0[N] = {0, 0, NAN, 0, 0, 0};
+    irbf_sim_state* st = new_state(q0, 1.5);
+    samples r = new_samples(11);
+    check(run(&s.sim, st, 10, &r) == 0 && st->status == IRBF_SIM_DIVERGED
+          && st->bad_what == IRBF_BAD_DYNAMICS && st->bad_time == 1.5, "NaN state");
+    free_samples(&r);
+    free(st);
+    free_setup(&s);
+}
+
+static void torque_steps(unsigned* seed)
+{
+    for (int integ = IRBF_INT_RK4; integ <= IRBF_INT_SDIRK3; ++integ) {
+        setup s;
+        make_setup(&s, seed, IRBF_CTRL_EXTERNAL, integ, IRBF_CONTROL_ZOH);
+        s.sim.control = NULL;
+        s.sim.traj = NULL;
+        s.sim.noise_q = s.sim.noise_qd = NULL;
+        irbf_sim_state* st = new_state(NULL, 0.0);
+        double* tau = check_fill(N, 0.0);
+        double* g = check_fill(N, 0.0);
+        for (int i = 0; i < 50; ++i) {
+            irb140_gravity(st->x, g);
+            for (int j = 0; j < N; ++j) tau[j] = g[j] + (j == 5 ? 1e3 : 0.0);
+            check(irbf_sim_step_torque(&s.sim, st, tau) == IRBF_SIM_OK, "step");
+            check_called("irbf_sim_step_torque", 1);
+        }
+        check(st->steps == 100 && st->sat_time[5] > 0.0 && st->sat_time[0] == 0.0,
+              "steps and saturation time");
+        double kept[3 * N];
+        memcpy(kept, st->x, sizeof kept);
+        tau[2] = NAN;
+        check(irbf_sim_step_torque(&s.sim, st, tau) == IRBF_SIM_BAD_SETUP, "NaN torque");
+        check(memcmp(kept, st->x, sizeof kept) == 0 && st->status == IRBF_SIM_OK, "kept");
+        check(irbf_sim_step_torque(&s.sim, NULL, tau) == IRBF_SIM_BAD_SETUP, "NULL state");
+        check(irbf_sim_step_torque(&s.sim, st, NULL) == IRBF_SIM_BAD_SETUP, "NULL torque");
+        check_called("irbf_sim_step_torque", 1);
+        check_called("irbf_sim_step_torque", 1);
+        check_called("irbf_sim_step_torque", 1);
+        free(tau);
+        free(g);
+        free(st);
+        free_setup(&s);
+    }
+}
+
+static void right_hand_sides(unsigned* seed)
+{
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, IRBF_CONTROL_CONTINUOUS);
+    const long count = 64;
+    double* t = check_doubles(count, 0.2, seed);
+    double* x = check_doubles(count * 3 * N, 1.0, seed);
+    double* xdot = check_fill(count * 3 * N, -7.0);
+    double* tau = check_fill(count * N, -7.0);
+    double* held = check_fill(N, 1.0);
+    check(irbf_sim_rhs(&s.sim, 0.01, x, NULL, xdot, tau) == IRBF_OK, "rhs");
+    check(irbf_sim_rhs(&s.sim, 0.01, x, held, xdot, NULL) == IRBF_OK, "rhs, held torque");
+    check(irbf_sim_rhs(&s.sim, 0.01, NULL, NULL, xdot, tau) == IRBF_ERR_INPUT, "NULL x");
+    check(irbf_sim_rhs(&s.sim, 0.01, x, NULL, NULL, tau) == IRBF_ERR_INPUT, "NULL xdot");
+    check(irbf_sim_rhs(&s.sim, NAN, x, NULL, xdot, tau) != IRBF_OK, "NaN time");
+    for (int i = 0; i < 5; ++i) check_called("irbf_sim_rhs", 1);
+    check(irbf_sim_rhs_batch(&s.sim, count, t, x, NULL, xdot, tau) == 0, "rhs_batch");
+    check(irbf_sim_rhs_batch(&s.sim, count, t, x, held, xdot, NULL) == 0, "held, no tau");
+    check(irbf_sim_rhs_batch(&s.sim, 0, NULL, NULL, NULL, NULL, NULL) == 0, "empty");
+    x[40 * 3 * N + N + 1] = INFINITY;
+    check(irbf_sim_rhs_batch(&s.sim, count, t, x, NULL, xdot, tau) == 41, "inf in row 40");
+    check_called("irbf_sim_rhs_batch", count);
+    check_called("irbf_sim_rhs_batch", count);
+    check_called("irbf_sim_rhs_batch", 0);
+    check_called("irbf_sim_rhs_batch", count);
+    irbf_sim loose = s.sim;  /* torque only: no controller or trajectory needed */
+    loose.control = NULL;
+    loose.traj = NULL;
+    check(irbf_sim_rhs(&loose, 0.0, x, held, xdot, tau) == IRBF_OK, "held, no controller");
+    check(irbf_sim_rhs(&loose, 0.0, x, NULL, xdot, tau) == IRBF_ERR_INPUT, "no controller");
+    check_called("irbf_sim_rhs", 1);
+    check_called("irbf_sim_rhs", 1);
+    free(t);
+    free(x);
+    free(xdot);
+    free(tau);
+    free(held);
+    free_setup(&s);
+}
+
+int main(void)
+{
+    unsigned seed = 777u;
+    check_context("trajectories");
+    trajectories(&seed);
+    check_context("controllers");
+    controllers(&seed);
+    check_context("runs");
+    runs(&seed);
+    check_context("long run");
+    long_run(&seed);
+    check_context("bad setups");
+    bad_setups(&seed);
+    check_context("divergence");
+    divergence(&seed);
+    check_context("torque steps");
+    torque_steps(&seed);
+    check_context("right-hand sides");
+    right_hand_sides(&seed);
+    return check_report("sim_driver");
+}
