@@ -133,7 +133,7 @@ def test_mapping_to_abb_angles_is_pointwise() -> None:
     (lambda: irb.quintic(np.zeros(3), np.zeros(3), 0.0), "duration"),
     (lambda: irb.quintic(np.zeros(3), np.zeros(3), np.nan), "duration"),
     (lambda: irb.quintic(np.array([0, np.nan]), np.zeros(2), 1.0), "q0"),
-    (lambda: irb.quintic(np.zeros(2), np.zeros(2), 1.0, qd0=[1, 2, 3]), "start"),
+    (lambda: irb.quintic(np.zeros(2), np.zeros(2), 1.0, qd0=[1, 2, 3]), "qd0"),
     (lambda: irb.via_points([0, 0, 1], np.zeros((3, 2))), "increasing"),
     (lambda: irb.via_points([0, 1], np.zeros((3, 2))), "positions"),
     (lambda: irb.Trajectory([0, 1], np.zeros((2, 2, 3))), "coefficients"),

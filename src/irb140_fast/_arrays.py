@@ -42,6 +42,54 @@ def as_array(x: object, name: str, tail: tuple[int, ...]) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=F64)
 
 
+def real_array(x: object, name: str, expected: str) -> np.ndarray:
+    """``x`` as a C-contiguous float64 array of any shape; TypeError naming ``name`` and the
+    ``expected`` description for anything but real numbers (see ``as_array``)."""
+    if x is None or isinstance(x, (str, bytes)):
+        raise TypeError(f"{name}: expected {expected}, got {type(x).__name__}")
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise ValueError(f"{name}: expected {expected}, cannot form an array ({exc})") from None
+    if a.dtype.kind not in "biuf":
+        raise TypeError(f"{name}: expected {expected} (real numbers), got an array of dtype "
+                        f"{a.dtype}")
+    return np.asarray(a, dtype=F64, order="C")  # (ascontiguousarray would make 0-d 1-d)
+
+
+def as_vector(x: object, name: str, n: int) -> np.ndarray:
+    """``x`` as a finite float64 vector of shape (n,), or TypeError/ValueError naming it."""
+    a = real_array(x, name, f"a vector of {n} numbers")
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {a.shape}")
+    msg = nonfinite_message(name, a, (n,))
+    if msg:
+        raise ValueError(msg)
+    return a
+
+
+def as_scalar(x: object, name: str, unit: str = "", positive: bool = False) -> float:
+    """``x`` as a finite real number (> 0 with ``positive``), or TypeError/ValueError naming
+    it. Strings are refused even when they spell a number."""
+    a = real_array(x, name, f"a number{unit}")
+    if a.ndim != 0:
+        raise ValueError(f"{name}: expected a number{unit}, got an array of shape {a.shape}")
+    v = float(a)
+    if not np.isfinite(v) or (positive and not v > 0):
+        raise ValueError(f"{name}: expected a finite number{' > 0' if positive else ''}{unit}, "
+                         f"got {v!r}")
+    return v
+
+
+def as_integer(x: object, name: str, minimum: int | None = None) -> int:
+    """``x`` as a Python int (bool excluded) of at least ``minimum``, or TypeError/ValueError."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)):
+        raise TypeError(f"{name}: expected an integer, got {type(x).__name__} {x!r}")
+    if minimum is not None and x < minimum:
+        raise ValueError(f"{name}: expected an integer >= {minimum}, got {x}")
+    return int(x)
+
+
 def _expected(tail: tuple[int, ...]) -> str:
     return f"{tail} or (N, {', '.join(map(str, tail))})"
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from . import ik as _ik
+from ._arrays import as_array, as_scalar, as_vector
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -370,9 +371,10 @@ def dls_velocity(robot: Robot, q: np.ndarray, twist: np.ndarray, damping: float 
     singularities at the price of a twist error there.
     """
     J = robot.jacobian(q)
-    x = np.asarray(twist, dtype=float)
-    if x.shape != (6,) or not np.all(np.isfinite(x)):
-        raise ValueError(f"twist: expected a finite (6,) twist (m/s; rad/s), got {x.shape}")
+    if J.ndim != 2:
+        raise ValueError(f"q: expected one state ({robot.n},), got a batch {np.shape(q)}")
+    x = as_vector(twist, "twist", 6)
+    damping, epsilon = as_scalar(damping, "damping"), as_scalar(epsilon, "epsilon")
     if damping < 0 or epsilon <= 0:
         raise ValueError(f"damping, epsilon: expected damping ≥ 0 and epsilon > 0, got "
                          f"{damping}, {epsilon}")
@@ -388,10 +390,16 @@ def resolved_rate_step(robot: Robot, q: np.ndarray, T_des: np.ndarray, dt: float
 
     ``e`` is :func:`pose_error` (m; rad), ``gain`` 1/s, ``twist`` the feed-forward twist.
     """
-    e = pose_error(np.asarray(T_des, dtype=float), robot.fk(q))
-    ff = np.zeros(6) if twist is None else np.asarray(twist, dtype=float)
-    return np.asarray(q, dtype=float) + dt * dls_velocity(robot, q, ff + gain * e, damping,
-                                                          epsilon)
+    q = as_array(q, "q", (robot.n,))
+    if q.ndim != 1:
+        raise ValueError(f"q: expected one state ({robot.n},), got {q.shape}")
+    T_des = _ik._poses(T_des, "T_des")  # a finite rigid transform
+    if T_des.ndim != 2:
+        raise ValueError(f"T_des: expected one pose (4, 4), got {T_des.shape}")
+    dt, gain = as_scalar(dt, "dt", " (s)", positive=True), as_scalar(gain, "gain", " (1/s)")
+    e = pose_error(T_des, robot.fk(q))
+    ff = np.zeros(6) if twist is None else as_vector(twist, "twist", 6)
+    return q + dt * dls_velocity(robot, q, ff + gain * e, damping, epsilon)
 
 
 def task_space_acceleration(robot: Robot, q: np.ndarray, qd: np.ndarray, T_des: np.ndarray,

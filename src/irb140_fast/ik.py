@@ -103,21 +103,22 @@ def _unavailable_message(robot: Robot) -> str:
 
 # Input checks ------------------------------------------------------------------------------
 
-def _poses(T: object) -> np.ndarray:
+def _poses(T: object, name: str = "T") -> np.ndarray:
     """(4, 4) or (N, 4, 4) float64 rigid transforms, or a ValueError naming the fault."""
-    a = as_array(T, "T", (4, 4))
+    a = as_array(T, name, (4, 4))
     if not np.isfinite(a).all():
-        raise ValueError(nonfinite_message("T", a, (4, 4)))
+        raise ValueError(nonfinite_message(name, a, (4, 4)))
     if a.ndim == 2:  # plain floats: a few µs instead of numpy's per-call overhead
         errors = _rigid_errors(a.ravel().tolist(), max)
         if _not_rigid(*errors):
-            raise ValueError(_rigid_message(errors, ""))
+            raise ValueError(_rigid_message(errors, "", name))
         return a
     errors = _rigid_errors(a.reshape(-1, 16).T, lambda *x: reduce(np.maximum, x))
     rows = np.flatnonzero(_not_rigid(*errors))
     if rows.size:
         k = int(rows[0])
-        raise ValueError(_rigid_message([float(e[k]) for e in errors], f" (batch row {k})"))
+        raise ValueError(_rigid_message([float(e[k]) for e in errors], f" (batch row {k})",
+                                        name))
     return a
 
 
@@ -137,9 +138,9 @@ def _not_rigid(ortho: object, det: object, bottom: object) -> object:
     return (ortho > _ROTATION_TOL) | (det < 0) | (bottom > 1e-12)
 
 
-def _rigid_message(errors: tuple, where: str) -> str:
+def _rigid_message(errors: tuple, where: str, name: str = "T") -> str:
     ortho, det, bottom = errors
-    return (f"T: expected a rigid transform (rotation with RᵀR = I within {_ROTATION_TOL:g}, "
+    return (f"{name}: expected a rigid transform (rotation with RᵀR = I within {_ROTATION_TOL:g}, "
             f"det +1, bottom row [0, 0, 0, 1]){where}; got |RᵀR - I| = {ortho:.3g}, "
             f"det = {det:.6g}, bottom-row error {bottom:.3g}")
 

@@ -17,6 +17,9 @@ from .trajectory import Trajectory
 
 SCIPY_METHODS = {"rk23": "RK23", "rk45": "RK45", "dop853": "DOP853", "radau": "Radau",
                  "bdf": "BDF", "lsoda": "LSODA"}
+#: Right-hand-side evaluations allowed by default (~20 s): an explicit method on a stiff loop
+#: (PD on the light wrist) would otherwise take hours of ~1e-7 s steps.
+DEFAULT_MAX_EVALUATIONS = 1_000_000
 
 
 @dataclass
@@ -32,6 +35,12 @@ class Outcome:
     notes: dict = field(default_factory=dict)
 
 
+class _BudgetError(Exception):
+    def __init__(self, t: float) -> None:
+        super().__init__(f"evaluation budget exhausted at t = {t}")
+        self.t = t
+
+
 class _RhsError(ArithmeticError):
     def __init__(self, t: float, x: np.ndarray) -> None:
         super().__init__(f"right-hand side failed at t = {t}")
@@ -41,8 +50,9 @@ class _RhsError(ArithmeticError):
 class _Rhs:
     """x' = f(t, x) through irbf_sim_rhs; ``held`` (n,) torque or None (continuous)."""
 
-    def __init__(self, csim: CSim) -> None:
+    def __init__(self, csim: CSim, budget: int = DEFAULT_MAX_EVALUATIONS) -> None:
         self.csim, self.n = csim, csim.n
+        self.budget, self.evaluations = budget, 0  # states evaluated for the integrator
         m = 3 * self.n
         buf = csim.ffi.from_buffer
         self.x, self.xdot, self.tau = np.empty(m), np.empty(m), np.empty(self.n)
@@ -55,6 +65,9 @@ class _Rhs:
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         lib, sim = self.csim.lib, self.csim.sim
         held = self._ph if self.hold else self.csim.ffi.NULL
+        self.evaluations += 1 if x.ndim == 1 else x.shape[1]
+        if self.evaluations > self.budget:
+            raise _BudgetError(float(t))
         if x.ndim == 1:
             self.x[:] = x
             if lib.irbf_sim_rhs(sim, t, self._px, held, self._pd, self.csim.ffi.NULL):
@@ -100,15 +113,26 @@ def _solve_ivp() -> object:
 
 def run_reference(csim: CSim, traj: Trajectory, t0: float, period: float, periods: int,
                   q0: np.ndarray, qd0: np.ndarray, method: str, control: str, rtol: float,
-                  atol: float) -> Outcome:
-    """Integrate with ``solve_ivp(method)``; samples every ``period`` from t0."""
+                  atol: float, max_evaluations: int = DEFAULT_MAX_EVALUATIONS) -> Outcome:
+    """Integrate with ``solve_ivp(method)``; samples every ``period`` from t0.
+
+    Raises ValueError (naming max_steps) once the integrator has evaluated the right-hand
+    side ``max_evaluations`` times, instead of running on for hours on a stiff loop."""
     n = csim.n
     x0 = np.zeros(3 * n)
     x0[:n], x0[n:2 * n] = q0, qd0
     t_grid = t0 + period * np.arange(periods + 1)
-    rhs = _Rhs(csim)
+    rhs = _Rhs(csim, max_evaluations)
     run = _continuous if control == "continuous" else _zoh
-    xs, taus, qdds, steps, failed_at = run(rhs, x0, t_grid, SCIPY_METHODS[method], rtol, atol)
+    try:
+        xs, taus, qdds, steps, failed_at = run(rhs, x0, t_grid, SCIPY_METHODS[method], rtol,
+                                               atol)
+    except _BudgetError as exc:
+        raise ValueError(
+            f"max_steps: integrator={method!r} used its {max_evaluations} right-hand-side "
+            f"evaluations by t = {exc.t:.6g} s of [{t_grid[0]:g}, {t_grid[-1]:g}] s (a stiff "
+            "loop for an explicit method?); use integrator='radau', 'bdf' or 'sdirk3', or "
+            "raise max_steps") from None
     blowup = csim.sim.blowup
     bad = ~np.all(np.isfinite(xs[:, :2 * n]) & (np.abs(xs[:, :2 * n]) <= blowup), axis=1)
     count = int(np.argmax(bad)) if bad.any() else xs.shape[0]

@@ -10,11 +10,13 @@ through ``irb.paper_to_abb``; figures show the paper's angles again.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._arrays import as_scalar
 from ..conventions import abb_to_paper, paper_to_abb
 from .controllers import (
     PAPER_K0,
@@ -265,8 +267,16 @@ def build(name: str, robot: object = None, **options: object) -> tuple[Scenario,
     """The scenario ``name`` and the options left for ``simulate``."""
     if name not in SCENARIOS:
         raise ValueError(f"scenario: expected one of {sorted(SCENARIOS)}, got {name!r}")
+    if robot is not None:
+        from .simulate import _check_robot
+
+        _check_robot(robot)
     sim_opts = {k: v for k, v in options.items() if k in SIM_OPTIONS}
     own = {k: v for k, v in options.items() if k not in SIM_OPTIONS}
+    params = inspect.signature(SCENARIOS[name]).parameters
+    for key, value in own.items():  # the builders' options are numbers (durations, sizes)
+        if key in params and isinstance(params[key].default, (int, float)):
+            own[key] = as_scalar(value, key)
     try:
         scenario = SCENARIOS[name](robot, **own)
     except TypeError as exc:

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._arrays import as_integer, as_scalar, as_vector, real_array
 from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
-from .reference import SCIPY_METHODS, Outcome, run_reference
+from .reference import DEFAULT_MAX_EVALUATIONS, SCIPY_METHODS, Outcome, run_reference
 from .result import SimResult
 from .stability import check_loop
 from .trajectory import Trajectory
@@ -45,7 +46,7 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
              q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
              saturate: bool | np.ndarray = True, noise_q: object = None,
              noise_qd: object = None, seed: int = 0, blowup: float = DEFAULT_BLOWUP,
-             max_steps: int = DEFAULT_MAX_STEPS, rtol: float = 1e-10,
+             max_steps: int | None = None, rtol: float = 1e-10,
              atol: float = 1e-12) -> SimResult:
     """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
 
@@ -67,7 +68,10 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
         noise_q, noise_qd: standard deviation of Gaussian measurement noise (scalar or (n,)),
             rad and rad/s; drawn per control evaluation from ``seed``.
         blowup: |q| or |qd| beyond this ends the run as diverged.
-        max_steps: refuse runs needing more integrator steps than this.
+        max_steps: refuse runs needing more fixed integrator steps than this (default
+            20,000,000); the scipy integrators stop with a ValueError after this many
+            right-hand-side evaluations (default 1,000,000: an explicit method on a stiff
+            loop would otherwise run for hours).
         rtol, atol: tolerances of the scipy integrators.
 
     Returns:
@@ -79,12 +83,18 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
     ctrl = by_name(controller) if isinstance(controller, str) else controller
     if not isinstance(ctrl, Controller):
         raise TypeError(f"controller: expected a Controller or a name, got {type(ctrl).__name__}")
-    if control not in MODES:
+    if not isinstance(control, str) or control not in MODES:
         raise ValueError(f"control: expected one of {sorted(MODES)}, got {control!r}")
-    if integrator not in INTEGRATORS and integrator not in SCIPY_METHODS:
+    if not isinstance(integrator, str) or (integrator not in INTEGRATORS
+                                           and integrator not in SCIPY_METHODS):
         raise ValueError(f"integrator: expected one of "
                          f"{sorted(INTEGRATORS) + sorted(SCIPY_METHODS)}, got {integrator!r}")
-    grid = _grid(traj, dt, control_rate, duration, max_steps, integrator in SCIPY_METHODS)
+    adaptive = integrator in SCIPY_METHODS
+    if max_steps is None:
+        max_steps = DEFAULT_MAX_EVALUATIONS if adaptive else DEFAULT_MAX_STEPS
+    max_steps, seed = as_integer(max_steps, "max_steps", 1), as_integer(seed, "seed")
+    rtol, atol = as_scalar(rtol, "rtol", positive=True), as_scalar(atol, "atol", positive=True)
+    grid = _grid(traj, dt, control_rate, duration, max_steps, adaptive)
     qr0, qdr0 = traj.evaluate(grid.t0)[:2]
     q0 = qr0 if q0 is None else _vector(q0, "q0", n)
     qd0 = qdr0 if qd0 is None else _vector(qd0, "qd0", n)
@@ -100,7 +110,7 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
         if nq is not None or nqd is not None:
             raise ValueError(f"noise_q/noise_qd: not supported with integrator={integrator!r}")
         outcome = run_reference(csim, traj, grid.t0, grid.period, grid.periods, q0, qd0,
-                                integrator, control, rtol, atol)
+                                integrator, control, rtol, atol, max_steps)
     else:
         outcome = _run_c(csim, grid, n)
     wall = time.perf_counter() - start
@@ -171,13 +181,7 @@ def _check_trajectory(trajectory: object, n: int) -> Trajectory:
 
 
 def _positive(x: object, name: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a number, got {x!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name}: expected a finite value > 0, got {x!r}")
-    return v
+    return as_scalar(x, name, positive=True)
 
 
 def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: float | None,
@@ -206,15 +210,7 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
 
 
 def _vector(x: object, name: str, n: int) -> np.ndarray:
-    try:
-        a = np.ascontiguousarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a vector of {n} numbers, got {x!r}") from None
-    if a.shape != (n,):
-        raise ValueError(f"{name}: expected shape ({n},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: contains NaN or inf: {a.tolist()}")
-    return a
+    return as_vector(x, name, n)
 
 
 def _tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
@@ -222,7 +218,7 @@ def _tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None
         return np.asarray(robot.effort_limits, dtype=float)
     if saturate is False or saturate is None:
         return None
-    lim = np.ascontiguousarray(saturate, dtype=float)
+    lim = real_array(saturate, "saturate", f"True, False or ({robot.n},) limits (N·m)")
     if lim.shape != (robot.n,) or np.any(np.isnan(lim)) or np.any(lim <= 0):
         raise ValueError(f"saturate: expected True, False or ({robot.n},) positive limits "
                          f"(N·m), got {saturate!r}")
@@ -232,7 +228,7 @@ def _tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None
 def _noise(x: object, name: str, n: int) -> np.ndarray | None:
     if x is None:
         return None
-    a = np.asarray(x, dtype=float)
+    a = real_array(x, name, f"a standard deviation, scalar or ({n},)")
     a = np.full(n, float(a)) if a.ndim == 0 else a
     if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
         raise ValueError(f"{name}: expected a standard deviation >= 0, scalar or ({n},), "

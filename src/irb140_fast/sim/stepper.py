@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._arrays import as_scalar
 from ._cbind import INTEGRATORS, SIM_BAD_SETUP, CSim
 from .simulate import DEFAULT_BLOWUP, _positive, _tau_limits, _vector
 
@@ -39,7 +40,7 @@ class Stepper:
                  integrator: str = "rk4", q0: np.ndarray | None = None,
                  qd0: np.ndarray | None = None, t0: float = 0.0,
                  saturate: bool | np.ndarray = True, blowup: float = DEFAULT_BLOWUP) -> None:
-        if integrator not in INTEGRATORS:
+        if not isinstance(integrator, str) or integrator not in INTEGRATORS:
             raise ValueError(f"integrator: expected one of {sorted(INTEGRATORS)}, "
                              f"got {integrator!r}")
         if not isinstance(substeps, int | np.integer) or substeps < 1:
@@ -66,12 +67,15 @@ class Stepper:
         n = self.n
         q0 = np.zeros(n) if q0 is None else _vector(q0, "q0", n)
         qd0 = np.zeros(n) if qd0 is None else _vector(qd0, "qd0", n)
-        self._c.reset(q0, qd0, float(t0), 0)
+        self._c.reset(q0, qd0, as_scalar(t0, "t0", " (s)"), 0)
 
     def step(self, tau: np.ndarray) -> np.ndarray:
         """Apply tau (n,) N·m (saturated) for one period; returns ``q`` (the live view)."""
         if type(tau) is _NDARRAY and tau.shape == self._shape:
-            _COPYTO(self._tau, tau)
+            try:
+                _COPYTO(self._tau, tau)  # real dtypes only (same_kind casting)
+            except TypeError:  # complex or object values: explained by _vector
+                self._tau[:] = _vector(tau, "tau", self.n)
         else:
             self._tau[:] = _vector(tau, "tau", self.n)
         status = self._call(*self._args)

@@ -15,7 +15,7 @@ from math import factorial
 
 import numpy as np
 
-from .._arrays import nonfinite_message
+from .._arrays import as_scalar, nonfinite_message, real_array
 
 #: The paper's reference (Section 4.1), in the paper's joint angles: rest at zero to rest here.
 PAPER_GOAL = np.array([-np.pi / 2, 0.0, np.pi / 2, -np.pi, np.pi / 3, np.pi])
@@ -24,6 +24,7 @@ PAPER_START = np.zeros(6)
 PAPER_REST = np.array([0.0, 0.0, np.pi / 2, 0.0, -np.pi / 2, 0.0])
 PAPER_DURATION = 5.0
 MAX_COEFFICIENTS = 16  # IRBF_TRAJ_MAX_COEF in sim.h
+MAX_JOINTS = 16  # IRBF_MAX_DOF in irbf_model.h
 
 
 class Trajectory:
@@ -39,14 +40,16 @@ class Trajectory:
 
     def __init__(self, breaks: Sequence[float] | np.ndarray,
                  coefficients: Sequence | np.ndarray) -> None:
-        b = np.ascontiguousarray(breaks, dtype=float)
-        c = np.ascontiguousarray(coefficients, dtype=float)
+        b = real_array(breaks, "breaks", "(S+1,) times (s)")
+        c = real_array(coefficients, "coefficients", "(S, n, c) polynomial coefficients")
         if b.ndim != 1 or b.size < 2:
             raise ValueError(f"breaks: expected shape (S+1,) with S >= 1, got {b.shape}")
         if c.ndim != 3 or c.shape[0] != b.size - 1:
             raise ValueError(f"coefficients: expected shape ({b.size - 1}, n, c), got {c.shape}")
         if not 1 <= c.shape[2] <= MAX_COEFFICIENTS:
             raise ValueError(f"coefficients: 1 to {MAX_COEFFICIENTS} per segment, got {c.shape[2]}")
+        if not 1 <= c.shape[1] <= MAX_JOINTS:
+            raise ValueError(f"coefficients: 1 to {MAX_JOINTS} joints, got {c.shape[1]}")
         for name, a in (("breaks", b), ("coefficients", c)):
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{name}: contains NaN or inf")
@@ -79,7 +82,7 @@ class Trajectory:
     def evaluate(self, t: float | np.ndarray) -> tuple[np.ndarray, ...]:
         """Position, velocity, acceleration and jerk at t: four (n,) or (N, n) arrays."""
         ffi, lib = _default_lib()
-        ts = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
+        ts = np.ascontiguousarray(np.atleast_1d(real_array(t, "t", "a time (s) or (N,) times")))
         if ts.ndim != 1:
             raise ValueError(f"t: expected a scalar or shape (N,), got {np.shape(t)}")
         msg = nonfinite_message("t", ts, ())
@@ -186,32 +189,31 @@ def hermite_coefficients(duration: float | np.ndarray, start: np.ndarray,
     return coef.T.copy()
 
 
-def _conditions(n: int, name: str, *rows: object) -> np.ndarray:
+def _conditions(n: int, names: tuple[str, ...], *rows: object) -> np.ndarray:
     """Stack boundary conditions, each a scalar (all joints) or an (n,) vector."""
     out = []
-    for r in rows:
-        a = np.full(n, float(r)) if np.ndim(r) == 0 else _joint_vector(r, name)
-        if a.shape != (n,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"{name}: expected finite values of shape ({n},), got {r!r}")
+    for name, r in zip(names, rows):
+        a = np.full(n, as_scalar(r, name)) if np.ndim(r) == 0 else _joint_vector(r, name)
+        if a.shape != (n,):
+            raise ValueError(f"{name}: expected a scalar or shape ({n},), got {a.shape}")
         out.append(a)
     return np.array(out)
 
 
 def _check_duration(duration: float, name: str = "duration") -> float:
-    try:
-        d = float(duration)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a number of seconds, got {duration!r}") from None
-    if not np.isfinite(d) or d <= 0:
-        raise ValueError(f"{name}: expected a finite time > 0 s, got {duration!r}")
-    return d
+    return as_scalar(duration, name, " (s)", positive=True)
+
+
+def _breaks(t0: object, duration: float) -> list[float]:
+    """[t0, t0 + duration], refused when duration vanishes at t0's magnitude."""
+    start = as_scalar(t0, "t0", " (s)")
+    if not start + duration > start:
+        raise ValueError(f"duration: {duration!r} s is lost in rounding at t0 = {start!r} s")
+    return [start, start + duration]
 
 
 def _joint_vector(x: object, name: str) -> np.ndarray:
-    try:
-        a = np.ascontiguousarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a joint vector of numbers, got {x!r}") from None
+    a = real_array(x, name, "a joint vector of numbers")
     if a.ndim != 1 or a.size == 0:
         raise ValueError(f"{name}: expected a joint vector of shape (n,), got shape {a.shape}")
     msg = nonfinite_message(name, a, a.shape)
@@ -232,10 +234,10 @@ def quintic(q0: np.ndarray, q1: np.ndarray, duration: float, qd0: object = 0.0,
         raise ValueError(f"q1: expected shape {q0.shape} like q0, got {q1.shape}")
     d = _check_duration(duration)
     n = q0.size
-    start = _conditions(n, "start conditions", q0, qd0, qdd0)
-    end = _conditions(n, "end conditions", q1, qd1, qdd1)
+    start = _conditions(n, ("q0", "qd0", "qdd0"), q0, qd0, qdd0)
+    end = _conditions(n, ("q1", "qd1", "qdd1"), q1, qd1, qdd1)
     c = hermite_coefficients(d, start, end)
-    return Trajectory([float(t0), float(t0) + d], c[None])
+    return Trajectory(_breaks(t0, d), c[None])
 
 
 def rest_to_rest(q0: np.ndarray, q1: np.ndarray, duration: float, t0: float = 0.0) -> Trajectory:
@@ -246,7 +248,7 @@ def rest_to_rest(q0: np.ndarray, q1: np.ndarray, duration: float, t0: float = 0.
 def hold(q: np.ndarray, duration: float, t0: float = 0.0) -> Trajectory:
     """A constant reference (a set point) q (n,) over [t0, t0 + duration]."""
     q = _joint_vector(q, "q")
-    return Trajectory([float(t0), float(t0) + _check_duration(duration)], q[None, :, None])
+    return Trajectory(_breaks(t0, _check_duration(duration)), q[None, :, None])
 
 
 def via_points(times: Sequence[float], positions: np.ndarray,
@@ -261,11 +263,11 @@ def via_points(times: Sequence[float], positions: np.ndarray,
             mean of the adjacent slopes (zero where the motion reverses).
         accelerations: (K, n) rad/s²; default zero.
     """
-    t = np.asarray(times, dtype=float)
-    p = np.asarray(positions, dtype=float)
+    t = real_array(times, "times", "(K,) times (s)")
+    p = real_array(positions, "positions", "(K, n) joint positions")
     if t.ndim != 1 or t.size < 2:
         raise ValueError(f"times: expected shape (K,) with K >= 2, got {t.shape}")
-    if p.ndim != 2 or p.shape[0] != t.size:
+    if p.ndim != 2 or p.shape[0] != t.size or p.shape[1] == 0:
         raise ValueError(f"positions: expected shape ({t.size}, n), got {p.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
         raise ValueError("times/positions: contain NaN or inf")
@@ -284,7 +286,7 @@ def via_points(times: Sequence[float], positions: np.ndarray,
 
 
 def _points(x: np.ndarray, shape: tuple, name: str) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
+    a = real_array(x, name, f"shape {shape}")
     if a.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
     if not np.all(np.isfinite(a)):
