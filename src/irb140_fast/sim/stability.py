@@ -99,10 +99,13 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
     if ctrl.kind == "flat" and _exact_model(plant, ctrl):
         samples = 1  # A does not depend on q
     for t in np.linspace(traj.t_start, traj.t_end, samples):
-        a = loop_blocks(plant, ctrl, traj(t))
-        if a is None:
-            return None
-        s = step_map(a, plant.n, integrator, control, h, period)
+        with np.errstate(over="ignore", invalid="ignore"):  # huge gains: checked below
+            a = loop_blocks(plant, ctrl, traj(t))
+            if a is None:
+                return None
+            s = step_map(a, plant.n, integrator, control, h, period)
+        if not (np.isfinite(a).all() and np.isfinite(s).all()):
+            return _overflowing(a, plant.n, integrator, control)
         lam = np.linalg.eigvals(a)
         rho = float(np.max(np.abs(np.linalg.eigvals(s))))
         # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
@@ -122,3 +125,16 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
                       "saturation neglected; " + ("per control period (zoh)" if control == "zoh"
                                                   else f"per {integrator} step"))
     return worst
+
+
+def _overflowing(a: np.ndarray, n: int, integrator: str, control: str) -> dict:
+    """The verdict when the linearised loop itself overflows (gains near 1e308): unstable,
+    blamed on the joint with the largest feedback entry."""
+    gains = np.abs(a[n:2 * n])
+    row = np.where(np.isfinite(gains), gains, np.inf).max(axis=1)
+    return {"spectral_radius": float("inf"), "exact_growth": float("nan"),
+            "fastest_pole_per_s": float("inf"), "joint": int(np.argmax(row)), "stable": False,
+            "continuous_loop_stable": False,
+            "basis": "the linearised loop overflows float64 (" + ("per control period (zoh)"
+                                                                  if control == "zoh" else
+                                                                  f"per {integrator} step)")}
