@@ -188,7 +188,10 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
           max_steps: int, adaptive: bool) -> _Grid:
     dt = _positive(dt, "dt")
     rate = 1.0 / dt if control_rate is None else _positive(control_rate, "control_rate")
-    ratio = 1.0 / (rate * dt)
+    ratio = (1.0 / rate) / dt  # (rate * dt may underflow to 0)
+    if not ratio <= max_steps:  # also inf: refused before rounding to an integer
+        raise ValueError(f"control_rate: {ratio:.3g} integrator steps per sample period "
+                         f"exceed max_steps={max_steps} (control_rate={rate:g} Hz, dt={dt:g} s)")
     substeps = max(1, round(ratio))
     if not adaptive and abs(substeps - ratio) > 1e-6 * ratio:
         raise ValueError(f"control_rate: 1/(control_rate*dt) must be a whole number of "
@@ -197,6 +200,9 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
         dt, substeps = 1.0 / rate, 1
     span = traj.duration if duration is None else _positive(duration, "duration")
     period = dt * substeps
+    if not span / period * substeps <= 2 * max_steps:  # inf or huge: refused before int()
+        raise ValueError(f"duration/dt: {span / period * substeps:.3g} integrator steps exceed "
+                         f"max_steps={max_steps}; increase dt or max_steps")
     periods = max(1, round(span / period))
     if abs(periods * period - span) > 1e-9 * max(1.0, span):
         periods = int(np.ceil(span / period))
