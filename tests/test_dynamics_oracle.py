@@ -14,6 +14,7 @@ import tomllib
 
 import numpy as np
 import pytest
+from figures import count
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from oracle_checks import compare_with_oracle
@@ -49,6 +50,7 @@ def test_random_dh_robot_matches_oracle(robots, seed, n, convention, friction):
     robot = robots.dh_text(to_toml(doc), f"rdh_{seed}_{n}_{convention}")
     assert robot.n == n
     compare_with_oracle(robot, from_dh(doc), rng, frames_oracle=from_chain(robot.chain))
+    count("random robots checked against the oracle")
 
 
 @settings(max_examples=EXTENDED or 2, **ROBOT_SETTINGS)
@@ -60,6 +62,7 @@ def test_random_urdf_robot_matches_oracle_and_pinocchio(robots, seed, n):
     assert robot.n == n
     oracle = from_chain(robot.chain)
     compare_with_oracle(robot, oracle, rng, frames_oracle=oracle, pin=PinReference(text))
+    count("random robots checked against the oracle")
 
 
 DEGENERATE_URDF = """<?xml version="1.0"?>

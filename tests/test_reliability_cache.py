@@ -62,6 +62,65 @@ def test_key_depends_on_content_and_tool_versions(monkeypatch: pytest.MonkeyPatc
     assert key != _cache.cache_key(chain)
 
 
+@pytest.mark.parametrize("tool, value", [
+    ("sympy", "0.0.1"), ("cffi", "0.0.1"), ("compiler", "cc 0.1 (a different compiler)"),
+    ("flags", ["-O0"]),
+])
+def test_key_covers_each_tool(monkeypatch: pytest.MonkeyPatch, tool: str,
+                              value: object) -> None:
+    chain = load_dh(TWO_LINK)
+    key = _cache.cache_key(chain)
+    if tool == "sympy":
+        import sympy
+        monkeypatch.setattr(sympy, "__version__", value)
+    elif tool == "cffi":
+        monkeypatch.setattr(_cache.cffi, "__version__", value)
+    elif tool == "compiler":
+        monkeypatch.setattr(_cache, "_compiler_version", lambda: value)
+    else:
+        monkeypatch.setattr(_cache, "CFLAGS", value)
+    assert _cache.cache_key(chain) != key
+
+
+def test_compiler_version_names_the_compiler(monkeypatch: pytest.MonkeyPatch) -> None:
+    _cache._compiler_version.cache_clear()
+    with monkeypatch.context() as m:
+        m.setenv("CC", "no-such-compiler-xyz")
+        try:
+            assert _cache._compiler_version() == "no-such-compiler-xyz (version unknown)"
+        finally:
+            _cache._compiler_version.cache_clear()  # (computed again with the real CC)
+    version = _cache._compiler_version()
+    assert version and "unknown" not in version  # the real compiler answers --version
+
+
+@pytest.mark.parametrize("damage", ["so bytes", "so missing", "entry.json truncated",
+                                    "entry.json without so", "entry.json wrong type",
+                                    "entry.json missing"])
+def test_every_kind_of_damaged_entry_is_invalid(tmp_path: Path, damage: str) -> None:
+    entry = tmp_path / "entry"
+    entry.mkdir()
+    so = entry / "module.so"
+    so.write_bytes(b"\x7fELF fake shared object")
+    import hashlib
+    meta = {"so": so.name, "sha256": hashlib.sha256(so.read_bytes()).hexdigest()}
+    (entry / "entry.json").write_text(json.dumps(meta))
+    assert _cache._valid(entry)  # the intact entry
+    if damage == "so bytes":
+        so.write_bytes(b"\x7fELF fake shared objecT")
+    elif damage == "so missing":
+        so.unlink()
+    elif damage == "entry.json truncated":
+        (entry / "entry.json").write_text(json.dumps(meta)[:20])
+    elif damage == "entry.json without so":
+        (entry / "entry.json").write_text(json.dumps({"sha256": meta["sha256"]}))
+    elif damage == "entry.json wrong type":
+        (entry / "entry.json").write_text(json.dumps([1, 2]))
+    else:
+        (entry / "entry.json").unlink()
+    assert not _cache._valid(entry)
+
+
 def _gravity_in_subprocess(cache_dir: Path, path: Path) -> str:
     script = ("import sys, irb140_fast as irb; r = irb.Robot.from_dh(sys.argv[1]); "
               "print(repr(r.gravity([0.3, -0.7]).tolist()))")

@@ -1,21 +1,24 @@
 """Generate and compile user robots on first use, into a per-user cache.
 
 The key is the chain's content hash plus every version that changes the bytes or the
-binary (generator, sympy, cffi, Python ABI, compiler flags). An entry is built in a private
-temporary directory and moved into place with an atomic rename, so two processes building
-the same robot both succeed; a file lock avoids building twice. An entry whose recorded
-checksum does not match its shared object is treated as corrupt and rebuilt.
+binary (generator, sympy, cffi, Python ABI, the C compiler and its flags). An entry is
+built in a private temporary directory and moved into place with an atomic rename, so two
+processes building the same robot both succeed; a file lock avoids building twice. An entry
+whose recorded checksum does not match its shared object is treated as corrupt and rebuilt.
 """
 
 from __future__ import annotations
 
 import fcntl
+import functools
 import hashlib
 import importlib.machinery
 import importlib.util
 import json
 import os
+import shlex
 import shutil
+import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -51,8 +54,20 @@ def cache_key(chain: Chain) -> str:
 
     parts = [chain.content_hash(), GENERATOR_VERSION, sympy_version, cffi.__version__,
              sys.implementation.cache_tag, sysconfig.get_config_var("EXT_SUFFIX") or "",
-             " ".join(CFLAGS), _csrc_digest()]
+             " ".join(CFLAGS), _compiler_version(), _csrc_digest()]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:24]
+
+
+@functools.lru_cache(maxsize=1)
+def _compiler_version() -> str:
+    """The C compiler setuptools will run ($CC, else Python's) and its ``--version`` line."""
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    try:
+        done = subprocess.run([*shlex.split(cc), "--version"], capture_output=True, text=True,
+                              timeout=30)
+    except (OSError, ValueError, subprocess.SubprocessError):
+        return f"{cc} (version unknown)"
+    return f"{cc} {(done.stdout.splitlines() or [''])[0]}"
 
 
 def _csrc_digest() -> str:
