@@ -110,6 +110,34 @@ def test_conversions_and_trajectories_accept_every_representation() -> None:
         np.testing.assert_array_equal(want.evaluate(view)[0], want.evaluate(t)[0])
 
 
+KERNEL_ARITY = {"fk": 1, "fk_all": 1, "jacobian": 1, "jdot_qdot": 2, "inverse_dynamics": 3,
+                "mass_matrix": 1, "coriolis": 2, "gravity": 1, "nle": 2, "forward_dynamics": 3}
+
+
+@pytest.mark.parametrize("kernel", list(KERNEL_ARITY))
+def test_single_state_views_take_the_general_path(robot: irb.Robot, kernel: str) -> None:
+    """A strided (6,) float64 view passes the lean path's dtype and shape checks; the
+    contiguity check (cffi's from_buffer) must still send it through a copy."""
+    f, k = getattr(robot, kernel), KERNEL_ARITY[kernel]
+    rows = np.arange(3 * 2 * N, dtype=float).reshape(3, 2 * N) * 0.05 - 0.4
+    views = [r[::2] for r in rows]  # every other element: distinct values, stride 16 bytes
+    assert not views[0].flags.c_contiguous
+    np.testing.assert_array_equal(f(*views[:k]), f(*[v.copy() for v in views[:k]]))
+    np.testing.assert_array_equal(f(*[v[::-1] for v in views[:k]]),
+                                  f(*[v[::-1].copy() for v in views[:k]]))
+
+
+def test_random_configuration_arguments(robot: irb.Robot) -> None:
+    assert robot.random_configuration(0).shape == (0, N)
+    assert robot.random_configuration(np.int64(2)).shape == (2, N)
+    with pytest.raises(ValueError, match=r"^count: expected an integer >= 0, got -1"):
+        robot.random_configuration(-1)
+    with pytest.raises(TypeError, match=r"^count: expected an integer, got float"):
+        robot.random_configuration(2.5)
+    with pytest.raises(TypeError, match=r"^rng: expected a numpy Generator, got int"):
+        robot.random_configuration(2, rng=5)
+
+
 # Empty batches ------------------------------------------------------------------------------
 
 def test_empty_batches(robot: irb.Robot) -> None:

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import cartesian as _cartesian
 from . import ik as _ik
-from ._arrays import KernelCall, fast_kernel
+from ._arrays import KernelCall, as_integer, fast_kernel
 from .description import load_dh, load_urdf
 from .model import Chain, validate_chain
 
@@ -119,9 +119,11 @@ class Robot:
     def random_configuration(self, count: int | None = None,
                              rng: np.random.Generator | None = None) -> np.ndarray:
         """Uniform joint positions within limits (±π for unbounded joints): (n,) or (N, n)."""
-        rng = rng or np.random.default_rng()
+        rng = np.random.default_rng() if rng is None else rng
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng: expected a numpy Generator, got {type(rng).__name__}")
         lim = np.clip(self.joint_limits, -np.pi, np.pi)
-        shape = (self.n,) if count is None else (count, self.n)
+        shape = (self.n,) if count is None else (as_integer(count, "count", 0), self.n)
         return rng.uniform(lim[:, 0], lim[:, 1], size=shape)
 
     # Kernels ---------------------------------------------------------------------------------
