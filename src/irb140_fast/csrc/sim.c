@@ -5,6 +5,44 @@
 
 #include "sim.h"
 
+/* ---- Small dense linear algebra ------------------------------------------------------------ */
+
+/* LU with partial pivoting of the m x m row-major matrix a, in place. 0 if singular. */
+static int lu_factor(double* a, int* piv, int m)
+{
+    for (int k = 0; k < m; ++k) {
+        int p = k;
+        for (int i = k + 1; i < m; ++i)
+            if (fabs(a[i * m + k]) > fabs(a[p * m + k])) p = i;
+        piv[k] = p;
+        if (!(fabs(a[p * m + k]) > 0.0) || !isfinite(a[p * m + k])) return 0;
+        if (p != k)
+            for (int j = 0; j < m; ++j) {
+                double tmp = a[k * m + j]; a[k * m + j] = a[p * m + j]; a[p * m + j] = tmp;
+            }
+        for (int i = k + 1; i < m; ++i) {
+            double l = a[i * m + k] /= a[k * m + k];
+            for (int j = k + 1; j < m; ++j) a[i * m + j] -= l * a[k * m + j];
+        }
+    }
+    return 1;
+}
+
+/* Solve with the factors of lu_factor: every row swap first (the factorisation swapped whole
+ * rows, multipliers included), then L and U. */
+static void lu_solve(const double* a, const int* piv, int m, double* b)
+{
+    for (int k = 0; k < m; ++k) {
+        double tmp = b[k]; b[k] = b[piv[k]]; b[piv[k]] = tmp;
+    }
+    for (int k = 0; k < m; ++k)
+        for (int i = k + 1; i < m; ++i) b[i] -= a[i * m + k] * b[k];
+    for (int k = m - 1; k >= 0; --k) {
+        for (int j = k + 1; j < m; ++j) b[k] -= a[k * m + j] * b[j];
+        b[k] /= a[k * m + k];
+    }
+}
+
 /* ---- Trajectories ------------------------------------------------------------------------ */
 
 static int traj_valid(const irbf_traj* tr)
@@ -73,6 +111,161 @@ long irbf_traj_eval_batch(const irbf_traj* tr, long count, const double* t, doub
     return 0;
 }
 
+/* ---- Cartesian paths ---------------------------------------------------------------------- */
+
+static int vec3_finite(const double* a)
+{
+    return isfinite(a[0]) && isfinite(a[1]) && isfinite(a[2]);
+}
+
+static int task_path_valid(const irbf_task_path* p)
+{
+    if (!p || (p->kind != IRBF_PATH_LINE && p->kind != IRBF_PATH_ARC)) return 0;
+    if (!isfinite(p->t0) || !(p->duration > 0.0) || !isfinite(p->duration)) return 0;
+    if (!vec3_finite(p->p0) || !vec3_finite(p->p1) || !vec3_finite(p->w)) return 0;
+    for (int i = 0; i < 9; ++i)
+        if (!isfinite(p->R0[i])) return 0;
+    return p->kind == IRBF_PATH_LINE || (vec3_finite(p->axis) && isfinite(p->angle));
+}
+
+/* The quintic time scaling: s, ds/dt, d2s/dt2 (zero rates outside the planned interval). */
+static void quintic_scaling(const irbf_task_path* p, double t, double* out)
+{
+    double d = p->duration, rel = t - p->t0;
+    double u = rel < 0.0 ? 0.0 : (rel > d ? 1.0 : rel / d);
+    int inside = rel >= 0.0 && rel <= d;
+    out[0] = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+    out[1] = inside ? 30.0 * u * u * (1.0 - u) * (1.0 - u) / d : 0.0;
+    out[2] = inside ? 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (d * d) : 0.0;
+}
+
+/* Position and its first two derivatives in the path parameter s. */
+static void path_position(const irbf_task_path* p, double s, double* x, double* dx, double* ddx)
+{
+    if (p->kind == IRBF_PATH_LINE) {
+        for (int i = 0; i < 3; ++i) {
+            double d = p->p1[i] - p->p0[i];
+            x[i] = p->p0[i] + s * d;
+            dx[i] = d;
+            ddx[i] = 0.0;
+        }
+        return;
+    }
+    const double *a = p->axis, *c = p->p1;
+    double u[3], v[3], phi = s * p->angle;  /* r(phi) = u cos(phi) + v sin(phi) */
+    for (int i = 0; i < 3; ++i) u[i] = p->p0[i] - c[i];
+    v[0] = a[1] * u[2] - a[2] * u[1];
+    v[1] = a[2] * u[0] - a[0] * u[2];
+    v[2] = a[0] * u[1] - a[1] * u[0];
+    double cp = cos(phi), sp = sin(phi);
+    for (int i = 0; i < 3; ++i) {
+        double r = u[i] * cp + v[i] * sp;
+        x[i] = c[i] + r;
+        dx[i] = p->angle * (-u[i] * sp + v[i] * cp);
+        ddx[i] = -p->angle * p->angle * r;
+    }
+}
+
+/* R(s) = exp(s [w]x) R0 (Rodrigues about the unit axis of w). */
+static void path_rotation(const irbf_task_path* p, double s, double* R)
+{
+    const double* w = p->w;
+    double th = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    if (th == 0.0) {
+        memcpy(R, p->R0, 9 * sizeof(double));
+        return;
+    }
+    double k[3] = {w[0] / th, w[1] / th, w[2] / th};
+    double K[9] = {0.0, -k[2], k[1], k[2], 0.0, -k[0], -k[1], k[0], 0.0}, E[9];
+    double sa = sin(s * th), ca = 1.0 - cos(s * th);
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            double kk = 0.0;
+            for (int m = 0; m < 3; ++m) kk += K[i * 3 + m] * K[m * 3 + j];
+            E[i * 3 + j] = (i == j ? 1.0 : 0.0) + sa * K[i * 3 + j] + ca * kk;
+        }
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            R[i * 3 + j] = E[i * 3] * p->R0[j] + E[i * 3 + 1] * p->R0[3 + j]
+                         + E[i * 3 + 2] * p->R0[6 + j];
+}
+
+int irbf_task_path_eval(const irbf_task_path* p, double t, double* T, double* twist,
+                        double* accel)
+{
+    if (!task_path_valid(p) || !isfinite(t)) return IRBF_ERR_INPUT;
+    double sc[3], x[3], dx[3], ddx[3];
+    quintic_scaling(p, t, sc);
+    path_position(p, sc[0], x, dx, ddx);
+    if (T) {
+        double R[9];
+        path_rotation(p, sc[0], R);
+        for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) T[i * 4 + j] = R[i * 3 + j];
+            T[i * 4 + 3] = x[i];
+        }
+        T[12] = T[13] = T[14] = 0.0;
+        T[15] = 1.0;
+    }
+    for (int i = 0; i < 3; ++i) {  /* chain rule: d/dt = s' d/ds */
+        if (twist) {
+            twist[i] = dx[i] * sc[1];
+            twist[3 + i] = p->w[i] * sc[1];
+        }
+        if (accel) {
+            accel[i] = ddx[i] * sc[1] * sc[1] + dx[i] * sc[2];
+            accel[3 + i] = p->w[i] * sc[2];
+        }
+    }
+    return IRBF_OK;
+}
+
+long irbf_task_path_eval_batch(const irbf_task_path* p, long count, const double* t, double* T,
+                               double* twist, double* accel)
+{
+    if (!task_path_valid(p) || !t) return count > 0 ? 1 : 0;
+    for (long i = 0; i < count; ++i) {
+        size_t o = (size_t)i;
+        if (irbf_task_path_eval(p, t[i], T ? T + 16 * o : NULL, twist ? twist + 6 * o : NULL,
+                                accel ? accel + 6 * o : NULL) != IRBF_OK)
+            return i + 1;
+    }
+    return 0;
+}
+
+/* Rotation vector (|w| <= pi) of the row-major rotation R, as cartesian.log_so3. */
+static void log_so3(const double* R, double* w)
+{
+    double v[3] = {0.5 * (R[7] - R[5]), 0.5 * (R[2] - R[6]), 0.5 * (R[3] - R[1])};
+    double s = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);  /* sin(theta) */
+    double c = 0.5 * (R[0] + R[4] + R[8] - 1.0);                /* cos(theta) */
+    double th = atan2(s, c);
+    if (c > -0.9) {  /* well away from pi: the skew part is accurate */
+        double f = s > 1e-300 ? th / s : 1.0;
+        for (int i = 0; i < 3; ++i) w[i] = f * v[i];
+        return;
+    }
+    /* Near pi the axis comes from the symmetric part: R + R^T = 2c I + 2(1 - c) a a^T. */
+    double B[9];
+    int k = 0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            B[i * 3 + j] = 0.5 * (R[i * 3 + j] + R[j * 3 + i]) - (i == j ? c : 0.0);
+    if (B[4] > B[k * 4]) k = 1;
+    if (B[8] > B[k * 4]) k = 2;
+    double scale = sqrt(B[k * 4] * (1.0 - c)), a[3], norm = 0.0, dot = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        a[i] = B[i * 3 + k] / scale;
+        norm += a[i] * a[i];
+    }
+    norm = sqrt(norm);
+    for (int i = 0; i < 3; ++i) {
+        a[i] /= norm;
+        dot += a[i] * v[i];
+    }
+    for (int i = 0; i < 3; ++i) w[i] = (dot < 0.0 ? -a[i] : a[i]) * th;
+}
+
 /* ---- Controllers --------------------------------------------------------------------------- */
 
 static double gain(const double* k, int j) { return k ? k[j] : 0.0; }
@@ -127,6 +320,82 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
     default:
         return IRBF_ERR_INPUT;
     }
+}
+
+/* Tool error e = x - x* (6) from the measured pose T and the reference pose Td (row-major). */
+static void tool_error(const double* T, const double* Td, double* e)
+{
+    double RRd[9];  /* R Rd^T */
+    for (int i = 0; i < 3; ++i) {
+        e[i] = T[i * 4 + 3] - Td[i * 4 + 3];
+        for (int j = 0; j < 3; ++j)
+            RRd[i * 3 + j] = T[i * 4] * Td[j * 4] + T[i * 4 + 1] * Td[j * 4 + 1]
+                           + T[i * 4 + 2] * Td[j * 4 + 2];
+    }
+    log_so3(RRd, e + 3);
+}
+
+/* 1-norm condition number of the 6 x 6 matrix A from its LU factors (every column of A^-1). */
+static double condition_1(const double* A, const double* lu, const int* piv)
+{
+    double norm_a = 0.0, norm_inv = 0.0;
+    for (int j = 0; j < 6; ++j) {
+        double col = 0.0, x[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+        for (int i = 0; i < 6; ++i) col += fabs(A[i * 6 + j]);
+        if (col > norm_a) norm_a = col;
+        x[j] = 1.0;
+        lu_solve(lu, piv, 6, x);
+        col = 0.0;
+        for (int i = 0; i < 6; ++i) col += fabs(x[i]);
+        if (!(col <= norm_inv)) norm_inv = col;  /* NaN propagates as worst */
+    }
+    return norm_a * norm_inv;
+}
+
+#define TASK_MAX_CONDITION 1e8
+
+int irbf_task_acceleration(const irbf_controller* c, double t, const double* q,
+                           const double* qd, const double* z, double* v, double* e,
+                           double* condition)
+{
+    if (!c || c->kind != IRBF_CTRL_TASK || !c->model || c->model->n != 6 || !q || !qd || !v)
+        return IRBF_ERR_INPUT;
+    const irbf_model* m = c->model;
+    double Td[16], xd[6], ad[6], T[16], J[36], lu[36], jdqd[6], err[6], rhs[6];
+    int piv[6];
+    int rc = irbf_task_path_eval(c->path, t, Td, xd, ad);
+    if (rc == IRBF_OK) rc = m->fk(q, T);
+    if (rc == IRBF_OK) rc = m->jacobian(q, J);
+    if (rc == IRBF_OK) rc = m->jdot_qdot(q, qd, jdqd);
+    if (rc != IRBF_OK) return rc;
+    tool_error(T, Td, err);
+    if (e) memcpy(e, err, sizeof err);
+    for (int i = 0; i < 6; ++i) {
+        double xdot = 0.0;  /* J qd: the measured tool twist */
+        for (int j = 0; j < 6; ++j) xdot += J[i * 6 + j] * qd[j];
+        rhs[i] = ad[i] - gain(c->k1, i) * (xdot - xd[i]) - gain(c->k0, i) * err[i]
+               - (z ? gain(c->ki, i) * z[i] : 0.0) - jdqd[i];
+    }
+    memcpy(lu, J, sizeof J);
+    double cond = lu_factor(lu, piv, 6) ? condition_1(J, lu, piv) : INFINITY;
+    if (condition) *condition = cond;
+    double limit = c->max_condition > 0.0 ? c->max_condition : TASK_MAX_CONDITION;
+    if (!(cond <= limit)) return IRBF_TASK_SINGULAR;
+    lu_solve(lu, piv, 6, rhs);
+    memcpy(v, rhs, sizeof rhs);
+    return IRBF_OK;
+}
+
+int irbf_task_control(const irbf_controller* c, double t, const double* q, const double* qd,
+                      const double* z, double* tau, double* e)
+{
+    double v[6];
+    if (!tau) return IRBF_ERR_INPUT;
+    int rc = irbf_task_acceleration(c, t, q, qd, z, v, e, NULL);
+    if (rc != IRBF_OK) return rc;
+    rc = c->model->rnea(q, qd, v, tau);
+    if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(c->model, q, tau);
+    return rc;
 }
 
 /* ---- Noise: xoshiro256** seeded by splitmix64, Gaussian by Box-Muller ----------------------- */
@@ -206,6 +475,8 @@ static int setup_valid(const irbf_sim* s, int need_loop)
     if (!need_loop) return 1;
     if (!s->control || !s->control->model || s->control->model->n != n) return 0;
     if (s->control->kind == IRBF_CTRL_EXTERNAL) return 0;
+    if (s->control->kind == IRBF_CTRL_TASK && (n != 6 || !task_path_valid(s->control->path)))
+        return 0;
     return traj_valid(s->traj) && s->traj->n == n;
 }
 
@@ -224,7 +495,8 @@ static void saturate(const irbf_sim* s, double* tau, int* flags)
 
 /* Controller torque (saturated) at time t for the state x seen with `noise` (or none).
  * ref (3n): the reference (q*, qd*, qdd*) at t if already evaluated, else NULL.
- * e_meas [out] (n): the measured tracking error, the derivative of z. */
+ * e_meas [out] (n): the measured tracking error, the derivative of z (for TASK the tool
+ * error; the joint reference is then only recorded). */
 static int control_torque(const irbf_sim* s, double t, const double* x, const double* noise,
                           const double* ref, double* tau, double* e_meas, int* flags)
 {
@@ -240,8 +512,12 @@ static int control_torque(const irbf_sim* s, double t, const double* x, const do
     memcpy(xm, x, 2 * (size_t)n * sizeof(double));
     if (noise && (s->noise_q || s->noise_qd))
         for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
-    for (int j = 0; j < n; ++j) e_meas[j] = xm[j] - qr[j];
-    rc = irbf_control(s->control, xm, xm + n, x + 2 * n, qr, qdr, qddr, tau);
+    if (s->control->kind == IRBF_CTRL_TASK) {
+        rc = irbf_task_control(s->control, t, xm, xm + n, x + 2 * n, tau, e_meas);
+    } else {
+        for (int j = 0; j < n; ++j) e_meas[j] = xm[j] - qr[j];
+        rc = irbf_control(s->control, xm, xm + n, x + 2 * n, qr, qdr, qddr, tau);
+    }
     if (rc != IRBF_OK) return rc;
     for (int j = 0; j < n; ++j)
         if (!isfinite(tau[j])) return IRBF_ERR_OUTPUT;
@@ -293,6 +569,18 @@ static int mark_diverged(const irbf_sim* s, irbf_sim_state* st, const double* x,
     st->status = IRBF_SIM_DIVERGED;
     st->bad_joint = worst_joint(s, x, &which);
     st->bad_what = what < 0 ? which : what;
+    st->bad_time = t;
+    return st->status;
+}
+
+/* A failed evaluation of the loop at x: a singular controller Jacobian is reported as such
+ * (the state is fine, the control law is undefined); anything else as diverged dynamics. */
+static int mark_failed(const irbf_sim* s, irbf_sim_state* st, const double* x, int rc, double t)
+{
+    if (rc != IRBF_TASK_SINGULAR) return mark_diverged(s, st, x, IRBF_BAD_DYNAMICS, t);
+    st->status = IRBF_SIM_SINGULAR;
+    st->bad_joint = -1;
+    st->bad_what = IRBF_BAD_SINGULAR;
     st->bad_time = t;
     return st->status;
 }
@@ -376,42 +664,6 @@ static const double SDIRK_A[3][2] = {
     {1.20849664917601007033, -0.64436317068446906975},
 };
 
-/* LU with partial pivoting of the m x m row-major matrix a, in place. 0 if singular. */
-static int lu_factor(double* a, int* piv, int m)
-{
-    for (int k = 0; k < m; ++k) {
-        int p = k;
-        for (int i = k + 1; i < m; ++i)
-            if (fabs(a[i * m + k]) > fabs(a[p * m + k])) p = i;
-        piv[k] = p;
-        if (!(fabs(a[p * m + k]) > 0.0) || !isfinite(a[p * m + k])) return 0;
-        if (p != k)
-            for (int j = 0; j < m; ++j) {
-                double tmp = a[k * m + j]; a[k * m + j] = a[p * m + j]; a[p * m + j] = tmp;
-            }
-        for (int i = k + 1; i < m; ++i) {
-            double l = a[i * m + k] /= a[k * m + k];
-            for (int j = k + 1; j < m; ++j) a[i * m + j] -= l * a[k * m + j];
-        }
-    }
-    return 1;
-}
-
-/* Solve with the factors of lu_factor: every row swap first (the factorisation swapped whole
- * rows, multipliers included), then L and U. */
-static void lu_solve(const double* a, const int* piv, int m, double* b)
-{
-    for (int k = 0; k < m; ++k) {
-        double tmp = b[k]; b[k] = b[piv[k]]; b[piv[k]] = tmp;
-    }
-    for (int k = 0; k < m; ++k)
-        for (int i = k + 1; i < m; ++i) b[i] -= a[i * m + k] * b[k];
-    for (int k = m - 1; k >= 0; --k) {
-        for (int j = k + 1; j < m; ++j) b[k] -= a[k * m + j] * b[j];
-        b[k] /= a[k * m + k];
-    }
-}
-
 /* Factor I - h gamma J at (t, x), J by forward differences of the closed-loop derivative. */
 static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
                           double t, const double* x)
@@ -438,7 +690,8 @@ static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* t
 }
 
 /* Solve stage Y = base + h gamma f(t, Y) from the guess in y. Returns the iterations used
- * (> 0) once converged, 0 if not (or stalled on a stale Jacobian), < 0 on a dynamics error.
+ * (> 0) once converged, 0 if not (or stalled on a stale Jacobian), -status on a failed
+ * evaluation of the loop.
  * Converged: the update is below tolerance, or, with a fresh Jacobian, it has stalled at the
  * round-off floor of f (the wrist's M^-1 is ~1e5, so f carries absolute round-off far above
  * eps |Y|). */
@@ -449,7 +702,8 @@ static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau
     const double hg = s->dt * SDIRK_GAMMA;
     double f[3 * IRBF_MAX_DOF], r[3 * IRBF_MAX_DOF], previous = INFINITY;
     for (int it = 1; it <= NEWTON_MAX; ++it) {
-        if (derivative(s, t, y, st->noise, tau_held, f, NULL, NULL, NULL) != IRBF_OK) return -1;
+        int rc = derivative(s, t, y, st->noise, tau_held, f, NULL, NULL, NULL);
+        if (rc != IRBF_OK) return -rc;
         st->newton_iterations += 1;
         for (int i = 0; i < m; ++i) r[i] = base[i] + hg * f[i] - y[i];
         lu_solve(st->jac_lu, st->jac_piv, m, r);
@@ -483,12 +737,12 @@ static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_
         double ts = t + SDIRK_C[stage] * h;
         int used = 0;
         for (int attempt = 0; attempt < 2 && used == 0; ++attempt) {
-            int fresh = !st->jac_valid || attempt;
-            if (fresh && sdirk_refactor(s, st, tau_held, t, x) != IRBF_OK)
-                return IRBF_ERR_OUTPUT;
+            int fresh = !st->jac_valid || attempt, rc = IRBF_OK;
+            if (fresh && (rc = sdirk_refactor(s, st, tau_held, t, x)) != IRBF_OK)
+                return rc;
             if (attempt) memcpy(xs, base, (size_t)m * sizeof(double));
             used = sdirk_newton(s, st, tau_held, ts, base, xs, fresh);
-            if (used < 0) return IRBF_ERR_OUTPUT;
+            if (used < 0) return -used;
         }
         if (used == 0) return IRBF_ERR_OUTPUT;  /* Newton fails even with a fresh Jacobian */
         if (used > NEWTON_SLOW) st->jac_valid = 0;  /* J has aged: refresh it next stage */
@@ -522,7 +776,7 @@ static int integrate_step(const irbf_sim* s, irbf_sim_state* st, const double* t
                                                  : step_rk4(s, st, tau_held, x, k1, xs, xn);
     }
     if (rc != IRBF_OK)  /* a stage state overflowed the dynamics (or Newton failed) */
-        return mark_diverged(s, st, xs, IRBF_BAD_DYNAMICS, t + s->dt);
+        return mark_failed(s, st, xs, rc, t + s->dt);
     if (!state_ok(s, xn)) return mark_diverged(s, st, xn, -1, t + s->dt);
     memcpy(x, xn, (size_t)m * sizeof(double));
     st->steps += 1;
@@ -546,7 +800,7 @@ static int sample(const irbf_sim* s, irbf_sim_state* st, double* k1, double* e, 
     } else if (rc == IRBF_OK) {
         rc = derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags, ref);
     }
-    if (rc != IRBF_OK) return mark_diverged(s, st, st->x, IRBF_BAD_DYNAMICS, t);
+    if (rc != IRBF_OK) return mark_failed(s, st, st->x, rc, t);
     return IRBF_OK;
 }
 
@@ -570,8 +824,8 @@ static int advance(const irbf_sim* s, irbf_sim_state* st, double* k1, const doub
         if (sub > 0) {  /* continuous control: fresh noise and control at every step */
             draw_noise(s, st);
             double t = now(s, st, 0);
-            if (derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags, NULL) != IRBF_OK)
-                return mark_diverged(s, st, st->x, IRBF_BAD_DYNAMICS, t);
+            int rc = derivative(s, t, st->x, st->noise, NULL, k1, st->tau, flags, NULL);
+            if (rc != IRBF_OK) return mark_failed(s, st, st->x, rc, t);
         }
         for (int j = 0; j < n; ++j)
             if (flags[j]) st->sat_time[j] += s->dt;

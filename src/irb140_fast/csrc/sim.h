@@ -34,6 +34,37 @@ int irbf_traj_eval(const irbf_traj* tr, double t, double* q, double* qd, double*
 long irbf_traj_eval_batch(const irbf_traj* tr, long count, const double* t, double* q,
                           double* qd, double* qdd, double* qddd);
 
+/* ---- Cartesian paths: the tool reference of the task-space controller --------------------- */
+
+#define IRBF_PATH_LINE 0         /* p(s) = p0 + s (p1 - p0) */
+#define IRBF_PATH_ARC 1          /* p0 turned by s angle about axis through the centre p1 */
+
+/* One tool path in the base frame, time-scaled rest-to-rest by the quintic
+ * s = 10 u^3 - 15 u^4 + 6 u^5, u = (t - t0) / duration clipped to [0, 1]; the orientation is
+ * the SLERP R(s) = exp(s [w]x) R0. Before t0 and after t0 + duration the pose holds at rest. */
+typedef struct irbf_task_path {
+    int kind;                /* IRBF_PATH_* */
+    double t0;               /* start time, s */
+    double duration;         /* > 0, s */
+    double p0[3];            /* line: start; arc: start point, m */
+    double p1[3];            /* line: end; arc: centre, m */
+    double axis[3];          /* arc: unit axis (right hand), unused for a line */
+    double angle;            /* arc: swept angle, rad */
+    double R0[9];            /* orientation at s = 0, row-major rotation matrix */
+    double w[3];             /* rotation vector of R1 R0^T, base axes, rad */
+} irbf_task_path;
+
+/* Pose, twist and twist rate of the path at time t; any output may be NULL.
+ *   T [out] (16) row-major homogeneous pose; twist, accel [out] (6) (linear; angular) in
+ *   base axes: m/s, rad/s and m/s^2, rad/s^2.
+ * Returns IRBF_OK, or IRBF_ERR_INPUT for a malformed path or non-finite t. */
+int irbf_task_path_eval(const irbf_task_path* p, double t, double* T, double* twist,
+                        double* accel);
+/* `count` times t; outputs (count * 16), (count * 6), (count * 6) or NULL. Returns 0 or
+ * 1 + the first failed row. */
+long irbf_task_path_eval_batch(const irbf_task_path* p, long count, const double* t, double* T,
+                               double* twist, double* accel);
+
 /* ---- Controllers -------------------------------------------------------------------------- */
 
 #define IRBF_CTRL_ZERO 0         /* tau = 0 */
@@ -42,10 +73,23 @@ long irbf_traj_eval_batch(const irbf_traj* tr, long count, const double* t, doub
 #define IRBF_CTRL_FLAT 3         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v = qdd* - k1 e' - k0 e - ki z */
 #define IRBF_CTRL_PD 4           /* tau = -k0 e - k1 e' - ki z [+ G(q)] */
 #define IRBF_CTRL_EXTERNAL 5     /* the caller supplies tau (irbf_sim_step_torque) */
+#define IRBF_CTRL_TASK 6         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v from the tool error */
+
+#define IRBF_TASK_SINGULAR 3     /* status: the controller model's Jacobian is (near) singular */
 
 /* e = q - q*, e' = qd - qd*, z = integral of e. `gravity` selects the bracketed G terms.
  * Gains are per joint: for FLAT k0 in 1/s^2, k1 in 1/s, ki in 1/s^3 (error dynamics
- * e'' + k1 e' + k0 e + ki z = 0); for PD k0 in N m/rad, k1 in N m s/rad, ki in N m/(rad s). */
+ * e'' + k1 e' + k0 e + ki z = 0); for PD k0 in N m/rad, k1 in N m s/rad, ki in N m/(rad s).
+ *
+ * TASK (n = 6) closes the loop on the tool error instead, through the inverse Jacobian of the
+ * controller model: with x the tool pose, e = (p - p*; log(R R*^T)) (m; rad, base axes),
+ * e' = J qd - xd*, z = integral of e,
+ *   v = J^-1 (xdd* - k1 e' - k0 e - ki z - Jdot qd),
+ * gains per task axis (x, y, z linear; x, y, z angular) in the FLAT units; on the exact model
+ * e'' + k1 e' + k0 e + ki z = 0 to first order in the rotation error. J is solved by LU with
+ * partial pivoting; when it is exactly singular, or its 1-norm condition number exceeds
+ * max_condition (<= 0: 1e8, half the digits lost), the controller returns IRBF_TASK_SINGULAR
+ * and computes nothing. */
 typedef struct irbf_controller {
     int kind;                  /* IRBF_CTRL_* */
     int gravity;               /* 1: include the controller model's G */
@@ -53,15 +97,31 @@ typedef struct irbf_controller {
     const double* k0;          /* (n) or NULL (zero) */
     const double* k1;          /* (n) or NULL */
     const double* ki;          /* (n) or NULL */
+    const irbf_task_path* path;  /* TASK: the tool reference; NULL otherwise */
+    double max_condition;      /* TASK: singularity threshold on cond_1(J), see above */
 } irbf_controller;
 
 /* Controller torque from the measured state and the reference.
  *   q, qd, z [in] (n) measured position, velocity, error integral
  *   qr, qdr, qddr [in] (n) reference position, velocity, acceleration
  *   tau [out] (n) N m (before saturation)
- * Returns IRBF_OK, IRBF_ERR_INPUT (bad controller) or the model kernel's status. */
+ * Returns IRBF_OK, IRBF_ERR_INPUT (bad controller, or TASK: see irbf_task_control) or the
+ * model kernel's status. */
 int irbf_control(const irbf_controller* c, const double* q, const double* qd, const double* z,
                  const double* qr, const double* qdr, const double* qddr, double* tau);
+
+/* The TASK controller's joint acceleration at time t (its reference is c->path).
+ *   q, qd [in] (6) measured state; z [in] (6) integral of the tool error, or NULL (zero)
+ *   v [out] (6) rad/s^2 (untouched unless IRBF_OK); e [out] (6) tool error x - x* (m; rad),
+ *   or NULL; condition [out] cond_1(J) (inf when exactly singular), or NULL
+ * Returns IRBF_OK, IRBF_ERR_INPUT (not a TASK controller, n != 6, bad path or time),
+ * IRBF_TASK_SINGULAR, or the model kernel's status. */
+int irbf_task_acceleration(const irbf_controller* c, double t, const double* q,
+                           const double* qd, const double* z, double* v, double* e,
+                           double* condition);
+/* Its torque: tau = M v + C qd [+ G] (one RNEA of the controller model); e as above. */
+int irbf_task_control(const irbf_controller* c, double t, const double* q, const double* qd,
+                      const double* z, double* tau, double* e);
 
 /* ---- Simulation ---------------------------------------------------------------------------- */
 
@@ -74,11 +134,13 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
 #define IRBF_SIM_OK 0
 #define IRBF_SIM_DIVERGED 3      /* a state became non-finite or exceeded `blowup` */
 #define IRBF_SIM_BAD_SETUP 4     /* NULL pointer, size mismatch, dt <= 0, unknown mode... */
+#define IRBF_SIM_SINGULAR 5      /* the task-space controller met a singular Jacobian */
 
 #define IRBF_BAD_Q 0             /* what blew up: position, velocity, error integral, */
 #define IRBF_BAD_QD 1            /* or the dynamics (non-finite acceleration or torque) */
 #define IRBF_BAD_Z 2
 #define IRBF_BAD_DYNAMICS 3
+#define IRBF_BAD_SINGULAR 4      /* the controller's Jacobian (bad_joint = -1) */
 
 /* One simulation setup (constant during a run). The sample period is substeps * dt: in ZOH
  * mode it is the control period; in both modes it is the recording period. */
@@ -106,7 +168,8 @@ typedef struct irbf_sim_state {
     int bad_joint;                   /* joint index that blew up, or -1 */
     int bad_what;                    /* IRBF_BAD_* */
     double bad_time;                 /* time of the failed step, s */
-    double x[3 * IRBF_MAX_DOF];      /* q (n), qd (n), z (n): the last valid state */
+    double x[3 * IRBF_MAX_DOF];      /* q, qd, z (n each; z: integral of the controller error,
+                                      * the tool error for TASK): the last valid state */
     double tau[IRBF_MAX_DOF];        /* last applied (saturated) torque, N m */
     double noise[2 * IRBF_MAX_DOF];  /* current measurement noise on q, qd */
     double sat_time[IRBF_MAX_DOF];   /* time spent saturated, per joint, s */

@@ -10,8 +10,8 @@ from .trajectory import Trajectory
 
 INTEGRATORS = {"rk4": 0, "euler": 1, "sdirk3": 2}
 MODES = {"continuous": 0, "zoh": 1}
-SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP = 0, 3, 4
-BAD_WHAT = {0: "q", 1: "qd", 2: "integral", 3: "dynamics"}
+SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP, SIM_SINGULAR = 0, 3, 4, 5
+BAD_WHAT = {0: "q", 1: "qd", 2: "integral", 3: "dynamics", 4: "jacobian"}
 MAX_DOF = 16
 
 
@@ -21,7 +21,7 @@ class CSim:
     Args:
         plant: the simulated Robot.
         controller: a Controller, or None (the caller supplies torques: Stepper).
-        trajectory: the reference, or None with controller None.
+        trajectory: the joint reference (None: a controller evaluated outside the loop).
         integrator, mode: keys of INTEGRATORS and MODES.
         dt: integrator step, s; substeps: integrator steps per sample period.
         tau_limit: (n,) saturation or None; noise_q, noise_qd: (n,) std or None.
@@ -44,6 +44,7 @@ class CSim:
         s.noise_q, s.noise_qd = self._vector(noise_q), self._vector(noise_qd)
         if controller is not None:
             s.control = self._controller(controller, plant)
+        if trajectory is not None:
             s.traj = trajectory.c_struct(ffi)
             self._keep.append(trajectory)
         self.sim = s
@@ -74,6 +75,12 @@ class CSim:
         cs = self.ffi.new("irbf_controller*")
         cs.kind, cs.gravity, cs.model = KINDS[c.kind], int(bool(c.gravity)), self._model(model)
         cs.k0, cs.k1, cs.ki = self._vector(k0), self._vector(k1), self._vector(ki)
+        if c.kind == "task":
+            if plant.n != 6:
+                raise ValueError(f"controller {c.name!r}: the task-space controller needs 6 "
+                                 f"joints (a square Jacobian), the robot has {plant.n}")
+            cs.path, cs.max_condition = c.task.c_struct(self.ffi), float(c.max_condition)
+            self._keep.append(c.task)
         self._keep.append(cs)
         return cs
 
@@ -94,8 +101,9 @@ class CSim:
         return np.array(list(getattr(self.state, field_name))[:self.n], dtype=float)
 
     def divergence(self) -> tuple[float, int, str] | None:
-        """(time s, joint index, what) when the run diverged, else None."""
+        """(time s, joint index, what) when the run diverged, else None; a singular
+        task-space Jacobian is (time s, -1, "jacobian")."""
         st = self.state
-        if st.status != SIM_DIVERGED:
+        if st.status not in (SIM_DIVERGED, SIM_SINGULAR):
             return None
         return float(st.bad_time), int(st.bad_joint), BAD_WHAT.get(st.bad_what, "state")

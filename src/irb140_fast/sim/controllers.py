@@ -8,6 +8,9 @@ With e = q − q*, ė = q̇ − q̇* and z = ∫e dt:
 - ``flat_feedback`` (exact linearisation): τ = M(q) v + C(q, q̇) q̇ [+ G(q)] with
   v = q̈* − k1 ė − k0 e [− ki z]; on the exact model ë + k1 ė + k0 e = 0.
 - ``pd``: τ = −k0 e − k1 ė [− ki z] [+ G(q)], the paper's comparison, same gains.
+- ``task_flat_feedback`` (6 joints): the same τ = M(q) v + C(q, q̇) q̇ [+ G(q)] with v closing
+  the loop on the tool's Cartesian error through J⁻¹ (``sim.task``): on the exact model the
+  tool error obeys ë + k1 ė + k0 e [+ ki z] = 0 in base axes (m; rad).
 
 The paper's gains are k1 = 400, k0 = 40 (Section 4). As error dynamics s² + 400 s + 40 they
 put the poles at about −0.1 and −400 rad/s: the slow one has a 10 s time constant, longer
@@ -24,7 +27,9 @@ PAPER_K0 = 40.0   # 1/s² for the flat controller; N·m/rad for PD
 PAPER_K1 = 400.0  # 1/s; N·m·s/rad for PD
 PAPER_KI = 20.0   # integral gain of the study's PID (the paper gives none), N·m/(rad·s)
 
-KINDS = {"zero": 0, "gravity": 1, "feedforward": 2, "flat": 3, "pd": 4}
+KINDS = {"zero": 0, "gravity": 1, "feedforward": 2, "flat": 3, "pd": 4, "task": 6}
+#: cond_1(J) above which the task-space controller reports a singular Jacobian.
+DEFAULT_MAX_CONDITION = 1e8
 
 
 @dataclass(frozen=True)
@@ -32,11 +37,15 @@ class Controller:
     """A controller specification; the simulator evaluates it in C.
 
     Attributes:
-        kind: "zero", "gravity", "feedforward", "flat" or "pd".
-        gravity: include the model's G(q) term (feedforward, flat, pd).
-        k0, k1, ki: per-joint gains (scalar or (n,)); units in the module docstring.
+        kind: "zero", "gravity", "feedforward", "flat", "pd" or "task".
+        gravity: include the model's G(q) term (feedforward, flat, pd, task).
+        k0, k1, ki: per-joint gains (scalar or (n,)); for "task" per task axis (x, y, z
+            linear, then angular); units in the module docstring.
         model: the controller's Robot (its model of the plant); None means the plant itself.
         name: label used in tables and JSON.
+        task: "task" only: the tool reference, a :class:`irb140_fast.sim.task.TaskReference`.
+        max_condition: "task" only: a Jacobian whose 1-norm condition number exceeds this
+            counts as singular (the run stops with status "singular").
     """
 
     kind: str
@@ -46,10 +55,21 @@ class Controller:
     ki: float | np.ndarray = 0.0
     model: object = field(default=None, compare=False)
     name: str = ""
+    task: object = field(default=None, compare=False)
+    max_condition: float = DEFAULT_MAX_CONDITION
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"kind: expected one of {sorted(KINDS)}, got {self.kind!r}")
+        if self.kind == "task":
+            from .task import TaskReference
+
+            if not isinstance(self.task, TaskReference):
+                raise TypeError(f"task: expected a TaskReference (the tool path), got "
+                                f"{type(self.task).__name__}")
+            if not (np.isfinite(self.max_condition) and self.max_condition > 1):
+                raise ValueError(f"max_condition: expected a finite number > 1, got "
+                                 f"{self.max_condition!r}")
         if not self.name:
             object.__setattr__(self, "name", self.kind)
 
@@ -99,6 +119,22 @@ def pd(kp: float | np.ndarray = PAPER_K0, kd: float | np.ndarray = PAPER_K1,
     default = ("pid" if np.any(np.asarray(ki) != 0) else "pd") + ("-gravity" if gravity else "")
     return Controller("pd", gravity=gravity, k0=kp, k1=kd, ki=ki, model=model,
                       name=name or default)
+
+
+def task_flat_feedback(task: object, kp: float | np.ndarray = 400.0,
+                       kd: float | np.ndarray = 40.0, ki: float | np.ndarray = 0.0,
+                       gravity: bool = True, model: object = None,
+                       max_condition: float = DEFAULT_MAX_CONDITION,
+                       name: str = "") -> Controller:
+    """Task-space flat feedback: v = J⁻¹ (ẍ* − kd ė − kp e [− ki ∫e] − J̇ q̇), τ = M v + C q̇ + G.
+
+    ``task`` is the tool reference (:class:`irb140_fast.sim.task.TaskReference`); gains of
+    ë + kd ė + kp e (+ ki ∫e) = 0 per task axis (1/s², 1/s, 1/s³); the default 400, 40 is
+    critically damped at 20 rad/s. Needs a 6-joint robot (square Jacobian).
+    """
+    default = "task-flat" + ("" if gravity else "-no-gravity")
+    return Controller("task", gravity=gravity, k0=kp, k1=kd, ki=ki, model=model,
+                      name=name or default, task=task, max_condition=float(max_condition))
 
 
 def gains_from_poles(poles: tuple[complex, complex] | np.ndarray) -> tuple[float, float]:

@@ -117,6 +117,7 @@ def warm_up() -> None:
     matplotlib.use("Agg")
     import matplotlib.figure  # noqa: F401
     import matplotlib.ticker  # noqa: F401
+    import mpl_toolkits.mplot3d  # noqa: F401 - the task scenarios' 3-D paths
 
 
 def plot_report(report: object, path: str | Path, dpi: int = 80) -> list[Path]:
@@ -125,7 +126,7 @@ def plot_report(report: object, path: str | Path, dpi: int = 80) -> list[Path]:
     A scenario with its own ``plot`` function draws itself.
     """
     if report.scenario.plot is not None:
-        return list(report.scenario.plot(report, path))
+        return list(report.scenario.plot(report, path, dpi=dpi))
     path = Path(path)
     out = []
     for i, kind in enumerate(report.scenario.plots):

@@ -32,10 +32,17 @@ class Outcome:
     notes: dict = field(default_factory=dict)
 
 
+TASK_SINGULAR = 3  # IRBF_TASK_SINGULAR: the task-space controller's Jacobian
+
+
 class _RhsError(ArithmeticError):
-    def __init__(self, t: float, x: np.ndarray) -> None:
+    def __init__(self, t: float, x: np.ndarray, rc: int | None = None) -> None:
         super().__init__(f"right-hand side failed at t = {t}")
-        self.t, self.x = t, x
+        self.t, self.x, self.rc = t, x, rc
+
+    @property
+    def failed_at(self) -> tuple:
+        return (self.t, self.x, self.rc)
 
 
 class _Rhs:
@@ -57,8 +64,9 @@ class _Rhs:
         held = self._ph if self.hold else self.csim.ffi.NULL
         if x.ndim == 1:
             self.x[:] = x
-            if lib.irbf_sim_rhs(sim, t, self._px, held, self._pd, self.csim.ffi.NULL):
-                raise _RhsError(t, x)
+            rc = lib.irbf_sim_rhs(sim, t, self._px, held, self._pd, self.csim.ffi.NULL)
+            if rc:
+                raise _RhsError(t, x, rc)
             return self.xdot.copy()
         xs = np.ascontiguousarray(x.T)  # vectorized calls (finite-difference Jacobians)
         out, _ = self.batch(np.full(xs.shape[0], float(t)), xs)
@@ -73,8 +81,12 @@ class _Rhs:
         bad = self.csim.lib.irbf_sim_rhs_batch(self.csim.sim, xs.shape[0], buf("double[]", ts),
                                                buf("double[]", xs), held, buf("double[]", out),
                                                buf("double[]", tau))
-        if bad:
-            raise _RhsError(float(ts[bad - 1]), xs[bad - 1])
+        if bad:  # the row again on its own, for its status
+            t_bad, x_bad = float(ts[bad - 1]), xs[bad - 1]
+            self.x[:] = x_bad
+            rc = self.csim.lib.irbf_sim_rhs(self.csim.sim, t_bad, self._px, held, self._pd,
+                                            ffi.NULL)
+            raise _RhsError(t_bad, x_bad, rc or None)
         return out, (np.broadcast_to(self.held, tau.shape).copy() if self.hold else tau)
 
     def sample(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -82,8 +94,9 @@ class _Rhs:
         lib = self.csim.lib
         self.x[:] = x
         held = self._ph if self.hold else self.csim.ffi.NULL
-        if lib.irbf_sim_rhs(self.csim.sim, t, self._px, held, self._pd, self._pt):
-            raise _RhsError(t, x)
+        rc = lib.irbf_sim_rhs(self.csim.sim, t, self._px, held, self._pd, self._pt)
+        if rc:
+            raise _RhsError(t, x, rc)
         n = self.n
         tau = self.held.copy() if self.hold else self.tau.copy()
         return tau, self.xdot[n:2 * n].copy(), self.xdot[2 * n:].copy()
@@ -113,7 +126,9 @@ def run_reference(csim: CSim, traj: Trajectory, t0: float, period: float, period
     bad = ~np.all(np.isfinite(xs[:, :2 * n]) & (np.abs(xs[:, :2 * n]) <= blowup), axis=1)
     count = int(np.argmax(bad)) if bad.any() else xs.shape[0]
     divergence = None
-    if failed_at is not None or count < t_grid.size:
+    if failed_at is not None and failed_at[2] == TASK_SINGULAR:  # not a state blow-up
+        divergence = (float(failed_at[0]), -1, "jacobian")
+    elif failed_at is not None or count < t_grid.size:
         t_bad = t_grid[count] if count < t_grid.size else failed_at[0]
         x_bad = xs[count] if count < t_grid.size else failed_at[1]
         mag = np.where(np.isfinite(x_bad[:2 * n]), np.abs(x_bad[:2 * n]), np.inf)
@@ -134,9 +149,9 @@ def _continuous(rhs: _Rhs, x0: np.ndarray, t_grid: np.ndarray, method: str, rtol
         sol = solve_ivp(rhs, (t_grid[0], t_grid[-1]), x0, method=method, rtol=rtol, atol=atol,
                         dense_output=True, vectorized=True)
     except _RhsError as exc:
-        return _empty_after(rhs, x0, t_grid, (exc.t, exc.x))
+        return _empty_after(rhs, x0, t_grid, exc.failed_at)
     if not sol.success:
-        failed_at = (float(sol.t[-1]), sol.y[:, -1])
+        failed_at = (float(sol.t[-1]), sol.y[:, -1], None)
     reached = t_grid <= sol.t[-1]
     xs = np.full((t_grid.size, x0.size), np.nan)
     xs[reached] = sol.sol(t_grid[reached]).T
@@ -182,8 +197,8 @@ def _zoh(rhs: _Rhs, x0: np.ndarray, t_grid: np.ndarray, method: str, rtol: float
             rhs.held[:] = tau
             rhs.hold = True
             _, qdd, _ = rhs.sample(t, x)
-        except _RhsError:
-            return xs, taus, qdds, steps, (float(t), x)
+        except _RhsError as exc:
+            return xs, taus, qdds, steps, (float(t), x, exc.rc)
         xs[i], taus[i], qdds[i] = x, tau, qdd
         if i + 1 == t_grid.size:
             break
@@ -193,10 +208,10 @@ def _zoh(rhs: _Rhs, x0: np.ndarray, t_grid: np.ndarray, method: str, rtol: float
             sol = solve_ivp(rhs, (t, t_grid[i + 1]), x, method=method, rtol=rtol, atol=atol,
                             vectorized=True)
         except _RhsError as exc:
-            return xs, taus, qdds, steps, (exc.t, exc.x)
+            return xs, taus, qdds, steps, exc.failed_at
         steps += sol.t.size - 1
         if not sol.success:
-            return xs, taus, qdds, steps, (float(sol.t[-1]), sol.y[:, -1])
+            return xs, taus, qdds, steps, (float(sol.t[-1]), sol.y[:, -1], None)
         x = sol.y[:, -1]
     return xs, taus, qdds, steps, None
 

@@ -19,8 +19,10 @@ class SimResult:
     ``status`` is "ok"; "diverged" (a state became non-finite or beyond the blow-up bound:
     ``diverged_at_s``, ``diverged_joint``, ``diverged_quantity`` say when and where); or
     "unstable" (the state stayed bounded, through torque saturation, but the linearised loop
-    is unstable at this step or control rate: ``loop``, see ``stability``). Error summaries are
-    NaN unless "ok", so no number from a blown-up state is ever reported.
+    is unstable at this step or control rate: ``loop``, see ``stability``); or "singular" (the
+    task-space controller's Jacobian became singular at ``diverged_at_s``: the control law is
+    undefined there, so the run stopped). Error summaries are NaN unless "ok", so no number
+    from a blown-up state is ever reported.
     """
 
     t: np.ndarray
@@ -58,6 +60,11 @@ class SimResult:
         """One line: how the run ended."""
         if self.ok:
             return f"ok: {self.steps} steps to t = {self.t[-1]:.6g} s"
+        if self.status == "singular":
+            return (f"singular: the task-space controller's Jacobian is singular at t = "
+                    f"{self.diverged_at_s:.6g} s (1-norm condition number above its "
+                    f"max_condition); the run stopped after {self.steps} steps, no figures "
+                    "are reported")
         name = self.joint_names[self.diverged_joint]
         if self.status == "unstable":
             how = (f"the loop sampled at {1 / self.sample_period_s:g} Hz (zero-order hold)"

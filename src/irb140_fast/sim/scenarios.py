@@ -51,10 +51,14 @@ class Case:
     robot: object
     defaults: dict = field(default_factory=dict)
     note: str = ""
+    finish: Callable[[SimResult], None] | None = None  # adds figures to the result's notes
 
     def run(self, **overrides: object) -> SimResult:
         options = {**self.defaults, **overrides}
-        return simulate(self.robot, self.trajectory, self.controller, **options)
+        result = simulate(self.robot, self.trajectory, self.controller, **options)
+        if self.finish is not None:
+            self.finish(result)
+        return result
 
 
 @dataclass
@@ -70,6 +74,7 @@ class Scenario:
     plots: tuple[str, ...] = ("angles",)
     display: Callable[[np.ndarray], np.ndarray] | None = None
     plot: Callable | None = None  # custom figure: plot(report, path) -> list of paths
+    table: Callable | None = None  # custom markdown table: table(report) -> str
 
 
 def _default_robot(robot: object) -> object:
@@ -245,6 +250,20 @@ def _paper_reference(robot: object) -> Trajectory:
     return paper_trajectory("paper")
 
 
+def task_line_scenario(robot: object = None, **options: object) -> Scenario:
+    """Section 4.2, Fig. 14: the tool along a straight line (see ``scenarios_task``)."""
+    from .scenarios_task import task_scenario
+
+    return task_scenario("line", robot, **options)
+
+
+def task_arc_scenario(robot: object = None, **options: object) -> Scenario:
+    """Section 4.2, Fig. 15: the tool along a circular arc (see ``scenarios_task``)."""
+    from .scenarios_task import task_scenario
+
+    return task_scenario("arc", robot, **options)
+
+
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "open-loop-zero-torque": open_loop_zero_torque,
     "open-loop-gravity-comp": open_loop_gravity_comp,
@@ -252,10 +271,12 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "setpoint-pd-vs-flat": setpoint_pd_vs_flat,
     "tracking-pid-vs-flat": tracking_pid_vs_flat,
     "tracking-model-mismatch": tracking_model_mismatch,
+    "task-line": task_line_scenario,
+    "task-arc": task_arc_scenario,
 }
 #: The scenarios ``irb140-fast paper`` runs by default (no compilation needed).
 PAPER_STUDY = ["open-loop-zero-torque", "open-loop-gravity-comp", "flat-feedforward",
-               "setpoint-pd-vs-flat", "tracking-pid-vs-flat"]
+               "setpoint-pd-vs-flat", "tracking-pid-vs-flat", "task-line", "task-arc"]
 
 
 # Running -------------------------------------------------------------------------------------
@@ -345,9 +366,15 @@ def scenario_report(name: str, controller: Controller | str | None = None,
                     **options: object) -> ScenarioReport:
     """Run every (selected) case of scenario ``name``."""
     scenario, sim_opts = build(name, robot, **options)
+    return run_cases(scenario, select(scenario, controller, case), sim_opts, progress)
+
+
+def run_cases(scenario: Scenario, cases: list[Case], sim_opts: dict | None = None,
+              progress: Callable[[str], None] | None = None) -> ScenarioReport:
+    """Run ``cases`` of an already built ``scenario`` with the ``simulate`` options."""
     runs = []
-    for c in select(scenario, controller, case):
-        runs.append((c, _tag(c.run(**sim_opts), scenario, c)))
+    for c in cases:
+        runs.append((c, _tag(c.run(**(sim_opts or {})), scenario, c)))
         if progress:
             progress(c.label)
     return ScenarioReport(scenario, runs)

@@ -71,7 +71,8 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
         rtol, atol: tolerances of the scipy integrators.
 
     Returns:
-        A SimResult: arrays, error summaries, status ("ok" or "diverged").
+        A SimResult: arrays, error summaries, status ("ok", "diverged", "unstable", or
+        "singular": the task-space controller met a singular Jacobian and stopped).
     """
     _check_robot(robot)
     n = robot.n
@@ -137,7 +138,7 @@ def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
 def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
             control: str, grid: _Grid, loop: dict | None) -> SimResult:
     div = outcome.divergence
-    status = "ok" if div is None else "diverged"
+    status = "ok" if div is None else "singular" if div[2] == "jacobian" else "diverged"
     if status == "ok" and loop is not None and not loop["stable"]:
         status = "unstable"  # bounded only by saturation: not a solution of the model
     return SimResult(
@@ -149,7 +150,7 @@ def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, inte
         first_joint_limit=outcome.first_joint_limit,
         diverged_at_s=None if div is None else div[0],
         diverged_joint=(loop["joint"] if status == "unstable" else None) if div is None
-        else div[1],
+        else (div[1] if div[1] >= 0 else None),
         diverged_quantity=None if div is None else div[2], notes=dict(outcome.notes))
 
 

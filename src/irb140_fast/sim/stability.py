@@ -23,15 +23,21 @@ EXCESS = 1e-7
 
 
 def loop_blocks(plant: object, ctrl: Controller, q: np.ndarray) -> np.ndarray | None:
-    """The (3n, 3n) error-dynamics matrix A of (e, ė, z) at q, or None for open loop."""
+    """The (3n, 3n) error-dynamics matrix A of (e, ė, z) at q, or None for open loop.
+
+    For the task-space controller e is the tool error (task coordinates, n = 6)."""
     n = plant.n
-    if ctrl.kind not in ("flat", "pd"):
+    if ctrl.kind not in ("flat", "pd", "task"):
         return None
     k0, k1, ki = ctrl.gains(n)
-    if ctrl.kind == "flat" and _exact_model(plant, ctrl):
+    if ctrl.kind in ("flat", "task") and _exact_model(plant, ctrl):
         b = np.eye(n)  # exact linearisation: the plant sees v itself
     elif ctrl.kind == "flat":  # tau = Mc v: the plant sees M^-1 Mc v
         b = np.linalg.solve(plant.mass_matrix(q), ctrl.model.mass_matrix(q))
+    elif ctrl.kind == "task":  # the tool sees J M^-1 Mc J^-1 of the commanded acceleration
+        J = plant.jacobian(q)
+        b = J @ np.linalg.solve(plant.mass_matrix(q), ctrl.model.mass_matrix(q)) \
+            @ np.linalg.inv(J)
     else:
         b = np.linalg.inv(plant.mass_matrix(q))
     a = np.zeros((3 * n, 3 * n))
@@ -96,7 +102,7 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
     """
     worst = None
     h_eff = period if control == "zoh" else h
-    if ctrl.kind == "flat" and _exact_model(plant, ctrl):
+    if ctrl.kind in ("flat", "task") and _exact_model(plant, ctrl):
         samples = 1  # A does not depend on q
     for t in np.linspace(traj.t_start, traj.t_end, samples):
         a = loop_blocks(plant, ctrl, traj(t))
@@ -118,7 +124,8 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
         mu, vec = np.linalg.eig(s)
         mode = np.abs(vec[:, int(np.argmax(np.abs(mu)))]).reshape(3, plant.n)[:2].max(axis=0)
         worst["joint"] = int(np.argmax(mode))
-    worst["basis"] = ("error dynamics linearised along the reference; gravity, Coriolis and "
+    worst["basis"] = (("tool " if ctrl.kind == "task" else "")
+                      + "error dynamics linearised along the reference; gravity, Coriolis and "
                       "saturation neglected; " + ("per control period (zoh)" if control == "zoh"
                                                   else f"per {integrator} step"))
     return worst

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .controllers import PAPER_K0, PAPER_K1, error_poles
-from .scenarios import PAPER_STUDY, SCENARIOS, ScenarioReport, scenario_report
+from .scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 
 
 def _fmt(x: float) -> str:
@@ -22,6 +22,8 @@ def _fmt(x: float) -> str:
 def _status_cell(res: object) -> str:
     if res.ok:
         return "ok"
+    if res.status == "singular":
+        return f"**singular** Jacobian at t = {res.diverged_at_s:.4g} s"
     if res.status == "unstable":
         return (f"**unstable** ({res.integrator if res.control != 'zoh' else 'sampled loop'}, "
                 f"ρ = {res.loop['spectral_radius']:.2g}, joint {res.diverged_joint + 1})")
@@ -46,7 +48,10 @@ def _limit_cell(res: object) -> str:
 
 
 def scenario_table(report: ScenarioReport) -> str:
-    """Markdown table: per joint max / RMS error (rad), peak torque, saturation, steps."""
+    """Markdown table: per joint max / RMS error (rad), peak torque, saturation, steps
+    (or the scenario's own table)."""
+    if report.scenario.table is not None:
+        return report.scenario.table(report)
     n = len(report.runs[0][1].joint_names) if report.runs else 6
     head = (["case", "controller", "integration", "status"]
             + [f"j{j + 1} max / RMS (rad)" for j in range(n)]
@@ -114,11 +119,12 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
 
         robot = IRB140()
     names = list(PAPER_STUDY) if names is None else names
-    counts = {name: len(SCENARIOS[name](robot).cases) for name in names}
-    bar: Callable | None = _Progress(sum(counts.values()), stream) if progress else None
+    built = [build(name, robot)[0] for name in names]  # each once: task references take IK
+    bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
+        if progress else None
     reports, figures = [], {}
-    for name in names:
-        rep = scenario_report(name, robot=robot, progress=bar)
+    for name, scenario in zip(names, built, strict=True):
+        rep = run_cases(scenario, scenario.cases, progress=bar)
         reports.append(rep)
         figures[name] = [p.name for p in rep.plot(out / f"{name}.png", dpi=dpi)]
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)

@@ -1,0 +1,162 @@
+"""Task space in the simulator: the tool reference in C, the task-space controller's
+acceleration, and tracking errors of a run in millimetres and milliradians.
+
+A :class:`TaskReference` is a Cartesian path (a line or an arc, SLERP orientation) time-scaled
+rest-to-rest by a quintic; the simulator evaluates it in C (``irbf_task_path_eval``) with
+the same formulas as :func:`irb140_fast.cartesian.sample_path`, at every integrator stage,
+so continuous control sees the exact path, not samples of it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..cartesian import Arc, CartesianPath, Line, PathSamples, sample_path
+
+PATH_KINDS = {Line: 0, Arc: 1}  # IRBF_PATH_LINE, IRBF_PATH_ARC
+TASK_SINGULAR = 3  # IRBF_TASK_SINGULAR
+
+
+@dataclass(frozen=True)
+class TaskReference:
+    """The tool reference: ``path`` over [t0, t0 + duration] s, a quintic in time."""
+
+    path: CartesianPath
+    duration: float
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.path, CartesianPath):
+            raise TypeError(f"path: expected a CartesianPath, got {type(self.path).__name__}")
+        if type(self.path.position) not in PATH_KINDS:
+            raise TypeError(f"path: the simulator evaluates lines and arcs, got a "
+                            f"{type(self.path.position).__name__}")
+        for name in ("duration", "t0"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float | np.floating) or not np.isfinite(v):
+                raise ValueError(f"{name}: expected a finite time (s), got {v!r}")
+        if self.duration <= 0:
+            raise ValueError(f"duration: expected a time > 0 s, got {self.duration!r}")
+        object.__setattr__(self, "_structs", {})
+
+    def sample(self, t: object) -> PathSamples:
+        """Poses (N, 4, 4), twists and twist rates (N, 6) at the times t (N,) s (Python)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        ps = sample_path(self.path, self.duration, t=t - self.t0)
+        return PathSamples(t, ps.poses, ps.twist, ps.accel)
+
+    def c_struct(self, ffi: object) -> object:
+        """An ``irbf_task_path*`` for the cffi module ``ffi`` (kept alive by this object)."""
+        structs = self._structs  # type: ignore[attr-defined]
+        if id(ffi) not in structs:
+            structs[id(ffi)] = (ffi, self._build(ffi))
+        return structs[id(ffi)][1]
+
+    def _build(self, ffi: object) -> object:
+        pos, rot = self.path.position, self.path.orientation
+        s = ffi.new("irbf_task_path*")
+        s.kind, s.t0, s.duration = PATH_KINDS[type(pos)], float(self.t0), float(self.duration)
+        if isinstance(pos, Line):
+            s.p0, s.p1 = list(pos.start), list(pos.end)
+        else:
+            s.p0, s.p1, s.axis, s.angle = list(pos.start), list(pos.centre), list(pos.axis), \
+                pos.angle
+        s.R0 = list(np.asarray(rot.R0, dtype=float).ravel())
+        s.w = list(rot.w)
+        return s
+
+    def evaluate(self, robot: object, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The C evaluation at times t (N,): poses (N, 4, 4), twists, twist rates (N, 6)."""
+        ffi, lib = robot._ffi, robot._lib
+        t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
+        if t.ndim != 1 or not np.all(np.isfinite(t)):
+            raise ValueError(f"t: expected finite times of shape (N,), got shape {t.shape}")
+        T, tw, acc = np.empty((t.size, 4, 4)), np.empty((t.size, 6)), np.empty((t.size, 6))
+        buf = ffi.from_buffer
+        bad = lib.irbf_task_path_eval_batch(self.c_struct(ffi), t.size, buf("double[]", t),
+                                            buf("double[]", T), buf("double[]", tw),
+                                            buf("double[]", acc))
+        if bad:  # pragma: no cover - validated on construction
+            raise RuntimeError(f"irbf_task_path_eval_batch failed at row {bad - 1}")
+        return T, tw, acc
+
+
+class SingularJacobianError(ArithmeticError):
+    """The task-space controller's Jacobian is singular (or too ill-conditioned)."""
+
+
+def task_acceleration(robot: object, controller: object, t: float, q: np.ndarray,
+                      qd: np.ndarray, z: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The C task-space controller at one state: (v (6,) rad/s², tool error e = x − x* (6,)
+    m; rad, cond_1(J)). Raises SingularJacobianError where the controller would stop."""
+    from ._cbind import CSim
+
+    n = robot.n
+    c = CSim(robot, controller, None, integrator="rk4", mode="continuous", dt=1.0, substeps=1,
+             tau_limit=None, noise_q=None, noise_qd=None, blowup=1.0)
+    q, qd = (np.ascontiguousarray(a, dtype=float) for a in (q, qd))
+    if q.shape != (n,) or qd.shape != (n,):
+        raise ValueError(f"q, qd: expected shape ({n},), got {q.shape} and {qd.shape}")
+    z = np.zeros(6) if z is None else np.ascontiguousarray(z, dtype=float)
+    v, e = np.zeros(n), np.zeros(6)
+    cond = c.ffi.new("double*")
+    buf = c.ffi.from_buffer
+    rc = c.lib.irbf_task_acceleration(c.sim.control, float(t), buf("double[]", q),
+                                      buf("double[]", qd), buf("double[]", z),
+                                      buf("double[]", v), buf("double[]", e), cond)
+    if rc == TASK_SINGULAR:
+        raise SingularJacobianError(f"q: the Jacobian is singular here (1-norm condition "
+                                    f"number {cond[0]:.3g} > {controller.max_condition:g}); "
+                                    f"q = {np.round(q, 6).tolist()}")
+    if rc:
+        raise ValueError(f"irbf_task_acceleration: status {rc} (non-finite input or output)")
+    return v, e, float(cond[0])
+
+
+# Tracking errors of a run ---------------------------------------------------------------------
+
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """Angle (rad) of rotations R (N, 3, 3): |log R|, accurate for small angles."""
+    v = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0],
+                        R[:, 1, 0] - R[:, 0, 1]], axis=1)
+    c = 0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0)
+    return np.arctan2(np.linalg.norm(v, axis=1), c)
+
+
+@dataclass(frozen=True)
+class ToolErrors:
+    """Tool tracking error along a run: t (N,) s; position (N,) m; orientation (N,) rad
+    (angle of R* Rᵀ); the actual and desired tool positions (N, 3) m."""
+
+    t: np.ndarray
+    position: np.ndarray
+    orientation: np.ndarray
+    actual: np.ndarray
+    desired: np.ndarray
+
+    def summary(self) -> dict:
+        """Max, RMS and final position error (mm) and orientation error (mrad)."""
+        mm, mrad = 1e3 * self.position, 1e3 * self.orientation
+
+        def rms(a: np.ndarray) -> float:
+            return float(np.sqrt(np.mean(a ** 2)))
+
+        return {"max_position_error_mm": float(mm.max()), "rms_position_error_mm": rms(mm),
+                "final_position_error_mm": float(mm[-1]),
+                "max_orientation_error_mrad": float(mrad.max()),
+                "rms_orientation_error_mrad": rms(mrad),
+                "final_orientation_error_mrad": float(mrad[-1])}
+
+
+def tool_errors(robot: object, reference: TaskReference, t: np.ndarray,
+                q: np.ndarray) -> ToolErrors:
+    """Errors of the joint samples q (N, n) at times t (N,) against the tool reference:
+    forward kinematics against the path sampled in Python (independent of the C loop)."""
+    T = robot.fk(np.asarray(q, dtype=float))
+    desired = reference.sample(t).poses
+    pos = np.linalg.norm(T[:, :3, 3] - desired[:, :3, 3], axis=1)
+    ang = rotation_angle(desired[:, :3, :3] @ np.swapaxes(T[:, :3, :3], 1, 2))
+    return ToolErrors(np.asarray(t, dtype=float), pos, ang, T[:, :3, 3], desired[:, :3, 3])

@@ -1,0 +1,118 @@
+"""Figures and tables of the task-space scenarios: the tool path in 3-D, desired against
+actual, and the tool errors against time in mm and mrad (Agg backend, no pyplot)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .plots import COLORS, _footer, _thin
+from .task import TaskReference, ToolErrors, tool_errors
+
+FLOOR = 1e-12  # log10 floor of the error panels (mm, mrad): below is round-off
+
+
+def _errors(report: object, task: TaskReference) -> list[tuple[int, object, ToolErrors]]:
+    return [(k, case, tool_errors(case.robot, task, res.t, res.q))
+            for k, (case, res) in enumerate(report.runs) if res.ok and res.t.size]
+
+
+def _figure(title: str) -> tuple[object, object, object, object]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from mpl_toolkits.mplot3d import Axes3D  # noqa: F401 - registers the 3d projection
+
+    fig = Figure(figsize=(11, 5.2))
+    fig.subplots_adjust(left=0.02, right=0.98, top=0.80, bottom=0.12, wspace=0.25, hspace=0.35)
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1.0))
+    ax3 = fig.add_subplot(grid[:, 0], projection="3d")
+    ax_p, ax_o = fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1], sharex=None)
+    fig.suptitle(title, fontsize=10, y=0.99)
+    return fig, ax3, ax_p, ax_o
+
+
+def plot_task(report: object, path: str | Path, dpi: int = 80,
+              task: TaskReference | None = None) -> list[Path]:
+    """One figure: the desired path and each valid run's tool path in 3-D (m), and the
+    position (mm) and orientation (mrad) errors against time on log scales."""
+    sc = report.scenario
+    fig, ax3, ax_p, ax_o = _figure(f"{sc.title} ({sc.figure} of the paper): tool path and "
+                                   "tracking error")
+    runs = _errors(report, task)
+    if runs:
+        desired = runs[0][2].desired
+        ax3.plot(*_thin(desired[:, 0], desired[:, 1], desired[:, 2]), "--", color="k", lw=1.2,
+                 label="desired")
+        _equal_axes(ax3, desired)
+    for k, case, err in runs:
+        # the two controllers often coincide: task-space dashed over joint-space solid
+        style = {"color": COLORS[k % len(COLORS)],
+                 "ls": "--" if case.controller.kind == "task" else "-",
+                 "lw": 1.4 if case.controller.kind == "task" else 1.0}
+        a = err.actual
+        ax3.plot(*_thin(a[:, 0], a[:, 1], a[:, 2]), label=case.label, **style)
+        t, pos, ang = _thin(err.t, np.log10(np.maximum(1e3 * err.position, FLOOR)),
+                            np.log10(np.maximum(1e3 * err.orientation, FLOOR)))
+        ax_p.plot(t, pos, **style)
+        ax_o.plot(t, ang, **style)
+    ax3.set_xlabel("x (m)", fontsize=7)
+    ax3.set_ylabel("y (m)", fontsize=7)
+    ax3.set_zlabel("z (m)", fontsize=7)
+    ax3.tick_params(labelsize=6)
+    for ax, label in ((ax_p, "log10 position error (mm)"),
+                      (ax_o, "log10 orientation error (mrad)")):
+        ax.set_ylabel(label, fontsize=7)
+        ax.tick_params(labelsize=7)
+    ax_o.set_xlabel("t (s)", fontsize=7)
+    handles, labels = ax3.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.95), ncol=3,
+                   fontsize=7, frameon=False)
+    _footer(fig, report.runs)
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    return [path]
+
+
+def _equal_axes(ax3: object, points: np.ndarray) -> None:
+    """Same scale on x, y and z around the path (a flat arc must look flat)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-3) * 1.05
+    ax3.set_xlim(centre[0] - half, centre[0] + half)
+    ax3.set_ylim(centre[1] - half, centre[1] + half)
+    ax3.set_zlim(centre[2] - half, centre[2] + half)
+    ax3.set_box_aspect((1, 1, 1))
+
+
+def _cell(value: float | None) -> str:
+    return "—" if value is None or not np.isfinite(value) else f"{value:.3g}"
+
+
+def task_table(report: object) -> str:
+    """Markdown table: tool position error (mm) and orientation error (mrad), max / RMS and
+    final, the largest joint error against the IK reference, peak torque, steps."""
+    from .study import _status_cell
+
+    head = ["case", "controller", "integration", "status", "position max / RMS (mm)",
+            "orientation max / RMS (mrad)", "final position (mm)", "final orientation (mrad)",
+            "joint max \\|q − q_IK\\| (rad)", "peak \\|τ\\| (N·m)", "steps", "wall (ms)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for case, res in report.runs:
+        tool = res.notes.get("tool") or {}
+        how = res.integrator + ", " + (f"zoh {1 / res.sample_period_s:g} Hz"
+                                       if res.control == "zoh" else "continuous")
+        how += f", dt {res.dt:g} s" if res.integrator in ("rk4", "euler", "sdirk3") else ""
+        pos = (f"{_cell(tool.get('max_position_error_mm'))} / "
+               f"{_cell(tool.get('rms_position_error_mm'))}") if tool else "—"
+        ang = (f"{_cell(tool.get('max_orientation_error_mrad'))} / "
+               f"{_cell(tool.get('rms_orientation_error_mrad'))}") if tool else "—"
+        cells = [case.label, res.controller, how, _status_cell(res), pos, ang,
+                 _cell(tool.get("final_position_error_mm")),
+                 _cell(tool.get("final_orientation_error_mrad")),
+                 _cell(res.max_abs_error_rad), _cell(res.max_abs_torque_nm), str(res.steps),
+                 f"{res.wall_time_s * 1e3:.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
