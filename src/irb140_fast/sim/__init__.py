@@ -17,11 +17,13 @@ from .controllers import (
     gains_from_poles,
     gravity_compensation,
     pd,
+    task_flat_feedback,
     zero_torque,
 )
 from .models import scaled_inertia, with_payload
 from .result import SimResult
 from .simulate import simulate
+from .task import TaskReference, tool_errors
 from .trajectory import (
     Trajectory,
     hermite_coefficients,
@@ -37,5 +39,5 @@ __all__ = [
     "flat_feedback", "flat_feedforward", "gains_from_bandwidth", "gains_from_poles",
     "gravity_compensation", "hermite_coefficients", "hold", "paper_trajectory", "pd",
     "quintic", "rest_to_rest", "scaled_inertia", "simulate", "via_points", "with_payload",
-    "zero_torque",
+    "zero_torque", "TaskReference", "task_flat_feedback", "tool_errors",
 ]

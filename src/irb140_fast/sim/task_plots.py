@@ -85,6 +85,10 @@ def _equal_axes(ax3: object, points: np.ndarray) -> None:
     ax3.set_ylim(centre[1] - half, centre[1] + half)
     ax3.set_zlim(centre[2] - half, centre[2] + half)
     ax3.set_box_aspect((1, 1, 1))
+    from matplotlib.ticker import MaxNLocator
+
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        axis.set_major_locator(MaxNLocator(4))  # fewer labels: text is most of the drawing
 
 
 def _cell(value: float | None) -> str:
