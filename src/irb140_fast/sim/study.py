@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import threading
 import time
@@ -111,7 +112,8 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     start = time.perf_counter()
     from .plots import warm_up
 
-    threading.Thread(target=warm_up, daemon=True).start()  # overlaps the C simulations
+    warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
+    warming.start()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if robot is None:
@@ -122,11 +124,9 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     built = [build(name, robot)[0] for name in names]  # each once: task references take IK
     bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
         if progress else None
-    reports, figures = [], {}
-    for name, scenario in zip(names, built, strict=True):
-        rep = run_cases(scenario, scenario.cases, progress=bar)
-        reports.append(rep)
-        figures[name] = [p.name for p in rep.plot(out / f"{name}.png", dpi=dpi)]
+    reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
+    warming.join()
+    figures = _draw_all(dict(zip(names, reports, strict=True)), out, dpi)
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
     notes = study_notes(robot)
     summary = {
@@ -142,6 +142,44 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
     (out / "summary.md").write_text(_markdown(summary, reports, figures, notes))
     return summary
+
+
+def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
+    """Draw every scenario's figures, half of them in a forked child where fork exists.
+
+    Drawing is ~80 % of the study's wall time and the machine has two cores; matplotlib is
+    imported before the fork and no other thread runs then, so the child is safe.
+    """
+    def draw(names: list[str]) -> dict[str, list]:
+        return {n: [p.name for p in reports[n].plot(out / f"{n}.png", dpi=dpi)] for n in names}
+
+    names = list(reports)
+    if not hasattr(os, "fork") or len(names) < 2:
+        return draw(names)
+    mine, theirs = names[0::2], names[1::2]
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # child: draw, report the file names, never return into the caller
+        code = 1
+        try:
+            os.close(read_fd)
+            with os.fdopen(write_fd, "w") as pipe:
+                json.dump(draw(theirs), pipe)
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(write_fd)
+    try:
+        figures = draw(mine)
+    finally:
+        with os.fdopen(read_fd) as pipe:
+            text = pipe.read()
+        _, status = os.waitpid(pid, 0)
+    if status != 0 or not text:
+        figures.update(draw(theirs))  # the child failed: draw its share here
+    else:
+        figures.update(json.loads(text))
+    return {n: figures[n] for n in names}
 
 
 def _json_default(x: object) -> object:
