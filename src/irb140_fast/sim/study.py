@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import threading
 import time
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .controllers import PAPER_K0, PAPER_K1, error_poles
-from .scenarios import PAPER_STUDY, SCENARIOS, ScenarioReport, scenario_report
+from .scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 
 
 def _fmt(x: float) -> str:
@@ -22,6 +23,8 @@ def _fmt(x: float) -> str:
 def _status_cell(res: object) -> str:
     if res.ok:
         return "ok"
+    if res.status == "singular":
+        return f"**singular** Jacobian at t = {res.diverged_at_s:.4g} s"
     if res.status == "unstable":
         return (f"**unstable** ({res.integrator if res.control != 'zoh' else 'sampled loop'}, "
                 f"ρ = {res.loop['spectral_radius']:.2g}, joint {res.diverged_joint + 1})")
@@ -46,7 +49,10 @@ def _limit_cell(res: object) -> str:
 
 
 def scenario_table(report: ScenarioReport) -> str:
-    """Markdown table: per joint max / RMS error (rad), peak torque, saturation, steps."""
+    """Markdown table: per joint max / RMS error (rad), peak torque, saturation, steps
+    (or the scenario's own table)."""
+    if report.scenario.table is not None:
+        return report.scenario.table(report)
     n = len(report.runs[0][1].joint_names) if report.runs else 6
     head = (["case", "controller", "integration", "status"]
             + [f"j{j + 1} max / RMS (rad)" for j in range(n)]
@@ -106,7 +112,8 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     start = time.perf_counter()
     from .plots import warm_up
 
-    threading.Thread(target=warm_up, daemon=True).start()  # overlaps the C simulations
+    warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
+    warming.start()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if robot is None:
@@ -114,13 +121,12 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
 
         robot = IRB140()
     names = list(PAPER_STUDY) if names is None else names
-    counts = {name: len(SCENARIOS[name](robot).cases) for name in names}
-    bar: Callable | None = _Progress(sum(counts.values()), stream) if progress else None
-    reports, figures = [], {}
-    for name in names:
-        rep = scenario_report(name, robot=robot, progress=bar)
-        reports.append(rep)
-        figures[name] = [p.name for p in rep.plot(out / f"{name}.png", dpi=dpi)]
+    built = [build(name, robot)[0] for name in names]  # each once: task references take IK
+    bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
+        if progress else None
+    reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
+    warming.join()
+    figures = _draw_all(dict(zip(names, reports, strict=True)), out, dpi)
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
     notes = study_notes(robot)
     summary = {
@@ -136,6 +142,44 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
     (out / "summary.md").write_text(_markdown(summary, reports, figures, notes))
     return summary
+
+
+def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
+    """Draw every scenario's figures, half of them in a forked child where fork exists.
+
+    Drawing is ~80 % of the study's wall time and the machine has two cores; matplotlib is
+    imported before the fork and no other thread runs then, so the child is safe.
+    """
+    def draw(names: list[str]) -> dict[str, list]:
+        return {n: [p.name for p in reports[n].plot(out / f"{n}.png", dpi=dpi)] for n in names}
+
+    names = list(reports)
+    if not hasattr(os, "fork") or len(names) < 2:
+        return draw(names)
+    mine, theirs = names[0::2], names[1::2]
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # child: draw, report the file names, never return into the caller
+        code = 1
+        try:
+            os.close(read_fd)
+            with os.fdopen(write_fd, "w") as pipe:
+                json.dump(draw(theirs), pipe)
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(write_fd)
+    try:
+        figures = draw(mine)
+    finally:
+        with os.fdopen(read_fd) as pipe:
+            text = pipe.read()
+        _, status = os.waitpid(pid, 0)
+    if status != 0 or not text:
+        figures.update(draw(theirs))  # the child failed: draw its share here
+    else:
+        figures.update(json.loads(text))
+    return {n: figures[n] for n in names}
 
 
 def _json_default(x: object) -> object:
