@@ -6,7 +6,9 @@
  * control mode x controller, zero and long runs, every rejected setup, divergence to a
  * bound and to inf (stopping early without writing past the last sample), NaN states,
  * torque stepping (NaN torques refused, state kept) and the right-hand side (single, batch,
- * empty, NaN rows). */
+ * empty, NaN rows), and the task-space controller: Cartesian path evaluation (line, arc,
+ * malformed paths), the task acceleration and torque (regular, wrist-singular, NaN), and
+ * runs under it (tracking a reachable line; a singular path reported as such). */
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -236,8 +238,8 @@ static void controllers(unsigned* seed)
                 check_called("irbf_control", 1);
             }
     irbf_controller c = s.ctrl;
-    int bad_kinds[] = {IRBF_CTRL_EXTERNAL, -1, 99};
-    for (int i = 0; i < 3; ++i) {
+    int bad_kinds[] = {IRBF_CTRL_EXTERNAL, IRBF_CTRL_TASK, -1, 99};  /* TASK needs a time */
+    for (int i = 0; i < 4; ++i) {
         c.kind = bad_kinds[i];
         check(irbf_control(&c, x[0], x[1], x[2], x[3], x[4], x[5], tau) == IRBF_ERR_INPUT,
               "unknown kind refused");
@@ -479,6 +481,209 @@ static void right_hand_sides(unsigned* seed)
     free_setup(&s);
 }
 
+/* ---- Task space ---------------------------------------------------------------------------- */
+
+/* A line (or an arc) of the tool from its pose at q0, over [0, 0.3] s. */
+static irbf_task_path* new_path(const double* q0, int kind)
+{
+    irbf_task_path* p = malloc(sizeof *p);
+    memset(p, 0, sizeof *p);
+    double* T = check_fill(16, 0.0);
+    check(irb140_fk(q0, T) == IRBF_OK, "fk of the start");
+    p->kind = kind;
+    p->t0 = 0.0;
+    p->duration = 0.3;
+    for (int i = 0; i < 3; ++i) {
+        p->p0[i] = T[4 * i + 3];
+        for (int j = 0; j < 3; ++j) p->R0[3 * i + j] = T[4 * i + j];
+    }
+    static const double STEP[3] = {0.05, 0.02, -0.03};
+    for (int i = 0; i < 3; ++i) p->p1[i] = p->p0[i] + STEP[i];  /* line end / arc centre */
+    p->axis[2] = 1.0;
+    p->angle = 0.5;
+    p->w[2] = 0.2;
+    free(T);
+    return p;
+}
+
+static const double TASK_Q0[N] = {0.1, 0.3, -0.4, 0.2, 0.7, -0.1};
+
+static void task_paths(unsigned* seed)
+{
+    double* T = check_fill(16, -7.0);
+    double* tw = check_fill(6, -7.0);
+    double* acc = check_fill(6, -7.0);
+    static const double TIMES[] = {-1.0, 0.0, 0.1, 0.2999, 0.3, 5.0};
+    for (int kind = IRBF_PATH_LINE; kind <= IRBF_PATH_ARC; ++kind) {
+        irbf_task_path* p = new_path(TASK_Q0, kind);
+        for (size_t i = 0; i < sizeof TIMES / sizeof TIMES[0]; ++i) {
+            check(irbf_task_path_eval(p, TIMES[i], T, tw, acc) == IRBF_OK, "path eval");
+            check(all_finite(T, 16) && all_finite(tw, 6) && all_finite(acc, 6), "finite");
+            check(irbf_task_path_eval(p, TIMES[i], NULL, NULL, NULL) == IRBF_OK, "NULL outs");
+            check_called("irbf_task_path_eval", 1);
+            check_called("irbf_task_path_eval", 1);
+        }
+        check(tw[0] == 0.0 && acc[5] == 0.0, "at rest after the end");
+        check(irbf_task_path_eval(p, NAN, T, tw, acc) == IRBF_ERR_INPUT, "NaN time");
+        check_called("irbf_task_path_eval", 1);
+        const long count = 50;
+        double* t = check_doubles(count, 0.5, seed);
+        double* Ts = check_fill(count * 16, -7.0);
+        double* tws = check_fill(count * 6, -7.0);
+        double* accs = check_fill(count * 6, -7.0);
+        check(irbf_task_path_eval_batch(p, count, t, Ts, tws, accs) == 0, "path batch");
+        check(irbf_task_path_eval_batch(p, count, t, NULL, tws, NULL) == 0, "some NULL");
+        check(irbf_task_path_eval_batch(p, 0, NULL, NULL, NULL, NULL) == 0, "empty");
+        t[20] = INFINITY;
+        check(irbf_task_path_eval_batch(p, count, t, Ts, tws, accs) == 21, "inf row 20");
+        check_called("irbf_task_path_eval_batch", count);
+        check_called("irbf_task_path_eval_batch", count);
+        check_called("irbf_task_path_eval_batch", 0);
+        check_called("irbf_task_path_eval_batch", count);
+        irbf_task_path bad[6];
+        for (int i = 0; i < 6; ++i) bad[i] = *p;
+        bad[0].kind = 2;
+        bad[1].duration = 0.0;
+        bad[2].duration = NAN;
+        bad[3].R0[4] = NAN;
+        bad[4].p1[1] = INFINITY;
+        bad[5].w[0] = NAN;
+        for (int i = 0; i < 6; ++i) {
+            check(irbf_task_path_eval(&bad[i], 0.1, T, tw, acc) == IRBF_ERR_INPUT, "bad path");
+            check(irbf_task_path_eval_batch(&bad[i], count, t, Ts, NULL, NULL) == 1, "bad path");
+            check_called("irbf_task_path_eval", 1);
+            check_called("irbf_task_path_eval_batch", count);
+        }
+        if (kind == IRBF_PATH_ARC) {
+            irbf_task_path arc = *p;
+            arc.angle = NAN;
+            check(irbf_task_path_eval(&arc, 0.1, T, tw, acc) == IRBF_ERR_INPUT, "bad arc");
+            check_called("irbf_task_path_eval", 1);
+        }
+        check(irbf_task_path_eval(NULL, 0.1, T, tw, acc) == IRBF_ERR_INPUT, "NULL path");
+        check_called("irbf_task_path_eval", 1);
+        free(p);
+        free(t);
+        free(Ts);
+        free(tws);
+        free(accs);
+    }
+    free(T);
+    free(tw);
+    free(acc);
+}
+
+static irbf_controller task_controller(const irbf_task_path* p, const setup* s)
+{
+    irbf_controller c = s->ctrl;
+    c.kind = IRBF_CTRL_TASK;
+    c.path = p;
+    c.max_condition = 0.0;  /* the default threshold */
+    return c;
+}
+
+static void task_control(unsigned* seed)
+{
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, IRBF_CONTROL_CONTINUOUS);
+    irbf_task_path* p = new_path(TASK_Q0, IRBF_PATH_LINE);
+    irbf_controller c = task_controller(p, &s);
+    double* q = copy_of(TASK_Q0, N);
+    double* qd = check_fill(N, 0.0);
+    double* z = check_fill(N, 0.01);
+    double* v = check_fill(N, -7.0);
+    double* e = check_fill(6, -7.0);
+    double* tau = check_fill(N, -7.0);
+    double cond = -1.0;
+    check(irbf_task_acceleration(&c, 0.0, q, qd, z, v, e, &cond) == IRBF_OK, "task accel");
+    check(all_finite(v, N) && cond >= 1.0 && cond < 1e8, "regular: finite, conditioned");
+    double err = 0.0;
+    for (int i = 0; i < 6; ++i) err = fmax(err, fabs(e[i]));
+    check(err < 1e-12, "on the path at its start: zero tool error");
+    check(irbf_task_acceleration(&c, 0.1, q, qd, NULL, v, NULL, NULL) == IRBF_OK, "NULL z, e");
+    check(irbf_task_control(&c, 0.1, q, qd, z, tau, e) == IRBF_OK && all_finite(tau, N),
+          "task torque");
+    check(irbf_task_control(&c, 0.1, q, qd, z, NULL, e) == IRBF_ERR_INPUT, "NULL tau");
+    check(irbf_task_acceleration(&c, 0.1, q, qd, z, NULL, e, NULL) == IRBF_ERR_INPUT, "NULL v");
+    check(irbf_task_acceleration(&c, NAN, q, qd, z, v, e, NULL) == IRBF_ERR_INPUT, "NaN t");
+    irbf_controller flat = s.ctrl;
+    check(irbf_task_acceleration(&flat, 0.1, q, qd, z, v, e, NULL) == IRBF_ERR_INPUT,
+          "not a task controller");
+    for (int i = 0; i < 6; ++i) check_called("irbf_task_acceleration", 1);
+    check_called("irbf_task_control", 1);
+    check_called("irbf_task_control", 1);
+    q[4] = 0.0;  /* q5 = 0: the wrist singularity */
+    double* kept = copy_of(v, N);
+    check(irbf_task_acceleration(&c, 0.1, q, qd, z, v, e, &cond) == IRBF_TASK_SINGULAR
+          && cond > 1e8 && check_same(v, kept, N), "singular wrist refused, v untouched");
+    check(irbf_task_control(&c, 0.1, q, qd, z, tau, e) == IRBF_TASK_SINGULAR, "singular");
+    q[4] = NAN;
+    check(irbf_task_acceleration(&c, 0.1, q, qd, z, v, e, &cond) == IRBF_ERR_INPUT, "NaN q");
+    check_called("irbf_task_acceleration", 1);
+    check_called("irbf_task_control", 1);
+    check_called("irbf_task_acceleration", 1);
+    free(q);
+    free(qd);
+    free(z);
+    free(v);
+    free(e);
+    free(tau);
+    free(kept);
+    free(p);
+    free_setup(&s);
+}
+
+static void task_runs(unsigned* seed)
+{
+    for (int mode = IRBF_CONTROL_CONTINUOUS; mode <= IRBF_CONTROL_ZOH; ++mode)
+        for (int kind = IRBF_PATH_LINE; kind <= IRBF_PATH_ARC; ++kind) {
+            setup s;
+            make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, mode);
+            irbf_task_path* p = new_path(TASK_Q0, kind);
+            irbf_controller c = task_controller(p, &s);
+            s.sim.control = &c;  /* the joint trajectory only sets the recorded q_ref */
+            s.sim.noise_q = s.sim.noise_qd = NULL;
+            const long periods = 200;
+            irbf_sim_state* st = new_state(TASK_Q0, 0.0);
+            samples r = new_samples(periods + 1);
+            long written = run(&s.sim, st, periods, &r);
+            check(written == periods + 1 && st->status == IRBF_SIM_OK, "task run");
+            check(all_finite(r.q, r.count * N) && all_finite(r.tau, r.count * N), "finite");
+            free_samples(&r);
+            free(st);
+            free(p);
+            free_setup(&s);
+        }
+    /* Starting in the wrist singularity (no noise to move it): the run stops at once,
+     * reported as singular. */
+    setup s;
+    make_setup(&s, seed, IRBF_CTRL_FLAT, IRBF_INT_RK4, IRBF_CONTROL_CONTINUOUS);
+    s.sim.noise_q = s.sim.noise_qd = NULL;
+    double q0[N];
+    memcpy(q0, TASK_Q0, sizeof q0);
+    q0[4] = 0.0;
+    irbf_task_path* p = new_path(q0, IRBF_PATH_LINE);
+    irbf_controller c = task_controller(p, &s);
+    s.sim.control = &c;
+    irbf_sim_state* st = new_state(q0, 0.0);
+    samples r = new_samples(11);
+    check(run(&s.sim, st, 10, &r) == 0 && st->status == IRBF_SIM_SINGULAR
+          && st->bad_what == IRBF_BAD_SINGULAR && st->bad_joint == -1, "singular run");
+    check(r.t[0] == -7.0, "nothing recorded");
+    irbf_controller broken = c;
+    irbf_task_path nan_path = *p;
+    nan_path.duration = NAN;
+    broken.path = &nan_path;
+    s.sim.control = &broken;
+    rejected(&s.sim, "malformed task path");
+    broken.path = NULL;
+    rejected(&s.sim, "task controller without a path");
+    free_samples(&r);
+    free(st);
+    free(p);
+    free_setup(&s);
+}
+
 int main(void)
 {
     unsigned seed = 777u;
@@ -498,5 +703,11 @@ int main(void)
     torque_steps(&seed);
     check_context("right-hand sides");
     right_hand_sides(&seed);
+    check_context("task paths");
+    task_paths(&seed);
+    check_context("task control");
+    task_control(&seed);
+    check_context("task runs");
+    task_runs(&seed);
     return check_report("sim_driver");
 }
