@@ -294,3 +294,26 @@ def test_trajectories_and_conversions_name_the_argument(call: object, error: typ
 def test_run_scenario_options_are_checked(kwargs: dict, error: type, match: str) -> None:
     with pytest.raises(error, match=match):
         irb.run_scenario("flat-feedforward", **kwargs)
+
+
+def test_task_acceleration_checks_every_array(robot: irb.Robot) -> None:
+    """The C reads 6 values of q, qd and z: a shorter array must be refused, not read past."""
+    from irb140_fast.sim.controllers import task_flat_feedback
+    from irb140_fast.sim.task import TaskReference, task_acceleration
+    from irb140_fast.task_scenarios import task_line
+
+    sc = task_line(robot)
+    ctrl = task_flat_feedback(TaskReference(sc.path, sc.duration))
+    q, qd = sc.reference.q[0], np.zeros(N)
+    v, e, cond = task_acceleration(robot, ctrl, 0.0, q, qd, np.zeros(6))
+    assert v.shape == e.shape == (6,) and np.isfinite(cond)
+    for args, error, match in [
+        ((0.0, q, qd, np.zeros(2)), ValueError, r"^z: expected shape \(6,\), got \(2,\)"),
+        ((0.0, q, qd, np.full(6, np.nan)), ValueError, r"^z: contains NaN"),
+        ((0.0, q[:5], qd), ValueError, r"^q: expected shape \(6,\), got \(5,\)"),
+        ((0.0, q, qd + 1j), TypeError, r"^qd: expected"),
+        ((np.nan, q, qd), ValueError, r"^t: expected a finite number"),
+        (("0", q, qd), TypeError, r"^t: expected a number"),
+    ]:
+        with pytest.raises(error, match=match):
+            task_acceleration(robot, ctrl, *args)

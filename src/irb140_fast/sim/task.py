@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._arrays import as_scalar, as_vector
 from ..cartesian import Arc, CartesianPath, Line, PathSamples, sample_path
 
 PATH_KINDS = {Line: 0, Arc: 1}  # IRBF_PATH_LINE, IRBF_PATH_ARC
@@ -97,14 +98,13 @@ def task_acceleration(robot: object, controller: object, t: float, q: np.ndarray
     n = robot.n
     c = CSim(robot, controller, None, integrator="rk4", mode="continuous", dt=1.0, substeps=1,
              tau_limit=None, noise_q=None, noise_qd=None, blowup=1.0)
-    q, qd = (np.ascontiguousarray(a, dtype=float) for a in (q, qd))
-    if q.shape != (n,) or qd.shape != (n,):
-        raise ValueError(f"q, qd: expected shape ({n},), got {q.shape} and {qd.shape}")
-    z = np.zeros(6) if z is None else np.ascontiguousarray(z, dtype=float)
+    q, qd = as_vector(q, "q", n), as_vector(qd, "qd", n)
+    z = np.zeros(6) if z is None else as_vector(z, "z", 6)  # the C reads 6 values
+    t = as_scalar(t, "t", " (s)")
     v, e = np.zeros(n), np.zeros(6)
     cond = c.ffi.new("double*")
     buf = c.ffi.from_buffer
-    rc = c.lib.irbf_task_acceleration(c.sim.control, float(t), buf("double[]", q),
+    rc = c.lib.irbf_task_acceleration(c.sim.control, t, buf("double[]", q),
                                       buf("double[]", qd), buf("double[]", z),
                                       buf("double[]", v), buf("double[]", e), cond)
     if rc == TASK_SINGULAR:
