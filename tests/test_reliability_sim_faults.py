@@ -167,3 +167,18 @@ def test_no_call_hangs() -> None:
     assert lines[2].startswith("ValueError max_steps: integrator='rk45' used its 30000")
     assert lines[3].startswith("ValueError max_steps: integrator='dop853'")
     assert lines[4] == "returned" or lines[4].startswith("SimulationDivergedError")
+
+
+@pytest.mark.xfail(strict=True, reason="known: SDIRK3's simplified Newton does not converge "
+                   "across the kink of torque saturation switching on and off; the C reports "
+                   "it as IRBF_BAD_DYNAMICS ('became non-finite'), though the state is fine "
+                   "(radau integrates the same loop)")
+def test_sdirk3_integrates_a_loop_that_switches_saturation(robot: irb.Robot,
+                                                           paper: irb.Trajectory) -> None:
+    limits = np.array([5.0, 5.0, 5.0, 1e9, 1e9, 1e9])
+    radau = irb.simulate(robot, paper, pd(gravity=True), duration=0.5, saturate=limits,
+                         integrator="radau")
+    assert radau.ok and np.all(radau.saturation_time_s[:3] > 0.3)  # all three switch / hold
+    sdirk = irb.simulate(robot, paper, pd(gravity=True), duration=0.5, saturate=limits,
+                         integrator="sdirk3")
+    assert sdirk.ok
