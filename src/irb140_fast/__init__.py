@@ -19,12 +19,12 @@ from .sim import (
     via_points,
 )
 from .sim.scenarios import SCENARIOS, run_scenario, scenario_report
-from .sim.stepper import SimulationDivergedError, Stepper
+from .sim.stepper import SimulationDivergedError, SimulationNotConvergedError, Stepper
 
 __version__ = "0.1.0"
 
 __all__ = ["IRB140", "Robot", "Chain", "Joint", "ModelError", "ModelWarning",
            "paper_to_abb", "abb_to_paper", "__version__",
            "simulate", "run_scenario", "scenario_report", "SCENARIOS", "Stepper",
-           "SimulationDivergedError", "SimResult", "Trajectory", "quintic", "rest_to_rest",
-           "via_points", "hold", "paper_trajectory"]
+           "SimulationDivergedError", "SimulationNotConvergedError", "SimResult", "Trajectory",
+           "quintic", "rest_to_rest", "via_points", "hold", "paper_trajectory"]

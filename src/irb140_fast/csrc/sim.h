@@ -128,6 +128,7 @@ int irbf_task_control(const irbf_controller* c, double t, const double* q, const
 #define IRBF_INT_RK4 0           /* classical 4th-order Runge-Kutta */
 #define IRBF_INT_EULER 1         /* semi-implicit (symplectic) Euler: qd first, then q */
 #define IRBF_INT_SDIRK3 2        /* 3-stage L-stable SDIRK (Alexander), order 3: stiff loops */
+#define IRBF_SDIRK_SPLITS 5      /* SDIRK3 halves a step whose Newton fails up to 5 times */
 #define IRBF_CONTROL_CONTINUOUS 0  /* control evaluated at every integrator stage */
 #define IRBF_CONTROL_ZOH 1         /* control sampled once per period, held (zero-order hold) */
 
@@ -135,6 +136,10 @@ int irbf_task_control(const irbf_controller* c, double t, const double* q, const
 #define IRBF_SIM_DIVERGED 3      /* a state became non-finite or exceeded `blowup` */
 #define IRBF_SIM_BAD_SETUP 4     /* NULL pointer, size mismatch, dt <= 0, unknown mode... */
 #define IRBF_SIM_SINGULAR 5      /* the task-space controller met a singular Jacobian */
+/* SDIRK3's Newton iteration failed even on the smallest substep: the state is valid, the step
+ * unsolved; bad_time is that substep's start, bad_joint and bad_what (IRBF_BAD_Q/QD/Z) its
+ * least converged component. */
+#define IRBF_SIM_NO_CONVERGENCE 6
 
 #define IRBF_BAD_Q 0             /* what blew up: position, velocity, error integral, */
 #define IRBF_BAD_QD 1            /* or the dynamics (non-finite acceleration or torque) */
@@ -182,10 +187,12 @@ typedef struct irbf_sim_state {
     double jac_lu[9 * IRBF_MAX_DOF * IRBF_MAX_DOF];
     int jac_piv[3 * IRBF_MAX_DOF];
     int jac_valid;                   /* 0: refactor before the next implicit stage */
+    double jac_hg;                   /* h gamma of the factors (a split step changes h) */
     int k_valid;                     /* 1: k_last predicts the next step's first stage */
     double k_last[3 * IRBF_MAX_DOF]; /* last stage derivative of the previous step */
     long jacobians;                  /* Jacobians computed */
-    long newton_iterations;          /* simplified-Newton iterations, all stages */
+    long newton_iterations;          /* Newton iterations (residual evaluations), all stages */
+    long splits;                     /* steps halved because Newton did not converge */
 } irbf_sim_state;
 
 /* Reset counters, status and noise generator (x, t0 are kept). */

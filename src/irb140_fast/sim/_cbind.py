@@ -10,7 +10,10 @@ from .trajectory import Trajectory
 
 INTEGRATORS = {"rk4": 0, "euler": 1, "sdirk3": 2}
 MODES = {"continuous": 0, "zoh": 1}
-SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP, SIM_SINGULAR = 0, 3, 4, 5
+SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP, SIM_SINGULAR, SIM_NO_CONVERGENCE = 0, 3, 4, 5, 6
+# How a C run ended, as SimResult.status names it (no entry: ok or a bad setup).
+FAILURES = {SIM_DIVERGED: "diverged", SIM_SINGULAR: "singular",
+            SIM_NO_CONVERGENCE: "not_converged"}
 BAD_WHAT = {0: "q", 1: "qd", 2: "integral", 3: "dynamics", 4: "jacobian"}
 MAX_DOF = 16
 
@@ -101,9 +104,14 @@ class CSim:
         return np.array(list(getattr(self.state, field_name))[:self.n], dtype=float)
 
     def divergence(self) -> tuple[float, int, str] | None:
-        """(time s, joint index, what) when the run diverged, else None; a singular
-        task-space Jacobian is (time s, -1, "jacobian")."""
+        """(time s, joint index, what) when the run failed (see ``failure``), else None; a
+        singular task-space Jacobian is (time s, -1, "jacobian"); an implicit step that did
+        not converge names its least converged component ("q", "qd" or "integral")."""
         st = self.state
-        if st.status not in (SIM_DIVERGED, SIM_SINGULAR):
+        if st.status not in FAILURES:
             return None
         return float(st.bad_time), int(st.bad_joint), BAD_WHAT.get(st.bad_what, "state")
+
+    def failure(self) -> str | None:
+        """How the run failed: "diverged", "singular", "not_converged", or None."""
+        return FAILURES.get(self.state.status)

@@ -33,6 +33,7 @@ class Outcome:
     joint_limit_time_s: np.ndarray
     first_joint_limit: tuple[float, int] | None
     notes: dict = field(default_factory=dict)
+    failure: str | None = None  # the status when not inferred from divergence (C runs)
 
 
 TASK_SINGULAR = 3  # IRBF_TASK_SINGULAR: the task-space controller's Jacobian

@@ -21,7 +21,10 @@ class SimResult:
     "unstable" (the state stayed bounded, through torque saturation, but the linearised loop
     is unstable at this step or control rate: ``loop``, see ``stability``); or "singular" (the
     task-space controller's Jacobian became singular at ``diverged_at_s``: the control law is
-    undefined there, so the run stopped). Error summaries are NaN unless "ok", so no number
+    undefined there, so the run stopped); or "not_converged" (the implicit integrator's Newton
+    iteration failed at ``diverged_at_s`` even on its step split 2^5 times: the state is valid,
+    the step unsolved; ``diverged_joint`` and ``diverged_quantity`` name the least converged
+    component). Error summaries are NaN unless "ok", so no number
     from a blown-up state is ever reported.
     """
 
@@ -66,6 +69,12 @@ class SimResult:
                     f"max_condition); the run stopped after {self.steps} steps, no figures "
                     "are reported")
         name = self.joint_names[self.diverged_joint]
+        if self.status == "not_converged":
+            return (f"not converged at t = {self.diverged_at_s:.6g} s: {self.integrator}'s "
+                    f"implicit Newton iteration did not converge even on substeps of dt/32 "
+                    f"(dt = {self.dt:g} s; least converged: {self.diverged_quantity} of joint "
+                    f"{self.diverged_joint + 1} ({name})); the state stayed valid, the run "
+                    f"stopped after {self.steps} steps, no figures are reported")
         if self.status == "unstable":
             how = (f"the loop sampled at {1 / self.sample_period_s:g} Hz (zero-order hold)"
                    if self.control == "zoh" else f"{self.integrator} at dt = {self.dt:g} s")

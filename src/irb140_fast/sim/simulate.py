@@ -75,8 +75,9 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
         rtol, atol: tolerances of the scipy integrators.
 
     Returns:
-        A SimResult: arrays, error summaries, status ("ok", "diverged", "unstable", or
-        "singular": the task-space controller met a singular Jacobian and stopped).
+        A SimResult: arrays, error summaries, status ("ok", "diverged", "unstable",
+        "singular": the task-space controller met a singular Jacobian and stopped, or
+        "not_converged": sdirk3's Newton iteration failed even on a step split 32 times).
     """
     _check_robot(robot)
     n = robot.n
@@ -138,17 +139,19 @@ def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
         first = (float(st.first_limit_time), int(st.first_limit_joint))
     outcome = Outcome({k: v[:written] for k, v in out.items()}, int(st.steps),
                       csim.divergence(), csim.per_joint("sat_time"),
-                      csim.per_joint("limit_time"), first)
+                      csim.per_joint("limit_time"), first, failure=csim.failure())
     if csim.sim.integrator == INTEGRATORS["sdirk3"]:
         outcome.notes = {"jacobians": int(st.jacobians),
-                         "newton_iterations": int(st.newton_iterations)}
+                         "newton_iterations": int(st.newton_iterations),
+                         "step_splits": int(st.splits)}
     return outcome
 
 
 def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
             control: str, grid: _Grid, loop: dict | None) -> SimResult:
     div = outcome.divergence
-    status = "ok" if div is None else "singular" if div[2] == "jacobian" else "diverged"
+    status = ("ok" if div is None else outcome.failure if outcome.failure
+              else "singular" if div[2] == "jacobian" else "diverged")
     if status == "ok" and loop is not None and not loop["stable"]:
         status = "unstable"  # bounded only by saturation: not a solution of the model
     return SimResult(

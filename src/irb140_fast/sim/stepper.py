@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._arrays import as_scalar
-from ._cbind import INTEGRATORS, SIM_BAD_SETUP, CSim
+from ._cbind import INTEGRATORS, SIM_BAD_SETUP, SIM_NO_CONVERGENCE, CSim
 from .simulate import DEFAULT_BLOWUP, _positive, _tau_limits, _vector
 
 _NDARRAY, _COPYTO = np.ndarray, np.copyto
@@ -17,6 +17,11 @@ class SimulationDivergedError(FloatingPointError):
     def __init__(self, message: str, t: float, joint: int, quantity: str) -> None:
         super().__init__(message)
         self.t, self.joint, self.quantity = t, joint, quantity
+
+
+class SimulationNotConvergedError(SimulationDivergedError):
+    """The implicit integrator's Newton iteration failed (the state is valid, the step
+    unsolved); a SimulationDivergedError so that existing handlers still catch it."""
 
 
 class Stepper:
@@ -87,6 +92,12 @@ class Stepper:
         if status == SIM_BAD_SETUP:
             raise ValueError(f"tau: contains NaN or inf: {self._tau.tolist()}")
         t, joint, what = self._c.divergence()
+        if status == SIM_NO_CONVERGENCE:
+            raise SimulationNotConvergedError(
+                f"not converged at t = {t:.6g} s: sdirk3's implicit Newton iteration did not "
+                f"converge even on substeps of dt/32 (least converged: {what} of joint "
+                f"{joint + 1} ({self.robot.joint_names[joint]})); the state is valid, the step "
+                "was not taken; call reset()", t, joint, what)
         raise SimulationDivergedError(
             f"diverged at t = {t:.6g} s: {what} of joint {joint + 1} "
             f"({self.robot.joint_names[joint]}) became non-finite or exceeded the blow-up "

@@ -25,6 +25,9 @@ def _status_cell(res: object) -> str:
         return "ok"
     if res.status == "singular":
         return f"**singular** Jacobian at t = {res.diverged_at_s:.4g} s"
+    if res.status == "not_converged":
+        return (f"**not converged** (implicit solver) at t = {res.diverged_at_s:.4g} s, "
+                f"joint {res.diverged_joint + 1} ({res.diverged_quantity})")
     if res.status == "unstable":
         return (f"**unstable** ({res.integrator if res.control != 'zoh' else 'sampled loop'}, "
                 f"ρ = {res.loop['spectral_radius']:.2g}, joint {res.diverged_joint + 1})")
