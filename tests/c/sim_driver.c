@@ -403,6 +403,26 @@ static void divergence(unsigned* seed)
     free_samples(&r);
     free(st);
     free_setup(&s);
+    /* An absurd implicit step (1000 s from 50 rad/s): Newton cannot converge even on dt/32;
+     * reported as such at the step start, the state kept valid, never as non-finite. */
+    make_setup(&s, seed, IRBF_CTRL_PD, IRBF_INT_SDIRK3, IRBF_CONTROL_CONTINUOUS);
+    s.sim.dt = 1000.0;
+    s.sim.substeps = 1;
+    s.sim.noise_q = s.sim.noise_qd = NULL;
+    s.sim.blowup = DBL_MAX;
+    st = new_state(NULL, 2.0);
+    for (int j = 0; j < N; ++j) st->x[N + j] = 50.0;
+    r = new_samples(3);
+    check(run(&s.sim, st, 2, &r) == 1 && st->status == IRBF_SIM_NO_CONVERGENCE,
+          "Newton failure status");
+    check(st->bad_time == 2.0 && st->bad_joint >= 0 && st->bad_joint < N
+          && st->bad_what >= IRBF_BAD_Q && st->bad_what <= IRBF_BAD_Z, "where and when");
+    check(st->splits == IRBF_SDIRK_SPLITS && st->steps == 0 && all_finite(st->x, 3 * N)
+          && st->x[N] == 50.0, "split, then kept the valid state");
+    check(run(&s.sim, st, 2, &r) == 0, "a failed run does not run on");
+    free_samples(&r);
+    free(st);
+    free_setup(&s);
 }
 
 static void torque_steps(unsigned* seed)
