@@ -169,16 +169,67 @@ def test_no_call_hangs() -> None:
     assert lines[4] == "returned" or lines[4].startswith("SimulationDivergedError")
 
 
-@pytest.mark.xfail(strict=True, reason="known: SDIRK3's simplified Newton does not converge "
-                   "across the kink of torque saturation switching on and off; the C reports "
-                   "it as IRBF_BAD_DYNAMICS ('became non-finite'), though the state is fine "
-                   "(radau integrates the same loop)")
-def test_sdirk3_integrates_a_loop_that_switches_saturation(robot: irb.Robot,
-                                                           paper: irb.Trajectory) -> None:
-    limits = np.array([5.0, 5.0, 5.0, 1e9, 1e9, 1e9])
-    radau = irb.simulate(robot, paper, pd(gravity=True), duration=0.5, saturate=limits,
-                         integrator="radau")
-    assert radau.ok and np.all(radau.saturation_time_s[:3] > 0.3)  # all three switch / hold
-    sdirk = irb.simulate(robot, paper, pd(gravity=True), duration=0.5, saturate=limits,
-                         integrator="sdirk3")
-    assert sdirk.ok
+SWITCHING = np.array([5.0, 5.0, 5.0, 1e9, 1e9, 1e9])  # the heavy joints clip on and off
+
+
+def _switching(robot: irb.Robot, paper: irb.Trajectory, integrator: str,
+               **kw: object) -> irb.SimResult:
+    return irb.simulate(robot, paper, pd(gravity=True), duration=0.5, saturate=SWITCHING,
+                        integrator=integrator, control_rate=1000.0, **kw)
+
+
+@pytest.fixture(scope="module")
+def radau_switching(robot: irb.Robot, paper: irb.Trajectory) -> irb.SimResult:
+    res = _switching(robot, paper, "radau", rtol=1e-11, atol=1e-13)
+    assert res.ok and np.all(res.saturation_time_s[:3] > 0.3)  # all three switch / hold
+    return res
+
+
+def test_sdirk3_integrates_a_loop_that_switches_saturation(
+        robot: irb.Robot, paper: irb.Trajectory, radau_switching: irb.SimResult) -> None:
+    """Simplified Newton cycles across the kinks of the clip; the damped full-Newton
+    fallback solves those stages, and the solution converges to radau's as dt shrinks
+    (first order or better: fixed steps straddle the kinks)."""
+    errors = []
+    for dt in (1e-3, 1.25e-4):
+        sdirk = _switching(robot, paper, "sdirk3", dt=dt)
+        assert sdirk.ok, sdirk.message
+        np.testing.assert_array_equal(sdirk.t, radau_switching.t)  # the same sample grid
+        np.testing.assert_allclose(sdirk.saturation_time_s, radau_switching.saturation_time_s,
+                                   atol=2e-3)
+        errors.append(np.max(np.abs(sdirk.q - radau_switching.q)))
+    assert errors[0] < 2e-4 and errors[1] < 1e-5 and errors[1] < errors[0] / 8, errors
+
+
+def _absurd(robot: irb.Robot, paper: irb.Trajectory, saturate: bool) -> irb.SimResult:
+    """One 1000 s implicit step from 50 rad/s: no Newton iteration converges on it."""
+    q0 = paper.evaluate(paper.t_start)[0] + 1.0
+    return irb.simulate(robot, paper, pd(gravity=True), integrator="sdirk3", dt=1e3,
+                        duration=1e3, q0=q0, qd0=np.full(N, 50.0), saturate=saturate,
+                        blowup=1e300)
+
+
+@pytest.mark.parametrize("saturate", [True, False])
+def test_sdirk3_reports_a_newton_failure_as_not_converged(robot: irb.Robot,
+                                                          paper: irb.Trajectory,
+                                                          saturate: bool) -> None:
+    res = _absurd(robot, paper, saturate)
+    assert res.status == "not_converged" and not res.ok
+    assert res.diverged_at_s == paper.t_start and res.steps == 0 and res.t.size == 1
+    assert 0 <= res.diverged_joint < N and res.diverged_quantity in ("q", "qd", "integral")
+    assert res.notes["step_splits"] == 5  # halved five times before giving up
+    assert np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.qd))
+    assert res.message.startswith("not converged at t = ") and "non-finite" not in res.message
+    summary = res.summary()
+    assert summary["status"] == "not_converged" and summary["max_abs_error_rad"] is None
+    from irb140_fast.sim.study import _status_cell
+    assert _status_cell(res).startswith("**not converged** (implicit solver) at t = ")
+
+
+def test_stepper_raises_not_converged_on_an_absurd_implicit_step(robot: irb.Robot) -> None:
+    stepper = irb.Stepper(robot, dt=1e3, integrator="sdirk3", qd0=np.full(N, 50.0),
+                          blowup=1e300)
+    with pytest.raises(irb.SimulationNotConvergedError, match="not converged at t = 0 s") as e:
+        stepper.step(robot.gravity(stepper.q))
+    assert isinstance(e.value, irb.SimulationDivergedError) and e.value.quantity in ("q", "qd")
+    assert np.all(np.isfinite(stepper.q)) and stepper.steps == 0
