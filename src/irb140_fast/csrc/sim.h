@@ -200,7 +200,8 @@ void irbf_sim_seed(irbf_sim_state* st, unsigned long long seed);
 
 /* Run `periods` sample periods, recording periods + 1 samples (the first at the current
  * state): t (count), q, qd, qdd, tau, q_ref (count * n); qdd and tau are the plant
- * acceleration and the applied torque at the sample. Stops early on divergence (st->status,
+ * acceleration and the applied torque at the sample. Stops early on divergence, a singular
+ * task Jacobian or an unsolved implicit step (st->status,
  * st->bad_*) without recording the failed step; st->x keeps the last valid state.
  * Returns the number of samples written. */
 long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t, double* q,
