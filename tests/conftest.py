@@ -36,6 +36,20 @@ def irb140():
 
 
 @pytest.fixture(scope="session")
+def robot(irb140):
+    """The default IRB 140 (the same object as ``irb140``)."""
+    return irb140
+
+
+@pytest.fixture(scope="session")
+def paper():
+    """The paper's reference trajectory (rest to rest in 5 s), in ABB angles."""
+    import irb140_fast as irb
+
+    return irb.paper_trajectory()
+
+
+@pytest.fixture(scope="session")
 def urdf_path() -> Path:
     from irb140_fast.robot import DEFAULT_URDF
 

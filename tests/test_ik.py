@@ -16,11 +16,6 @@ from irb140_fast.cartesian import min_singular_value
 TWO_PI = 2 * np.pi
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
 def wrap(x: np.ndarray) -> np.ndarray:
     return np.remainder(x + np.pi, TWO_PI) - np.pi
 

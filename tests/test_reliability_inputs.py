@@ -19,11 +19,6 @@ from irb140_fast.sim import flat_feedback
 N = 6
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
 def _views(a: np.ndarray) -> list:
     """The same values as a list, Fortran order, a strided view, float32 and, if integral,
     int64 (callers pass values exact in float32)."""

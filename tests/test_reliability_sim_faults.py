@@ -25,16 +25,6 @@ N = 6
 REST = irb.paper_to_abb(np.array([0.0, 0.0, np.pi / 2, 0.0, -np.pi / 2, 0.0]))
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
-@pytest.fixture(scope="module")
-def paper() -> irb.Trajectory:
-    return irb.paper_trajectory()
-
-
 def _reported_without_numbers(res: irb.SimResult) -> None:
     assert res.status == "diverged"
     assert res.diverged_joint in range(N) and res.diverged_at_s >= 0.0

@@ -12,16 +12,6 @@ import irb140_fast as irb
 from irb140_fast.sim import pd
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
-@pytest.fixture(scope="module")
-def paper() -> irb.Trajectory:
-    return irb.paper_trajectory()
-
-
 def _assert_no_numbers(res: irb.SimResult) -> None:
     assert np.isnan(res.max_abs_error_rad) and np.isnan(res.rms_error_rad)
     assert np.all(np.isnan(res.max_abs_error_rad_per_joint))

@@ -14,16 +14,6 @@ from irb140_fast.sim import (
 )
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
-@pytest.fixture(scope="module")
-def paper() -> irb.Trajectory:
-    return irb.paper_trajectory()
-
-
 def test_paper_gain_poles_are_about_minus_0_1_and_minus_400() -> None:
     p = error_poles(40.0, 400.0)
     assert p[0].real == pytest.approx(-399.9, abs=0.01)

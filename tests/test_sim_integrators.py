@@ -8,20 +8,9 @@ hold loop against solve_ivp integrating each held period.
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import irb140_fast as irb
 from irb140_fast.sim import flat_feedback, flat_feedforward
-
-
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
-@pytest.fixture(scope="module")
-def paper() -> irb.Trajectory:
-    return irb.paper_trajectory()
 
 
 def _drifting(robot: irb.Robot, paper: irb.Trajectory, **kw: object) -> irb.SimResult:

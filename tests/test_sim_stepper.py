@@ -12,11 +12,6 @@ import irb140_fast as irb
 from irb140_fast.robot import DEFAULT_URDF
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
 def test_python_flat_controller_reproduces_simulate_zoh(robot: irb.Robot) -> None:
     paper = irb.paper_trajectory()
     ref = irb.simulate(robot, paper, "flat", control="zoh", control_rate=1000.0, duration=1.0,

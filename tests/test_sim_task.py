@@ -32,11 +32,6 @@ BUILDERS = {"task-line": task_line, "task-arc": task_arc}
 DONE_WHEN_MM = 0.01  # issue 4: line and arc errors <= 0.01 mm, continuous control, exact model
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
 @pytest.fixture(scope="module", params=sorted(BUILDERS))
 def setup(request: pytest.FixtureRequest, robot: irb.Robot) -> tuple:
     """(name, TaskScenario, joint Trajectory, TaskReference) of one path."""

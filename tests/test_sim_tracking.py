@@ -14,19 +14,9 @@ from irb140_fast.sim import flat_feedback, flat_feedforward, pd
 
 
 @pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
-@pytest.fixture(scope="module")
 def pinocchio_model() -> tuple:
     model = pin.buildModelFromUrdf(str(DEFAULT_URDF))
     return model, model.createData()
-
-
-@pytest.fixture(scope="module")
-def paper() -> irb.Trajectory:
-    return irb.paper_trajectory()
 
 
 def test_flat_feedback_on_the_exact_model_tracks_to_1e_9_with_continuous_control(

@@ -17,11 +17,6 @@ from irb140_fast import ik as ikm
 from irb140_fast.task_scenarios import TOOL_DOWN, task_arc, task_line
 
 
-@pytest.fixture(scope="module")
-def robot() -> irb.Robot:
-    return irb.IRB140()
-
-
 def test_quintic_rest_to_rest_and_derivatives() -> None:
     D = 2.5
     s, sd, sdd = cart.quintic(np.array([0.0, D, -1.0, D + 1.0]), D)
