@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from irb140_fast.model import Chain, Joint
+from irb140_fast.model import Chain
 
 from .program import Program, add, cross, dot, matmul, matTvec, matvec, scale
 
@@ -274,4 +274,4 @@ def matrix_vector(p: Program, A: list[list], v: list) -> list[sp.Expr]:
 
 
 __all__ = ["Symbols", "local_transforms", "forward_kinematics", "jacobian", "rnea", "crba",
-           "coriolis", "friction", "ldlt_solve", "matrix_vector", "Joint"]
+           "coriolis", "friction", "ldlt_solve", "matrix_vector"]

@@ -35,7 +35,6 @@ class Kernel:
     inputs: tuple[Arg, ...]
     outputs: tuple[Arg, ...]
     build: Callable[[Program, Chain, dyn.Symbols], list[list[sp.Expr]]]
-    batch: bool = True
 
 
 Q = Arg("q", "n", "joint positions (rad | m)")
