@@ -21,8 +21,7 @@ demo: $(STAMP)
 	$(BIN)/irb140-fast paper --out $(OUT)
 
 ## test: lint, generated-code freshness, the test suite, the quick benchmark
-test: $(STAMP)
-	$(BIN)/ruff check src codegen tests benchmarks
+test: lint
 	$(MAKE) --no-print-directory check-generated
 	$(BIN)/python -m pytest
 	$(BIN)/irb140-bench --quick --no-progress --json $(VENV)/bench-quick.json

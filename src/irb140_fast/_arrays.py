@@ -115,13 +115,10 @@ class KernelCall:
         self.in_names = tuple(in_names)
         self.in_shape = in_shape
         self.out_shape = out_shape
-        self.buf = partial(ffi.from_buffer, "double[]")
         self.from_buffer = ffi.from_buffer
+        self.buf = partial(ffi.from_buffer, "double[]")
         if len(self.in_names) not in (1, 2, 3):
             raise ValueError(f"{symbol}: kernels take 1 to 3 array inputs")
-
-    def __call__(self, *xs: object) -> np.ndarray:
-        return self._general(xs)
 
     def _general(self, xs: Sequence[object]) -> np.ndarray:
         arrays = [as_array(x, name, self.in_shape) for x, name in zip(xs, self.in_names)]
