@@ -1,0 +1,99 @@
+"""The kernel interface as data: names, arguments, shapes and docs (no sympy).
+
+One source of truth read by the compiler (which kernels to build and how to declare them),
+the runtime bindings (argument names, shapes of inputs and outputs, Robot method names) and
+the benchmarks (which kernels to time). Shapes are tuples whose entries are ints or the
+strings ``"n"`` / ``"n+1"``, resolved for a robot of ``n`` joints by :meth:`Arg.dims`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import prod
+
+Dim = int | str
+
+
+def _dim(d: Dim, n: int) -> int:
+    if isinstance(d, int):
+        return d
+    if d == "n":
+        return n
+    if d == "n+1":
+        return n + 1
+    raise ValueError(f"unknown dimension {d!r} (expected an int, 'n' or 'n+1')")
+
+
+@dataclass(frozen=True)
+class Arg:
+    """One float64 array argument: C name, shape (formula of n) and its meaning."""
+
+    name: str
+    shape: tuple[Dim, ...]
+    doc: str
+
+    def dims(self, n: int) -> tuple[int, ...]:
+        """The shape for a robot of ``n`` joints, e.g. ``(n, n)`` → ``(6, 6)``."""
+        return tuple(_dim(d, n) for d in self.shape)
+
+    def length(self, n: int) -> int:
+        """Number of float64 elements (the C array length)."""
+        return prod(self.dims(n))
+
+
+@dataclass(frozen=True)
+class KernelSpec:
+    """A generated function ``<prefix>_<name>(inputs..., outputs...)`` and its batch form
+    ``<prefix>_<name>_batch(count, inputs..., outputs...)``; ``methods`` are the Robot
+    method names that call it (the first is the documented one)."""
+
+    name: str
+    doc: str
+    inputs: tuple[Arg, ...]
+    outputs: tuple[Arg, ...]
+    methods: tuple[str, ...]
+
+
+Q = Arg("q", ("n",), "joint positions (rad | m)")
+QD = Arg("qd", ("n",), "joint velocities (rad/s | m/s)")
+QDD = Arg("qdd", ("n",), "joint accelerations (rad/s^2 | m/s^2)")
+TAU = Arg("tau", ("n",), "joint forces (N m | N)")
+
+KERNELS: tuple[KernelSpec, ...] = (
+    KernelSpec("fk", "Forward kinematics: tool-frame pose in the base frame.", (Q,),
+               (Arg("T", (4, 4), "4x4 homogeneous transform, row-major (m)"),), ("fk",)),
+    KernelSpec("fk_all", "Pose of every joint frame (after its joint) and of the tool frame.",
+               (Q,), (Arg("T", ("n+1", 4, 4),
+                          "n+1 row-major 4x4 transforms, joints then tool"),), ("fk_all",)),
+    KernelSpec("jacobian", "Geometric Jacobian of the tool frame, base-frame axes.", (Q,),
+               (Arg("J", (6, "n"), "6 x n row-major, rows (linear; angular)"),),
+               ("jacobian",)),
+    KernelSpec("jdot_qdot", "Tool-frame acceleration bias dJ/dt qd (base-frame axes).",
+               (Q, QD), (Arg("a", (6,), "(linear m/s^2; angular rad/s^2)"),),
+               ("jdot_qdot",)),
+    KernelSpec("rnea", "Inverse dynamics: tau = M qdd + C qd + G + friction (RNEA).",
+               (Q, QD, QDD), (TAU,), ("inverse_dynamics", "rnea")),
+    KernelSpec("mass_matrix", "Joint-space inertia matrix M(q), armature included (CRBA).",
+               (Q,), (Arg("M", ("n", "n"), "n x n row-major, symmetric positive definite"),),
+               ("mass_matrix", "crba")),
+    KernelSpec("coriolis",
+               "Coriolis matrix C(q, qd) (Christoffel symbols; dM/dt - 2C skew).",
+               (Q, QD), (Arg("C", ("n", "n"), "n x n row-major"),), ("coriolis",)),
+    KernelSpec("gravity", "Generalized gravity G(q).", (Q,), (Arg("g", ("n",), "N m | N"),),
+               ("gravity",)),
+    KernelSpec("nle", "Nonlinear effects C(q, qd) qd + G(q) (friction excluded).", (Q, QD),
+               (Arg("h", ("n",), "N m | N"),), ("nonlinear_effects", "nle")),
+    KernelSpec("forward_dynamics",
+               "Forward dynamics: solves M qdd = tau - C qd - G - friction by LDL^T.",
+               (Q, QD, TAU), (QDD,), ("forward_dynamics",)),
+)
+
+BY_NAME: dict[str, KernelSpec] = {k.name: k for k in KERNELS}
+
+
+def kernel(name: str) -> KernelSpec:
+    """The spec of kernel ``name``; KeyError listing the known names otherwise."""
+    try:
+        return BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"no kernel {name!r}; known: {', '.join(BY_NAME)}") from None
