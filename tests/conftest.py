@@ -3,16 +3,10 @@
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 import pytest
-
-TESTS = Path(__file__).resolve().parent
-if str(TESTS) not in sys.path:  # so `from oracles import ...` works under any import mode
-    sys.path.insert(0, str(TESTS))
-
-from figures import COUNTS, count  # noqa: E402
+from support.figures import COUNTS, count
 
 
 @pytest.fixture(scope="session", autouse=True)

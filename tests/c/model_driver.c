@@ -1,6 +1,6 @@
 /* Memory-safety driver for ANY generated robot, through its irbf_model table (and its IK if
- * it has one), run under ASan+UBSan by tests/test_reliability_sanitize.py on robots the
- * compiler generated for the test (random DH and URDF robots, an OPW-class variant).
+ * it has one), run under ASan+UBSan by tests/codegen/test_sanitize_generated.py on robots
+ * the compiler generated for the test (random DH and URDF robots, an OPW-class variant).
  * Compile with -DROBOT_HEADER='"<prefix>.h"' -DPREFIX=<prefix> [-DWITH_IK
  * -DIK_HEADER='"<prefix>_ik.h"']. Exact-size heap
  * buffers sized from model->n; every kernel on random states (checked for consistency:

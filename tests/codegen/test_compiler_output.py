@@ -29,7 +29,7 @@ import irb140_fast as irb
 from irb140_fast.description import load_urdf
 from irb140_fast.robot import DEFAULT_URDF
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "generated" / "irb140"
 CSRC = Path(irb.__file__).parent / "csrc"
 

@@ -17,14 +17,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from figures import count
 from irb140_fast.codegen.emit import write
-from random_robots import random_dh_doc, random_urdf, to_toml
+from support.figures import count
+from support.ik_robots import variant_chain
+from support.random_robots import random_dh_doc, random_urdf, to_toml
 
 import irb140_fast as irb
 from irb140_fast.description import load_dh, load_urdf
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DRIVERS = ROOT / "tests" / "c"
 CSRC = Path(irb.__file__).parent / "csrc"
 CC = shutil.which("gcc") or shutil.which("cc")
@@ -44,17 +45,11 @@ def _urdf(seed: int, n: int) -> irb.Chain:
     return load_urdf(random_urdf(np.random.default_rng(seed), n, name=f"san_urdf{seed}"))
 
 
-def _opw_variant() -> irb.Chain:
-    from test_ik_robots import variant_chain
-
-    return variant_chain()
-
-
 # Both DH conventions become the same Chain for the emitter, so one DH robot stands for both.
 ROBOTS = {
     "dh-modified-4": lambda: _dh(12, 4, "modified"),
     "urdf-3": lambda: _urdf(13, 3),
-    "opw-variant-6-with-ik": _opw_variant,
+    "opw-variant-6-with-ik": variant_chain,
 }
 
 

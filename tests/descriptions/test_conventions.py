@@ -13,10 +13,10 @@ import tomllib
 
 import numpy as np
 import pytest
-from figures import count
-from oracles.newton_euler import from_chain, from_dh
-from random_robots import inertia6
-from tolerances import DYNAMICS_RTOL, assert_close
+from support.figures import count
+from support.oracles.newton_euler import from_chain, from_dh
+from support.random_robots import inertia6
+from support.tolerances import DYNAMICS_RTOL, assert_close
 
 import irb140_fast as irb
 from irb140_fast.conventions import (

@@ -12,11 +12,11 @@ import math
 import os
 import warnings
 
-from figures import count
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from paths import DATA
-from random_robots import to_toml
+from support.figures import count
+from support.paths import DATA
+from support.random_robots import to_toml
 
 import irb140_fast as irb
 from irb140_fast.description import load_dh, load_urdf

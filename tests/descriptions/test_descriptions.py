@@ -13,8 +13,8 @@ import warnings
 
 import numpy as np
 import pytest
-from figures import count
-from paths import DATA
+from support.figures import count
+from support.paths import DATA
 
 import irb140_fast as irb
 from irb140_fast.description import load_dh, load_urdf

@@ -14,15 +14,15 @@ import tomllib
 
 import numpy as np
 import pytest
-from figures import count
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
-from oracle_checks import compare_with_oracle
-from oracles.newton_euler import from_chain, from_dh
-from paths import DATA
-from pin_reference import PinReference
-from random_robots import random_dh_doc, random_urdf, to_toml
-from tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
+from support.figures import count
+from support.oracle_checks import compare_with_oracle
+from support.oracles.newton_euler import from_chain, from_dh
+from support.paths import DATA
+from support.pin_reference import PinReference
+from support.random_robots import random_dh_doc, random_urdf, to_toml
+from support.tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
 
 EXTENDED = int(os.environ.get("IRB140_FAST_RANDOM_ROBOTS", "0"))
 # No shrinking: every example compiles a robot (seconds); a failure reports its seed as is.

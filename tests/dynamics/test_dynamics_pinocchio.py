@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from figures import count
-from oracles.newton_euler import from_chain
-from pin_reference import PinReference
-from tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
+from support.figures import count
+from support.oracles.newton_euler import from_chain
+from support.pin_reference import PinReference
+from support.tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
 
 N_STATES = 1000
 

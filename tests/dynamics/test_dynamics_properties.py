@@ -11,11 +11,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-from figures import count
-from oracle_checks import random_states
-from oracles.newton_euler import from_chain
-from paths import DATA
-from tolerances import DYNAMICS_RTOL, assert_close
+from support.figures import count
+from support.oracle_checks import random_states
+from support.oracles.newton_euler import from_chain
+from support.paths import DATA
+from support.tolerances import DYNAMICS_RTOL, assert_close
 
 PROPERTY_ROBOTS = ["irb140", "puma560_standard.toml", "scara_modified.toml",
                    "free_space_modified.toml"]

@@ -20,10 +20,10 @@ import warnings
 
 import numpy as np
 import pytest
-from figures import count
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from support.figures import count
 
 import irb140_fast as irb
 from irb140_fast.sim import flat_feedback, pd

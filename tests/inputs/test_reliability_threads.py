@@ -10,7 +10,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from figures import count
+from support.figures import count
 
 import irb140_fast as irb
 from irb140_fast import ik as ikm

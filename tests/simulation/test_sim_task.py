@@ -1,7 +1,7 @@
 """The task-space controller in C and the task-line / task-arc scenarios.
 
 Oracles: the Python path sampling and ``cartesian.task_space_acceleration`` (themselves
-checked against scipy's rotations and finite differences in test_task.py), the exact
+checked against scipy's rotations and finite differences in kinematics/test_cartesian.py), the exact
 solution of the linear tool-error dynamics, Pinocchio's RNEA for the applied torques,
 scipy's DOP853 on the same right-hand side, and forward kinematics of the simulated joints
 against the path sampled in Python.

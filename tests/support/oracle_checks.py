@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from figures import count
-from tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
+
+from support.figures import count
+from support.tolerances import DYNAMICS_RTOL, KINEMATICS_TOL, assert_close
 
 
 def random_states(robot, rng: np.random.Generator, count_: int) -> dict[str, np.ndarray]:
