@@ -3,7 +3,8 @@ PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
-SOURCES := $(shell find src codegen generated -type f \( -name '*.py' -o -name '*.c' -o -name '*.h' -o -name '*.in' -o -name '*.urdf' -o -name '*.toml' -o -name '*.json' \) 2>/dev/null) pyproject.toml setup.py
+SOURCES := $(shell find src codegen generated -type f \( -name '*.py' -o -name '*.c' -o -name '*.h' -o -name '*.in' -o -name '*.urdf' -o -name '*.toml' -o -name '*.json' \) 2>/dev/null) pyproject.toml setup.py \
+           $(wildcard benchmarks/*.py benchmarks/harness/*)
 OUT     ?= paper-study
 
 .PHONY: demo test generate check-generated lint bench sanitize clean
@@ -65,6 +66,7 @@ sanitize:
 	    valgrind -q --error-exitcode=1 --leak-check=full $(SAN_DIR)/plain/$$d || exit 1; \
 	done
 
+## bench: the full benchmark (a few minutes); table on stdout, JSON in benchmarks/results/
 bench: $(STAMP)
 	$(BIN)/irb140-bench
 

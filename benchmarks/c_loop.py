@@ -1,4 +1,4 @@
-"""Kernels timed in a C loop: the harness in ``data/bench_harness.c`` against a robot's table.
+"""Kernels timed in a C loop: ``harness/bench_harness.c`` against a robot's ``irbf_model`` table.
 
 The harness is compiled at run time (gcc, cached by source and compiler) into a shared
 library loaded with cffi's ABI mode. It reaches the kernels through the ``irbf_model`` table
@@ -22,19 +22,16 @@ from pathlib import Path
 
 import cffi
 import numpy as np
+from irb140_fast.codegen.spec import KERNELS
 
-from ._cache import cache_root
-from ._cffi_build import CFLAGS, CSRC
-from .bench_timing import Result, Skip, summarise
-from .robot import Robot
+from irb140_fast._cache import cache_root
+from irb140_fast._cffi_build import CFLAGS, CSRC
+from irb140_fast.robot import Robot
 
-DATA = Path(__file__).resolve().parent / "data"
-HARNESS = DATA / "bench_harness.c"
+from .timing import Result, Skip, summarise
 
-# Kernel ids of the harness (enum in bench_harness.c), with the names used in the table.
-KERNEL_IDS = {"fk": 0, "fk_all": 1, "jacobian": 2, "jdot_qdot": 3, "rnea": 4,
-              "mass_matrix": 5, "coriolis": 6, "gravity": 7, "nle": 8,
-              "forward_dynamics": 9, "terms": 10}
+HARNESS_DIR = Path(__file__).resolve().parent / "harness"
+HARNESS = HARNESS_DIR / "bench_harness.c"
 
 _CDEF = """
 double irbf_bench_kernel(const void* model, int k, const double* states, long count,
@@ -43,11 +40,29 @@ double irbf_bench_ik(const void* fn, int nptr, const double* poses, long count, 
                      double* checksum);
 double irbf_bench_tracking(const void* model, const double* q0, const double* dq,
                            double duration, long steps, double k1, double k0, double* state);
+int irbf_bench_kernel_count(void);
+const char* irbf_bench_kernel_name(int k);
 """
 
 
 class CompileError(RuntimeError):
     """A benchmark source did not compile; the message holds the compiler's output."""
+
+
+def kernel_ids(ffi: cffi.FFI, lib: object) -> dict[str, int]:
+    """Kernel name → id of the compiled harness (its own enum), checked against the spec.
+
+    The C loop must time every kernel of :data:`irb140_fast.codegen.spec.KERNELS`, plus
+    ``terms`` (M, C·qd + G and G at one state, what a naive path evaluates).
+    """
+    ids = {ffi.string(lib.irbf_bench_kernel_name(k)).decode(): k
+           for k in range(lib.irbf_bench_kernel_count())}
+    missing = [name for name in (*(k.name for k in KERNELS), "terms") if name not in ids]
+    if missing:
+        raise CompileError(f"bench_harness.c has no case for kernel(s) {', '.join(missing)} "
+                           f"of codegen/spec.py (it has: {', '.join(ids)}); add them to its "
+                           "enum, NAMES and switch")
+    return ids
 
 
 def compiler_version(cc: str = "gcc") -> str:
@@ -103,6 +118,7 @@ class Harness:
         self.ffi.cdef(_CDEF + extra_cdef)
         self.lib = self.ffi.dlopen(str(so))
         self.so = so
+        self.kernel_ids = kernel_ids(self.ffi, self.lib)
 
     @classmethod
     def build(cls) -> Harness:
@@ -119,7 +135,8 @@ class Harness:
     def kernel_ns(self, model_addr: int, kernel: str, states: np.ndarray, calls: int) -> float:
         """ns per call of one kernel over ``calls`` calls cycling through ``states``."""
         chk = self.ffi.new("double*")
-        ns = self.lib.irbf_bench_kernel(self.ffi.cast("void*", model_addr), KERNEL_IDS[kernel],
+        ns = self.lib.irbf_bench_kernel(self.ffi.cast("void*", model_addr),
+                                        self.kernel_ids[kernel],
                                         self.ffi.from_buffer("double[]", states),
                                         states.shape[0], calls, chk)
         if not ns > 0:
@@ -202,18 +219,19 @@ def time_targets(targets: list[Target], states: np.ndarray, cfg: CLoopConfig,
 
 def ik_symbol(robot: Robot) -> tuple[int, int] | Skip:
     """(address, number of pointer arguments after the pose) of ``<prefix>_ik``, or a Skip."""
-    name = f"{robot.prefix}_ik"
+    ffi, lib, prefix = robot.c_library
+    name = f"{prefix}_ik"
     label = "generated C, C loop"
-    if not hasattr(robot._lib, name):
+    if not hasattr(lib, name):
         return Skip("ik", "c", label, f"{name} is not in this build (IK not merged yet)")
-    fn = getattr(robot._lib, name)
-    t = robot._ffi.typeof(fn)
+    fn = getattr(lib, name)
+    t = ffi.typeof(fn)
     args = list(t.args)
     if (not 2 <= len(args) <= 4 or args[0].cname != "double *"
             or any(a.kind != "pointer" for a in args[1:]) or t.result.kind != "primitive"):
         return Skip("ik", "c", label, f"{name} has signature {t.cname}; the C loop handles "
                     "int f(const double* T, <1-3 output pointers>)")
-    addr = int(robot._ffi.cast("uintptr_t", robot._ffi.addressof(robot._lib, name)))
+    addr = int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
     return addr, len(args) - 1
 
 

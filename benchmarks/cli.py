@@ -8,7 +8,8 @@ Whole scenarios: the paper's 5 s tracking run at 1 kHz with RK4. Figures are med
 repeats after a warm-up, with the interquartile range; anything too slow to run in full is
 timed on a prefix and marked extrapolated, with its basis. ``--quick`` (CI) runs in < 30 s.
 
-    irb140-bench                       # full run (a few minutes), table on stdout
+    irb140-bench                       # full run (a few minutes), table on stdout, JSON in
+                                       # ./benchmarks/results/ when run from a checkout
     irb140-bench --quick --json out.json
     irb140-bench --baseline pin-cpp    # ratios to Pinocchio C++ instead of the generated C
 """
@@ -20,20 +21,22 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from irb140_fast.codegen.spec import KERNELS
 
-from . import bench_c as bc
-from . import bench_naive, bench_pinocchio, bench_report
-from . import bench_scenario as bs
-from .bench_timing import Progress, Result, Skip, summarise, time_interleaved, time_once
-from .robot import IRB140, Robot
+import irb140_fast as irb
+from irb140_fast.robot import IRB140, Robot
 
-KERNELS = ("fk", "fk_all", "jacobian", "jdot_qdot", "rnea", "mass_matrix", "coriolis",
-           "gravity", "nle", "forward_dynamics")
-STANDALONE_KERNELS = ("fk", "rnea", "mass_matrix", "forward_dynamics")
+from . import c_loop, naive_stage, pinocchio, report, scenario
+from .timing import Progress, Result, Skip, summarise, time_interleaved, time_once
+
+KERNEL_NAMES = tuple(k.name for k in KERNELS)
+STANDALONE_KERNELS = ("fk", "rnea", "mass_matrix", "forward_dynamics")  # a subset, for speed
+RESULTS_DIR = Path("benchmarks") / "results"  # relative to the working directory (a checkout)
 
 
 @dataclass(frozen=True)
@@ -46,15 +49,15 @@ class Config:
     batch_rows: int
     batch_repeats: int
     loop_repeats: int
-    naive: bench_naive.NaiveConfig
+    naive: naive_stage.NaiveConfig
 
     @classmethod
     def make(cls, quick: bool) -> Config:
         if quick:
             return cls(True, 5000, 9, 1000, 7, 10_000, 5, 1,
-                       bench_naive.NaiveConfig(True, 5, 2, 0, 0, 200))
+                       naive_stage.NaiveConfig(True, 5, 2, 0, 0, 200))
         return cls(False, 20_000, 42, 5000, 21, 100_000, 11, 5,
-                   bench_naive.NaiveConfig(False, 30, 3, 20, 1, 1000))
+                   naive_stage.NaiveConfig(False, 30, 3, 20, 1, 1000))
 
 
 class Run:
@@ -66,8 +69,8 @@ class Run:
         self.skips: list[Skip] = []
         self.checks: dict = {}
         self.extra: dict = {}
-        self.states = bc.state_pool(robot, 256)
-        self.scenario = bs.paper_tracking(robot.n)
+        self.states = c_loop.state_pool(robot, 256)
+        self.scenario = scenario.paper_tracking(robot.n)
 
     def add(self, item: Result | Skip | list) -> None:
         for x in item if isinstance(item, list) else [item]:
@@ -77,21 +80,21 @@ class Run:
 # Stages -------------------------------------------------------------------------------------
 
 
-def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[bc.Target]:
+def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[c_loop.Target]:
     """Time code generation and the C compile; standalone builds to time in the C loop."""
     run.progress.step("codegen: sympy → C for every kernel")
     robot = run.robot
     try:
-        from .codegen.emit import write
+        from irb140_fast.codegen.emit import write
     except ImportError as exc:
         run.add(Skip("codegen", "sympy", "code generation", f"needs sympy: {exc}"))
-        gen = bc.find_generated(robot, explicit)
+        gen = c_loop.find_generated(robot, explicit)
     else:
         t0 = time.perf_counter()
         write(robot.chain, work / "gen", robot.prefix)
         run.add(summarise("codegen", "sympy", "python -m irb140_fast.codegen (all kernels)",
                           [time.perf_counter() - t0], 1, per="build"))
-        gen = bc.find_generated(robot, explicit)
+        gen = c_loop.find_generated(robot, explicit)
         if isinstance(gen, Skip):
             gen = work / "gen"  # the sources just generated
     if isinstance(gen, Skip):
@@ -103,14 +106,14 @@ def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[bc.Targ
     for opt in ("-O2", "-O3"):
         run.progress.step(f"C compile of the generated C, gcc {opt}")
         try:
-            h, seconds = bc.standalone(gen, robot.prefix, opt, work)
-        except bc.CompileError as exc:
+            h, seconds = c_loop.standalone(gen, robot.prefix, opt, work)
+        except c_loop.CompileError as exc:
             run.add(Skip("compile", f"gcc{opt}", "C compile", str(exc)))
             continue
         run.add(summarise("compile", f"gcc{opt}", f"gcc {opt} -c of the generated C",
                           [seconds], 1, per="build"))
         addr = int(h.ffi.cast("uintptr_t", getattr(h.lib, f"{robot.prefix}_model")()))
-        targets.append(bc.Target(f"c{opt}", f"generated C, C loop (standalone gcc {opt})", h,
+        targets.append(c_loop.Target(f"c{opt}", f"generated C, C loop (standalone gcc {opt})", h,
                                  addr, STANDALONE_KERNELS))
     return targets
 
@@ -118,34 +121,34 @@ def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[bc.Targ
 def prepare_pinocchio(run: Run, work: Path) -> tuple[tuple | None, object]:
     """(Pinocchio loaded in Python or None, CppLoop or None); compiles the C++ loop once."""
     run.progress.step("Pinocchio: model, C++ loop (compiled once, then cached)")
-    loaded = bench_pinocchio.load(run.robot)
+    loaded = pinocchio.load(run.robot)
     if isinstance(loaded, Skip):
         for path in ("pin-python", "pin-cpp"):
             run.add(Skip("*", path, loaded.label, loaded.reason))
         return None, None
-    run.checks["pinocchio_agreement"] = bench_pinocchio.agreement(run.robot, loaded,
+    run.checks["pinocchio_agreement"] = pinocchio.agreement(run.robot, loaded,
                                                                   run.states)
-    built = bench_pinocchio.cpp_binary(allow_compile=not run.cfg.quick)
+    built = pinocchio.cpp_binary(allow_compile=not run.cfg.quick)
     if isinstance(built, Skip):
         run.add(built)
         return loaded, None
     binary, compile_s = built
     if compile_s is not None:
         run.add(summarise("compile", "pin-cpp", "g++ -O3 of the Pinocchio C++ loop "
-                          "(bench_pinocchio.cpp)", [compile_s], 1, per="build"))
+                          "(pinocchio.cpp)", [compile_s], 1, per="build"))
     scn = run.scenario
-    return loaded, bench_pinocchio.CppLoop(binary, loaded, run.robot, run.states, scn.q0,
+    return loaded, pinocchio.CppLoop(binary, loaded, run.robot, run.states, scn.q0,
                                            scn.dq, work)
 
 
-def stage_c(run: Run, harness: bc.Harness | None, standalone: list[bc.Target],
+def stage_c(run: Run, harness: c_loop.Harness | None, standalone: list[c_loop.Target],
             cpp: object) -> None:
     run.progress.step("C loops: generated kernels (extension, standalone) and Pinocchio C++")
     if harness is None:
         return
-    cfg = bc.CLoopConfig(run.cfg.c_calls, run.cfg.c_repeats)
-    label = f"generated C, C loop (extension: gcc {bc.EXTENSION_FLAGS})"
-    targets = [bc.Target("c", label, harness, run.robot.model_table, (*KERNELS, "terms")),
+    cfg = c_loop.CLoopConfig(run.cfg.c_calls, run.cfg.c_repeats)
+    label = f"generated C, C loop (extension: gcc {c_loop.EXTENSION_FLAGS})"
+    targets = [c_loop.Target("c", label, harness, run.robot.model_table, (*KERNEL_NAMES, "terms")),
                *standalone]
     chunks = 1 if run.cfg.quick else 7  # the C++ process alternates with our loops
     per_chunk = -(-cfg.repeats // chunks)
@@ -154,7 +157,7 @@ def stage_c(run: Run, harness: bc.Harness | None, standalone: list[bc.Target],
         if cpp is not None:  # tracking runs only once, in the last chunk
             cpp.run(cfg.calls, per_chunk, run.scenario.steps if c == chunks - 1 else 0)
 
-    run.add(bc.time_targets(targets, run.states, cfg, chunks, pinocchio_chunk))
+    run.add(c_loop.time_targets(targets, run.states, cfg, chunks, pinocchio_chunk))
     if cpp is not None:
         run.add(cpp.results())
         if cpp.runs:
@@ -164,8 +167,8 @@ def stage_c(run: Run, harness: bc.Harness | None, standalone: list[bc.Target],
     _c_ik(run, harness, cfg)
 
 
-def _c_ik(run: Run, harness: bc.Harness, cfg: bc.CLoopConfig) -> None:
-    ik = bc.ik_symbol(run.robot)
+def _c_ik(run: Run, harness: c_loop.Harness, cfg: c_loop.CLoopConfig) -> None:
+    ik = c_loop.ik_symbol(run.robot)
     if isinstance(ik, Skip):
         run.add(ik)
         return
@@ -178,19 +181,25 @@ def _c_ik(run: Run, harness: bc.Harness, cfg: bc.CLoopConfig) -> None:
 
 
 def _python_ops(robot: Robot) -> dict:
-    return {
-        "fk": lambda q, qd, x: robot.fk(q),
-        "fk_all": lambda q, qd, x: robot.fk_all(q),
-        "jacobian": lambda q, qd, x: robot.jacobian(q),
-        "jdot_qdot": lambda q, qd, x: robot.jdot_qdot(q, qd),
-        "rnea": lambda q, qd, x: robot.inverse_dynamics(q, qd, x),
-        "mass_matrix": lambda q, qd, x: robot.mass_matrix(q),
-        "coriolis": lambda q, qd, x: robot.coriolis(q, qd),
-        "gravity": lambda q, qd, x: robot.gravity(q),
-        "nle": lambda q, qd, x: robot.nle(q, qd),
-        "forward_dynamics": lambda q, qd, x: robot.forward_dynamics(q, qd, x),
-        "terms": lambda q, qd, x: (robot.mass_matrix(q), robot.nle(q, qd), robot.gravity(q)),
-    }
+    """op → ``f(q, qd, x)`` calling the Robot method of each spec kernel on one state.
+
+    ``x`` is the third input of the kernels that take three (qdd or tau); the spec's first
+    method name is the documented one (``rnea`` → ``robot.inverse_dynamics``).
+    """
+    ops = {k.name: _method_call(getattr(robot, k.methods[0]), len(k.inputs)) for k in KERNELS}
+    ops["terms"] = lambda q, qd, x: (robot.mass_matrix(q), robot.nle(q, qd), robot.gravity(q))
+    return ops
+
+
+def _method_call(method: Callable, arity: int) -> Callable:
+    # one lambda per arity, so the timed call passes exactly what a user would
+    if arity == 1:
+        return lambda q, qd, x: method(q)
+    if arity == 2:
+        return lambda q, qd, x: method(q, qd)
+    if arity == 3:
+        return lambda q, qd, x: method(q, qd, x)
+    raise ValueError(f"kernel with {arity} inputs: the benchmark passes at most (q, qd, x)")
 
 
 def stage_python(run: Run, loaded: tuple | None) -> None:
@@ -204,10 +213,10 @@ def stage_python(run: Run, loaded: tuple | None) -> None:
             return fn(*rows[i % count])
         fns[(op, "python")] = call
     if loaded is not None:
-        for op, call in bench_pinocchio.python_calls(robot, loaded, run.states).items():
+        for op, call in pinocchio.python_calls(robot, loaded, run.states).items():
             fns[(op, "pin-python")] = call
     labels = {"python": "Robot API from Python, one state (float64 arrays)",
-              "pin-python": bench_pinocchio.python_label(loaded) if loaded else ""}
+              "pin-python": pinocchio.python_label(loaded) if loaded else ""}
     for (op, path), xs in time_interleaved(fns, cfg.py_calls, cfg.py_repeats).items():
         run.add(summarise(op, path, labels[path], xs, cfg.py_calls))
     reps = -(-cfg.batch_rows // count)
@@ -248,14 +257,13 @@ def _python_ik(run: Run) -> None:
                       "pose)", [s / count for s in samples], count, per="row"))
 
 
-def stage_scenario(run: Run, harness: bc.Harness | None, loaded: tuple | None) -> None:
-    import irb140_fast as irb
-
+def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | None) -> None:
     scn, robot = run.scenario, run.robot
     run.progress.step("tracking: C loop (harness), simulate, Stepper")
     reps = max(3, run.cfg.loop_repeats * 2)
     if harness is not None:
-        args = (robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps, bs.K1, bs.K0)
+        args = (robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps, scenario.K1,
+                scenario.K0)
         harness.tracking(*args)
         out = [harness.tracking(*args) for _ in range(reps)]
         run.add(summarise("tracking", "c", "C loop over the generated kernels (bench "
@@ -263,8 +271,10 @@ def stage_scenario(run: Run, harness: bc.Harness | None, loaded: tuple | None) -
                           per="run"))
         run.extra.setdefault("tracking_final_state", {})["c"] = out[-1][1]
     for path, entry, label in (
-            ("simulate", bs.simulate_entry(irb, robot, scn), "irb.simulate (whole loop in C)"),
-            ("stepper", bs.stepper_entry(irb, robot, scn), "irb.Stepper from a Python loop")):
+            ("simulate", scenario.simulate_entry(irb, robot, scn),
+             "irb.simulate (whole loop in C)"),
+            ("stepper", scenario.stepper_entry(irb, robot, scn),
+             "irb.Stepper from a Python loop")):
         if isinstance(entry, str):
             run.add(Skip("tracking", path, label, entry))
             continue
@@ -287,7 +297,7 @@ def stage_scenario(run: Run, harness: bc.Harness | None, loaded: tuple | None) -
     samples: dict[str, list[float]] = {k: [] for k in loops}
     for _ in range(run.cfg.loop_repeats):  # interleaved, as the kernels are
         for path, (_, rnea, fd) in loops.items():
-            s, final = bs.python_loop(scn, rnea, fd)
+            s, final = scenario.python_loop(scn, rnea, fd)
             samples[path].append(s)
             run.extra.setdefault("tracking_final_state", {})[path] = final
     for path, (label, _, _) in loops.items():
@@ -295,7 +305,7 @@ def stage_scenario(run: Run, harness: bc.Harness | None, loaded: tuple | None) -
 
 
 def stage_naive(run: Run) -> None:
-    rep = bench_naive.run(run.robot, run.scenario, run.cfg.naive, run.progress)
+    rep = naive_stage.run(run.robot, run.scenario, run.cfg.naive, run.progress)
     run.add(rep.results)
     run.add(rep.skips)
     run.checks.update(rep.checks)
@@ -321,7 +331,9 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true",
                     help="CI mode: fewer repeats, naive paths on subsets (< 30 s)")
-    ap.add_argument("--json", type=Path, metavar="FILE", help="write every figure as JSON")
+    ap.add_argument("--json", type=Path, metavar="FILE",
+                    help="write every figure as JSON (default: ./benchmarks/results/"
+                         "bench-<UTC time>.json when run from a checkout)")
     ap.add_argument("--baseline", default="c,pin-cpp",
                     help="comma-separated paths to give ratios to (default: c,pin-cpp); "
                          "e.g. c, pin-cpp, pin-python, python")
@@ -346,11 +358,11 @@ def main(argv: list[str] | None = None) -> int:
     run = Run(IRB140(), cfg, progress)
     run.extra["load_average_at_start"] = [round(x, 2) for x in os.getloadavg()]
     try:
-        harness = bc.Harness.build()
-    except (bc.CompileError, OSError) as exc:  # no C compiler: every C-loop row is a Skip
+        harness = c_loop.Harness.build()
+    except (c_loop.CompileError, OSError) as exc:  # no C compiler: every C-loop row is a Skip
         harness = None
         run.add(Skip("*", "c", "C-loop harness", f"cannot compile bench_harness.c: {exc}"))
-    work = bc.scratch_dir()
+    work = c_loop.scratch_dir()
     try:
         standalone = prepare_codegen(run, args.generated, work) if "codegen" not in skip else []
         loaded, cpp = (prepare_pinocchio(run, work) if "pinocchio" not in skip
@@ -364,40 +376,53 @@ def main(argv: list[str] | None = None) -> int:
         if "naive" not in skip:
             stage_naive(run)
     finally:
-        bc.remove(work)
+        c_loop.remove(work)
         progress.close()
     _final_state_checks(run)
     total = time.perf_counter() - started
-    machine = bench_report.machine_info({
-        "c_compiler": bc.compiler_version("gcc"), "cxx_compiler": bc.compiler_version("g++"),
-        "extension_cflags": bc.EXTENSION_FLAGS, "harness_cflags": " ".join(bc.HARNESS_FLAGS),
-        "pinocchio_cxxflags": " ".join(bench_pinocchio.CPP_FLAGS)})
+    machine = report.machine_info({
+        "c_compiler": c_loop.compiler_version("gcc"),
+        "cxx_compiler": c_loop.compiler_version("g++"),
+        "extension_cflags": c_loop.EXTENSION_FLAGS,
+        "harness_cflags": " ".join(c_loop.HARNESS_FLAGS),
+        "pinocchio_cxxflags": " ".join(pinocchio.CPP_FLAGS)})
     _print(run, baselines, machine, total, args.quick)
-    if args.json:
+    out = args.json or default_json_path(args.quick)
+    if out is not None:
         extra = {"quick": args.quick, "baselines": baselines, "checks": run.checks,
-                 "total_seconds": total, "published_ops": bench_report.PUBLISHED_OPS,
+                 "total_seconds": total, "published_ops": report.PUBLISHED_OPS,
                  "config": {k: v for k, v in vars(cfg).items() if k != "naive"},
                  **run.extra}
-        doc = bench_report.document(run.results, run.skips, baselines, machine, extra)
-        bench_report.write_json(doc, args.json)
+        doc = report.document(run.results, run.skips, baselines, machine, extra)
+        report.write_json(doc, out)
+        if args.json is None:
+            sys.stdout.write(f"results written to {out}\n")
     return 0
+
+
+def default_json_path(quick: bool) -> Path | None:
+    """``./benchmarks/results/bench-<UTC time>[-quick].json`` in a checkout, else None."""
+    if not RESULTS_DIR.is_dir():  # an installed package has no results directory to write to
+        return None
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    return RESULTS_DIR / f"bench-{stamp}{'-quick' if quick else ''}.json"
 
 
 def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: bool) -> None:
     out = sys.stdout
     mode = "quick (CI)" if quick else "full"
-    out.write(f"irb140-bench ({mode}) {bench_report.now_utc()}: {machine['cpu']}, "
+    out.write(f"irb140-bench ({mode}) {report.now_utc()}: {machine['cpu']}, "
               f"{machine['logical_cpus']} logical CPUs; {machine['c_compiler']}\n")
     out.write("versions: " + ", ".join(f"{k} {v}" for k, v in machine["versions"].items()
                                        if v) + "\n\n")
-    out.write(bench_report.table(run.results, run.skips, baselines) + "\n\n")
+    out.write(report.table(run.results, run.skips, baselines) + "\n\n")
     paths = {r.path for r in run.results}
     for b in baselines:
         if b not in paths:
             out.write(f"note: baseline {b!r} matched no measured path (paths: "
                       f"{', '.join(sorted(paths))})\n")
     src = run.extra.get("generated_dir", "")
-    out.write(bench_report.ops_table(run.extra.get("ops", {}),
+    out.write(report.ops_table(run.extra.get("ops", {}),
                                      f"manifest of {src}" if src else "no generated C found")
               + "\n\n")
     if run.checks:

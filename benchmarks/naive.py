@@ -5,14 +5,14 @@ Maple produced: one closed-form polynomial per entry, in sin qᵢ, cos qᵢ (and
 with numeric coefficients, evaluated by ``subs``/``evalf`` or by ``lambdify``. It is never
 used to compute anything else in the package.
 
-Building: the recursive programs of :mod:`.dynamics` (CRBA for M, RNEA without gravity for
-C·qd, RNEA at rest for G) are expanded assignment by assignment in a sparse polynomial ring
-whose generators are sin, cos of each revolute joint (qᵢ itself for prismatic joints) and the
-joint velocities. That yields ``sympy.expand`` of the inlined expression (the tests compare
-them), but each temporary is expanded once: about 1 s for all of M, C·qd and G on the IRB 140,
-where ``sympy.expand`` of the inlined C·qd[0] alone took 60 s. Results are cached as term
-lists (JSON, gzip) under the user cache directory, keyed by the chain hash, the sympy version
-and this module's format version.
+Building: the recursive programs of :mod:`irb140_fast.codegen.dynamics` (CRBA for M, RNEA
+without gravity for C·qd, RNEA at rest for G) are expanded assignment by assignment in a
+sparse polynomial ring whose generators are sin, cos of each revolute joint (qᵢ itself for
+prismatic joints) and the joint velocities. That yields ``sympy.expand`` of the inlined
+expression (the tests compare them), but each temporary is expanded once: about 1 s for all of
+M, C·qd and G on the IRB 140, where ``sympy.expand`` of the inlined C·qd[0] alone took 60 s.
+Results are cached as term lists (JSON, gzip) under the user cache directory, keyed by the
+chain hash, the sympy version and this module's format version.
 
 A middle point, ``recursive_expressions``, inlines the same programs without expanding and
 without common subexpressions (the plain recursive sympy model) for ``lambdify``.
@@ -30,13 +30,13 @@ from pathlib import Path
 
 import numpy as np
 import sympy as sp
+from irb140_fast.codegen import dynamics as dyn
+from irb140_fast.codegen.program import Program, live_assignments
 from sympy.polys.domains import RR
 from sympy.polys.rings import ring
 
+from irb140_fast._cache import cache_root
 from irb140_fast.model import Chain
-
-from . import dynamics as dyn
-from .program import Program, live_assignments
 
 FORMAT_VERSION = 1
 PARTS = ("G", "M", "cqd")  # build order: cheapest first, so a time budget keeps the most
@@ -212,8 +212,6 @@ def _to_expr(terms: list[Term], gens: list) -> sp.Expr:
 
 def cache_dir() -> Path:
     """Where expanded models are kept: ``<irb140_fast cache>/naive``."""
-    from irb140_fast._cache import cache_root
-
     return cache_root() / "naive"
 
 

@@ -1,5 +1,5 @@
 """The naive symbolic paths, measured: expanded closed forms by subs/evalf and lambdify, and
-the recursive sympy model lambdified without CSE (``irb140_fast.codegen.naive``).
+the recursive sympy model lambdified without CSE (:mod:`.naive`, which needs sympy).
 
 An evaluation (op ``terms``) is M(q), C(q, qd)·qd and G(q) at one state, which is what a
 simulation step needs per dynamics call. ``--quick`` evaluates a subset (stated in the label)
@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bench_scenario import Tracking, python_loop, terms_dynamics
-from .bench_timing import Progress, Skip, extrapolate, summarise
-from .robot import Robot
+from irb140_fast.robot import Robot
+
+from .scenario import Tracking, python_loop, terms_dynamics
+from .timing import Progress, Skip, extrapolate, summarise
 
 
 @dataclass
@@ -65,7 +66,7 @@ def run(robot: Robot, scn: Tracking, cfg: NaiveConfig, progress: Progress) -> Na
     """Every naive row; on ImportError (no sympy) everything is a Skip."""
     rep = NaiveReport()
     try:
-        from .codegen import naive
+        from . import naive  # sympy: optional
     except ImportError as exc:
         for path in ("naive-subs", "naive-lambdify-numpy", "naive-lambdify-math",
                      "naive-recursive"):

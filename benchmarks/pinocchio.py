@@ -1,6 +1,6 @@
 """Pinocchio on the same URDF: from Python per call, and in a C++ loop when it compiles here.
 
-The C++ loop (``data/bench_pinocchio.cpp``) needs Pinocchio's headers and library, which the
+The C++ loop (``harness/bench_pinocchio.cpp``) needs Pinocchio's headers and library, which the
 ``pin`` wheel carries under its ``cmeel.prefix``, and Eigen's headers (Debian's
 ``libeigen3-dev``). The model is the one ``pinocchio.buildModelFromUrdf`` builds in Python,
 written to a text file, so both loops time the very same model.
@@ -16,17 +16,22 @@ from pathlib import Path
 
 import numpy as np
 
-from .bench_c import CompileError, build_cached, cached_path, compiler_version, run_compiler
-from .bench_timing import Result, Skip, summarise
-from .robot import DEFAULT_URDF, Robot
+from irb140_fast.robot import DEFAULT_URDF, Robot
 
-DATA = Path(__file__).resolve().parent / "data"
-CPP_SOURCE = DATA / "bench_pinocchio.cpp"
+from .c_loop import (
+    HARNESS_DIR,
+    CompileError,
+    build_cached,
+    cached_path,
+    compiler_version,
+    run_compiler,
+)
+from .timing import Result, Skip, summarise
+
+CPP_SOURCE = HARNESS_DIR / "bench_pinocchio.cpp"
 CPP_FLAGS = ["-O3", "-std=c++17", "-DNDEBUG", "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
              "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
              "-DBOOST_FUSION_INVOKE_MAX_ARITY=12", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION"]
-OPS = ("fk", "jacobian", "rnea", "mass_matrix", "coriolis", "gravity", "nle",
-       "forward_dynamics", "terms")
 
 
 def urdf_path(robot: Robot) -> Path:

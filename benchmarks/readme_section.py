@@ -1,13 +1,15 @@
 """Render the README's benchmark section from one `irb140-bench --json` document.
 
-    irb140-bench --json bench.json          # one full run (a few minutes)
-    python benchmarks/readme_section.py bench.json [--note TEXT] > benchmarks/README_SECTION.md
+    irb140-bench --json benchmarks/results/README_SECTION.json  # one full run (minutes)
+    python -m irb140_fast.benchmarks.readme_section benchmarks/results/README_SECTION.json \
+        [--note TEXT] > benchmarks/results/README_SECTION.md
 
 Every number comes from that JSON; extrapolated figures keep their mark and basis.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -192,8 +194,6 @@ def render(doc: dict, note: str = "") -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
-
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("json", type=Path, help="output of irb140-bench --json")

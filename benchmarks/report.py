@@ -9,11 +9,12 @@ import os
 import platform
 from pathlib import Path
 
-from .bench_timing import Result, Skip
+from irb140_fast.codegen.spec import KERNELS
 
-OP_ORDER = ("fk", "fk_all", "jacobian", "jdot_qdot", "rnea", "mass_matrix", "coriolis",
-            "gravity", "nle", "forward_dynamics", "ik", "terms", "naive-G", "naive-M00",
-            "naive-GM", "tracking", "codegen", "compile")
+from .timing import Result, Skip
+
+OP_ORDER = (*(k.name for k in KERNELS), "ik", "terms", "naive-G", "naive-M00", "naive-GM",
+            "tracking", "codegen", "compile")
 OP_TITLES = {
     "terms": "M, C·qd, G at one state",
     "naive-G": "G only (subset)",

@@ -4,7 +4,7 @@ Reference: the paper's rest-to-rest move from 0 to (−π/2, 0, π/2, −π, π/
 converted to ABB angles) along the quintic 10τ³ − 15τ⁴ + 6τ⁵, τ = t/5 s. Each 1 ms step
 computes the flat feedback torque once (``rnea(q, qd, q̈* − K1 ė − K0 e)``, the paper's gains
 K1 = 400, K0 = 40) and holds it over an RK4 step (four forward dynamics). The same loop is
-run in C (``bench_harness.c``), through the Robot API, through Pinocchio, in Pinocchio C++,
+run in C (``harness/bench_harness.c``), through the Robot API, through Pinocchio, in Pinocchio C++,
 and through each naive path; the simulator's own entry points are used when they exist.
 """
 
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .conventions import paper_to_abb
+from irb140_fast.conventions import paper_to_abb
 
 PAPER_TARGET = np.array([-np.pi / 2, 0.0, np.pi / 2, -np.pi, np.pi / 3, np.pi])
 K1, K0 = 400.0, 40.0

@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from irb140_fast.codegen.spec import KERNELS as SPEC_KERNELS
 
 ROOT = Path(__file__).resolve().parents[1]
-KERNELS = ("fk", "fk_all", "jacobian", "jdot_qdot", "rnea", "mass_matrix", "coriolis",
-           "gravity", "nle", "forward_dynamics")
+KERNELS = tuple(k.name for k in SPEC_KERNELS)  # every kernel of the spec is timed
 HAVE_PIN = importlib.util.find_spec("pinocchio") is not None
 HAVE_SYMPY = importlib.util.find_spec("sympy") is not None
 
@@ -24,8 +24,8 @@ HAVE_SYMPY = importlib.util.find_spec("sympy") is not None
 @pytest.fixture(scope="module")
 def doc(tmp_path_factory: pytest.TempPathFactory) -> dict:
     out = tmp_path_factory.mktemp("bench") / "out.json"
-    proc = subprocess.run([sys.executable, "-m", "irb140_fast.bench", "--quick", "--json",
-                           str(out), "--no-progress"], cwd=ROOT, capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "irb140_fast.benchmarks.cli", "--quick",
+                           "--json", str(out), "--no-progress"], cwd=ROOT, capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "not measured in this run" in proc.stdout or "tracking" in proc.stdout

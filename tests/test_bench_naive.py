@@ -1,4 +1,4 @@
-"""The naive symbolic path (codegen/naive.py) against Pinocchio and sympy.expand.
+"""The naive symbolic path (benchmarks/naive.py) against Pinocchio and sympy.expand.
 
 The expanded closed forms are a benchmark baseline, so they must compute the same dynamics:
 checked against Pinocchio (an independent implementation) at random states, and the ring
@@ -13,7 +13,7 @@ import pytest
 sp = pytest.importorskip("sympy")
 pin = pytest.importorskip("pinocchio")
 
-from irb140_fast.codegen import naive  # noqa: E402
+from irb140_fast.benchmarks import naive  # noqa: E402
 
 from irb140_fast import IRB140  # noqa: E402
 from irb140_fast.robot import DEFAULT_URDF  # noqa: E402

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-import pytest
+from pathlib import Path
 
-from irb140_fast.bench_report import document, fmt_time, ratios, table
-from irb140_fast.bench_timing import Skip, extrapolate, summarise
+import pytest
+from irb140_fast.benchmarks.cli import default_json_path
+from irb140_fast.benchmarks.report import document, fmt_time, ratios, table
+from irb140_fast.benchmarks.timing import Skip, extrapolate, summarise
 
 
 def test_summarise_median_and_quartiles():
@@ -54,3 +56,13 @@ def test_table_lists_skips_with_reasons_and_document_keeps_them():
                                            (600.0, "10 min"), (36000.0, "10 h")])
 def test_fmt_time(seconds, text):
     assert fmt_time(seconds) == text
+
+
+def test_default_json_path_only_in_a_checkout(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert default_json_path(quick=True) is None  # nowhere to write outside a checkout
+    (tmp_path / "benchmarks" / "results").mkdir(parents=True)
+    path = default_json_path(quick=True)
+    assert path.parent == Path("benchmarks") / "results"
+    assert path.name.startswith("bench-") and path.name.endswith("-quick.json")
+    assert not default_json_path(quick=False).name.endswith("-quick.json")

@@ -14,11 +14,27 @@
 
 #include "irbf_model.h"
 
-/* Kernel ids, in the order of KERNEL_IDS in bench_c.py. */
+/* Kernel ids; Python reads them by name (irbf_bench_kernel_name), so c_loop.py retypes none
+ * and checks that every kernel of codegen/spec.py has one. */
 enum {
     K_FK, K_FK_ALL, K_JACOBIAN, K_JDOT_QDOT, K_RNEA, K_MASS, K_CORIOLIS, K_GRAVITY, K_NLE,
     K_FD, K_TERMS, K_COUNT
 };
+
+static const char* const NAMES[K_COUNT] = {
+    [K_FK] = "fk", [K_FK_ALL] = "fk_all", [K_JACOBIAN] = "jacobian",
+    [K_JDOT_QDOT] = "jdot_qdot", [K_RNEA] = "rnea", [K_MASS] = "mass_matrix",
+    [K_CORIOLIS] = "coriolis", [K_GRAVITY] = "gravity", [K_NLE] = "nle",
+    [K_FD] = "forward_dynamics", [K_TERMS] = "terms",
+};
+
+int irbf_bench_kernel_count(void) { return K_COUNT; }
+
+/* Name of kernel id k (the names of codegen/spec.py, plus "terms"); "" when out of range. */
+const char* irbf_bench_kernel_name(int k)
+{
+    return (k >= 0 && k < K_COUNT && NAMES[k]) ? NAMES[k] : "";
+}
 
 #define SCRATCH (IRBF_MAX_DOF * IRBF_MAX_DOF * 4 + 256)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 from types import ModuleType
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -22,6 +23,18 @@ from .model import Chain, validate_chain
 DATA = Path(__file__).resolve().parent / "data"
 DEFAULT_URDF = DATA / "irb140.urdf"
 DEFAULT_PREFIX = "irb140"
+
+
+class CLibrary(NamedTuple):
+    """The compiled cffi module of a robot, for C code and benchmarks that call it directly.
+
+    ``lib.<prefix>_<kernel>`` are the generated functions (see the generated header) and
+    ``lib.<prefix>_model()`` the ``irbf_model`` table; ``ffi`` converts arguments for them.
+    """
+
+    ffi: Any
+    lib: Any
+    prefix: str
 
 
 class Robot:
@@ -109,6 +122,13 @@ class Robot:
     def gravity_vector(self) -> np.ndarray:
         """(3,) gravity acceleration in the base frame, m/s²."""
         return np.array(self.chain.gravity)
+
+    @property
+    def c_library(self) -> CLibrary:
+        """(ffi, lib, prefix) of the compiled kernels; read-only. Calls through it skip the
+        argument checks of the methods: buffers must be float64, contiguous, of the sizes
+        the generated header documents."""
+        return CLibrary(self._ffi, self._lib, self.prefix)
 
     @property
     def model_table(self) -> int:
