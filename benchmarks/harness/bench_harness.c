@@ -116,7 +116,7 @@ double irbf_bench_ik(const void* fn, int nptr, const double* poses, long count, 
     return (t1 - t0) / (double)calls;
 }
 
-/* The tracking scenario, the same work as the Python loops in bench_scenario.py:
+/* The tracking scenario, the same work as the Python loops in scenario.py:
  * reference q*(t) = q0 + dq * s(t/T), s the rest-to-rest quintic 10τ³ − 15τ⁴ + 6τ⁵;
  * flat feedback held over each step, tau = rnea(q, qd, qdd* − k1 ė − k0 e) (one rnea);
  * RK4 on (q, qd) with tau fixed (four forward_dynamics). Starts at rest at q0.

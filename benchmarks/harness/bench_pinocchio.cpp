@@ -2,7 +2,7 @@
 //
 // usage: bench_pinocchio MODEL_FILE STATES_FILE SCENARIO_FILE CALLS REPEATS STEPS
 // MODEL_FILE is the model pinocchio.buildModelFromUrdf made in Python, written out by
-// bench_pinocchio.py (joint types, placements, inertias, tool frame): the wheel ships the
+// pinocchio.py (joint types, placements, inertias, tool frame): the wheel ships the
 // URDF parser library but not the urdfdom headers that pinocchio/parsers/urdf.hpp needs.
 // STATES_FILE holds whitespace-separated rows of 3*nv doubles (q, v, a|tau) — the same states
 // the generated C is timed on; SCENARIO_FILE one such row: q0, dq, zeros (see tracking()). For every operation and repeat it prints one line
