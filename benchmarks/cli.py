@@ -85,7 +85,7 @@ def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[c_loop.
     run.progress.step("codegen: sympy → C for every kernel")
     robot = run.robot
     try:
-        from irb140_fast.codegen.emit import write
+        from irb140_fast.codegen.emit import write  # needs sympy (optional)
     except ImportError as exc:
         run.add(Skip("codegen", "sympy", "code generation", f"needs sympy: {exc}"))
         gen = c_loop.find_generated(robot, explicit)

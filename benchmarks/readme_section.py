@@ -14,7 +14,8 @@ import json
 import sys
 from pathlib import Path
 
-KERNELS = ("fk", "jacobian", "rnea", "mass_matrix", "coriolis", "gravity", "nle",
+# The README's kernel rows: the spec kernels Pinocchio also has (not fk_all, jdot_qdot), and ik.
+README_KERNELS = ("fk", "jacobian", "rnea", "mass_matrix", "coriolis", "gravity", "nle",
            "forward_dynamics", "ik")
 # One row per path: M, C·qd, G at one state (op "terms") beside the whole scenario.
 ROWS = (
@@ -76,7 +77,7 @@ def kernels_table(d: Doc) -> list[str]:
     rows = ["| kernel | generated C, C loop | Pinocchio C++ | C / Pinocchio C++ | Robot API, "
             "1 state | Pinocchio from Python | Robot API, per row of a batch |",
             "|---|---:|---:|---:|---:|---:|---:|"]
-    for k in KERNELS:
+    for k in README_KERNELS:
         if d.med(k, "c") is None and d.med(k, "python") is None:
             continue
         rows.append(f"| {k} | {d.cell(k, 'c')} | {d.cell(k, 'pin-cpp')} | "
