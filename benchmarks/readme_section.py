@@ -1,18 +1,21 @@
 """Render the README's benchmark section from one `irb140-bench --json` document.
 
-    irb140-bench --json bench.json          # one full run (a few minutes)
-    python benchmarks/readme_section.py bench.json [--note TEXT] > benchmarks/README_SECTION.md
+    irb140-bench --json benchmarks/results/README_SECTION.json  # one full run (minutes)
+    python -m irb140_fast.benchmarks.readme_section benchmarks/results/README_SECTION.json \
+        [--note TEXT] > benchmarks/results/README_SECTION.md
 
 Every number comes from that JSON; extrapolated figures keep their mark and basis.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
 
-KERNELS = ("fk", "jacobian", "rnea", "mass_matrix", "coriolis", "gravity", "nle",
+# The README's kernel rows: the spec kernels Pinocchio also has (not fk_all, jdot_qdot), and ik.
+README_KERNELS = ("fk", "jacobian", "rnea", "mass_matrix", "coriolis", "gravity", "nle",
            "forward_dynamics", "ik")
 # One row per path: M, C·qd, G at one state (op "terms") beside the whole scenario.
 ROWS = (
@@ -74,7 +77,7 @@ def kernels_table(d: Doc) -> list[str]:
     rows = ["| kernel | generated C, C loop | Pinocchio C++ | C / Pinocchio C++ | Robot API, "
             "1 state | Pinocchio from Python | Robot API, per row of a batch |",
             "|---|---:|---:|---:|---:|---:|---:|"]
-    for k in KERNELS:
+    for k in README_KERNELS:
         if d.med(k, "c") is None and d.med(k, "python") is None:
             continue
         rows.append(f"| {k} | {d.cell(k, 'c')} | {d.cell(k, 'pin-cpp')} | "
@@ -192,8 +195,6 @@ def render(doc: dict, note: str = "") -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
-
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("json", type=Path, help="output of irb140-bench --json")
