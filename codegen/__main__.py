@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from irb140_fast.description import load_dh, load_urdf
+from irb140_fast.description.default import DEFAULT_PREFIX, DEFAULT_URDF
 
 from .emit import write
 
@@ -29,7 +30,6 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     if args.default:
-        from irb140_fast.robot import DEFAULT_PREFIX, DEFAULT_URDF
         chain, prefix = load_urdf(DEFAULT_URDF, tool="tool0"), DEFAULT_PREFIX
     elif args.urdf:
         chain, prefix = load_urdf(args.urdf, tool=args.tool), args.prefix

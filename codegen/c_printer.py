@@ -1,24 +1,29 @@
-"""sympy → C99 expression printer with an operation counter.
+"""sympy → C99 expression printer with an operation counter (every generated file's).
 
 Written for the narrow expression language the programs produce (sums, products, integer
-powers, sin/cos/sqrt/sign of symbols), so that output is byte-stable and every float
-constant round-trips exactly (``repr`` of the double).
+and ±1/2 powers, sin/cos/sign/atan2 of expressions), so that output is byte-stable and every
+float constant round-trips exactly (``repr`` of the double).
 """
 
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Mapping
 
 import sympy as sp
 
 
 class CPrinter:
-    """Print expressions; ``ops`` counts the floating-point operations printed."""
+    """Print expressions; ``ops`` counts the floating-point operations printed.
 
-    FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.sign: "irbf_sign"}
+    ``funcs`` overrides the C name of a sympy function (e.g. the IK's own atan2).
+    """
 
-    def __init__(self) -> None:
+    FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.sign: "irbf_sign", sp.atan2: "atan2"}
+
+    def __init__(self, funcs: Mapping[type, str] | None = None) -> None:
         self.ops: Counter = Counter()
+        self.funcs = {**self.FUNCS, **(funcs or {})}
 
     def __call__(self, e: sp.Expr) -> str:
         return self._p(sp.sympify(e))
@@ -34,10 +39,10 @@ class CPrinter:
             return self._mul(e)
         if e.is_Pow:
             return self._pow(e)
-        for f, name in self.FUNCS.items():
+        for f, name in self.funcs.items():
             if isinstance(e, f):
                 self.ops["call"] += 1
-                return f"{name}({self._p(e.args[0])})"
+                return f"{name}({', '.join(self._p(a) for a in e.args)})"
         raise TypeError(f"cannot print {type(e).__name__}: {e}")
 
     def _add(self, e: sp.Expr) -> str:
@@ -76,6 +81,10 @@ class CPrinter:
         if ex == sp.Rational(1, 2):
             self.ops["call"] += 1
             return f"sqrt({self._p(base)})"
+        if ex == sp.Rational(-1, 2):
+            self.ops["call"] += 1
+            self.ops["div"] += 1
+            return f"(1.0/sqrt({self._p(base)}))"
         if ex.is_Integer and ex > 0:
             self.ops["mul"] += int(ex) - 1
             return "(" + "*".join([b] * int(ex)) + ")"

@@ -1,4 +1,5 @@
-"""Assemble kernel programs into ``<prefix>.c``, ``<prefix>.h`` and ``manifest.json``.
+"""Assemble kernel programs into ``<prefix>.c``, ``<prefix>.h``, the closed-form IK files
+``<prefix>_ik.c``/``.h`` (when the chain has one) and ``manifest.json``.
 
 Text layout lives in ``templates/`` (string.Template files); this module only fills them.
 Output bytes depend on the chain, the sympy version and this package, nothing else (no
@@ -9,7 +10,6 @@ from __future__ import annotations
 
 import json
 import re
-import string
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,12 +19,11 @@ from irb140_fast.model import Chain
 
 from . import GENERATOR_VERSION
 from .c_printer import CPrinter
-from .dynamics import Symbols
-from .extras import write_extras
+from .ik_opw import emit_ik
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
-
-TEMPLATES = Path(__file__).parent / "templates"
+from .symbols import Symbols
+from .templates import provenance, template
 
 
 def c_prefix(name: str) -> str:
@@ -42,15 +41,6 @@ class Emitted:
     ops: dict = field(default_factory=dict)
 
 
-def _template(name: str) -> string.Template:
-    return string.Template((TEMPLATES / name).read_text())
-
-
-def size_of(expr: str, n: int) -> int:
-    """Evaluate an :class:`Arg` size formula such as ``(n+1)*16``."""
-    return int(eval(expr, {"__builtins__": {}}, {"n": n}))  # noqa: S307 - our own formulas
-
-
 def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     """One kernel: (header declaration block, C definition block, op counts)."""
     n = chain.n
@@ -61,7 +51,7 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     pr = CPrinter()
     lines = [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
     for arg, exprs in zip(k.outputs, outputs):
-        if len(exprs) != size_of(arg.size, n):
+        if len(exprs) != arg.length(n):
             raise AssertionError(f"{k.name}: {arg.name} has {len(exprs)} entries")
         lines += [f"    {arg.name}[{i}] = {pr(e)};" for i, e in enumerate(exprs)]
     used = {s.name.split("[")[0] for e in flat + [e for _, e in live] for s in e.free_symbols}
@@ -70,19 +60,19 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     ops["total"] = sum(pr.ops.values())
     fill = _fill(k, prefix, n)
     fill.update(body="\n".join(unused + lines), ops=ops["total"])
-    decl = _template("kernel.h.in").substitute(fill)
-    defn = _template("kernel.c.in").substitute(fill)
+    decl = template("kernel.h.in").substitute(fill)
+    defn = template("kernel.c.in").substitute(fill)
     return decl, defn, ops
 
 
 def _fill(k: Kernel, prefix: str, n: int) -> dict:
     ins = [f"const double* {a.name}" for a in k.inputs]
     outs = [f"double* {a.name}" for a in k.outputs]
-    docs = [f" *   {a.name:<4} [in]  ({size_of(a.size, n)}) {a.doc}" for a in k.inputs]
-    docs += [f" *   {a.name:<4} [out] ({size_of(a.size, n)}) {a.doc}" for a in k.outputs]
-    checks = " || ".join(f"!irbf_finite({a.name}, {size_of(a.size, n)})" for a in k.inputs)
-    out_ok = " && ".join(f"irbf_finite({a.name}, {size_of(a.size, n)})" for a in k.outputs)
-    strides = [f"{a.name} + {size_of(a.size, n)}*i" for a in k.inputs + k.outputs]
+    docs = [f" *   {a.name:<4} [in]  ({a.length(n)}) {a.doc}" for a in k.inputs]
+    docs += [f" *   {a.name:<4} [out] ({a.length(n)}) {a.doc}" for a in k.outputs]
+    checks = " || ".join(f"!irbf_finite({a.name}, {a.length(n)})" for a in k.inputs)
+    out_ok = " && ".join(f"irbf_finite({a.name}, {a.length(n)})" for a in k.outputs)
+    strides = [f"{a.name} + {a.length(n)}*i" for a in k.inputs + k.outputs]
     return dict(
         prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
         args=", ".join(a.name for a in k.inputs + k.outputs), argdocs="\n".join(docs),
@@ -99,14 +89,11 @@ def emit(chain: Chain, prefix: str | None = None) -> Emitted:
         decls.append(d)
         defns.append(c)
         ops[k.name] = o
-    table = "\n".join(f"    {prefix}_{k.name}," for k in KERNELS)
-    common = dict(prefix=prefix, PREFIX=prefix.upper(), n=chain.n,
-                  source=Path(chain.source).name if chain.source else "<memory>",
-                  hash=chain.content_hash(), version=GENERATOR_VERSION,
-                  sympy=sp.__version__, name=chain.name)
-    header = _template("robot.h.in").substitute(common, kernels="\n".join(decls))
-    source = _template("robot.c.in").substitute(common, kernels="\n".join(defns),
-                                                table=table)
+    # Designated initializers, one per spec name (= irbf_model field): order cannot mis-wire.
+    table = "\n".join(f"    .{k.name} = {prefix}_{k.name}," for k in KERNELS)
+    common = dict(provenance(chain, prefix), n=chain.n)
+    header = template("robot.h.in").substitute(common, kernels="\n".join(decls))
+    source = template("robot.c.in").substitute(common, kernels="\n".join(defns), table=table)
     return Emitted(header, source, ops)
 
 
@@ -131,6 +118,21 @@ def write(chain: Chain, directory: Path, prefix: str | None = None) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     (directory / f"{prefix}.h").write_text(out.header)
     (directory / f"{prefix}.c").write_text(out.source)
-    extra = write_extras(chain, directory, prefix)
+    extra = write_ik(chain, directory, prefix)
     (directory / "manifest.json").write_text(manifest(chain, out, prefix, extra))
     return directory
+
+
+def write_ik(chain: Chain, directory: Path, prefix: str) -> dict:
+    """Write ``<prefix>_ik.c``/``.h`` if ``chain`` has a closed-form IK (:mod:`.ik_class`);
+    otherwise remove stale ones. Returns the manifest entries (``{"ik": op counts}`` or {})."""
+    header, source = directory / f"{prefix}_ik.h", directory / f"{prefix}_ik.c"
+    out = emit_ik(chain, prefix)
+    if out is None:
+        header.unlink(missing_ok=True)
+        source.unlink(missing_ok=True)
+        return {}
+    h, c, ops = out
+    header.write_text(h)
+    source.write_text(c)
+    return {"ik": ops}

@@ -1,7 +1,8 @@
-"""The kernel specs: name, documented inputs and outputs, and how to build each program.
+"""Each kernel of :mod:`.spec` bound, by name, to the function that builds its program.
 
-A spec is data (like SymForce's ``Codegen`` object); the C printer and the file templates
-never need to know what a kernel computes.
+The spec says what a kernel is called, takes and returns (data, no sympy); this module only
+says how to compute it. A build function fills a :class:`~.program.Program` and returns
+one list of expressions per output argument, in the spec's order.
 """
 
 from __future__ import annotations
@@ -13,119 +14,114 @@ import sympy as sp
 
 from irb140_fast.model import Chain
 
-from . import dynamics as dyn
+from . import spec
+from .coriolis import coriolis
+from .crba import crba
+from .kinematics import forward_kinematics, homogeneous, jacobian, local_transforms, matrix_vector
+from .ldlt import ldlt_solve
 from .program import Program
+from .rnea import friction, rnea
+from .spec import Arg, KernelSpec
+from .symbols import Symbols, const
 
-
-@dataclass(frozen=True)
-class Arg:
-    """One array argument: C name, length as a formula of n, and its meaning."""
-
-    name: str
-    size: str  # e.g. "n", "n*n", "16"
-    doc: str
+Build = Callable[[Program, Chain, Symbols], list[list[sp.Expr]]]
 
 
 @dataclass(frozen=True)
 class Kernel:
-    """A generated function ``<prefix>_<name>(inputs..., outputs...)``."""
+    """A kernel's spec and its build function (``build(program, chain, symbols)``)."""
 
-    name: str
-    doc: str
-    inputs: tuple[Arg, ...]
-    outputs: tuple[Arg, ...]
-    build: Callable[[Program, Chain, dyn.Symbols], list[list[sp.Expr]]]
+    spec: KernelSpec
+    build: Build
 
+    @property
+    def name(self) -> str:
+        return self.spec.name
 
-Q = Arg("q", "n", "joint positions (rad | m)")
-QD = Arg("qd", "n", "joint velocities (rad/s | m/s)")
-QDD = Arg("qdd", "n", "joint accelerations (rad/s^2 | m/s^2)")
-TAU = Arg("tau", "n", "joint forces (N m | N)")
+    @property
+    def doc(self) -> str:
+        return self.spec.doc
 
+    @property
+    def inputs(self) -> tuple[Arg, ...]:
+        return self.spec.inputs
 
-def _fk(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    _, tool = dyn.forward_kinematics(p, c, dyn.local_transforms(p, c, s.q))
-    return [_homogeneous(tool)]
-
-
-def _fk_all(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    frames, tool = dyn.forward_kinematics(p, c, dyn.local_transforms(p, c, s.q))
-    return [sum((_homogeneous(f) for f in frames + [tool]), [])]
+    @property
+    def outputs(self) -> tuple[Arg, ...]:
+        return self.spec.outputs
 
 
-def _homogeneous(t: dyn.Local) -> list:
-    rows = [list(t.R[i]) + [t.p[i]] for i in range(3)]
-    return sum(rows, []) + [0, 0, 0, 1]
+def _fk(p: Program, c: Chain, s: Symbols) -> list[list]:
+    _, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    return [homogeneous(tool)]
 
 
-def _jacobian(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    frames, tool = dyn.forward_kinematics(p, c, dyn.local_transforms(p, c, s.q))
-    return [sum(dyn.jacobian(p, c, frames, tool), [])]
+def _fk_all(p: Program, c: Chain, s: Symbols) -> list[list]:
+    frames, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    return [sum((homogeneous(f) for f in frames + [tool]), [])]
 
 
-def _jdot_qdot(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    frames, tool = dyn.forward_kinematics(p, c, dyn.local_transforms(p, c, s.q))
-    jqd = dyn.matrix_vector(p, dyn.jacobian(p, c, frames, tool), s.qd)
+def _jacobian(p: Program, c: Chain, s: Symbols) -> list[list]:
+    frames, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    return [sum(jacobian(p, c, frames, tool), [])]
+
+
+def _jdot_qdot(p: Program, c: Chain, s: Symbols) -> list[list]:
+    frames, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    jqd = matrix_vector(p, jacobian(p, c, frames, tool), s.qd)
     return [p.tangent(jqd, dict(zip(s.q, s.qd)))]
 
 
-def _rnea(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    loc = dyn.local_transforms(p, c, s.q)
-    tau = dyn.rnea(p, c, loc, s.qd, s.qdd)
-    fr = dyn.friction(p, c, s.qd)
-    arm = [dyn.const(j.armature) for j in c.joints]
+def _rnea(p: Program, c: Chain, s: Symbols) -> list[list]:
+    tau = rnea(p, c, local_transforms(p, c, s.q), s.qd, s.qdd)
+    fr = friction(p, c, s.qd)
+    arm = [const(j.armature) for j in c.joints]
     return [[p.let(t + f + a * x) for t, f, a, x in zip(tau, fr, arm, s.qdd)]]
 
 
-def _gravity(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
+def _gravity(p: Program, c: Chain, s: Symbols) -> list[list]:
     zero = [sp.Integer(0)] * c.n
-    return [dyn.rnea(p, c, dyn.local_transforms(p, c, s.q), zero, zero)]
+    return [rnea(p, c, local_transforms(p, c, s.q), zero, zero)]
 
 
-def _nle(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
+def _nle(p: Program, c: Chain, s: Symbols) -> list[list]:
     zero = [sp.Integer(0)] * c.n
-    return [dyn.rnea(p, c, dyn.local_transforms(p, c, s.q), s.qd, zero)]
+    return [rnea(p, c, local_transforms(p, c, s.q), s.qd, zero)]
 
 
-def _mass(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    return [sum(dyn.crba(p, c, dyn.local_transforms(p, c, s.q)), [])]
+def _mass(p: Program, c: Chain, s: Symbols) -> list[list]:
+    return [sum(crba(p, c, local_transforms(p, c, s.q)), [])]
 
 
-def _coriolis(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    M = dyn.crba(p, c, dyn.local_transforms(p, c, s.q))
-    return [sum(dyn.coriolis(p, M, s.q, s.qd), [])]
+def _coriolis(p: Program, c: Chain, s: Symbols) -> list[list]:
+    M = crba(p, c, local_transforms(p, c, s.q))
+    return [sum(coriolis(p, M, s.q, s.qd), [])]
 
 
-def _forward(p: Program, c: Chain, s: dyn.Symbols) -> list[list]:
-    loc = dyn.local_transforms(p, c, s.q)
+def _forward(p: Program, c: Chain, s: Symbols) -> list[list]:
+    loc = local_transforms(p, c, s.q)
     zero = [sp.Integer(0)] * c.n
-    h = dyn.rnea(p, c, loc, s.qd, zero)
-    fr = dyn.friction(p, c, s.qd)
+    h = rnea(p, c, loc, s.qd, zero)
+    fr = friction(p, c, s.qd)
     rhs = [p.let(t - x - f) for t, x, f in zip(s.tau, h, fr)]
-    return [dyn.ldlt_solve(p, dyn.crba(p, c, loc), rhs)]
+    return [ldlt_solve(p, crba(p, c, loc), rhs)]
 
 
-KERNELS: tuple[Kernel, ...] = (
-    Kernel("fk", "Forward kinematics: tool-frame pose in the base frame.", (Q,),
-           (Arg("T", "16", "4x4 homogeneous transform, row-major (m)"),), _fk),
-    Kernel("fk_all", "Pose of every joint frame (after its joint) and of the tool frame.",
-           (Q,), (Arg("T", "(n+1)*16", "n+1 row-major 4x4 transforms, joints then tool"),),
-           _fk_all),
-    Kernel("jacobian", "Geometric Jacobian of the tool frame, base-frame axes.", (Q,),
-           (Arg("J", "6*n", "6 x n row-major, rows (linear; angular)"),), _jacobian),
-    Kernel("jdot_qdot", "Tool-frame acceleration bias dJ/dt qd (base-frame axes).", (Q, QD),
-           (Arg("a", "6", "(linear m/s^2; angular rad/s^2)"),), _jdot_qdot),
-    Kernel("rnea", "Inverse dynamics: tau = M qdd + C qd + G + friction (RNEA).",
-           (Q, QD, QDD), (TAU,), _rnea),
-    Kernel("mass_matrix", "Joint-space inertia matrix M(q), armature included (CRBA).", (Q,),
-           (Arg("M", "n*n", "n x n row-major, symmetric positive definite"),), _mass),
-    Kernel("coriolis", "Coriolis matrix C(q, qd) (Christoffel symbols; dM/dt - 2C skew).",
-           (Q, QD), (Arg("C", "n*n", "n x n row-major"),), _coriolis),
-    Kernel("gravity", "Generalized gravity G(q).", (Q,), (Arg("g", "n", "N m | N"),),
-           _gravity),
-    Kernel("nle", "Nonlinear effects C(q, qd) qd + G(q) (friction excluded).", (Q, QD),
-           (Arg("h", "n", "N m | N"),), _nle),
-    Kernel("forward_dynamics",
-           "Forward dynamics: solves M qdd = tau - C qd - G - friction by LDL^T.",
-           (Q, QD, TAU), (QDD,), _forward),
-)
+BUILDERS: dict[str, Build] = {
+    "fk": _fk, "fk_all": _fk_all, "jacobian": _jacobian, "jdot_qdot": _jdot_qdot,
+    "rnea": _rnea, "mass_matrix": _mass, "coriolis": _coriolis, "gravity": _gravity,
+    "nle": _nle, "forward_dynamics": _forward,
+}
+
+
+def _bind() -> tuple[Kernel, ...]:
+    """Every spec entry with its builder, in the spec's order; both sets must be equal."""
+    names = [k.name for k in spec.KERNELS]
+    missing, extra = set(names) - set(BUILDERS), set(BUILDERS) - set(names)
+    if missing or extra:
+        raise RuntimeError(f"spec and builders disagree: no builder for {sorted(missing)}, "
+                           f"no spec for {sorted(extra)}")
+    return tuple(Kernel(k, BUILDERS[k.name]) for k in spec.KERNELS)
+
+
+KERNELS: tuple[Kernel, ...] = _bind()

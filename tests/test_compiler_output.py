@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
-from irb140_fast.codegen.dynamics import Symbols
 from irb140_fast.codegen.emit import write
 from irb140_fast.codegen.kernels import KERNELS
 from irb140_fast.codegen.program import Program, live_assignments
+from irb140_fast.codegen.symbols import Symbols
 from sympy.printing.pycode import PythonCodePrinter
 
 import irb140_fast as irb

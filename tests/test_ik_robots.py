@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from irb140_fast.codegen.extras import write_extras
-from irb140_fast.codegen.ik_emit import emit_ik
-from irb140_fast.codegen.ik_geometry import ik_class_reason, opw_geometry
+from irb140_fast.codegen.emit import write_ik
+from irb140_fast.codegen.ik_class import ik_class_reason, opw_geometry
+from irb140_fast.codegen.ik_opw import emit_ik
 from test_ik_reference import check_against_reference
 
 import irb140_fast as irb
@@ -119,9 +119,9 @@ def test_emitted_ik_is_deterministic_and_committed() -> None:
 
 def test_no_ik_files_outside_the_class(tmp_path: Path) -> None:
     (tmp_path / "r_ik.c").write_text("stale")
-    assert write_extras(offset_wrist_chain(), tmp_path, "r") == {}
+    assert write_ik(offset_wrist_chain(), tmp_path, "r") == {}
     assert not (tmp_path / "r_ik.c").exists() and not (tmp_path / "r_ik.h").exists()
-    entries = write_extras(variant_chain(), tmp_path, "r")
+    entries = write_ik(variant_chain(), tmp_path, "r")
     assert set(entries) == {"ik"} and (tmp_path / "r_ik.c").exists()
 
 

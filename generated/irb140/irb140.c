@@ -2608,18 +2608,18 @@ long irb140_forward_dynamics_batch(long count, const double* q, const double* qd
 }
 
 static const irbf_model irb140_model_table = {
-    6,
-    "irb140",
-    irb140_fk,
-    irb140_fk_all,
-    irb140_jacobian,
-    irb140_jdot_qdot,
-    irb140_rnea,
-    irb140_mass_matrix,
-    irb140_coriolis,
-    irb140_gravity,
-    irb140_nle,
-    irb140_forward_dynamics,
+    .n = 6,
+    .name = "irb140",
+    .fk = irb140_fk,
+    .fk_all = irb140_fk_all,
+    .jacobian = irb140_jacobian,
+    .jdot_qdot = irb140_jdot_qdot,
+    .rnea = irb140_rnea,
+    .mass_matrix = irb140_mass_matrix,
+    .coriolis = irb140_coriolis,
+    .gravity = irb140_gravity,
+    .nle = irb140_nle,
+    .forward_dynamics = irb140_forward_dynamics,
 };
 
 const irbf_model* irb140_model(void)

@@ -17,11 +17,8 @@ from . import cartesian as _cartesian
 from . import ik as _ik
 from ._arrays import KernelCall, as_integer, fast_kernel
 from .description import load_dh, load_urdf
+from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
 from .model import Chain, validate_chain
-
-DATA = Path(__file__).resolve().parent / "data"
-DEFAULT_URDF = DATA / "irb140.urdf"
-DEFAULT_PREFIX = "irb140"
 
 
 class Robot:

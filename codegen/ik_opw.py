@@ -1,6 +1,6 @@
 """Closed-form IK of an OPW-class arm as C: the derivation, written as it is emitted.
 
-Notation of :mod:`.ik_geometry`: θ = q + offset, the arm basis E (e_z = axis 1, e_y = axis
+Notation of :mod:`.ik_class`: θ = q + offset, the arm basis E (e_z = axis 1, e_y = axis
 2), the arm plane (u, v) = (e_z, e_x) coordinates.
 
 1. Wrist centre. W is fixed in the tool frame: W = p + R w_tool. In arm coordinates
@@ -21,30 +21,27 @@ Notation of :mod:`.ik_geometry`: θ = q + offset, the arm basis E (e_z = axis 1,
    At sin(θ5 + β) = 0 only θ4 ± θ6 is defined: the rule keeps the seed's q4.
 
 sympy multiplies the constant matrices into the pose (zeros and ones fold, the tool
-rotation's 4.9e-12 entries stay exact); :class:`~.c_printer.CPrinter` prints every line, and
-counts its operations times the number of branches that run it.
+rotation's 4.9e-12 entries stay exact); :class:`~.c_printer.CPrinter` (the one every kernel
+uses, with atan2 named to the file's own) prints every line, and counts its operations times
+the number of branches that run it; the files are filled from ``templates/ik.*.in``.
 """
 
 from __future__ import annotations
 
 import math
-import string
 from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 
 import sympy as sp
 
 from irb140_fast.model import Chain
 
-from . import GENERATOR_VERSION
 from .c_printer import CPrinter, number
-from .dynamics import const, const_mat, const_vec
-from .ik_geometry import OPWGeometry, opw_geometry
+from .ik_class import OPWGeometry, opw_geometry
 from .program import Program, live_assignments
-
-TEMPLATES = Path(__file__).parent / "templates"
+from .symbols import const, const_mat, const_vec
+from .templates import provenance, template
 
 WRIST_EPS = 1e-12  # |sin(q5 + beta)| below which q4 comes from the seed
 ARM_EPS = 1e-12  # m: wrist centre this close to axis 1 (b = 0) keeps the seed's q1
@@ -52,27 +49,16 @@ KAPPA_TOL = 1e-12  # |cos| of the elbow angle up to 1 + this is clamped, not unr
 LIMIT_TOL = 1e-12  # rad of slack (then clamped) at the joint limits
 
 
-class _Printer(CPrinter):
-    """CPrinter plus atan2 (the generated file's own, see ik.c.in) and 1/sqrt."""
-
-    def _p(self, e: sp.Expr) -> str:
-        if isinstance(e, sp.atan2):
-            self.ops["call"] += 1
-            return f"{{prefix}}_ik_atan2({self._p(e.args[0])}, {self._p(e.args[1])})"
-        return super()._p(e)
-
-    def _pow(self, e: sp.Expr) -> str:
-        if e.args[1] == sp.Rational(-1, 2):
-            self.ops["call"] += 1
-            self.ops["div"] += 1
-            return f"(1.0/sqrt({self._p(e.args[0])}))"
-        return super()._pow(e)
+def _printer(prefix: str) -> CPrinter:
+    """The shared printer, atan2 being the generated file's own (see ik.c.in)."""
+    return CPrinter({sp.atan2: f"{prefix}_ik_atan2"})
 
 
 class _Body:
     """C statements of a function body, with operation counts weighted by how often they run."""
 
-    def __init__(self) -> None:
+    def __init__(self, prefix: str) -> None:
+        self.prefix = prefix
         self.lines: list[str] = []
         self.ops: Counter = Counter()
         self.depth = 1
@@ -82,7 +68,7 @@ class _Body:
         self.lines.append("    " * self.depth + text)
 
     def expr(self, e: object) -> str:
-        pr = _Printer()
+        pr = _printer(self.prefix)
         text = pr(sp.sympify(e))
         for key, count in pr.ops.items():
             self.ops[key] += count * self.mult
@@ -137,7 +123,7 @@ class _IK:
 
     def __init__(self, g: OPWGeometry, prefix: str) -> None:
         self.g = g
-        self.P = prefix.upper()
+        self.prefix, self.P = prefix, prefix.upper()
         self.T = [_sym(f"T[{i}]") for i in range(16)]
 
     def wrist_centre(self, b: _Body) -> dict[str, sp.Expr]:
@@ -175,7 +161,7 @@ class _IK:
         return dict(du=du, dv=dv, d2=d2)
 
     def body(self) -> _Body:
-        g, P, b = self.g, self.P, _Body()
+        g, P, b = self.g, self.P, _Body(self.prefix)
         w = self.wrist_centre(b)
         N = self.wrist_frame(b)
         b.line("for (int k = 0; k < 48; ++k) q[k] = NAN;")
@@ -279,22 +265,22 @@ class _IK:
             b.line(f"wf |= {P}_IK_WRIST_SINGULAR;")
         a = _sym("a")
         plus = b.expr(sp.atan2(r["r10"] - r["r01"], r["r00"] + r["r11"]) - a)
-        minus = _Printer()(a - sp.atan2(-(r["r10"] + r["r01"]), r["r11"] - r["r00"]))
+        minus = _printer(self.prefix)(a - sp.atan2(-(r["r10"] + r["r01"]), r["r11"] - r["r00"]))
         b.line(f"const double c = {b.expr(r['r22'])} >= 0.0 ? {plus} : {minus};")
         b.line("const int k = 4*sh + 2*el;")
         beta = _c(g.beta) if g.beta else None
         q5 = f"bb - {beta}" if beta else "bb"
         b.line(f"double th[6] = {{{', '.join(str(t) for t in th)}, a, {q5}, c}};")
-        b.line("{prefix}_ik_store(q + 6*k, status + k, th, wf);")
+        b.line(f"{self.prefix}_ik_store(q + 6*k, status + k, th, wf);")
         with b.block(f"if (!(wf & {P}_IK_WRIST_SINGULAR))"):
-            b.line("th[3] = {prefix}_ik_flip(a);")
+            b.line(f"th[3] = {self.prefix}_ik_flip(a);")
             b.line(f"th[4] = -bb{' - ' + beta if beta else ''};")
-            b.line("th[5] = {prefix}_ik_flip(c);")
-        b.line("{prefix}_ik_store(q + 6*k + 6, status + k + 1, th, wf);")
+            b.line(f"th[5] = {self.prefix}_ik_flip(c);")
+        b.line(f"{self.prefix}_ik_store(q + 6*k + 6, status + k + 1, th, wf);")
 
     def reach(self) -> _Body:
         """``*excess``: distance of the wrist centre outside the reach of both shoulders."""
-        g, b = self.g, _Body()
+        g, b = self.g, _Body(self.prefix)
         w = self.wrist_centre(b)
         lmax, lmin = g.l2 + g.l3, abs(g.l2 - g.l3)
         b.line("double best = INFINITY;")
@@ -334,7 +320,7 @@ def emit_ik(chain: Chain, prefix: str) -> tuple[str, str, dict] | None:
     """(header, source, op counts) of the IK of ``chain``, or None outside the class."""
     try:
         g = opw_geometry(chain)
-    except ValueError:
+    except ValueError:  # NotInClassError, or geometry no closed form can use
         return None
     ik = _IK(g, prefix)
     body, reach = ik.body(), ik.reach()
@@ -342,18 +328,12 @@ def emit_ik(chain: Chain, prefix: str) -> tuple[str, str, dict] | None:
     ops["total"] = sum(ops.values())
     helper, turns = _turns(g, prefix)
     fill = dict(
-        prefix=prefix, PREFIX=prefix.upper(), version=GENERATOR_VERSION, sympy=sp.__version__,
-        source=Path(chain.source).name if chain.source else "<memory>",
-        hash=chain.content_hash(), name=chain.name, ops=ops["total"],
+        provenance(chain, prefix), ops=ops["total"],
         wrist_eps=_c(WRIST_EPS), limit_tol=_c(LIMIT_TOL), b=_c(g.b), l2=_c(g.l2),
         l3=_c(g.l3), beta=_c(g.beta), offsets=", ".join(_c(x) for x in g.offsets),
         lower=", ".join(_c(x) for x in g.lower), upper=", ".join(_c(x) for x in g.upper),
-        body="\n".join(body.lines).replace("{prefix}", prefix),
-        reach="\n".join(reach.lines).replace("{prefix}", prefix), turn_helper=helper, turns=turns)
-    header = _template("ik.h.in").substitute(fill)
-    source = _template("ik.c.in").substitute(fill)
+        body="\n".join(body.lines), reach="\n".join(reach.lines), turn_helper=helper,
+        turns=turns)
+    header = template("ik.h.in").substitute(fill)
+    source = template("ik.c.in").substitute(fill)
     return header, source, ops
-
-
-def _template(name: str) -> string.Template:
-    return string.Template((TEMPLATES / name).read_text())

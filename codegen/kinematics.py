@@ -1,0 +1,86 @@
+"""Kinematics on a :class:`~.program.Program`: joint transforms, forward kinematics, the
+geometric Jacobian, written in joint frames so that zeros and ones fold as they are built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from irb140_fast.model import Chain
+
+from .program import Program, add, cross, matmul, matvec, scale
+from .symbols import ZERO3, const, const_mat, const_vec
+
+
+@dataclass
+class Local:
+    """A frame in another: rotation R (3x3) and origin p (3,), m."""
+
+    R: list
+    p: list
+
+
+def local_transforms(p: Program, chain: Chain, q: list) -> list[Local]:
+    """Parent-to-joint transforms at configuration q (sin/cos of each joint once)."""
+    out = []
+    for j, qi in zip(chain.joints, q):
+        rf, pf, axis = const_mat(j.rotation), const_vec(j.translation), const_vec(j.axis)
+        arg = qi + const(j.offset)
+        if j.type == "revolute":
+            s, c = p.let(sp.sin(arg)), p.let(sp.cos(arg))
+            out.append(Local(matmul(p, rf, _axis_rotation(p, axis, s, c)), pf))
+        else:
+            shift = matvec(p, rf, axis)
+            out.append(Local(rf, add(p, pf, scale(p, p.let(arg), shift))))
+    return out
+
+
+def _axis_rotation(p: Program, a: list, s: sp.Expr, c: sp.Expr) -> list[list[sp.Expr]]:
+    """Rodrigues: I + s·[a]x + (1 - c)·[a]x², folded for axes along frame axes."""
+    k = [[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]]
+    k2 = [[sum(k[i][m] * k[m][j] for m in range(3)) for j in range(3)] for i in range(3)]
+    omc = 1 - c if all(x in (0, 1, -1) for x in a) else p.let(1 - c)
+    return [[p.let(sp.expand(int(i == j) + s * k[i][j] + omc * k2[i][j])) for j in range(3)]
+            for i in range(3)]
+
+
+def forward_kinematics(p: Program, chain: Chain, loc: list[Local]
+                       ) -> tuple[list[Local], Local]:
+    """World (base-frame) pose of every joint frame and of the tool frame."""
+    frames, R, o = [], None, ZERO3
+    for t in loc:
+        if R is None:
+            R, o = t.R, t.p
+        else:
+            o = add(p, o, matvec(p, R, t.p))
+            R = matmul(p, R, t.R)
+        frames.append(Local(R, o))
+    tool_o = add(p, o, matvec(p, R, const_vec(chain.tool_translation)))
+    tool_R = matmul(p, R, const_mat(chain.tool_rotation))
+    return frames, Local(tool_R, tool_o)
+
+
+def homogeneous(t: Local) -> list:
+    """The 16 entries of the row-major 4x4 transform of ``t``."""
+    rows = [list(t.R[i]) + [t.p[i]] for i in range(3)]
+    return sum(rows, []) + [0, 0, 0, 1]
+
+
+def jacobian(p: Program, chain: Chain, frames: list[Local], tool: Local) -> list[list]:
+    """Geometric Jacobian (6 x n) of the tool frame in base axes, rows (linear; angular)."""
+    cols = []
+    for j, f in zip(chain.joints, frames):
+        z = matvec(p, f.R, const_vec(j.axis))
+        if j.type == "revolute":
+            arm = add(p, tool.p, [-x for x in f.p])
+            cols.append(cross(p, z, arm) + z)
+        else:
+            cols.append(z + list(ZERO3))
+    return [[cols[c][r] for c in range(len(cols))] for r in range(6)]
+
+
+def matrix_vector(p: Program, A: list[list], v: list) -> list[sp.Expr]:
+    """A (r x c) @ v (c,), every entry let-bound."""
+    return [p.let(sum(a * x for a, x in zip(row, v))) for row in A]
