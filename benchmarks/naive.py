@@ -5,7 +5,7 @@ Maple produced: one closed-form polynomial per entry, in sin qᵢ, cos qᵢ (and
 with numeric coefficients, evaluated by ``subs``/``evalf`` or by ``lambdify``. It is never
 used to compute anything else in the package.
 
-Building: the recursive programs of :mod:`irb140_fast.codegen.dynamics` (CRBA for M, RNEA
+Building: the recursive programs of :mod:`irb140_fast.codegen` (crba, rnea) (CRBA for M, RNEA
 without gravity for C·qd, RNEA at rest for G) are expanded assignment by assignment in a
 sparse polynomial ring whose generators are sin, cos of each revolute joint (qᵢ itself for
 prismatic joints) and the joint velocities. That yields ``sympy.expand`` of the inlined
@@ -30,8 +30,11 @@ from pathlib import Path
 
 import numpy as np
 import sympy as sp
-from irb140_fast.codegen import dynamics as dyn
+from irb140_fast.codegen.crba import crba
+from irb140_fast.codegen.kinematics import local_transforms
 from irb140_fast.codegen.program import Program, live_assignments
+from irb140_fast.codegen.rnea import rnea
+from irb140_fast.codegen.symbols import Symbols, const
 from sympy.polys.domains import RR
 from sympy.polys.rings import ring
 
@@ -90,12 +93,12 @@ class NaiveModel:
 # Building -----------------------------------------------------------------------------------
 
 
-def _symbols(n: int) -> dyn.Symbols:
+def _symbols(n: int) -> Symbols:
     """The programs' input symbols (named like C array entries: ``q[0]``)."""
-    return dyn.Symbols.make(n)
+    return Symbols.make(n)
 
 
-def _plain_symbols(n: int) -> dyn.Symbols:
+def _plain_symbols(n: int) -> Symbols:
     """Symbols with identifier names (``q0``, ``qd0``) for the closed forms.
 
     ``lambdify`` would otherwise replace every ``q[0]`` by a dummy, rebuilding the whole
@@ -103,14 +106,14 @@ def _plain_symbols(n: int) -> dyn.Symbols:
     """
     def arr(name: str) -> list:
         return [sp.Symbol(f"{name}{i}", real=True) for i in range(n)]
-    return dyn.Symbols(arr("q"), arr("qd"), arr("qdd"), arr("tau"))
+    return Symbols(arr("q"), arr("qd"), arr("qdd"), arr("tau"))
 
 
-def generators(chain: Chain, s: dyn.Symbols) -> list:
+def generators(chain: Chain, s: Symbols) -> list:
     """sin, cos of each revolute joint's angle (q for prismatic, 1 unused), then qd: 3n."""
     sins, coss = [], []
     for j, qi in zip(chain.joints, s.q, strict=False):
-        arg = qi + dyn.const(j.offset)
+        arg = qi + const(j.offset)
         if j.type == "revolute":
             sins.append(sp.sin(arg))
             coss.append(sp.cos(arg))
@@ -120,26 +123,26 @@ def generators(chain: Chain, s: dyn.Symbols) -> list:
     return sins + coss + list(s.qd)
 
 
-def _programs(chain: Chain, s: dyn.Symbols, part: str) -> tuple[Program, list]:
+def _programs(chain: Chain, s: Symbols, part: str) -> tuple[Program, list]:
     """A fresh program and its outputs for one part (each has its own temporaries)."""
     n = chain.n
     zero = [sp.Integer(0)] * n
     p = Program()
-    loc = dyn.local_transforms(p, chain, s.q)
+    loc = local_transforms(p, chain, s.q)
     if part == "M":
-        M = dyn.crba(p, chain, loc)
+        M = crba(p, chain, loc)
         return p, [M[i][j] for i in range(n) for j in range(i + 1)]
     if part == "cqd":
-        return p, dyn.rnea(p, chain, loc, s.qd, zero, gravity=False)
+        return p, rnea(p, chain, loc, s.qd, zero, gravity=False)
     if part == "G":
-        return p, dyn.rnea(p, chain, loc, zero, zero)
+        return p, rnea(p, chain, loc, zero, zero)
     raise ValueError(f"part: expected one of {PARTS}, got {part!r}")
 
 
 class _Expander:
     """Expand a program's assignments in a polynomial ring over the generators."""
 
-    def __init__(self, chain: Chain, s: dyn.Symbols) -> None:
+    def __init__(self, chain: Chain, s: Symbols) -> None:
         gens = generators(chain, s)
         self.ring, *self.vars = ring([f"g{k}" for k in range(len(gens))], RR)
         self.atoms: dict = {}
