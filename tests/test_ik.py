@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import irb140_fast as irb
-from irb140_fast import ik as ikm
-from irb140_fast.cartesian import min_singular_value
+from irb140_fast.kinematics import ik as ikm
+from irb140_fast.kinematics.differential import min_singular_value
 
 TWO_PI = 2 * np.pi
 

@@ -294,8 +294,9 @@ def test_run_scenario_options_are_checked(kwargs: dict, error: type, match: str)
 def test_task_acceleration_checks_every_array(robot: irb.Robot) -> None:
     """The C reads 6 values of q, qd and z: a shorter array must be refused, not read past."""
     from irb140_fast.sim.controllers import task_flat_feedback
-    from irb140_fast.sim.task import TaskReference, task_acceleration
-    from irb140_fast.task_scenarios import task_line
+    from irb140_fast.sim.scenarios.task import task_line
+    from irb140_fast.sim.task import TaskReference
+    from irb140_fast.sim.task_control import task_acceleration
 
     sc = task_line(robot)
     ctrl = task_flat_feedback(TaskReference(sc.path, sc.duration))

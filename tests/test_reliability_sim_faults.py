@@ -129,7 +129,7 @@ def test_explicit_adaptive_integrator_on_a_stiff_loop_stops_at_its_budget(
 def test_no_call_hangs() -> None:
     """The default budgets bound the worst requests (checked in a child with a timeout)."""
     script = textwrap.dedent("""
-        import irb140_fast as irb, irb140_fast.sim.reference as reference, sys
+        import irb140_fast as irb, irb140_fast.sim.scipy_integration as reference, sys
         from irb140_fast.sim import pd
         robot, paper = irb.IRB140(), irb.paper_trajectory()
         simulate_module = sys.modules["irb140_fast.sim.simulate"]
@@ -212,8 +212,8 @@ def test_sdirk3_reports_a_newton_failure_as_not_converged(robot: irb.Robot,
     assert res.message.startswith("not converged at t = ") and "non-finite" not in res.message
     summary = res.summary()
     assert summary["status"] == "not_converged" and summary["max_abs_error_rad"] is None
-    from irb140_fast.sim.study import _status_cell
-    assert _status_cell(res).startswith("**not converged** (implicit solver) at t = ")
+    from irb140_fast.study.tables import status_cell
+    assert status_cell(res).startswith("**not converged** (implicit solver) at t = ")
 
 
 def test_stepper_raises_not_converged_on_an_absurd_implicit_step(robot: irb.Robot) -> None:

@@ -10,9 +10,9 @@ import pytest
 import irb140_fast as irb
 from irb140_fast.cli import main
 from irb140_fast.sim import flat_feedback, flat_feedforward
-from irb140_fast.sim.models import with_payload
 from irb140_fast.sim.scenarios import PAPER_STUDY, SCENARIOS
-from irb140_fast.sim.study import run_study
+from irb140_fast.sim.variants import with_payload
+from irb140_fast.study.run import run_study
 
 JSON_KEYS = {"scenario", "controller", "status", "steps", "wall_time_s", "max_abs_error_rad",
              "max_abs_error_rad_per_joint", "rms_error_rad", "max_abs_torque_nm"}

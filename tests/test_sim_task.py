@@ -15,18 +15,15 @@ import numpy as np
 import pytest
 
 import irb140_fast as irb
-from irb140_fast import cartesian as cart
 from irb140_fast.cli import main
+from irb140_fast.errors import SingularJacobianError
+from irb140_fast.kinematics import cartesian as cart
 from irb140_fast.sim import flat_feedback, gains_from_bandwidth
 from irb140_fast.sim.controllers import Controller, task_flat_feedback
 from irb140_fast.sim.scenarios import SCENARIOS, scenario_report
-from irb140_fast.sim.task import (
-    SingularJacobianError,
-    TaskReference,
-    task_acceleration,
-    tool_errors,
-)
-from irb140_fast.task_scenarios import task_arc, task_line
+from irb140_fast.sim.scenarios.task import task_arc, task_line
+from irb140_fast.sim.task import TaskReference, tool_errors
+from irb140_fast.sim.task_control import task_acceleration, task_space_acceleration
 
 BUILDERS = {"task-line": task_line, "task-arc": task_arc}
 DONE_WHEN_MM = 0.01  # issue 4: line and arc errors <= 0.01 mm, continuous control, exact model
@@ -69,7 +66,7 @@ def test_c_task_acceleration_matches_python(robot: irb.Robot, setup: tuple) -> N
         q, qd, t = ref.q[k] + dq, ref.qd[k] + dqd, ref.t[k]
         v, e, cond = task_acceleration(robot, ctrl, t, q, qd)
         p = task.sample([t])
-        expect = cart.task_space_acceleration(robot, q, qd, p.poses[0], p.twist[0], p.accel[0],
+        expect = task_space_acceleration(robot, q, qd, p.poses[0], p.twist[0], p.accel[0],
                                               kp=400.0, kd=40.0)
         assert np.abs(v - expect).max() <= 1e-10 * max(1.0, np.abs(expect).max())
         assert np.allclose(e, -cart.pose_error(p.poses[0], robot.fk(q)), atol=1e-14)
@@ -99,7 +96,7 @@ def test_recorded_torques_are_pinocchio_rnea_of_the_task_acceleration(
     assert res.ok
     for k in (0, 7, 250, res.t.size - 1):
         p = task.sample([res.t[k]])
-        v = cart.task_space_acceleration(robot, res.q[k], res.qd[k], p.poses[0], p.twist[0],
+        v = task_space_acceleration(robot, res.q[k], res.qd[k], p.poses[0], p.twist[0],
                                          p.accel[0])
         tau = pin.rnea(model, data, res.q[k], res.qd[k], v)
         assert np.abs(res.tau[k] - tau).max() <= 1e-9 * max(1.0, np.abs(tau).max())

@@ -12,24 +12,25 @@ from scipy.spatial.transform import Rotation
 from scipy.spatial.transform import Slerp as ScipySlerp
 
 import irb140_fast as irb
-from irb140_fast import cartesian as cart
-from irb140_fast import ik as ikm
-from irb140_fast.task_scenarios import TOOL_DOWN, task_arc, task_line
+from irb140_fast.kinematics import cartesian as cart
+from irb140_fast.kinematics import ik as ikm
+from irb140_fast.sim.scenarios.task import TOOL_DOWN, task_arc, task_line
+from irb140_fast.sim.task_control import task_space_acceleration
 
 
 def test_quintic_rest_to_rest_and_derivatives() -> None:
     D = 2.5
-    s, sd, sdd = cart.quintic(np.array([0.0, D, -1.0, D + 1.0]), D)
+    s, sd, sdd = cart.quintic_time_scaling(np.array([0.0, D, -1.0, D + 1.0]), D)
     assert s.tolist() == [0.0, 1.0, 0.0, 1.0]
     assert np.all(sd == 0.0) and np.all(sdd == 0.0)
     t, h = np.linspace(0.1, 2.4, 17), 1e-6
-    sp, sdp, _ = cart.quintic(t + h, D)
-    sm, sdm, _ = cart.quintic(t - h, D)
-    _, sd0, sdd0 = cart.quintic(t, D)
+    sp, sdp, _ = cart.quintic_time_scaling(t + h, D)
+    sm, sdm, _ = cart.quintic_time_scaling(t - h, D)
+    _, sd0, sdd0 = cart.quintic_time_scaling(t, D)
     assert np.allclose((sp - sm) / (2 * h), sd0, atol=1e-8)
     assert np.allclose((sdp - sdm) / (2 * h), sdd0, atol=1e-7)
     with pytest.raises(ValueError, match="duration"):
-        cart.quintic(t, 0.0)
+        cart.quintic_time_scaling(t, 0.0)
 
 
 def fd_check(curve: object, s: np.ndarray, h: float = 1e-6) -> None:
@@ -220,7 +221,7 @@ def test_task_space_feedback_pulls_a_perturbed_start_onto_the_line(robot: irb.Ro
     err = []
     for k in range(len(ref.t) - 1):
         p = ref.path
-        qdd = cart.task_space_acceleration(robot, q, qd, p.poses[k], p.twist[k], p.accel[k])
+        qdd = task_space_acceleration(robot, q, qd, p.poses[k], p.twist[k], p.accel[k])
         q, qd = q + dt * qd + 0.5 * dt * dt * qdd, qd + dt * qdd
         err.append(np.abs(cart.pose_error(p.poses[k + 1], robot.fk(q))).max())
     assert err[0] > 1e-3 and max(err[-500:]) < 1e-5  # decays with kp = 400, kd = 40

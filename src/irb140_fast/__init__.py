@@ -5,8 +5,13 @@
     tau = robot.inverse_dynamics(q, qd, qdd)
 """
 
+import sys
+
+from . import errors
 from .conventions import abb_to_paper, paper_to_abb
-from .model import Chain, Joint, ModelError, ModelWarning
+from .errors import ModelError, ModelWarning, SimulationDivergedError, SimulationNotConvergedError
+from .kinematics import cartesian, ik
+from .model import Chain, Joint
 from .robot import IRB140, Robot
 from .sim import (
     SimResult,
@@ -19,12 +24,16 @@ from .sim import (
     via_points,
 )
 from .sim.scenarios import SCENARIOS, run_scenario, scenario_report
-from .sim.stepper import SimulationDivergedError, SimulationNotConvergedError, Stepper
+from .sim.stepper import Stepper
+
+# `import irb140_fast.ik` / `.cartesian` keep working: the modules moved into kinematics/.
+sys.modules[f"{__name__}.ik"] = ik
+sys.modules[f"{__name__}.cartesian"] = cartesian
 
 __version__ = "0.1.0"
 
-__all__ = ["IRB140", "Robot", "Chain", "Joint", "ModelError", "ModelWarning",
-           "paper_to_abb", "abb_to_paper", "__version__",
+__all__ = ["errors", "cartesian", "ik", "IRB140", "Robot", "Chain", "Joint", "ModelError",
+           "ModelWarning", "paper_to_abb", "abb_to_paper", "__version__",
            "simulate", "run_scenario", "scenario_report", "SCENARIOS", "Stepper",
            "SimulationDivergedError", "SimulationNotConvergedError", "SimResult", "Trajectory",
            "quintic", "rest_to_rest", "via_points", "hold", "paper_trajectory"]

@@ -40,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _simulate(args: argparse.Namespace) -> int:
     from .sim.scenarios import ScenarioReport, build, select
-    from .sim.study import scenario_table
+    from .study.tables import scenario_table
 
     options = {k: v for k, v in {"duration": args.duration, "dt": args.dt,
                                  "control": args.control, "control_rate": args.control_rate,
@@ -62,7 +62,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _paper(args: argparse.Namespace) -> int:
     from .sim.scenarios import SCENARIOS
-    from .sim.study import run_study
+    from .study.run import run_study
 
     start = time.perf_counter()
     names = list(SCENARIOS) if args.all else None

@@ -15,17 +15,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .errors import ModelError, ModelWarning  # re-exported: their old home
+
 __all__ = ["Joint", "Chain", "ModelError", "ModelWarning", "validate_chain"]
 
 JOINT_TYPES = ("revolute", "prismatic")
-
-
-class ModelError(ValueError):
-    """A robot description that cannot be used (the message names the joint or link)."""
-
-
-class ModelWarning(UserWarning):
-    """A robot description that is usable but physically implausible."""
 
 
 @dataclass(frozen=True)

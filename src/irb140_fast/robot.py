@@ -10,18 +10,28 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 from types import ModuleType
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import cartesian as _cartesian
-from . import ik as _ik
 from ._arrays import KernelCall, as_integer, fast_kernel
+from ._cache import compiled_module
 from .description import load_dh, load_urdf
+from .kinematics import differential, ik
 from .model import Chain, validate_chain
 
 DATA = Path(__file__).resolve().parent / "data"
 DEFAULT_URDF = DATA / "irb140.urdf"
 DEFAULT_PREFIX = "irb140"
+
+
+class CLibrary(NamedTuple):
+    """A robot's compiled cffi module: ``ffi``, ``lib``, and the ``prefix`` of its symbols
+    (``lib.<prefix>_fk`` …). For code that calls the C directly (IK, simulator, benchmarks)."""
+
+    ffi: Any
+    lib: Any
+    prefix: str
 
 
 class Robot:
@@ -111,6 +121,11 @@ class Robot:
         return np.array(self.chain.gravity)
 
     @property
+    def c_library(self) -> CLibrary:
+        """The compiled module behind this robot (read-only): ``CLibrary(ffi, lib, prefix)``."""
+        return CLibrary(self._ffi, self._lib, self.prefix)
+
+    @property
     def model_table(self) -> int:
         """Address of the C ``irbf_model`` table (for C code that runs this robot)."""
         table = getattr(self._lib, f"{self.prefix}_model")()
@@ -171,12 +186,16 @@ class Robot:
     nle = nonlinear_effects
 
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Joint accelerations solving M qdd = tau − C qd − G − friction: (n,) rad/s²."""
+        """Joint accelerations solving M qdd = tau − C qd − G − friction: (n,) rad/s².
+
+        One C kernel: RNEA for the bias, CRBA for M, an LDLᵀ solve (``aba`` is an alias)."""
         return self._fd(q, qd, tau)
 
+    #: Alias kept for Pinocchio's name. The kernel is NOT the articulated-body algorithm:
+    #: it is RNEA (for C q̇ + G + friction) + CRBA (M) + an LDLᵀ solve, O(n³), exact.
     aba = forward_dynamics
 
-    # Inverse kinematics and Jacobian tools (bodies in ik.py and cartesian.py) -------------
+    # Inverse kinematics and Jacobian tools (bodies in kinematics/) ----------------------
 
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
            all: bool = False) -> np.ndarray | list:
@@ -189,11 +208,11 @@ class Robot:
         :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
         Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.
         """
-        return _ik.ik(self, T, seed=seed, all=all)
+        return ik.ik(self, T, seed=seed, all=all)
 
     def manipulability(self, q: np.ndarray) -> np.ndarray | float:
         """Yoshikawa's sqrt(det(J Jᵀ)): q (n,) → float, (N, n) → (N,); 0 at a singularity."""
-        return _cartesian.manipulability(self, q)
+        return differential.manipulability(self, q)
 
     def dls_step(self, q: np.ndarray, T_des: np.ndarray, dt: float,
                  twist: np.ndarray | None = None, gain: float = 10.0,
@@ -203,8 +222,8 @@ class Robot:
         q + dt · Jᵀ (J Jᵀ + λ² I)⁻¹ (twist + gain · pose error); λ grows from 0 to
         ``damping`` near singularities (:func:`irb140_fast.cartesian.dls_velocity`).
         """
-        return _cartesian.resolved_rate_step(self, q, T_des, dt, twist=twist, gain=gain,
-                                             damping=damping)
+        return differential.resolved_rate_step(self, q, T_des, dt, twist=twist, gain=gain,
+                                               damping=damping)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
@@ -225,7 +244,5 @@ def IRB140() -> Robot:
 
 
 def _compiled(chain: Chain) -> Robot:
-    from ._cache import compiled_module
-
     module, prefix = compiled_module(chain)
     return Robot(chain, module, prefix)

@@ -26,14 +26,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._arrays import as_array, nonfinite_message
+from .._arrays import as_array, nonfinite_message
+from ..codegen.ik_geometry import ik_class_reason
+from ..errors import IKError, IKUnavailableError  # re-exported: their old home
+from .so3 import pose_error
 
 if TYPE_CHECKING:
-    from .robot import Robot
+    from ..robot import Robot
 
 __all__ = ["IKError", "IKUnavailableError", "VALID", "UNREACHABLE", "JOINT_LIMITS",
            "WRIST_SINGULAR", "ARM_SINGULAR", "ik", "solutions", "reach_excess", "track",
-           "numerical_ik", "has_closed_form"]
+           "numerical_ik", "has_closed_form", "as_poses"]
 
 VALID, UNREACHABLE, JOINT_LIMITS = 0, 1, 2
 WRIST_SINGULAR, ARM_SINGULAR = 4, 8
@@ -44,14 +47,6 @@ _LIMIT_TOL = 1e-12  # rad, as in the C
 _DUPLICATE_TOL = 1e-9  # rad: solutions closer than this are one
 
 
-class IKError(ValueError):
-    """A pose without a valid solution; the message says how far out of reach, or which limit."""
-
-
-class IKUnavailableError(NotImplementedError):
-    """The robot has no closed-form IK (not in the class); the message says why."""
-
-
 _SOLVERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -59,10 +54,11 @@ class _Solver:
     """The generated IK functions of one robot, with buffers for the cffi calls."""
 
     def __init__(self, robot: Robot) -> None:
-        lib, p = robot._lib, robot.prefix
+        c = robot.c_library
+        lib, p = c.lib, c.prefix
         if not hasattr(lib, f"{p}_ik"):
             raise IKUnavailableError(_unavailable_message(robot))
-        self.ffi = robot._ffi
+        self.ffi = c.ffi
         self.all = getattr(lib, f"{p}_ik_batch")
         self.one = getattr(lib, f"{p}_ik")
         self.nearest = getattr(lib, f"{p}_ik_nearest_batch")
@@ -89,12 +85,11 @@ def _solver(robot: Robot) -> _Solver:
 
 def has_closed_form(robot: Robot) -> bool:
     """True if ``robot`` was generated with a closed-form IK."""
-    return hasattr(robot._lib, f"{robot.prefix}_ik")
+    c = robot.c_library
+    return hasattr(c.lib, f"{c.prefix}_ik")
 
 
 def _unavailable_message(robot: Robot) -> str:
-    from .codegen.ik_geometry import ik_class_reason
-
     why = ik_class_reason(robot.chain) or "its extension was built without the IK files"
     return (f"robot {robot.name!r} has no closed-form IK: {why}. For one solution near a seed "
             "use irb140_fast.ik.numerical_ik(robot, T, seed) (a numerical, damped "
@@ -103,7 +98,7 @@ def _unavailable_message(robot: Robot) -> str:
 
 # Input checks ------------------------------------------------------------------------------
 
-def _poses(T: object, name: str = "T") -> np.ndarray:
+def as_poses(T: object, name: str = "T") -> np.ndarray:
     """(4, 4) or (N, 4, 4) float64 rigid transforms, or a ValueError naming the fault."""
     a = as_array(T, name, (4, 4))
     if not np.isfinite(a).all():
@@ -179,7 +174,7 @@ def solutions(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray,
         VALID, UNREACHABLE or JOINT_LIMITS, plus the WRIST_SINGULAR / ARM_SINGULAR bits.
     """
     s = _solver(robot)
-    a = _poses(T)
+    a = as_poses(T)
     single = a.ndim == 2
     count = 1 if single else a.shape[0]
     seeds = None if seed is None else _seeds(seed, s.n, None if single else count)
@@ -210,7 +205,7 @@ def ik(robot: Robot, T: object, seed: object = None, all: bool = False) -> np.nd
         IKUnavailableError: the robot has no closed form.
     """
     s = _solver(robot)
-    a = _poses(T)
+    a = as_poses(T)
     single = a.ndim == 2
     count = 1 if single else a.shape[0]
     seeds = _seeds(seed, s.n, None if single else count).reshape(count, s.n)
@@ -242,7 +237,7 @@ def track(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray, np.
         q (N, n) rad and branch (N,) (0..7). Raises IKError if a pose has no valid solution.
     """
     s = _solver(robot)
-    a = _poses(T)
+    a = as_poses(T)
     if a.ndim != 3:
         raise ValueError(f"T: expected a path of poses (N, 4, 4), got {a.shape}")
     seed0 = _seeds(seed, s.n, None)
@@ -257,7 +252,7 @@ def track(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray, np.
 def reach_excess(robot: Robot, T: object) -> float | np.ndarray:
     """How far the wrist centre of ``T`` lies outside the arm's reach, m (0 if inside)."""
     s = _solver(robot)
-    a = _poses(T)
+    a = as_poses(T)
     rows = a.reshape(-1, 4, 4)
     out = np.empty(len(rows))
     buf = s.ffi.new("double*")
@@ -346,9 +341,7 @@ def numerical_ik(robot: Robot, T: object, seed: object = None, tol: float = 1e-1
     Newton steps q += Jᵀ (J Jᵀ + λ² I)⁻¹ e on the pose error e (position m; rotation vector,
     rad) until |e| < tol. Raises IKError if it does not converge in ``max_iter`` steps.
     """
-    from .cartesian import pose_error
-
-    target = _poses(T)
+    target = as_poses(T)
     if target.ndim != 2:
         raise ValueError(f"T: numerical_ik takes one pose (4, 4), got {target.shape}")
     q = _seeds(seed, robot.n, None).copy()

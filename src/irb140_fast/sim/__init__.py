@@ -20,7 +20,6 @@ from .controllers import (
     task_flat_feedback,
     zero_torque,
 )
-from .models import scaled_inertia, with_payload
 from .result import SimResult
 from .simulate import simulate
 from .task import TaskReference, tool_errors
@@ -33,6 +32,7 @@ from .trajectory import (
     rest_to_rest,
     via_points,
 )
+from .variants import scaled_inertia, with_payload
 
 __all__ = [
     "Controller", "PAPER_K0", "PAPER_K1", "SimResult", "Trajectory", "by_name", "error_poles",

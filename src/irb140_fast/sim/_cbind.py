@@ -34,8 +34,8 @@ class CSim:
                  trajectory: Trajectory | None, *, integrator: str, mode: str, dt: float,
                  substeps: int, tau_limit: np.ndarray | None, noise_q: np.ndarray | None,
                  noise_qd: np.ndarray | None, blowup: float) -> None:
-        ffi = plant._ffi
-        self.ffi, self.lib, self.n = ffi, plant._lib, plant.n
+        ffi, lib, _ = plant.c_library
+        self.ffi, self.lib, self.n = ffi, lib, plant.n
         self._keep: list[object] = [plant]
         s = ffi.new("irbf_sim*")
         s.plant = self._model(plant)

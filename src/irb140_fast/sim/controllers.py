@@ -9,7 +9,7 @@ With e = q − q*, ė = q̇ − q̇* and z = ∫e dt:
   v = q̈* − k1 ė − k0 e [− ki z]; on the exact model ë + k1 ė + k0 e = 0.
 - ``pd``: τ = −k0 e − k1 ė [− ki z] [+ G(q)], the paper's comparison, same gains.
 - ``task_flat_feedback`` (6 joints): the same τ = M(q) v + C(q, q̇) q̇ [+ G(q)] with v closing
-  the loop on the tool's Cartesian error through J⁻¹ (``sim.task``): on the exact model the
+  the loop on the tool's Cartesian error through J⁻¹ (``sim.task_control``): on the exact model the
   tool error obeys ë + k1 ė + k0 e [+ ki z] = 0 in base axes (m; rad).
 
 The paper's gains are k1 = 400, k0 = 40 (Section 4). As error dynamics s² + 400 s + 40 they
@@ -22,6 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .task import TaskReference
 
 PAPER_K0 = 40.0   # 1/s² for the flat controller; N·m/rad for PD
 PAPER_K1 = 400.0  # 1/s; N·m·s/rad for PD
@@ -62,8 +64,6 @@ class Controller:
         if self.kind not in KINDS:
             raise ValueError(f"kind: expected one of {sorted(KINDS)}, got {self.kind!r}")
         if self.kind == "task":
-            from .task import TaskReference
-
             if not isinstance(self.task, TaskReference):
                 raise TypeError(f"task: expected a TaskReference (the tool path), got "
                                 f"{type(self.task).__name__}")

@@ -18,8 +18,8 @@ import numpy as np
 from .._arrays import as_integer, as_scalar, as_vector, real_array
 from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
-from .reference import DEFAULT_MAX_EVALUATIONS, SCIPY_METHODS, Outcome, run_reference
 from .result import SimResult
+from .scipy_integration import DEFAULT_MAX_EVALUATIONS, SCIPY_METHODS, Outcome, run_reference
 from .stability import check_loop
 from .trajectory import Trajectory
 
@@ -79,7 +79,7 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
         "singular": the task-space controller met a singular Jacobian and stopped, or
         "not_converged": sdirk3's Newton iteration failed even on a step split 32 times).
     """
-    _check_robot(robot)
+    check_robot(robot)
     n = robot.n
     traj = _check_trajectory(trajectory, n)
     ctrl = by_name(controller) if isinstance(controller, str) else controller
@@ -100,9 +100,9 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
     qr0, qdr0 = traj.evaluate(grid.t0)[:2]
     q0 = qr0 if q0 is None else _vector(q0, "q0", n)
     qd0 = qdr0 if qd0 is None else _vector(qd0, "qd0", n)
-    limits = _tau_limits(robot, saturate)
+    limits = tau_limits(robot, saturate)
     nq, nqd = _noise(noise_q, "noise_q", n), _noise(noise_qd, "noise_qd", n)
-    blowup = _positive(blowup, "blowup")
+    blowup = positive(blowup, "blowup")
     csim = CSim(robot, ctrl, traj, integrator=integrator if integrator in INTEGRATORS else "rk4",
                 mode=control, dt=grid.dt, substeps=grid.substeps, tau_limit=limits,
                 noise_q=nq, noise_qd=nqd, blowup=blowup)
@@ -170,8 +170,9 @@ def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, inte
 # Argument checks ------------------------------------------------------------------------------
 
 
-def _check_robot(robot: object) -> None:
-    if not all(hasattr(robot, a) for a in ("_ffi", "_lib", "model_table", "n")):
+def check_robot(robot: object) -> None:
+    """TypeError unless ``robot`` is an irb140_fast Robot (its C library and model table)."""
+    if not all(hasattr(robot, a) for a in ("c_library", "model_table", "n")):
         raise TypeError(f"robot: expected an irb140_fast Robot, got {type(robot).__name__}")
 
 
@@ -184,14 +185,15 @@ def _check_trajectory(trajectory: object, n: int) -> Trajectory:
     return trajectory
 
 
-def _positive(x: object, name: str) -> float:
+def positive(x: object, name: str) -> float:
+    """``x`` as a float > 0, or a ValueError naming ``name``."""
     return as_scalar(x, name, positive=True)
 
 
 def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: float | None,
           max_steps: int, adaptive: bool) -> _Grid:
-    dt = _positive(dt, "dt")
-    rate = 1.0 / dt if control_rate is None else _positive(control_rate, "control_rate")
+    dt = positive(dt, "dt")
+    rate = 1.0 / dt if control_rate is None else positive(control_rate, "control_rate")
     ratio = (1.0 / rate) / dt  # (rate * dt may underflow to 0)
     if not ratio <= max_steps:  # also inf: refused before rounding to an integer
         raise ValueError(f"control_rate: {ratio:.3g} integrator steps per sample period "
@@ -202,7 +204,7 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
                          f"integrator steps, got control_rate={rate:g} Hz with dt={dt:g} s")
     if adaptive:  # the scipy integrators choose their own steps; only the samples matter
         dt, substeps = 1.0 / rate, 1
-    span = traj.duration if duration is None else _positive(duration, "duration")
+    span = traj.duration if duration is None else positive(duration, "duration")
     period = dt * substeps
     if not span / period * substeps <= 2 * max_steps:  # inf or huge: refused before int()
         raise ValueError(f"duration/dt: {span / period * substeps:.3g} integrator steps exceed "
@@ -223,7 +225,9 @@ def _vector(x: object, name: str, n: int) -> np.ndarray:
     return as_vector(x, name, n)
 
 
-def _tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
+def tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
+    """The saturation of ``saturate``: the robot's effort limits (True), none (False), or
+    (n,) positive limits N·m."""
     if saturate is True:
         return np.asarray(robot.effort_limits, dtype=float)
     if saturate is False or saturate is None:

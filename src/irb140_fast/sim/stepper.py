@@ -5,23 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from .._arrays import as_scalar
+from .._arrays import as_vector as _vector
+from ..errors import SimulationDivergedError, SimulationNotConvergedError
 from ._cbind import INTEGRATORS, SIM_BAD_SETUP, SIM_NO_CONVERGENCE, CSim
-from .simulate import DEFAULT_BLOWUP, _positive, _tau_limits, _vector
+from .simulate import DEFAULT_BLOWUP
+from .simulate import positive as _positive
+from .simulate import tau_limits as _tau_limits
 
 _NDARRAY, _COPYTO = np.ndarray, np.copyto
-
-
-class SimulationDivergedError(FloatingPointError):
-    """The simulated state became non-finite or exceeded the blow-up bound."""
-
-    def __init__(self, message: str, t: float, joint: int, quantity: str) -> None:
-        super().__init__(message)
-        self.t, self.joint, self.quantity = t, joint, quantity
-
-
-class SimulationNotConvergedError(SimulationDivergedError):
-    """The implicit integrator's Newton iteration failed (the state is valid, the step
-    unsolved); a SimulationDivergedError so that existing handlers still catch it."""
 
 
 class Stepper:

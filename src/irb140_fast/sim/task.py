@@ -1,9 +1,9 @@
-"""Task space in the simulator: the tool reference in C, the task-space controller's
-acceleration, and tracking errors of a run in millimetres and milliradians.
+"""Task space in the simulator: the tool reference in C and the tracking errors of a run in
+millimetres and milliradians (the control law itself: :mod:`.task_control`).
 
 A :class:`TaskReference` is a Cartesian path (a line or an arc, SLERP orientation) time-scaled
 rest-to-rest by a quintic; the simulator evaluates it in C (``irbf_task_path_eval``) with
-the same formulas as :func:`irb140_fast.cartesian.sample_path`, at every integrator stage,
+the same formulas as :func:`irb140_fast.kinematics.paths.sample_path`, at every integrator stage,
 so continuous control sees the exact path, not samples of it.
 """
 
@@ -13,8 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._arrays import as_scalar, as_vector
-from ..cartesian import Arc, CartesianPath, Line, PathSamples, sample_path
+from ..kinematics.paths import Arc, CartesianPath, Line, PathSamples, sample_path
 
 PATH_KINDS = {Line: 0, Arc: 1}  # IRBF_PATH_LINE, IRBF_PATH_ARC
 TASK_SINGULAR = 3  # IRBF_TASK_SINGULAR
@@ -70,7 +69,7 @@ class TaskReference:
 
     def evaluate(self, robot: object, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The C evaluation at times t (N,): poses (N, 4, 4), twists, twist rates (N, 6)."""
-        ffi, lib = robot._ffi, robot._lib
+        ffi, lib = robot.c_library.ffi, robot.c_library.lib
         t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
         if t.ndim != 1 or not np.all(np.isfinite(t)):
             raise ValueError(f"t: expected finite times of shape (N,), got shape {t.shape}")
@@ -82,38 +81,6 @@ class TaskReference:
         if bad:  # pragma: no cover - validated on construction
             raise RuntimeError(f"irbf_task_path_eval_batch failed at row {bad - 1}")
         return T, tw, acc
-
-
-class SingularJacobianError(ArithmeticError):
-    """The task-space controller's Jacobian is singular (or too ill-conditioned)."""
-
-
-def task_acceleration(robot: object, controller: object, t: float, q: np.ndarray,
-                      qd: np.ndarray, z: np.ndarray | None = None
-                      ) -> tuple[np.ndarray, np.ndarray, float]:
-    """The C task-space controller at one state: (v (6,) rad/s², tool error e = x − x* (6,)
-    m; rad, cond_1(J)). Raises SingularJacobianError where the controller would stop."""
-    from ._cbind import CSim
-
-    n = robot.n
-    c = CSim(robot, controller, None, integrator="rk4", mode="continuous", dt=1.0, substeps=1,
-             tau_limit=None, noise_q=None, noise_qd=None, blowup=1.0)
-    q, qd = as_vector(q, "q", n), as_vector(qd, "qd", n)
-    z = np.zeros(6) if z is None else as_vector(z, "z", 6)  # the C reads 6 values
-    t = as_scalar(t, "t", " (s)")
-    v, e = np.zeros(n), np.zeros(6)
-    cond = c.ffi.new("double*")
-    buf = c.ffi.from_buffer
-    rc = c.lib.irbf_task_acceleration(c.sim.control, t, buf("double[]", q),
-                                      buf("double[]", qd), buf("double[]", z),
-                                      buf("double[]", v), buf("double[]", e), cond)
-    if rc == TASK_SINGULAR:
-        raise SingularJacobianError(f"q: the Jacobian is singular here (1-norm condition "
-                                    f"number {cond[0]:.3g} > {controller.max_condition:g}); "
-                                    f"q = {np.round(q, 6).tolist()}")
-    if rc:
-        raise ValueError(f"irbf_task_acceleration: status {rc} (non-finite input or output)")
-    return v, e, float(cond[0])
 
 
 # Tracking errors of a run ---------------------------------------------------------------------

@@ -16,6 +16,7 @@ from math import factorial
 import numpy as np
 
 from .._arrays import as_scalar, nonfinite_message, real_array
+from ..conventions import paper_to_abb
 
 #: The paper's reference (Section 4.1), in the paper's joint angles: rest at zero to rest here.
 PAPER_GOAL = np.array([-np.pi / 2, 0.0, np.pi / 2, -np.pi, np.pi / 3, np.pi])
@@ -313,7 +314,5 @@ def paper_trajectory(convention: str = "abb") -> Trajectory:
     if convention == "paper":
         return traj
     if convention == "abb":
-        from ..conventions import paper_to_abb
-
         return traj.mapped(paper_to_abb)
     raise ValueError(f"convention: expected 'abb' or 'paper', got {convention!r}")

@@ -12,6 +12,8 @@ import dataclasses
 
 import numpy as np
 
+from ..robot import Robot
+
 
 def with_payload(robot: object, mass_kg: float,
                  offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> object:
@@ -53,6 +55,4 @@ def _shift(mass: float, d: np.ndarray) -> np.ndarray:
 
 def compile_chain(chain: object) -> object:
     """``Robot.from_chain``: generate and compile the variant (cached by content hash)."""
-    from ..robot import Robot
-
     return Robot.from_chain(chain)

@@ -46,12 +46,12 @@ def _label(axes: np.ndarray, ylabel: str) -> None:
 
 
 
-def _thin(t: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
+def thin(t: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
     step = max(1, int(np.ceil(t.size / MAX_POINTS)))
     return (t[::step],) + tuple(y[::step] for y in ys)
 
 
-def _footer(fig: object, runs: list) -> None:
+def footer(fig: object, runs: list) -> None:
     bad = [f"{case.label}: {res.message}" for case, res in runs if not res.ok]
     if bad:
         text = "\n".join(b if len(b) < 150 else b[:147] + "..." for b in bad)
@@ -68,7 +68,7 @@ def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
     for k, (case, res) in enumerate(runs):
         if not res.ok:
             continue
-        t, q, qr = _thin(res.t, show(res.q), show(res.q_ref))
+        t, q, qr = thin(res.t, show(res.q), show(res.q_ref))
         new_ref = not any(r.shape == qr.shape and np.allclose(r, qr) for r in drawn)
         color = COLORS[k % len(COLORS)]
         for j, ax in enumerate(axes[:q.shape[1]]):
@@ -80,7 +80,7 @@ def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
             drawn.append(qr)
     _label(axes, "rad" + (" (paper angles)" if sc.display else ""))
     _legend(fig, axes)
-    _footer(fig, runs)
+    footer(fig, runs)
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return path
@@ -95,13 +95,13 @@ def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
         if not res.ok:
             continue
         # log10 on a linear axis: log-scale tick labels (mathtext) cost most of the drawing
-        t, e = _thin(res.t, np.log10(np.maximum(np.abs(res.error), 1e-16)))
+        t, e = thin(res.t, np.log10(np.maximum(np.abs(res.error), 1e-16)))
         for j, ax in enumerate(axes[:e.shape[1]]):
             ax.plot(t, e[:, j], color=COLORS[k % len(COLORS)], lw=1.0,
                     label=case.label if j == 0 else None)
     _label(axes, "log10 |e| (rad)")
     _legend(fig, axes)
-    _footer(fig, runs)
+    footer(fig, runs)
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return path

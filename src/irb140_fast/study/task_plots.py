@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .plots import COLORS, _footer, _thin
-from .task import TaskReference, ToolErrors, tool_errors
+from ..sim.task import TaskReference, ToolErrors, tool_errors
+from .plots import COLORS, footer, thin
+from .tables import status_cell
 
 FLOOR = 1e-12  # log10 floor of the error panels (mm, mrad): below is round-off
 
@@ -44,7 +45,7 @@ def plot_task(report: object, path: str | Path, dpi: int = 80,
     runs = _errors(report, task)
     if runs:
         desired = runs[0][2].desired
-        ax3.plot(*_thin(desired[:, 0], desired[:, 1], desired[:, 2]), "--", color="k", lw=1.2,
+        ax3.plot(*thin(desired[:, 0], desired[:, 1], desired[:, 2]), "--", color="k", lw=1.2,
                  label="desired")
         _equal_axes(ax3, desired)
     for k, case, err in runs:
@@ -53,8 +54,8 @@ def plot_task(report: object, path: str | Path, dpi: int = 80,
                  "ls": "--" if case.controller.kind == "task" else "-",
                  "lw": 1.4 if case.controller.kind == "task" else 1.0}
         a = err.actual
-        ax3.plot(*_thin(a[:, 0], a[:, 1], a[:, 2]), label=case.label, **style)
-        t, pos, ang = _thin(err.t, np.log10(np.maximum(1e3 * err.position, FLOOR)),
+        ax3.plot(*thin(a[:, 0], a[:, 1], a[:, 2]), label=case.label, **style)
+        t, pos, ang = thin(err.t, np.log10(np.maximum(1e3 * err.position, FLOOR)),
                             np.log10(np.maximum(1e3 * err.orientation, FLOOR)))
         ax_p.plot(t, pos, **style)
         ax_o.plot(t, ang, **style)
@@ -71,7 +72,7 @@ def plot_task(report: object, path: str | Path, dpi: int = 80,
     if handles:
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.95), ncol=3,
                    fontsize=7, frameon=False)
-    _footer(fig, report.runs)
+    footer(fig, report.runs)
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return [path]
@@ -98,8 +99,6 @@ def _cell(value: float | None) -> str:
 def task_table(report: object) -> str:
     """Markdown table: tool position error (mm) and orientation error (mrad), max / RMS and
     final, the largest joint error against the IK reference, peak torque, steps."""
-    from .study import _status_cell
-
     head = ["case", "controller", "integration", "status", "position max / RMS (mm)",
             "orientation max / RMS (mrad)", "final position (mm)", "final orientation (mrad)",
             "joint max \\|q − q_IK\\| (rad)", "peak \\|τ\\| (N·m)", "steps", "wall (ms)"]
@@ -113,7 +112,7 @@ def task_table(report: object) -> str:
                f"{_cell(tool.get('rms_position_error_mm'))}") if tool else "—"
         ang = (f"{_cell(tool.get('max_orientation_error_mrad'))} / "
                f"{_cell(tool.get('rms_orientation_error_mrad'))}") if tool else "—"
-        cells = [case.label, res.controller, how, _status_cell(res), pos, ang,
+        cells = [case.label, res.controller, how, status_cell(res), pos, ang,
                  _cell(tool.get("final_position_error_mm")),
                  _cell(tool.get("final_orientation_error_mrad")),
                  _cell(res.max_abs_error_rad), _cell(res.max_abs_torque_nm), str(res.steps),

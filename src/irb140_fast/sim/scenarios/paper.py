@@ -1,8 +1,5 @@
-"""The paper's scenarios by name (Section 5, Figs. 7–13), each a list of runs (cases).
-
-``SCENARIOS`` maps a name to a builder ``builder(robot, **options) -> Scenario``; adding a
-scenario is one entry. ``run_scenario(name, **options)`` runs one case and returns its
-SimResult; ``scenario_report(name, **options)`` runs them all (tables, figures).
+"""The paper's scenarios (Section 5, Figs. 7–13 and the payload mismatch), each a builder
+``builder(robot, **options) -> Scenario`` registered in :mod:`.registry`.
 
 Angles: scenarios are planned in the paper's joint angles and run in the model's (ABB's),
 through ``irb.paper_to_abb``; figures show the paper's angles again.
@@ -10,20 +7,16 @@ through ``irb.paper_to_abb``; figures show the paper's angles again.
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._arrays import as_scalar
-from ..conventions import abb_to_paper, paper_to_abb
-from .controllers import (
+from ...conventions import abb_to_paper, paper_to_abb
+from ..controllers import (
     PAPER_K0,
     PAPER_K1,
     PAPER_KI,
     Controller,
-    by_name,
     flat_feedback,
     flat_feedforward,
     gains_from_bandwidth,
@@ -31,60 +24,13 @@ from .controllers import (
     pd,
     zero_torque,
 )
-from .result import SimResult
-from .simulate import simulate
-from .trajectory import PAPER_REST, Trajectory, hold, paper_trajectory
+from ..trajectory import PAPER_REST, Trajectory, hold, paper_trajectory
+from ..variants import with_payload
+from .base import Case, Scenario, default_robot
 
-#: Keyword options that go to ``simulate`` (the rest configure the scenario).
-SIM_OPTIONS = {"duration", "dt", "control", "control_rate", "integrator", "saturate", "noise_q",
-               "noise_qd", "seed", "blowup", "max_steps", "rtol", "atol", "q0", "qd0"}
 #: Where explicit steps cannot resolve PD: the L-stable implicit SDIRK3 in C, same 1 ms step
 #: (tests cross-check it against scipy's Radau and BDF).
 STIFF = {"integrator": "sdirk3", "dt": 1e-3}
-
-
-@dataclass
-class Case:
-    """One run of a scenario: a controller on a trajectory with simulation defaults."""
-
-    label: str
-    controller: Controller
-    trajectory: Trajectory
-    robot: object
-    defaults: dict = field(default_factory=dict)
-    note: str = ""
-    finish: Callable[[SimResult], None] | None = None  # adds figures to the result's notes
-
-    def run(self, **overrides: object) -> SimResult:
-        options = {**self.defaults, **overrides}
-        result = simulate(self.robot, self.trajectory, self.controller, **options)
-        if self.finish is not None:
-            self.finish(result)
-        return result
-
-
-@dataclass
-class Scenario:
-    """A named study: its cases, what it reproduces, and how to draw it."""
-
-    name: str
-    title: str
-    figure: str
-    description: str
-    cases: list[Case]
-    make_case: Callable[[Controller], Case]
-    plots: tuple[str, ...] = ("angles",)
-    display: Callable[[np.ndarray], np.ndarray] | None = None
-    plot: Callable | None = None  # custom figure: plot(report, path) -> list of paths
-    table: Callable | None = None  # custom markdown table: table(report) -> str
-
-
-def _default_robot(robot: object) -> object:
-    if robot is not None:
-        return robot
-    from ..robot import IRB140
-
-    return IRB140()
 
 
 def _paper_display(robot: object) -> Callable | None:
@@ -111,7 +57,7 @@ def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callab
 
 def open_loop_zero_torque(robot: object = None, duration: float = 5.0) -> Scenario:
     """Fig. 8: no torque at all; the arm falls from the rest posture under gravity."""
-    robot = _default_robot(robot)
+    robot = default_robot(robot)
     rest = _rest(robot, duration)
     start = hold(_abb(np.zeros(robot.n), robot), duration)
     cases = [Case("zero torque, from rest posture", zero_torque(), rest, robot),
@@ -125,7 +71,7 @@ def open_loop_zero_torque(robot: object = None, duration: float = 5.0) -> Scenar
 def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
                            perturbation: float = 1e-3, velocity: float = 0.05) -> Scenario:
     """Fig. 7: gravity-compensating torque only; equilibrium, but not a stable one."""
-    robot = _default_robot(robot)
+    robot = default_robot(robot)
     rest = _rest(robot, duration)
     q_rest = rest(0.0)
     cases = [
@@ -145,7 +91,7 @@ def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
 
 def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Scenario:
     """Figs. 9–10: the flat open-loop control τ*(t) along the paper's trajectory."""
-    robot = _default_robot(robot)
+    robot = default_robot(robot)
     traj = _paper_reference(robot)
     q_start = traj(traj.t_start)
     cases = [
@@ -166,7 +112,7 @@ def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Sce
 def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float = 5.0,
                         bandwidth: float = 20.0) -> Scenario:
     """Fig. 11: regulation to a set point, PD against flat control, the paper's gains."""
-    robot = _default_robot(robot)
+    robot = default_robot(robot)
     start = _abb(PAPER_REST, robot)
     target = hold(_abb(PAPER_REST + step, robot), duration)
     k0c, k1c = gains_from_bandwidth(bandwidth)
@@ -193,7 +139,7 @@ def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float
 
 def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
     """Figs. 12–13: tracking the paper's trajectory, PID against flat feedback."""
-    robot = _default_robot(robot)
+    robot = default_robot(robot)
     traj = _paper_reference(robot)
     zoh = {"control": "zoh", "control_rate": 1000.0}
     cases = [
@@ -223,9 +169,7 @@ def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0) -> Sc
     Compiles the payload variant on first use (a few seconds; cached after), so it is not
     part of the default study (``PAPER_STUDY``).
     """
-    from .models import with_payload
-
-    nominal = _default_robot(robot)
+    nominal = default_robot(robot)
     plant = with_payload(nominal, payload_kg)
     traj = _paper_reference(nominal)
     zoh = {"control": "zoh", "control_rate": 1000.0}
@@ -250,141 +194,3 @@ def _paper_reference(robot: object) -> Trajectory:
     if robot.n != 6:
         raise ValueError(f"robot: the paper's trajectory has 6 joints, got {robot.n}")
     return paper_trajectory("paper")
-
-
-def task_line_scenario(robot: object = None, **options: object) -> Scenario:
-    """Section 4.2, Fig. 14: the tool along a straight line (see ``scenarios_task``)."""
-    from .scenarios_task import task_scenario
-
-    return task_scenario("line", robot, **options)
-
-
-def task_arc_scenario(robot: object = None, **options: object) -> Scenario:
-    """Section 4.2, Fig. 15: the tool along a circular arc (see ``scenarios_task``)."""
-    from .scenarios_task import task_scenario
-
-    return task_scenario("arc", robot, **options)
-
-
-SCENARIOS: dict[str, Callable[..., Scenario]] = {
-    "open-loop-zero-torque": open_loop_zero_torque,
-    "open-loop-gravity-comp": open_loop_gravity_comp,
-    "flat-feedforward": flat_feedforward_scenario,
-    "setpoint-pd-vs-flat": setpoint_pd_vs_flat,
-    "tracking-pid-vs-flat": tracking_pid_vs_flat,
-    "tracking-model-mismatch": tracking_model_mismatch,
-    "task-line": task_line_scenario,
-    "task-arc": task_arc_scenario,
-}
-#: The scenarios ``irb140-fast paper`` runs by default (no compilation needed).
-PAPER_STUDY = ["open-loop-zero-torque", "open-loop-gravity-comp", "flat-feedforward",
-               "setpoint-pd-vs-flat", "tracking-pid-vs-flat", "task-line", "task-arc"]
-
-
-# Running -------------------------------------------------------------------------------------
-
-
-def build(name: str, robot: object = None, **options: object) -> tuple[Scenario, dict]:
-    """The scenario ``name`` and the options left for ``simulate``."""
-    if name not in SCENARIOS:
-        raise ValueError(f"scenario: expected one of {sorted(SCENARIOS)}, got {name!r}")
-    if robot is not None:
-        from .simulate import _check_robot
-
-        _check_robot(robot)
-    sim_opts = {k: v for k, v in options.items() if k in SIM_OPTIONS}
-    own = {k: v for k, v in options.items() if k not in SIM_OPTIONS}
-    params = inspect.signature(SCENARIOS[name]).parameters
-    for key, value in own.items():  # the builders' options are numbers (durations, sizes)
-        if key in params and isinstance(params[key].default, (int, float)):
-            own[key] = as_scalar(value, key)
-    try:
-        scenario = SCENARIOS[name](robot, **own)
-    except TypeError as exc:
-        raise TypeError(f"scenario {name!r}: {exc} (simulation options: "
-                        f"{sorted(SIM_OPTIONS)})") from None
-    return scenario, sim_opts
-
-
-def select(scenario: Scenario, controller: Controller | str | None = None,
-           case: str | None = None) -> list[Case]:
-    """Cases whose label is ``case`` or whose controller is named ``controller``; a named
-    controller the scenario has no case for runs on the scenario's default set-up."""
-    cases = scenario.cases
-    if case is not None:
-        cases = [c for c in cases if c.label == case]
-        if not cases:
-            labels = [c.label for c in scenario.cases]
-            raise ValueError(f"case: expected one of {labels}, got {case!r}")
-    if controller is None:
-        return cases
-    name = controller.name if isinstance(controller, Controller) else controller
-    matching = [c for c in cases if c.controller.name == name]
-    if matching and not isinstance(controller, Controller):
-        return matching
-    ctrl = controller if isinstance(controller, Controller) else by_name(controller)
-    return [scenario.make_case(ctrl)]
-
-
-def _tag(result: SimResult, scenario: Scenario, case: Case) -> SimResult:
-    result.scenario, result.case = scenario.name, case.label
-    if case.note:
-        result.notes["case"] = case.note
-    return result
-
-
-def run_scenario(name: str, controller: Controller | str | None = None,
-                 case: str | None = None, robot: object = None,
-                 **options: object) -> SimResult:
-    """Run one case of scenario ``name`` and return its SimResult.
-
-    Args:
-        name: a key of SCENARIOS.
-        controller: pick the case with this controller (name or Controller); a controller
-            the scenario has no case for runs on its default set-up. Default: the first case.
-        case: pick the case by its label instead.
-        robot: the plant (default the IRB 140).
-        options: ``simulate`` options (duration, dt, control, control_rate, integrator, …)
-            override the case's; other keywords go to the scenario builder.
-    """
-    scenario, sim_opts = build(name, robot, **options)
-    chosen = select(scenario, controller, case)[0]
-    return _tag(chosen.run(**sim_opts), scenario, chosen)
-
-
-@dataclass
-class ScenarioReport:
-    """Every run of one scenario, with its table and figures."""
-
-    scenario: Scenario
-    runs: list[tuple[Case, SimResult]]
-
-    def table(self) -> str:
-        from .study import scenario_table
-
-        return scenario_table(self)
-
-    def plot(self, path: str, dpi: int = 80) -> list[str]:
-        from .plots import plot_report
-
-        return plot_report(self, path, dpi=dpi)
-
-
-def scenario_report(name: str, controller: Controller | str | None = None,
-                    case: str | None = None, robot: object = None,
-                    progress: Callable[[str], None] | None = None,
-                    **options: object) -> ScenarioReport:
-    """Run every (selected) case of scenario ``name``."""
-    scenario, sim_opts = build(name, robot, **options)
-    return run_cases(scenario, select(scenario, controller, case), sim_opts, progress)
-
-
-def run_cases(scenario: Scenario, cases: list[Case], sim_opts: dict | None = None,
-              progress: Callable[[str], None] | None = None) -> ScenarioReport:
-    """Run ``cases`` of an already built ``scenario`` with the ``simulate`` options."""
-    runs = []
-    for c in cases:
-        runs.append((c, _tag(c.run(**(sim_opts or {})), scenario, c)))
-        if progress:
-            progress(c.label)
-    return ScenarioReport(scenario, runs)

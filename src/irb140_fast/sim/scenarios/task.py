@@ -1,8 +1,13 @@
 """The task-space scenarios ``task-line`` and ``task-arc`` (the paper's Figs. 14–15).
 
-The tool follows a Cartesian path (:mod:`irb140_fast.task_scenarios`: a straight line, a
-half circle; SLERP orientation; quintic timing) under two controllers with the same error
-dynamics s² + k1 s + k0:
+The paper (section 5.3, Figs. 14–15) tracks "a simple straight line and then an arc" without
+giving their coordinates; :func:`task_line` and :func:`task_arc` choose them inside the IRB
+140's workspace, with the tool pointing down (as for welding) and turning about its axis on
+the way, far from every singularity and joint limit. Each returns the Cartesian path and its
+joint reference (t, q, q̇, q̈), sampled at ``rate`` Hz.
+
+The tool follows the path (SLERP orientation; quintic timing) under two controllers with the
+same error dynamics s² + k1 s + k0:
 
 - joint-space flat feedback on the joint reference converted from the path (closed-form IK
   with branch continuity, q̇ = J⁻¹ ẋ, q̈ = J⁻¹ (ẍ − J̇ q̇), sampled at ``rate`` Hz and
@@ -17,15 +22,74 @@ afterwards by forward kinematics against the path sampled in Python.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
-from .controllers import Controller, flat_feedback, gains_from_bandwidth, task_flat_feedback
-from .result import SimResult
-from .scenarios import Case, Scenario, _default_robot
-from .task import TaskReference, tool_errors
-from .trajectory import via_points
+from ...kinematics.joint_paths import JointTrajectory, joint_trajectory
+from ...kinematics.paths import CartesianPath
+from ...robot import Robot
+from ...study.task_plots import plot_task, task_table
+from ..controllers import Controller, flat_feedback, gains_from_bandwidth, task_flat_feedback
+from ..result import SimResult
+from ..task import TaskReference, tool_errors
+from ..trajectory import via_points
+from .base import Case, Scenario, default_robot
+
+__all__ = ["TaskScenario", "task_line", "task_arc", "TOOL_DOWN", "task_scenario",
+           "task_line_scenario", "task_arc_scenario"]
+
+# The paths ---------------------------------------------------------------------------------
+
+TOOL_DOWN = np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+"""Tool z axis pointing down, tool x backwards (the IRB 140's flange with q5 = π/2)."""
+
+SEED = np.array([0.0, 0.4, -0.1, 0.0, 1.27, 0.0])
+"""Joint positions near which both paths start (elbow up, wrist not flipped), rad."""
+
+
+@dataclass(frozen=True)
+class TaskScenario:
+    """A Cartesian path and the joint reference that follows it."""
+
+    name: str
+    path: CartesianPath
+    duration: float
+    reference: JointTrajectory
+
+
+def _pose(p: object, yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, :3] = TOOL_DOWN @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    T[:3, 3] = p
+    return T
+
+
+def task_line(robot: Robot | None = None, duration: float = 3.0, rate: float = 1000.0,
+              start: object = (0.5, -0.25, 0.45), end: object = (0.6, 0.25, 0.35),
+              turn: float = np.pi / 6, seed: object = None) -> TaskScenario:
+    """A 0.52 m straight line, the tool turning by ``turn`` rad about its axis (quintic)."""
+    robot = default_robot(robot)
+    path = CartesianPath.line(_pose(start, 0.0), _pose(end, turn))
+    ref = joint_trajectory(robot, path, duration, rate=rate, seed=SEED if seed is None else seed)
+    return TaskScenario("task-line", path, duration, ref)
+
+
+def task_arc(robot: Robot | None = None, duration: float = 4.0, rate: float = 1000.0,
+             start: object = (0.5, -0.15, 0.4), via: object = (0.65, 0.0, 0.4),
+             end: object = (0.5, 0.15, 0.4), turn: float = -np.pi / 4,
+             seed: object = None) -> TaskScenario:
+    """A horizontal half circle of radius 0.15 m through three points, the tool turning by
+    ``turn`` rad about its axis (quintic)."""
+    robot = default_robot(robot)
+    path = CartesianPath.arc(_pose(start, 0.0), via, _pose(end, turn))
+    ref = joint_trajectory(robot, path, duration, rate=rate, seed=SEED if seed is None else seed)
+    return TaskScenario("task-arc", path, duration, ref)
+
+
+# The scenarios -------------------------------------------------------------------------------
 
 #: Joint offset of the off-path starts, rad (a few mm and mrad at the tool).
 START_OFFSET = np.array([0.005, -0.004, 0.003, 0.004, -0.003, 0.005])
@@ -53,11 +117,9 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
             (k0 = ω², k1 = 2ω).
         start_offset: (6,) joint offset of the off-path starts, rad.
     """
-    from ..task_scenarios import task_arc, task_line
-
     if kind not in _PAPER_FIGURE:
         raise ValueError(f"kind: expected 'line' or 'arc', got {kind!r}")
-    robot = _default_robot(robot)
+    robot = default_robot(robot)
     builder = task_line if kind == "line" else task_arc
     sc = builder(robot, rate=rate, **({} if duration is None else {"duration": duration}))
     ref = sc.reference
@@ -102,8 +164,16 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
     def make_case(ctrl: Controller) -> Case:
         return case(ctrl.name, ctrl)
 
-    from .task_plots import plot_task, task_table
-
     title = "Task space: tracking " + ("a straight line" if kind == "line" else "an arc")
     return Scenario(sc.name, title, _PAPER_FIGURE[kind], description, cases, make_case,
                     plot=partial(plot_task, task=task), table=task_table)
+
+
+def task_line_scenario(robot: object = None, **options: object) -> Scenario:
+    """Section 4.2, Fig. 14: the tool along a straight line ."""
+    return task_scenario("line", robot, **options)
+
+
+def task_arc_scenario(robot: object = None, **options: object) -> Scenario:
+    """Section 4.2, Fig. 15: the tool along a circular arc ."""
+    return task_scenario("arc", robot, **options)

@@ -1,0 +1,119 @@
+"""The scenario data model: a :class:`Scenario` is a named list of :class:`Case` runs (a
+controller on a trajectory with simulation defaults); running them gives a
+:class:`ScenarioReport` (its table and figures come from :mod:`irb140_fast.study`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...robot import IRB140
+from ...study.plots import plot_report
+from ...study.tables import scenario_table
+from ..controllers import Controller, by_name
+from ..result import SimResult
+from ..simulate import simulate
+from ..trajectory import Trajectory
+
+#: Keyword options that go to ``simulate`` (the rest configure the scenario).
+SIM_OPTIONS = {"duration", "dt", "control", "control_rate", "integrator", "saturate", "noise_q",
+               "noise_qd", "seed", "blowup", "max_steps", "rtol", "atol", "q0", "qd0"}
+
+
+@dataclass
+class Case:
+    """One run of a scenario: a controller on a trajectory with simulation defaults."""
+
+    label: str
+    controller: Controller
+    trajectory: Trajectory
+    robot: object
+    defaults: dict = field(default_factory=dict)
+    note: str = ""
+    finish: Callable[[SimResult], None] | None = None  # adds figures to the result's notes
+
+    def run(self, **overrides: object) -> SimResult:
+        options = {**self.defaults, **overrides}
+        result = simulate(self.robot, self.trajectory, self.controller, **options)
+        if self.finish is not None:
+            self.finish(result)
+        return result
+
+
+@dataclass
+class Scenario:
+    """A named study: its cases, what it reproduces, and how to draw it."""
+
+    name: str
+    title: str
+    figure: str
+    description: str
+    cases: list[Case]
+    make_case: Callable[[Controller], Case]
+    plots: tuple[str, ...] = ("angles",)
+    display: Callable[[np.ndarray], np.ndarray] | None = None
+    plot: Callable | None = None  # custom figure: plot(report, path) -> list of paths
+    table: Callable | None = None  # custom markdown table: table(report) -> str
+
+
+def default_robot(robot: object) -> object:
+    """``robot``, or the IRB 140 when it is None."""
+    return IRB140() if robot is None else robot
+
+
+# Running -------------------------------------------------------------------------------------
+
+
+def select(scenario: Scenario, controller: Controller | str | None = None,
+           case: str | None = None) -> list[Case]:
+    """Cases whose label is ``case`` or whose controller is named ``controller``; a named
+    controller the scenario has no case for runs on the scenario's default set-up."""
+    cases = scenario.cases
+    if case is not None:
+        cases = [c for c in cases if c.label == case]
+        if not cases:
+            labels = [c.label for c in scenario.cases]
+            raise ValueError(f"case: expected one of {labels}, got {case!r}")
+    if controller is None:
+        return cases
+    name = controller.name if isinstance(controller, Controller) else controller
+    matching = [c for c in cases if c.controller.name == name]
+    if matching and not isinstance(controller, Controller):
+        return matching
+    ctrl = controller if isinstance(controller, Controller) else by_name(controller)
+    return [scenario.make_case(ctrl)]
+
+
+def tag(result: SimResult, scenario: Scenario, case: Case) -> SimResult:
+    result.scenario, result.case = scenario.name, case.label
+    if case.note:
+        result.notes["case"] = case.note
+    return result
+
+
+@dataclass
+class ScenarioReport:
+    """Every run of one scenario, with its table and figures."""
+
+    scenario: Scenario
+    runs: list[tuple[Case, SimResult]]
+
+    def table(self) -> str:
+        return scenario_table(self)
+
+    def plot(self, path: str, dpi: int = 80) -> list[str]:
+        return plot_report(self, path, dpi=dpi)
+
+
+def run_cases(scenario: Scenario, cases: list[Case], sim_opts: dict | None = None,
+              progress: Callable[[str], None] | None = None) -> ScenarioReport:
+    """Run ``cases`` of an already built ``scenario`` with the ``simulate`` options."""
+    runs = []
+    for c in cases:
+        runs.append((c, tag(c.run(**(sim_opts or {})), scenario, c)))
+        if progress:
+            progress(c.label)
+    return ScenarioReport(scenario, runs)
