@@ -13,7 +13,7 @@ from ..._arrays import as_scalar
 from ..controllers import Controller
 from ..result import SimResult
 from ..simulate import check_robot
-from .base import SIM_OPTIONS, Case, Scenario, ScenarioReport, run_cases, select, tag
+from .base import SIM_OPTIONS, Scenario, ScenarioReport, run_cases, select, tag
 from .paper import (
     flat_feedforward_scenario,
     open_loop_gravity_comp,
@@ -24,7 +24,7 @@ from .paper import (
 )
 from .task import task_arc_scenario, task_line_scenario
 
-__all__ = ["SCENARIOS", "PAPER_STUDY", "build", "run_scenario", "scenario_report", "Case"]
+__all__ = ["SCENARIOS", "PAPER_STUDY", "build", "run_scenario", "scenario_report"]
 
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "open-loop-zero-torque": open_loop_zero_torque,
