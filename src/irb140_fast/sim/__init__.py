@@ -23,6 +23,7 @@ from .controllers import (
 from .result import SimResult
 from .simulate import simulate
 from .task import TaskReference, tool_errors
+from .task_control import task_acceleration, task_space_acceleration
 from .trajectory import (
     Trajectory,
     hermite_coefficients,
@@ -40,4 +41,5 @@ __all__ = [
     "gravity_compensation", "hermite_coefficients", "hold", "paper_trajectory", "pd",
     "quintic", "rest_to_rest", "scaled_inertia", "simulate", "via_points", "with_payload",
     "zero_torque", "TaskReference", "task_flat_feedback", "tool_errors",
+    "task_acceleration", "task_space_acceleration",
 ]
