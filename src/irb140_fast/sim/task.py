@@ -13,7 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SingularJacobianError  # re-exported: its old home
 from ..kinematics.paths import Arc, CartesianPath, Line, PathSamples, sample_path
+
+__all__ = ["TaskReference", "ToolErrors", "tool_errors", "rotation_angle",
+           "SingularJacobianError", "PATH_KINDS", "TASK_SINGULAR"]
 
 PATH_KINDS = {Line: 0, Arc: 1}  # IRBF_PATH_LINE, IRBF_PATH_ARC
 TASK_SINGULAR = 3  # IRBF_TASK_SINGULAR

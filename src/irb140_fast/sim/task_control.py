@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._arrays import as_scalar, as_vector
-from ..errors import SingularJacobianError  # re-exported: its old home was sim.task
+from ..errors import SingularJacobianError
 from ..kinematics.so3 import pose_error
 from ._cbind import CSim
 from .task import TASK_SINGULAR
