@@ -20,10 +20,10 @@ from .controllers import (
     task_flat_feedback,
     zero_torque,
 )
-from .models import scaled_inertia, with_payload
 from .result import SimResult
 from .simulate import simulate
 from .task import TaskReference, tool_errors
+from .task_control import task_acceleration, task_space_acceleration
 from .trajectory import (
     Trajectory,
     hermite_coefficients,
@@ -33,6 +33,7 @@ from .trajectory import (
     rest_to_rest,
     via_points,
 )
+from .variants import scaled_inertia, with_payload
 
 __all__ = [
     "Controller", "PAPER_K0", "PAPER_K1", "SimResult", "Trajectory", "by_name", "error_poles",
@@ -40,4 +41,5 @@ __all__ = [
     "gravity_compensation", "hermite_coefficients", "hold", "paper_trajectory", "pd",
     "quintic", "rest_to_rest", "scaled_inertia", "simulate", "via_points", "with_payload",
     "zero_torque", "TaskReference", "task_flat_feedback", "tool_errors",
+    "task_acceleration", "task_space_acceleration",
 ]
