@@ -14,8 +14,6 @@ import numpy as np
 
 F64 = np.dtype(np.float64)
 
-ERR_INPUT, ERR_OUTPUT = 1, 2
-
 
 def as_array(x: object, name: str, tail: tuple[int, ...]) -> np.ndarray:
     """Convert ``x`` to a C-contiguous float64 array of shape ``tail`` or ``(N,) + tail``.

@@ -14,6 +14,8 @@ from cffi import FFI
 
 CSRC = Path(__file__).resolve().parent / "csrc"
 CFLAGS = ["-O3", "-std=c99", "-fno-math-errno", "-Wall", "-Wextra"]
+# The C interface of csrc/ (the rest of its headers are private to its C files).
+PUBLIC_HEADERS = ("irbf_model.h", "sim.h")
 _DEFINE = re.compile(r"^#define\s+\w+\s+-?\d+\s*$")
 
 
@@ -25,10 +27,16 @@ def cdef_text(header: str) -> str:
 
 
 def headers(gen_dir: Path) -> list[Path]:
-    """Shared headers first (the model table), then the robot's generated headers."""
-    shared = [CSRC / "irbf_model.h"] + sorted(p for p in CSRC.glob("*.h")
-                                              if p.name != "irbf_model.h")
-    return shared + sorted(Path(gen_dir).glob("*.h"))
+    """The public shared headers (the model table first), then the robot's generated headers.
+
+    Private headers of ``csrc/`` (shared between its C files only) stay out of the cdef.
+    """
+    return [CSRC / name for name in PUBLIC_HEADERS] + sorted(Path(gen_dir).glob("*.h"))
+
+
+def sources(gen_dir: Path) -> list[Path]:
+    """Every C file compiled into a robot's extension: the generated ones, then ``csrc/``."""
+    return sorted(Path(gen_dir).glob("*.c")) + sorted(CSRC.glob("*.c"))
 
 
 def _rel(path: Path) -> str:
@@ -50,8 +58,7 @@ def make_builder(module: str, gen_dir: Path, relative: bool = False) -> FFI:
     ffi = FFI()
     ffi.cdef("\n".join(cdef_text(h.read_text()) for h in headers(gen_dir)))
     includes = "\n".join(f'#include "{h.name}"' for h in headers(gen_dir))
-    sources = sorted(gen_dir.glob("*.c")) + sorted(CSRC.glob("*.c"))
-    ffi.set_source(module, includes, sources=[rel(s) for s in sources],
+    ffi.set_source(module, includes, sources=[rel(s) for s in sources(gen_dir)],
                    include_dirs=[rel(CSRC), rel(gen_dir)], extra_compile_args=CFLAGS,
                    libraries=["m"])
     return ffi

@@ -27,6 +27,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._arrays import as_array, nonfinite_message
+from ._cconst import IK_ARM_SINGULAR as ARM_SINGULAR
+from ._cconst import IK_JOINT_LIMITS as JOINT_LIMITS
+from ._cconst import IK_SOLUTIONS as BRANCHES
+from ._cconst import IK_UNREACHABLE as UNREACHABLE
+from ._cconst import IK_VALID as VALID
+from ._cconst import IK_WRIST_SINGULAR as WRIST_SINGULAR
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -35,10 +41,7 @@ __all__ = ["IKError", "IKUnavailableError", "VALID", "UNREACHABLE", "JOINT_LIMIT
            "WRIST_SINGULAR", "ARM_SINGULAR", "ik", "solutions", "reach_excess", "track",
            "numerical_ik", "has_closed_form"]
 
-VALID, UNREACHABLE, JOINT_LIMITS = 0, 1, 2
-WRIST_SINGULAR, ARM_SINGULAR = 4, 8
-BRANCHES = 8
-_KIND = 3  # status bits holding VALID / UNREACHABLE / JOINT_LIMITS
+_KIND = WRIST_SINGULAR - 1  # status bits below the first flag: VALID / UNREACHABLE / JOINT_LIMITS
 _ROTATION_TOL = 1e-9  # |RᵀR - I| accepted in a pose
 _LIMIT_TOL = 1e-12  # rad, as in the C
 _DUPLICATE_TOL = 1e-9  # rad: solutions closer than this are one

@@ -238,7 +238,8 @@ static void controllers(unsigned* seed)
                 check_called("irbf_control", 1);
             }
     irbf_controller c = s.ctrl;
-    int bad_kinds[] = {IRBF_CTRL_EXTERNAL, IRBF_CTRL_TASK, -1, 99};  /* TASK needs a time */
+    /* TASK needs a time; the last two are no controller kind (one is an integrator's) */
+    int bad_kinds[] = {IRBF_CTRL_EXTERNAL, IRBF_CTRL_TASK, IRBF_CTRL_ZERO - 1, IRBF_INT_RK4};
     for (int i = 0; i < 4; ++i) {
         c.kind = bad_kinds[i];
         check(irbf_control(&c, x[0], x[1], x[2], x[3], x[4], x[5], tau) == IRBF_ERR_INPUT,
@@ -343,8 +344,8 @@ static void bad_setups(unsigned* seed)
         rejected(&b, "bad dt");
     }
     b = s.sim; b.substeps = 0; rejected(&b, "substeps 0");
-    b = s.sim; b.integrator = 3; rejected(&b, "unknown integrator");
-    b = s.sim; b.mode = 2; rejected(&b, "unknown mode");
+    b = s.sim; b.integrator = IRBF_INT_SDIRK3 + 1; rejected(&b, "unknown integrator");
+    b = s.sim; b.mode = IRBF_CONTROL_ZOH + 1; rejected(&b, "unknown mode");
     b = s.sim; b.blowup = 0.0; rejected(&b, "blowup 0");
     b = s.sim; b.blowup = NAN; rejected(&b, "blowup NaN");
     b = s.sim; b.plant = NULL; rejected(&b, "no plant");
@@ -562,7 +563,7 @@ static void task_paths(unsigned* seed)
         check_called("irbf_task_path_eval_batch", count);
         irbf_task_path bad[6];
         for (int i = 0; i < 6; ++i) bad[i] = *p;
-        bad[0].kind = 2;
+        bad[0].kind = IRBF_PATH_ARC + 1;
         bad[1].duration = 0.0;
         bad[2].duration = NAN;
         bad[3].R0[4] = NAN;

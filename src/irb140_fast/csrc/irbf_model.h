@@ -5,9 +5,15 @@
 #ifndef IRBF_MODEL_H
 #define IRBF_MODEL_H
 
-#define IRBF_OK 0
-#define IRBF_ERR_INPUT 1
-#define IRBF_ERR_OUTPUT 2
+/* Status of a kernel call. Every status code and kind of the C interface (here and in sim.h)
+ * is an enum constant with a value no other enum uses (success is 0 everywhere), so a code
+ * is never read as another one; Python reads them from the compiled library (cffi). */
+enum irbf_status {
+    IRBF_OK = 0,
+    IRBF_ERR_INPUT = 1,   /* an input is NaN/inf (or malformed) */
+    IRBF_ERR_OUTPUT = 2   /* the result is not finite */
+};
+
 #define IRBF_MAX_DOF 16
 
 typedef struct irbf_model {

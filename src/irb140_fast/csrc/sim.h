@@ -36,8 +36,14 @@ long irbf_traj_eval_batch(const irbf_traj* tr, long count, const double* t, doub
 
 /* ---- Cartesian paths: the tool reference of the task-space controller --------------------- */
 
-#define IRBF_PATH_LINE 0         /* p(s) = p0 + s (p1 - p0) */
-#define IRBF_PATH_ARC 1          /* p0 turned by s angle about axis through the centre p1 */
+/* The enums below take values no other enum of the interface uses (irbf_model.h):
+ *   0..2 kernel status, 10.. simulation status, 30.. task controller status,
+ *   40.. what failed, 50.. path kinds, 100.. controller kinds, 200.. integrators,
+ *   300.. control modes. */
+enum irbf_path_kind {
+    IRBF_PATH_LINE = 50,         /* p(s) = p0 + s (p1 - p0) */
+    IRBF_PATH_ARC = 51           /* p0 turned by s angle about axis through the centre p1 */
+};
 
 /* One tool path in the base frame, time-scaled rest-to-rest by the quintic
  * s = 10 u^3 - 15 u^4 + 6 u^5, u = (t - t0) / duration clipped to [0, 1]; the orientation is
@@ -67,15 +73,19 @@ long irbf_task_path_eval_batch(const irbf_task_path* p, long count, const double
 
 /* ---- Controllers -------------------------------------------------------------------------- */
 
-#define IRBF_CTRL_ZERO 0         /* tau = 0 */
-#define IRBF_CTRL_GRAVITY 1      /* tau = G(q) at the measured q */
-#define IRBF_CTRL_FEEDFORWARD 2  /* tau = M(q*) qdd* + C(q*, qd*) qd* [+ G(q*)], reference only */
-#define IRBF_CTRL_FLAT 3         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v = qdd* - k1 e' - k0 e - ki z */
-#define IRBF_CTRL_PD 4           /* tau = -k0 e - k1 e' - ki z [+ G(q)] */
-#define IRBF_CTRL_EXTERNAL 5     /* the caller supplies tau (irbf_sim_step_torque) */
-#define IRBF_CTRL_TASK 6         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v from the tool error */
+enum irbf_controller_kind {
+    IRBF_CTRL_ZERO = 100,        /* tau = 0 */
+    IRBF_CTRL_GRAVITY = 101,     /* tau = G(q) at the measured q */
+    IRBF_CTRL_FEEDFORWARD = 102, /* tau = M(q*) qdd* + C(q*, qd*) qd* [+ G(q*)], reference only */
+    IRBF_CTRL_FLAT = 103,        /* tau = M(q) v + C(q, qd) qd [+ G(q)], v = qdd* - k1 e' - k0 e - ki z */
+    IRBF_CTRL_PD = 104,          /* tau = -k0 e - k1 e' - ki z [+ G(q)] */
+    IRBF_CTRL_EXTERNAL = 105,    /* the caller supplies tau (irbf_sim_step_torque) */
+    IRBF_CTRL_TASK = 106         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v from the tool error */
+};
 
-#define IRBF_TASK_SINGULAR 3     /* status: the controller model's Jacobian is (near) singular */
+enum irbf_task_status {
+    IRBF_TASK_SINGULAR = 30      /* the controller model's Jacobian is (near) singular */
+};
 
 /* e = q - q*, e' = qd - qd*, z = integral of e. `gravity` selects the bracketed G terms.
  * Gains are per joint: for FLAT k0 in 1/s^2, k1 in 1/s, ki in 1/s^3 (error dynamics
@@ -125,27 +135,39 @@ int irbf_task_control(const irbf_controller* c, double t, const double* q, const
 
 /* ---- Simulation ---------------------------------------------------------------------------- */
 
-#define IRBF_INT_RK4 0           /* classical 4th-order Runge-Kutta */
-#define IRBF_INT_EULER 1         /* semi-implicit (symplectic) Euler: qd first, then q */
-#define IRBF_INT_SDIRK3 2        /* 3-stage L-stable SDIRK (Alexander), order 3: stiff loops */
+enum irbf_integrator {
+    IRBF_INT_RK4 = 200,          /* classical 4th-order Runge-Kutta */
+    IRBF_INT_EULER = 201,        /* semi-implicit (symplectic) Euler: qd first, then q */
+    IRBF_INT_SDIRK3 = 202        /* 3-stage L-stable SDIRK (Alexander), order 3: stiff loops */
+};
 #define IRBF_SDIRK_SPLITS 5      /* SDIRK3 halves a step whose Newton fails up to 5 times */
-#define IRBF_CONTROL_CONTINUOUS 0  /* control evaluated at every integrator stage */
-#define IRBF_CONTROL_ZOH 1         /* control sampled once per period, held (zero-order hold) */
 
-#define IRBF_SIM_OK 0
-#define IRBF_SIM_DIVERGED 3      /* a state became non-finite or exceeded `blowup` */
-#define IRBF_SIM_BAD_SETUP 4     /* NULL pointer, size mismatch, dt <= 0, unknown mode... */
-#define IRBF_SIM_SINGULAR 5      /* the task-space controller met a singular Jacobian */
-/* SDIRK3's Newton iteration failed even on the smallest substep: the state is valid, the step
- * unsolved; bad_time is that substep's start, bad_joint and bad_what (IRBF_BAD_Q/QD/Z) its
- * least converged component. */
-#define IRBF_SIM_NO_CONVERGENCE 6
+enum irbf_control_mode {
+    IRBF_CONTROL_CONTINUOUS = 300, /* control evaluated at every integrator stage */
+    IRBF_CONTROL_ZOH = 301         /* control sampled once per period, held (zero-order hold) */
+};
 
-#define IRBF_BAD_Q 0             /* what blew up: position, velocity, error integral, */
-#define IRBF_BAD_QD 1            /* or the dynamics (non-finite acceleration or torque) */
-#define IRBF_BAD_Z 2
-#define IRBF_BAD_DYNAMICS 3
-#define IRBF_BAD_SINGULAR 4      /* the controller's Jacobian (bad_joint = -1) */
+enum irbf_sim_status {
+    IRBF_SIM_OK = IRBF_OK,
+    IRBF_SIM_DIVERGED = 10,      /* a state became non-finite or exceeded `blowup` */
+    IRBF_SIM_BAD_SETUP = 11,     /* NULL pointer, size mismatch, dt <= 0, unknown mode... */
+    IRBF_SIM_SINGULAR = 12,      /* the task-space controller met a singular Jacobian */
+    /* SDIRK3's Newton iteration failed even on the smallest substep: the state is valid, the
+     * step unsolved; bad_time is that substep's start, bad_joint and bad_what
+     * (IRBF_BAD_Q/QD/Z) its least converged component. */
+    IRBF_SIM_NO_CONVERGENCE = 13
+};
+
+/* What blew up: position, velocity, error integral (consecutive, in the order of the state
+ * x = (q, qd, z)), or the dynamics (non-finite acceleration or torque), or the controller's
+ * Jacobian (bad_joint = -1). */
+enum irbf_bad_what {
+    IRBF_BAD_Q = 40,
+    IRBF_BAD_QD = 41,
+    IRBF_BAD_Z = 42,
+    IRBF_BAD_DYNAMICS = 43,
+    IRBF_BAD_SINGULAR = 44
+};
 
 /* One simulation setup (constant during a run). The sample period is substeps * dt: in ZOH
  * mode it is the control period; in both modes it is the recording period. */

@@ -5,17 +5,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._cconst import (  # noqa: F401 - for simulate, stepper
+    BAD_WHAT,
+    INTEGRATORS,
+    SIM_BAD_SETUP,
+    SIM_DIVERGED,
+    SIM_NO_CONVERGENCE,
+    SIM_SINGULAR,
+)
+from .._cconst import CONTROL_MODES as MODES
 from .controllers import KINDS, Controller
 from .trajectory import Trajectory
 
-INTEGRATORS = {"rk4": 0, "euler": 1, "sdirk3": 2}
-MODES = {"continuous": 0, "zoh": 1}
-SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP, SIM_SINGULAR, SIM_NO_CONVERGENCE = 0, 3, 4, 5, 6
 # How a C run ended, as SimResult.status names it (no entry: ok or a bad setup).
 FAILURES = {SIM_DIVERGED: "diverged", SIM_SINGULAR: "singular",
             SIM_NO_CONVERGENCE: "not_converged"}
-BAD_WHAT = {0: "q", 1: "qd", 2: "integral", 3: "dynamics", 4: "jacobian"}
-MAX_DOF = 16
 
 
 class CSim:

@@ -23,11 +23,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._cconst import CONTROLLER_KINDS as KINDS
+
 PAPER_K0 = 40.0   # 1/s² for the flat controller; N·m/rad for PD
 PAPER_K1 = 400.0  # 1/s; N·m·s/rad for PD
 PAPER_KI = 20.0   # integral gain of the study's PID (the paper gives none), N·m/(rad·s)
 
-KINDS = {"zero": 0, "gravity": 1, "feedforward": 2, "flat": 3, "pd": 4, "task": 6}
 #: cond_1(J) above which the task-space controller reports a singular Jacobian.
 DEFAULT_MAX_CONDITION = 1e8
 

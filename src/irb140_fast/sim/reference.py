@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._cconst import TASK_SINGULAR
 from ._cbind import CSim
 from .trajectory import Trajectory
 
@@ -35,8 +36,6 @@ class Outcome:
     notes: dict = field(default_factory=dict)
     failure: str | None = None  # the status when not inferred from divergence (C runs)
 
-
-TASK_SINGULAR = 3  # IRBF_TASK_SINGULAR: the task-space controller's Jacobian
 
 
 class _BudgetError(Exception):

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._cconst import SDIRK_SPLITS
+
 
 @dataclass
 class SimResult:
@@ -71,7 +73,8 @@ class SimResult:
         name = self.joint_names[self.diverged_joint]
         if self.status == "not_converged":
             return (f"not converged at t = {self.diverged_at_s:.6g} s: {self.integrator}'s "
-                    f"implicit Newton iteration did not converge even on substeps of dt/32 "
+                    f"implicit Newton iteration did not converge even on substeps of "
+                    f"dt/{2 ** SDIRK_SPLITS} "
                     f"(dt = {self.dt:g} s; least converged: {self.diverged_quantity} of joint "
                     f"{self.diverged_joint + 1} ({name})); the state stayed valid, the run "
                     f"stopped after {self.steps} steps, no figures are reported")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._arrays import as_scalar
+from .._cconst import SDIRK_SPLITS
 from ._cbind import INTEGRATORS, SIM_BAD_SETUP, SIM_NO_CONVERGENCE, CSim
 from .simulate import DEFAULT_BLOWUP, _positive, _tau_limits, _vector
 
@@ -95,7 +96,8 @@ class Stepper:
         if status == SIM_NO_CONVERGENCE:
             raise SimulationNotConvergedError(
                 f"not converged at t = {t:.6g} s: sdirk3's implicit Newton iteration did not "
-                f"converge even on substeps of dt/32 (least converged: {what} of joint "
+                f"converge even on substeps of dt/{2 ** SDIRK_SPLITS} (least converged: {what} "
+                f"of joint "
                 f"{joint + 1} ({self.robot.joint_names[joint]})); the state is valid, the step "
                 "was not taken; call reset()", t, joint, what)
         raise SimulationDivergedError(

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._arrays import as_scalar, as_vector
+from .._cconst import PATH_ARC, PATH_LINE, TASK_SINGULAR
 from ..cartesian import Arc, CartesianPath, Line, PathSamples, sample_path
 
-PATH_KINDS = {Line: 0, Arc: 1}  # IRBF_PATH_LINE, IRBF_PATH_ARC
-TASK_SINGULAR = 3  # IRBF_TASK_SINGULAR
+PATH_KINDS = {Line: PATH_LINE, Arc: PATH_ARC}
 
 
 @dataclass(frozen=True)

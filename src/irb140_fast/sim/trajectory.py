@@ -16,6 +16,8 @@ from math import factorial
 import numpy as np
 
 from .._arrays import as_scalar, nonfinite_message, real_array
+from .._cconst import MAX_DOF as MAX_JOINTS
+from .._cconst import TRAJ_MAX_COEF as MAX_COEFFICIENTS
 
 #: The paper's reference (Section 4.1), in the paper's joint angles: rest at zero to rest here.
 PAPER_GOAL = np.array([-np.pi / 2, 0.0, np.pi / 2, -np.pi, np.pi / 3, np.pi])
@@ -23,8 +25,6 @@ PAPER_START = np.zeros(6)
 #: The paper's rest posture (Section 5.1), in its joint angles.
 PAPER_REST = np.array([0.0, 0.0, np.pi / 2, 0.0, -np.pi / 2, 0.0])
 PAPER_DURATION = 5.0
-MAX_COEFFICIENTS = 16  # IRBF_TRAJ_MAX_COEF in sim.h
-MAX_JOINTS = 16  # IRBF_MAX_DOF in irbf_model.h
 
 
 class Trajectory:

@@ -1,0 +1,161 @@
+/* closed_loop.c: the closed-loop right-hand side (controller, saturation, plant) and the
+ * checks and failure records of a simulation state (see sim_internal.h). */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "sim_internal.h"
+
+double irbfi_now(const irbf_sim* s, const irbf_sim_state* st, long extra_steps)
+{
+    return st->t0 + (double)(st->steps + extra_steps) * s->dt;
+}
+
+int irbfi_setup_valid(const irbf_sim* s, int need_loop)
+{
+    if (!s || !s->plant) return 0;
+    const int n = s->plant->n;
+    if (n < 1 || n > IRBF_MAX_DOF || !(s->dt > 0.0) || !isfinite(s->dt) || s->substeps < 1)
+        return 0;
+    if (s->integrator != IRBF_INT_RK4 && s->integrator != IRBF_INT_EULER
+        && s->integrator != IRBF_INT_SDIRK3) return 0;
+    if (s->mode != IRBF_CONTROL_CONTINUOUS && s->mode != IRBF_CONTROL_ZOH) return 0;
+    if (!(s->blowup > 0.0)) return 0;
+    if (!need_loop) return 1;
+    if (!s->control || !s->control->model || s->control->model->n != n) return 0;
+    if (s->control->kind == IRBF_CTRL_EXTERNAL) return 0;
+    if (s->control->kind == IRBF_CTRL_TASK && (n != 6 || !irbfi_task_path_valid(s->control->path)))
+        return 0;
+    return irbfi_traj_valid(s->traj) && s->traj->n == n;
+}
+
+/* Clamp tau to the effort limits; flags[j] = 1 where it was clipped. */
+void irbfi_saturate(const irbf_sim* s, double* tau, int* flags)
+{
+    const int n = s->plant->n;
+    for (int j = 0; j < n; ++j) {
+        double lim = s->tau_limit ? s->tau_limit[j] : INFINITY;
+        int clipped = 0;
+        if (tau[j] > lim) { tau[j] = lim; clipped = 1; }
+        else if (tau[j] < -lim) { tau[j] = -lim; clipped = 1; }
+        if (flags) flags[j] = clipped;
+    }
+}
+
+/* Controller torque (saturated) at time t for the state x seen with `noise` (or none).
+ * ref (3n): the reference (q*, qd*, qdd*) at t if already evaluated, else NULL.
+ * e_meas [out] (n): the measured tracking error, the derivative of z (for TASK the tool
+ * error; the joint reference is then only recorded). */
+int irbfi_control_torque(const irbf_sim* s, double t, const double* x, const double* noise,
+                         const double* ref, double* tau, double* e_meas, int* flags)
+{
+    const int n = s->plant->n;
+    double own[3 * IRBF_MAX_DOF], xm[2 * IRBF_MAX_DOF];  /* reference; measured q, qd */
+    if (!ref) {
+        int rc = irbf_traj_eval(s->traj, t, own, own + n, own + 2 * n, NULL);
+        if (rc != IRBF_OK) return rc;
+        ref = own;
+    }
+    const double *qr = ref, *qdr = ref + n, *qddr = ref + 2 * n;
+    int rc;
+    memcpy(xm, x, 2 * (size_t)n * sizeof(double));
+    if (noise && (s->noise_q || s->noise_qd))
+        for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
+    if (s->control->kind == IRBF_CTRL_TASK) {
+        rc = irbf_task_control(s->control, t, xm, xm + n, x + 2 * n, tau, e_meas);
+    } else {
+        for (int j = 0; j < n; ++j) e_meas[j] = xm[j] - qr[j];
+        rc = irbf_control(s->control, xm, xm + n, x + 2 * n, qr, qdr, qddr, tau);
+    }
+    if (rc != IRBF_OK) return rc;
+    for (int j = 0; j < n; ++j)
+        if (!isfinite(tau[j])) return IRBF_ERR_OUTPUT;
+    irbfi_saturate(s, tau, flags);
+    return IRBF_OK;
+}
+
+/* x' = (qd, qdd, z') with qdd from the plant. tau_held != NULL: apply it, z' = 0; else
+ * evaluate the controller (continuous control), z' = measured error. */
+int irbfi_derivative(const irbf_sim* s, double t, const double* x, const double* noise,
+                     const double* tau_held, double* xdot, double* tau_out, int* flags,
+                     const double* ref)
+{
+    const int n = s->plant->n;
+    double tau[IRBF_MAX_DOF], e[IRBF_MAX_DOF];
+    if (tau_held) {
+        memcpy(tau, tau_held, (size_t)n * sizeof(double));
+        for (int j = 0; j < n; ++j) e[j] = 0.0;
+    } else {
+        int rc = irbfi_control_torque(s, t, x, noise, ref, tau, e, flags);
+        if (rc != IRBF_OK) return rc;
+    }
+    int rc = s->plant->forward_dynamics(x, x + n, tau, xdot + n);
+    if (rc != IRBF_OK) return rc;
+    memcpy(xdot, x + n, (size_t)n * sizeof(double));
+    memcpy(xdot + 2 * n, e, (size_t)n * sizeof(double));
+    if (tau_out) memcpy(tau_out, tau, (size_t)n * sizeof(double));
+    return IRBF_OK;
+}
+
+/* The joint with the largest |q| or |qd| in x (non-finite counts as infinite), and which. */
+static int worst_joint(const irbf_sim* s, const double* x, int* what)
+{
+    const int n = s->plant->n;
+    int best = 0;
+    double worst = -1.0;
+    for (int i = 0; i < 2 * n; ++i) {
+        double a = isfinite(x[i]) ? fabs(x[i]) : INFINITY;
+        if (a > worst) { worst = a; best = i; }
+    }
+    *what = best < n ? IRBF_BAD_Q : IRBF_BAD_QD;
+    return best % n;
+}
+
+int irbfi_mark_diverged(const irbf_sim* s, irbf_sim_state* st, const double* x, int what,
+                        double t)
+{
+    int which = IRBF_BAD_Q;
+    st->status = IRBF_SIM_DIVERGED;
+    st->bad_joint = worst_joint(s, x, &which);
+    st->bad_what = what < 0 ? which : what;
+    st->bad_time = t;
+    return st->status;
+}
+
+/* A failed evaluation of the loop at x: a singular controller Jacobian is reported as such
+ * (the state is fine, the control law is undefined); anything else as diverged dynamics. */
+int irbfi_mark_failed(const irbf_sim* s, irbf_sim_state* st, const double* x, int rc, double t)
+{
+    if (rc != IRBF_TASK_SINGULAR) return irbfi_mark_diverged(s, st, x, IRBF_BAD_DYNAMICS, t);
+    st->status = IRBF_SIM_SINGULAR;
+    st->bad_joint = -1;
+    st->bad_what = IRBF_BAD_SINGULAR;
+    st->bad_time = t;
+    return st->status;
+}
+
+/* Is the candidate state usable? Fails on NaN/inf or |q|, |qd| beyond blowup. */
+int irbfi_state_ok(const irbf_sim* s, const double* x)
+{
+    const int n = s->plant->n;
+    for (int i = 0; i < 2 * n; ++i)
+        if (!isfinite(x[i]) || fabs(x[i]) > s->blowup) return 0;
+    for (int i = 2 * n; i < 3 * n; ++i)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st)
+{
+    const int n = s->plant->n;
+    for (int j = 0; j < n; ++j) {
+        double qj = st->x[j];
+        int out = (s->q_lower && qj < s->q_lower[j]) || (s->q_upper && qj > s->q_upper[j]);
+        if (!out) continue;
+        st->limit_time[j] += s->dt;
+        if (st->first_limit_joint < 0) {
+            st->first_limit_joint = j;
+            st->first_limit_time = irbfi_now(s, st, 0);
+        }
+    }
+}

@@ -1,0 +1,73 @@
+/* linalg.c: small dense linear algebra (LU) and the SO(3) logarithm (see linalg.h). */
+#include <math.h>
+
+#include "linalg.h"
+
+/* LU with partial pivoting of the m x m row-major matrix a, in place. 0 if singular. */
+int irbfi_lu_factor(double* a, int* piv, int m)
+{
+    for (int k = 0; k < m; ++k) {
+        int p = k;
+        for (int i = k + 1; i < m; ++i)
+            if (fabs(a[i * m + k]) > fabs(a[p * m + k])) p = i;
+        piv[k] = p;
+        if (!(fabs(a[p * m + k]) > 0.0) || !isfinite(a[p * m + k])) return 0;
+        if (p != k)
+            for (int j = 0; j < m; ++j) {
+                double tmp = a[k * m + j]; a[k * m + j] = a[p * m + j]; a[p * m + j] = tmp;
+            }
+        for (int i = k + 1; i < m; ++i) {
+            double l = a[i * m + k] /= a[k * m + k];
+            for (int j = k + 1; j < m; ++j) a[i * m + j] -= l * a[k * m + j];
+        }
+    }
+    return 1;
+}
+
+/* Solve with the factors of lu_factor: every row swap first (the factorisation swapped whole
+ * rows, multipliers included), then L and U. */
+void irbfi_lu_solve(const double* a, const int* piv, int m, double* b)
+{
+    for (int k = 0; k < m; ++k) {
+        double tmp = b[k]; b[k] = b[piv[k]]; b[piv[k]] = tmp;
+    }
+    for (int k = 0; k < m; ++k)
+        for (int i = k + 1; i < m; ++i) b[i] -= a[i * m + k] * b[k];
+    for (int k = m - 1; k >= 0; --k) {
+        for (int j = k + 1; j < m; ++j) b[k] -= a[k * m + j] * b[j];
+        b[k] /= a[k * m + k];
+    }
+}
+
+/* Rotation vector (|w| <= pi) of the row-major rotation R, as cartesian.log_so3. */
+void irbfi_log_so3(const double* R, double* w)
+{
+    double v[3] = {0.5 * (R[7] - R[5]), 0.5 * (R[2] - R[6]), 0.5 * (R[3] - R[1])};
+    double s = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);  /* sin(theta) */
+    double c = 0.5 * (R[0] + R[4] + R[8] - 1.0);                /* cos(theta) */
+    double th = atan2(s, c);
+    if (c > -0.9) {  /* well away from pi: the skew part is accurate */
+        double f = s > 1e-300 ? th / s : 1.0;
+        for (int i = 0; i < 3; ++i) w[i] = f * v[i];
+        return;
+    }
+    /* Near pi the axis comes from the symmetric part: R + R^T = 2c I + 2(1 - c) a a^T. */
+    double B[9];
+    int k = 0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            B[i * 3 + j] = 0.5 * (R[i * 3 + j] + R[j * 3 + i]) - (i == j ? c : 0.0);
+    if (B[4] > B[k * 4]) k = 1;
+    if (B[8] > B[k * 4]) k = 2;
+    double scale = sqrt(B[k * 4] * (1.0 - c)), a[3], norm = 0.0, dot = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        a[i] = B[i * 3 + k] / scale;
+        norm += a[i] * a[i];
+    }
+    norm = sqrt(norm);
+    for (int i = 0; i < 3; ++i) {
+        a[i] /= norm;
+        dot += a[i] * v[i];
+    }
+    for (int i = 0; i < 3; ++i) w[i] = (dot < 0.0 ? -a[i] : a[i]) * th;
+}

@@ -1,0 +1,58 @@
+/* sim_internal.h (private): what the simulator's C files share beyond the public sim.h.
+ * Not part of the C interface: the cffi cdef reads only the public headers (irbf_model.h,
+ * sim.h). Names start with irbfi_ (internal). x = (q, qd, z) is a closed-loop state (3n). */
+#ifndef IRBF_SIM_INTERNAL_H
+#define IRBF_SIM_INTERNAL_H
+
+#include "sim.h"
+
+/* trajectory.c, task_path.c: 1 if the reference is well formed, else 0. */
+int irbfi_traj_valid(const irbf_traj* tr);
+int irbfi_task_path_valid(const irbf_task_path* p);
+
+/* rng.c: draw the measurement noise of one sample into st->noise (from st->rng). */
+void irbfi_draw_noise(const irbf_sim* s, irbf_sim_state* st);
+
+/* closed_loop.c ------------------------------------------------------------------------------ */
+
+/* Time after st->steps + extra_steps integrator steps, s. */
+double irbfi_now(const irbf_sim* s, const irbf_sim_state* st, long extra_steps);
+/* 1 if the setup can run; need_loop: also a controller and a reference (not step_torque). */
+int irbfi_setup_valid(const irbf_sim* s, int need_loop);
+/* Clamp tau (n) to the effort limits; flags[j] = 1 where clipped (flags may be NULL). */
+void irbfi_saturate(const irbf_sim* s, double* tau, int* flags);
+/* Saturated controller torque at t for the state x (3n) seen with noise (2n) or NULL; ref
+ * (3n): the reference (q*, qd*, qdd*) at t, or NULL to evaluate it; e_meas [out] (n): the
+ * measured error, the derivative of z. Returns IRBF_OK or the failing evaluation's status. */
+int irbfi_control_torque(const irbf_sim* s, double t, const double* x, const double* noise,
+                         const double* ref, double* tau, double* e_meas, int* flags);
+/* xdot = (qd, qdd, z') (3n) at (t, x). tau_held != NULL: apply it, z' = 0; else evaluate the
+ * controller (continuous control). tau_out (n), flags (n), ref (3n) may be NULL. */
+int irbfi_derivative(const irbf_sim* s, double t, const double* x, const double* noise,
+                     const double* tau_held, double* xdot, double* tau_out, int* flags,
+                     const double* ref);
+/* Is the candidate state x usable? 0 on NaN/inf or |q|, |qd| beyond s->blowup. */
+int irbfi_state_ok(const irbf_sim* s, const double* x);
+/* Record a divergence at x and time t (what: IRBF_BAD_*, or -1 to find the worst of q, qd);
+ * returns st->status. */
+int irbfi_mark_diverged(const irbf_sim* s, irbf_sim_state* st, const double* x, int what,
+                        double t);
+/* Record a failed evaluation (status rc) of the loop at x: IRBF_SIM_SINGULAR for
+ * IRBF_TASK_SINGULAR, else diverged dynamics; returns st->status. */
+int irbfi_mark_failed(const irbf_sim* s, irbf_sim_state* st, const double* x, int rc, double t);
+/* Add one step dt to the time outside the joint limits of st->x. */
+void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
+
+/* explicit.c, sdirk3.c: one step dt from x (3n) at the current time; k1 (3n): the derivative
+ * at the step start; candidate xn (3n); xs receives the last stage state (where a failed
+ * evaluation is reported). Return IRBF_OK or the failing evaluation's status. */
+int irbfi_step_euler(const irbf_sim* s, const double* x, const double* k1, double* xn);
+int irbfi_step_rk4(const irbf_sim* s, const irbf_sim_state* st, const double* tau_held,
+                   const double* x, const double* k1, double* xs, double* xn);
+/* SDIRK3 from (t, x), splitting a step whose Newton iteration fails. Returns as the explicit
+ * steps, or, when Newton gives up even on the smallest substep, the status it recorded in st:
+ * IRBF_SIM_NO_CONVERGENCE (or IRBF_SIM_SINGULAR for a singular Jacobian at an iterate). */
+int irbfi_sdirk3_step(const irbf_sim* s, irbf_sim_state* st, const double* tau_held, double t,
+                      const double* x, double* xs, double* xn);
+
+#endif
