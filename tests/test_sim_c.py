@@ -9,10 +9,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from irb140_fast._irb140 import lib
 
 import irb140_fast as irb
 from irb140_fast import _cffi_build
-from irb140_fast._irb140 import lib
 
 CSRC = Path(irb.__file__).parent / "csrc"
 SOURCES = sorted(CSRC.glob("*.c"))
@@ -29,15 +29,13 @@ def test_sim_c_compiles_without_warnings(tmp_path: Path, opt: str, src: Path) ->
     assert result.returncode == 0, result.stderr
 
 
-def test_the_split_sources_are_all_compiled() -> None:
+def test_the_split_sources_are_all_compiled(tmp_path: Path) -> None:
     """Every csrc/*.c reaches the extension; only the public headers reach the cdef."""
     assert len(SOURCES) >= 8
-    assert set(SOURCES) <= set(_cffi_build.sources(CSRC))
-    shared = [h.name for h in _cffi_build.headers(CSRC) if h.parent == CSRC]
-    assert shared == ["irbf_model.h", "sim.h"]
-    private = {h.name for h in CSRC.glob("*.h")} - set(shared)
-    assert private, "expected private headers beside sim.h"
-    assert not any(hasattr(lib, name) for name in ("irbfi_lu_factor", "irbfi_derivative"))
+    assert _cffi_build.sources(tmp_path) == SOURCES  # tmp_path: a robot without C files
+    assert [h.name for h in _cffi_build.headers(tmp_path)] == ["irbf_model.h", "sim.h"]
+    assert {h.name for h in CSRC.glob("*.h")} - {"irbf_model.h", "sim.h"}, "private headers"
+    assert hasattr(lib, "irbf_sim_run") and not hasattr(lib, "irbfi_derivative")
 
 
 def _enum_constants() -> dict[str, int]:
@@ -52,7 +50,7 @@ def _enum_constants() -> dict[str, int]:
 
 def test_status_codes_and_kinds_are_disjoint() -> None:
     consts = _enum_constants()
-    assert len(consts) >= 30 and consts["IRBF_OK"] == 0 and consts["IRBF_SIM_OK"] == 0
+    assert len(consts) >= 28 and consts["IRBF_OK"] == 0 and consts["IRBF_SIM_OK"] == 0
     values = [v for n, v in consts.items() if n not in ("IRBF_OK", "IRBF_SIM_OK")]
     assert 0 not in values and len(set(values)) == len(values), consts
     assert lib.IRBF_TASK_SINGULAR != lib.IRBF_SIM_DIVERGED

@@ -140,7 +140,9 @@ enum irbf_integrator {
     IRBF_INT_EULER = 201,        /* semi-implicit (symplectic) Euler: qd first, then q */
     IRBF_INT_SDIRK3 = 202        /* 3-stage L-stable SDIRK (Alexander), order 3: stiff loops */
 };
-#define IRBF_SDIRK_SPLITS 5      /* SDIRK3 halves a step whose Newton fails up to 5 times */
+/* SDIRK3 halves a step whose Newton fails up to this many times (an integer #define with
+ * nothing after it reaches the cdef, so Python reads it from the library). */
+#define IRBF_SDIRK_SPLITS 5
 
 enum irbf_control_mode {
     IRBF_CONTROL_CONTINUOUS = 300, /* control evaluated at every integrator stage */
