@@ -13,6 +13,7 @@ $(BIN)/python:
 	$(BIN)/pip install -q --upgrade pip
 
 $(STAMP): $(BIN)/python $(SOURCES)
+	rm -rf build  # setuptools copies build/lib into the wheel: no stale (deleted) sources
 	$(BIN)/pip install -q ".[test]"
 	touch $(STAMP)
 
