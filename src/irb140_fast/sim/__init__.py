@@ -1,7 +1,7 @@
 """Flatness-based control and fast simulation (the reference paper's study).
 
 Trajectories are planned in the flat output (the joint angles) and evaluated in C; the
-controllers, the integrators and the whole loop run in C (csrc/sim.c). See ``simulate``,
+controllers, the integrators and the whole loop run in C (csrc/, sim.h). See ``simulate``,
 ``run_scenario``, ``Stepper`` and the ``irb140-fast`` command.
 """
 

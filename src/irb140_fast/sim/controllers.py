@@ -1,4 +1,4 @@
-"""Controllers of the paper's study, run in C (``irbf_control`` in csrc/sim.c).
+"""Controllers of the paper's study, run in C (``irbf_control`` in csrc/controllers.c).
 
 With e = q − q*, ė = q̇ − q̇* and z = ∫e dt:
 

@@ -138,7 +138,7 @@ class Trajectory:
 
 
 def _default_lib() -> tuple[object, object]:
-    """Every robot extension carries sim.c; the prebuilt IRB 140's serves standalone calls."""
+    """Every robot extension carries csrc/; the prebuilt IRB 140's serves standalone calls."""
     module = importlib.import_module("irb140_fast._irb140")
     return module.ffi, module.lib
 
