@@ -3,7 +3,11 @@
  * simulation is one C call. Every function takes its model through `const irbf_model*`, so the
  * same code runs any generated robot, and the controller may use a different model from the
  * plant. Arrays are float64, contiguous, row-major; n = plant->n <= IRBF_MAX_DOF.
- * Nothing here allocates; all mutable data lives in the caller's irbf_sim_state. */
+ * Nothing here allocates; all mutable data lives in the caller's irbf_sim_state.
+ * This is the one public header of the simulator (with irbf_model.h, all the cffi cdef sees);
+ * the C files implement it one job each (trajectory.c, task_path.c, controllers.c, rng.c,
+ * closed_loop.c, explicit.c, sdirk3.c, sim_loop.c, linalg.c) and share the private headers
+ * sim_internal.h and linalg.h. */
 #ifndef IRBF_SIM_H
 #define IRBF_SIM_H
 
@@ -77,7 +81,8 @@ enum irbf_controller_kind {
     IRBF_CTRL_ZERO = 100,        /* tau = 0 */
     IRBF_CTRL_GRAVITY = 101,     /* tau = G(q) at the measured q */
     IRBF_CTRL_FEEDFORWARD = 102, /* tau = M(q*) qdd* + C(q*, qd*) qd* [+ G(q*)], reference only */
-    IRBF_CTRL_FLAT = 103,        /* tau = M(q) v + C(q, qd) qd [+ G(q)], v = qdd* - k1 e' - k0 e - ki z */
+    IRBF_CTRL_FLAT = 103,        /* tau = M(q) v + C(q, qd) qd [+ G(q)],
+                                  * v = qdd* - k1 e' - k0 e - ki z */
     IRBF_CTRL_PD = 104,          /* tau = -k0 e - k1 e' - ki z [+ G(q)] */
     IRBF_CTRL_EXTERNAL = 105,    /* the caller supplies tau (irbf_sim_step_torque) */
     IRBF_CTRL_TASK = 106         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v from the tool error */
