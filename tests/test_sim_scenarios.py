@@ -76,7 +76,7 @@ def test_cli_simulate_writes_json_and_plot(tmp_path: object, capsys: object) -> 
     assert data["scenario"] == "tracking-pid-vs-flat" and data["steps"] == 2000
     assert len(data["max_abs_error_rad_per_joint"]) == 6 and data["max_abs_error_rad"] < 1e-9
     assert fig.stat().st_size > 10_000
-    assert "| flat" in capsys.readouterr().out
+    assert "tracking-pid-vs-flat: flat, continuous control" in capsys.readouterr().out
 
 
 def test_cli_reports_divergence_with_a_nonzero_exit(tmp_path: object) -> None:
@@ -84,7 +84,7 @@ def test_cli_reports_divergence_with_a_nonzero_exit(tmp_path: object) -> None:
     code = main(["simulate", "--scenario", "setpoint-pd-vs-flat", "--case",
                  "PD + G, paper gains, RK4 1 ms", "--json", str(out)])
     data = json.loads(out.read_text())
-    assert code == 2 and data["status"] in ("unstable", "diverged")
+    assert code == 3 and data["status"] in ("unstable", "diverged")
     assert data["max_abs_error_rad"] is None
 
 
