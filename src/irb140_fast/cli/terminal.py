@@ -123,7 +123,7 @@ def run_block(s: dict, columns: int) -> str:
                else f"continuous, sampled every {s['sample_period_s']:g} s")
     lines.append(wrapped("controller", s["controller"], columns))
     lines.append(wrapped("integration", f"{s['integrator']}, dt {s['dt_s']:g} s, "
-                         f"{s['steps']} steps, {s['wall_time_s'] * 1e3:.3g} ms wall", columns))
+                         f"{s['steps']} steps, {_seconds(s['wall_time_s'])} wall", columns))
     lines.append(wrapped("control", control, columns))
     lines.append(wrapped("status", s["message"], columns))
     if s["status"] != "ok":
@@ -163,6 +163,10 @@ def _tool_text(tool: dict) -> str:
             f"{_num(tool['max_orientation_error_mrad'])} mrad, RMS "
             f"{_num(tool['rms_orientation_error_mrad'])}, final "
             f"{_num(tool['final_orientation_error_mrad'])}")
+
+
+def _seconds(t: float) -> str:
+    return f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s"
 
 
 def _num(x: float | None) -> str:
