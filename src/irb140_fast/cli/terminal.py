@@ -53,7 +53,7 @@ def width() -> int:
     return max(40, min(100, shutil.get_terminal_size((80, 24)).columns))
 
 
-def wrapped(label: str, text: str, columns: int, indent: int = 2, field: int = 13) -> str:
+def wrapped(label: str, text: str, columns: int, indent: int = 2, field: int = 15) -> str:
     """``label`` then ``text`` wrapped to ``columns``, continuation lines aligned."""
     head = " " * indent + f"{label:<{field}}"
     return textwrap.fill(text, columns, initial_indent=head,
@@ -130,7 +130,9 @@ def run_block(s: dict, columns: int) -> str:
         return "\n".join(lines)
     tool = (s.get("notes") or {}).get("tool")
     if tool:
-        lines.append(wrapped("tool error", _tool_text(tool), columns))
+        lines += [wrapped(f"tool {what}", _tool_text(tool, key, unit), columns)
+                  for what, key, unit in (("position", "position_error_mm", "mm"),
+                                          ("rotation", "orientation_error_mrad", "mrad"))]
     first = s["first_joint_limit"]
     lines.append(wrapped("joint limits", "not left" if first is None else
                          f"first left by j{first['joint']} at {first['time_s']:.3g} s",
@@ -156,13 +158,10 @@ def _joint_table(s: dict) -> list[str]:
     return rows
 
 
-def _tool_text(tool: dict) -> str:
-    return (f"position max {_num(tool['max_position_error_mm'])} mm, RMS "
-            f"{_num(tool['rms_position_error_mm'])}, final "
-            f"{_num(tool['final_position_error_mm'])}; orientation max "
-            f"{_num(tool['max_orientation_error_mrad'])} mrad, RMS "
-            f"{_num(tool['rms_orientation_error_mrad'])}, final "
-            f"{_num(tool['final_orientation_error_mrad'])}")
+def _tool_text(tool: dict, key: str, unit: str) -> str:
+    """Max, RMS and final tool error (``notes["tool"]`` of a task-space run)."""
+    return (f"max {_num(tool['max_' + key])}, RMS {_num(tool['rms_' + key])}, final "
+            f"{_num(tool['final_' + key])} ({unit})")
 
 
 def _seconds(t: float) -> str:
