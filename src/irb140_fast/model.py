@@ -8,14 +8,17 @@ description parser builds one and :func:`validate_chain` checks it.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import warnings
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["Joint", "Chain", "ModelError", "ModelWarning", "validate_chain"]
+__all__ = ["Joint", "Chain", "ModelError", "ModelWarning", "validate_chain", "immobile_joints",
+           "naming"]
 
 JOINT_TYPES = ("revolute", "prismatic")
 
@@ -82,6 +85,10 @@ class Chain:
         gravity: (3,) gravity acceleration in the base frame, m/s².
         tool_name: name of the tool frame.
         source: where the description came from (for the manifest).
+        locked: ``(joint name, value)`` of every description joint held fixed (rad or m),
+            in file order: grippers and side branches off the base-to-tool path, and path
+            joints the user locked. Their links are lumped rigidly into the bodies they hang
+            from at that value, as Pinocchio's ``buildReducedModel`` does.
     """
 
     name: str
@@ -91,6 +98,7 @@ class Chain:
     gravity: tuple = (0.0, 0.0, -9.81)
     tool_name: str = "tool"
     source: str = ""
+    locked: tuple = ()
     meta: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property
@@ -107,6 +115,8 @@ class Chain:
             "tool_translation": self.tool_translation,
             "gravity": self.gravity,
         }
+        if self.locked:  # absent when empty, so chains without locks keep their hash
+            payload["locked"] = [[name, float(value)] for name, value in self.locked]
         text = json.dumps(payload, sort_keys=True, default=_json_float)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -146,11 +156,40 @@ def validate_chain(chain: Chain, strict: bool = False) -> Chain:
     dup = {x for x in names if names.count(x) > 1}
     if dup:
         raise ModelError(f"robot {chain.name!r}: duplicate joint names {sorted(dup)}")
-    _check_finite(chain.gravity, f"robot {chain.name!r}: gravity", (3,))
-    _check_frame(chain.tool_rotation, chain.tool_translation, f"tool frame {chain.tool_name!r}")
-    for j in chain.joints:
-        _validate_joint(j, strict)
+    with naming(chain.source):
+        _check_finite(chain.gravity, f"robot {chain.name!r}: gravity", (3,))
+        _check_frame(chain.tool_rotation, chain.tool_translation,
+                     f"tool frame {chain.tool_name!r}")
+        for j in chain.joints:
+            _validate_joint(j, strict, f"{chain.source}: " if chain.source else "")
     return chain
+
+
+@contextlib.contextmanager
+def naming(origin: str) -> Iterator[None]:
+    """Prefix every :class:`ModelError` raised inside with ``origin`` (the file it is about),
+    unless the message names it already."""
+    try:
+        yield
+    except ModelError as exc:
+        if not origin or origin in str(exc):
+            raise
+        raise ModelError(f"{origin}: {exc}") from None
+
+
+def immobile_joints(chain: Chain) -> list[int]:
+    """Indices of joints that move no mass, no inertia and no armature.
+
+    Such a joint's column of the mass matrix is zero at every q, so M is singular and
+    forward dynamics cannot be solved (kinematics and inverse dynamics are unaffected).
+    """
+    out, carried = [], False  # carried: some body beyond this joint has mass or inertia
+    for k in range(chain.n - 1, -1, -1):
+        j = chain.joints[k]
+        carried = carried or j.mass != 0 or any(x != 0 for row in j.inertia for x in row)
+        if not carried and j.armature == 0:
+            out.append(k)
+    return out[::-1]
 
 
 def _check_finite(value: object, what: str, shape: tuple) -> np.ndarray:
@@ -169,7 +208,7 @@ def _check_frame(rotation: object, translation: object, what: str) -> None:
         raise ModelError(f"{what}: rotation is not a proper rotation matrix")
 
 
-def _validate_joint(j: Joint, strict: bool) -> None:
+def _validate_joint(j: Joint, strict: bool, origin: str) -> None:
     where = f"joint {j.name!r} (link {j.link!r})"
     if j.type not in JOINT_TYPES:
         raise ModelError(f"{where}: unknown joint type {j.type!r}; expected one of {JOINT_TYPES}")
@@ -188,10 +227,11 @@ def _validate_joint(j: Joint, strict: bool) -> None:
         if getattr(j, key) < 0:
             raise ModelError(f"{where}: {key} = {getattr(j, key)} is negative")
     _check_finite(j.com, f"{where}: centre of mass", (3,))
-    _validate_inertia(j, where, strict)
+    _validate_inertia(j, strict, origin)
 
 
-def _validate_inertia(j: Joint, where: str, strict: bool) -> None:
+def _validate_inertia(j: Joint, strict: bool, origin: str) -> None:
+    where = f"joint {j.name!r} (link {j.link!r})"
     inertia = _check_finite(j.inertia, f"{where}: inertia", (3, 3))
     if j.mass < 0:
         raise ModelError(f"link {j.link!r}: negative mass {j.mass} kg")
@@ -210,7 +250,7 @@ def _validate_inertia(j: Joint, where: str, strict: bool) -> None:
     if c > a + b + 1e-12 * scale:
         problems.append(f"principal moments {[a, b, c]} violate the triangle inequality")
     for p in problems:
-        msg = f"link {j.link!r}: {p} (physically implausible)"
+        msg = f"{origin}link {j.link!r}: {p} (physically implausible)"
         if strict:
             raise ModelError(msg + "; rejected because strict=True")
         warnings.warn(msg, ModelWarning, stacklevel=4)

@@ -8,6 +8,7 @@ from other descriptions are generated and compiled on first use (see ``_cache``)
 from __future__ import annotations
 
 import importlib
+from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
 
@@ -66,9 +67,21 @@ class Robot:
     # Constructors ---------------------------------------------------------------------------
 
     @classmethod
-    def from_urdf(cls, path: str | Path, tool: str = "tool0", strict: bool = False) -> Robot:
-        """Load a URDF, generating and compiling its kernels on first use (needs sympy)."""
-        return _compiled(load_urdf(path, tool=tool, strict=strict))
+    def from_urdf(cls, path: str | Path, tool: str | None = None,
+                  locked: Mapping[str, float] | None = None, strict: bool = False) -> Robot:
+        """Load a URDF, generating and compiling its kernels on first use (needs sympy).
+
+        The chain runs from the root link to ``tool`` (a link name; ``None``: the deepest
+        link; a name that is no link raises :class:`ModelError` listing the links). Movable
+        joints off that path (a gripper's fingers, other arms) are locked, at the value in
+        ``locked`` (joint name → rad or m), else following the joint they ``<mimic>``, else
+        0; path joints named in ``locked`` are locked too and leave the chain. A locked
+        joint's links are lumped rigidly into the body they hang from, as Pinocchio's
+        ``buildReducedModel`` does; ``robot.chain.locked`` lists every (joint, value).
+        Implausible links (and links moving no mass, which make M singular) warn with
+        :class:`ModelWarning`, or raise under ``strict``.
+        """
+        return _compiled(load_urdf(path, tool=tool, locked=locked, strict=strict))
 
     @classmethod
     def from_dh(cls, path: str | Path, strict: bool = False) -> Robot:

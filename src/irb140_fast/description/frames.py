@@ -73,3 +73,10 @@ def move_body(transform: np.ndarray, com: np.ndarray, inertia: np.ndarray
     """Express a body's com and inertia in another frame; ``transform`` maps old to new."""
     r = transform[:3, :3]
     return r @ com + transform[:3, 3], r @ inertia @ r.T
+
+
+def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` rad about the unit vector ``axis`` (Rodrigues)."""
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)

@@ -3,20 +3,27 @@
 The standard library's ElementTree reads the XML: URDF's kinematic subset is small, and the
 well-kept alternatives (yourdfpy, urchin) pull in trimesh and lxml for meshes we never use.
 Fixed joints are merged into their parent body; the chain runs from the root link to the tool
-link, and any movable joint off that path means the robot is not a serial chain.
+link. Movable joints off that path (a gripper's fingers, a second arm, a head) are locked, as
+are path joints named in ``locked``: a locked joint becomes a fixed joint at its locked value,
+so its links are lumped rigidly into the body they hang from, as Pinocchio's
+``buildReducedModel`` does.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
+import warnings
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from ..model import Chain, ModelError, make_joint, validate_chain
-from .frames import combine_inertias, homogeneous, move_body, rpy_matrix
+from ..model import (Chain, ModelError, ModelWarning, immobile_joints, make_joint, naming,
+                     validate_chain)
+from .frames import axis_rotation, combine_inertias, homogeneous, move_body, rpy_matrix
 
 MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 UNSUPPORTED = ("floating", "planar")
@@ -36,32 +43,79 @@ class _Joint:
     effort: float
     damping: float
     friction: float
+    mimic: tuple[str, float, float] | None = None  # (master joint, multiplier, offset)
 
 
-def load_urdf(source: str | Path, tool: str | None = "tool0", strict: bool = False) -> Chain:
+def load_urdf(source: str | Path, tool: str | None = None,
+              locked: Mapping[str, float] | None = None, strict: bool = False) -> Chain:
     """Read a URDF file (or a string holding URDF XML) into a validated chain.
 
     Args:
         source: a path, or the XML text itself.
-        tool: name of the tool link; if absent from the file, the last link of the chain.
+        tool: name of the tool link (the chain runs from the root link to it). ``None``:
+            the deepest link (most joints from the root; the first in the file on a tie).
+            A name that is no link of the file is a :class:`ModelError` listing the links.
+        locked: joint name → value (rad or m) to hold it at. Every movable joint off the
+            root-to-tool path is locked anyway, at its value here, else (a ``<mimic>`` joint
+            of a locked joint) multiplier · value + offset, else 0; a path joint named here
+            leaves the chain. ``chain.locked`` records every lock.
         strict: turn physical-plausibility warnings into errors.
+
+    Warns:
+        ModelWarning: links that move no mass or inertia (URDF links without ``<inertial>``)
+            make the mass matrix singular; an error under ``strict``.
     """
     text, origin = _read_source(source)
+    with naming(origin):
+        root = _parse_root(text, origin)
+        links, massless = _parse_links(root, origin)
+        joints = [_parse_joint(el, links) for el in root.findall("joint")]
+        chain, bodies = _build_chain(root.get("name") or "robot", links, joints, tool,
+                                     locked, origin)
+        chain = validate_chain(chain, strict=strict)
+        _check_moving_mass(chain, bodies, massless, strict)
+    return chain
+
+
+def _parse_root(text: str, origin: str) -> ET.Element:
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ModelError(f"{origin}: malformed URDF XML: {exc}") from None
     if root.tag != "robot":
         raise ModelError(f"{origin}: root element is <{root.tag}>, expected <robot>")
-    links = {}
+    return root
+
+
+def _parse_links(root: ET.Element, origin: str) -> tuple[dict, set]:
+    """Every link's (mass, com, inertia) in its own frame, and the links with no <inertial>."""
+    links, massless = {}, set()
     for el in root.findall("link"):
         name = _attr(el, "name", "link")
         if name in links:
             raise ModelError(f"{origin}: duplicate link name {name!r}")
         links[name] = _parse_inertial(el, name)
-    joints = [_parse_joint(el, links) for el in root.findall("joint")]
-    chain = _build_chain(root.get("name") or "robot", links, joints, tool, origin)
-    return validate_chain(chain, strict=strict)
+        if el.find("inertial") is None:
+            massless.add(name)
+    return links, massless
+
+
+def _check_moving_mass(chain: Chain, bodies: list[list[str]], massless: set,
+                       strict: bool) -> None:
+    """Warn about joints that move nothing: M is singular, forward dynamics impossible."""
+    idle = immobile_joints(chain)
+    if not idle:
+        return
+    names = [link for k in idle for link in bodies[k]]
+    bare = [link for link in names if link in massless]
+    why = f"have no <inertial> element ({bare})" if bare else "have zero mass and inertia"
+    msg = (f"{chain.source}: robot {chain.name!r}: the links moved by joints "
+           f"{[chain.joints[k].name for k in idle]} ({names}) {why}: the mass matrix is "
+           "singular, so forward dynamics and simulation fail (kinematics and inverse "
+           "dynamics still work); add <inertial> masses to the URDF")
+    if strict:
+        raise ModelError(msg + "; rejected because strict=True")
+    warnings.warn(msg, ModelWarning, stacklevel=3)
 
 
 def _read_source(source: str | Path) -> tuple[str, str]:
@@ -176,17 +230,25 @@ def _parse_joint(el: ET.Element, links: dict) -> _Joint:
         effort=_number(limit, "effort", what, math.inf) or math.inf,
         damping=_number(dyn, "damping", what, 0.0),
         friction=_number(dyn, "friction", what, 0.0),
+        mimic=_parse_mimic(el.find("mimic"), what),
     )
 
 
+def _parse_mimic(el: ET.Element | None, what: str) -> tuple[str, float, float] | None:
+    if el is None:
+        return None
+    master = _attr(el, "joint", "mimic")
+    multiplier = _number(el, "multiplier", f"{what} mimic", 1.0)
+    offset = _number(el, "offset", f"{what} mimic", 0.0)
+    if not (math.isfinite(multiplier) and math.isfinite(offset)):
+        raise ModelError(f"{what} mimic: multiplier and offset must be finite")
+    return master, multiplier, offset
+
+
 def _build_chain(name: str, links: dict, joints: list[_Joint], tool: str | None,
-                 origin: str) -> Chain:
-    by_child = {}
-    for j in joints:
-        if j.child in by_child:
-            raise ModelError(f"{origin}: link {j.child!r} has two parent joints "
-                             f"({by_child[j.child].name!r}, {j.name!r}): not a tree")
-        by_child[j.child] = j
+                 locked: Mapping[str, float] | None, origin: str
+                 ) -> tuple[Chain, list[list[str]]]:
+    by_child = _by_child(joints, origin)
     names = [j.name for j in joints]
     dup = sorted({x for x in names if names.count(x) > 1})
     if dup:
@@ -197,10 +259,99 @@ def _build_chain(name: str, links: dict, joints: list[_Joint], tool: str | None,
     if len(roots) != 1:
         raise ModelError(f"{origin}: expected one root link, found {roots or 'none (a loop)'}")
     depth = _depths(by_child, links, origin)
-    tool_link = tool if tool is not None and tool in links else max(links, key=depth.get)
-    path = _path_to(tool_link, by_child, origin)
-    _check_serial(joints, path, by_child, origin)
-    return _lump(name, links, joints, path, origin)
+    tool_link = _tool_link(tool, links, depth, origin)
+    on_path = {j.name for j in _path_to(tool_link, by_child, origin)}
+    values = _lock_values(joints, on_path, locked, origin)
+    joints = [_locked(j, values[j.name]) if j.name in values else j for j in joints]
+    path = _path_to(tool_link, _by_child(joints, origin), origin)
+    chain, bodies = _lump(name, links, joints, path, origin)
+    return replace(chain, locked=tuple(values.items())), bodies
+
+
+def _by_child(joints: list[_Joint], origin: str) -> dict:
+    by_child = {}
+    for j in joints:
+        if j.child in by_child:
+            raise ModelError(f"{origin}: link {j.child!r} has two parent joints "
+                             f"({by_child[j.child].name!r}, {j.name!r}): not a tree")
+        by_child[j.child] = j
+    return by_child
+
+
+def _tool_link(tool: object, links: dict, depth: dict, origin: str) -> str:
+    if tool is None:
+        return max(links, key=depth.get)
+    if isinstance(tool, str) and tool in links:
+        return tool
+    close = difflib.get_close_matches(str(tool), list(links), n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise ModelError(f"{origin}: tool {tool!r} names no link; {hint}"
+                     f"the links are {list(links)}")
+
+
+def _lock_values(joints: list[_Joint], on_path: set, locked: Mapping[str, float] | None,
+                 origin: str) -> dict[str, float]:
+    """Value of every joint to lock, in file order: those off the path and those asked."""
+    given = _given_locks(joints, locked, origin)
+    movable = {j.name: j for j in joints if j.type in MOVABLE}
+    values: dict[str, float] = {}
+
+    def value(j: _Joint, seen: tuple = ()) -> float:
+        if j.name in given:
+            return given[j.name]
+        if j.mimic and j.mimic[0] in movable and j.mimic[0] not in seen:
+            master = movable[j.mimic[0]]
+            if master.name in given or master.name not in on_path:  # the master is locked
+                return j.mimic[1] * value(master, (*seen, j.name)) + j.mimic[2]
+        return 0.0
+
+    for j in movable.values():
+        if j.name in given or j.name not in on_path:
+            values[j.name] = _within_limits(j, value(j), j.name in given, origin)
+    return values
+
+
+def _given_locks(joints: list[_Joint], locked: Mapping[str, float] | None,
+                 origin: str) -> dict[str, float]:
+    if locked is None:
+        return {}
+    if not isinstance(locked, Mapping):
+        raise ModelError(f"{origin}: locked must map joint names to values, got "
+                         f"{type(locked).__name__}")
+    kinds = {j.name: j.type for j in joints}
+    movable = [j.name for j in joints if j.type in MOVABLE]
+    out = {}
+    for key, value in locked.items():
+        if kinds.get(key) == "fixed":
+            raise ModelError(f"{origin}: locked joint {key!r} is a fixed joint: nothing to lock")
+        if key not in kinds:
+            raise ModelError(f"{origin}: locked joint {key!r} names no joint; the movable "
+                             f"joints are {movable}")
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
+                or not math.isfinite(value):
+            raise ModelError(f"{origin}: locked joint {key!r}: value must be a finite number "
+                             f"(rad or m), got {value!r}")
+        out[key] = float(value)
+    return out
+
+
+def _within_limits(j: _Joint, value: float, given: bool, origin: str) -> float:
+    if j.lower <= value <= j.upper:
+        return value
+    how = "" if given else (" (the default lock value; pass "
+                            f"locked={{{j.name!r}: value}} to choose another)")
+    raise ModelError(f"{origin}: joint {j.name!r} cannot be locked at {value}{how}: outside "
+                     f"its limits [{j.lower}, {j.upper}]")
+
+
+def _locked(j: _Joint, value: float) -> _Joint:
+    """The joint as a fixed joint at ``value``: its origin times its motion at that value."""
+    motion = np.eye(4)
+    if MOVABLE[j.type] == "revolute":
+        motion[:3, :3] = axis_rotation(j.axis, value)
+    else:
+        motion[:3, 3] = j.axis * value
+    return replace(j, type="fixed", origin=j.origin @ motion)
 
 
 def _depths(by_child: dict, links: dict, origin: str) -> dict:
@@ -232,14 +383,6 @@ def _path_to(tool: str, by_child: dict, origin: str) -> list[_Joint]:
     return path[::-1]
 
 
-def _check_serial(joints: list[_Joint], path: list[_Joint], by_child: dict, origin: str) -> None:
-    on_path = {j.name for j in path}
-    for j in joints:
-        if j.type in MOVABLE and j.name not in on_path:
-            raise ModelError(f"{origin}: joint {j.name!r} branches off the chain at link "
-                             f"{j.parent!r}: not a serial chain (only fixed joints may branch)")
-
-
 def _attached_links(link: str, joints: list[_Joint], path_names: set) -> list[tuple]:
     """Links hanging off ``link`` through fixed joints not on the path, with transforms."""
     out, stack = [], [(link, np.eye(4))]
@@ -253,18 +396,20 @@ def _attached_links(link: str, joints: list[_Joint], path_names: set) -> list[tu
 
 
 def _lump(name: str, links: dict, joints: list[_Joint], path: list[_Joint],
-          origin: str) -> Chain:
+          origin: str) -> tuple[Chain, list[list[str]]]:
+    """The chain, and for each of its joints the links lumped into the body it moves."""
     movable = [k for k, j in enumerate(path) if j.type in MOVABLE]
     if not movable:
         raise ModelError(f"{origin}: no movable joint between the root and the tool link")
     path_names = {j.name for j in path}
-    out, fixed = [], np.eye(4)
+    out, bodies, fixed = [], [], np.eye(4)
     for k, j in enumerate(path):
         if j.type == "fixed":
             fixed = fixed @ j.origin
             continue
         pre = fixed @ j.origin
-        body = _body_of(k, path, links, joints, path_names)
+        body_links, body = _body_of(k, path, links, joints, path_names)
+        bodies.append(body_links)
         mass, com, inertia = combine_inertias(body)
         out.append(make_joint(
             name=j.name, link=j.child, type=MOVABLE[j.type], rotation=pre[:3, :3],
@@ -273,14 +418,16 @@ def _lump(name: str, links: dict, joints: list[_Joint], path: list[_Joint],
             inertia=inertia, viscous=j.damping, coulomb=j.friction))
         fixed = np.eye(4)
     tool_link = path[-1].child
-    return Chain(name=name, joints=tuple(out), tool_rotation=_tuple(fixed[:3, :3]),
-                 tool_translation=_tuple(fixed[:3, 3]), tool_name=tool_link, source=origin)
+    chain = Chain(name=name, joints=tuple(out), tool_rotation=_tuple(fixed[:3, :3]),
+                  tool_translation=_tuple(fixed[:3, 3]), tool_name=tool_link, source=origin)
+    return chain, bodies
 
 
 def _body_of(k: int, path: list[_Joint], links: dict, joints: list[_Joint],
-             path_names: set) -> list[tuple]:
-    """Inertial parts moved by path joint k, in its joint frame (up to the next movable)."""
-    parts, t = [], np.eye(4)
+             path_names: set) -> tuple[list[str], list[tuple]]:
+    """Links moved by path joint k (up to the next movable) and their inertial parts in its
+    joint frame."""
+    names, parts, t = [], [], np.eye(4)
     for m in range(k, len(path)):
         if m > k:
             if path[m].type != "fixed":
@@ -289,8 +436,9 @@ def _body_of(k: int, path: list[_Joint], links: dict, joints: list[_Joint],
         for link, t_link in _attached_links(path[m].child, joints, path_names):
             mass, com, inertia = links[link]
             c, i = move_body(t @ t_link, com, inertia)
+            names.append(link)
             parts.append((mass, c, i))
-    return parts
+    return names, parts
 
 
 def _tuple(a: np.ndarray) -> tuple:
