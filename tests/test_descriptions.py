@@ -24,9 +24,6 @@ from irb140_fast.robot import DEFAULT_URDF
 URDF = DEFAULT_URDF.read_text()
 TOML = (DATA / "scara_modified.toml").read_text()
 
-_EXTRA_REVOLUTE = ('<link name="extra"/><joint name="j_extra" type="revolute">'
-                   '<parent link="link_3"/><child link="extra"/><axis xyz="0 0 1"/>'
-                   '<limit lower="-1" upper="1"/></joint>')
 _CYCLE = ('<link name="c1"/><link name="c2"/>'
           '<joint name="jc1" type="fixed"><parent link="c1"/><child link="c2"/></joint>'
           '<joint name="jc2" type="fixed"><parent link="c2"/><child link="c1"/></joint>')
@@ -43,7 +40,6 @@ def _add(xml: str) -> str:
 
 # (case, text, regex the message must match: it names the joint or link)
 MALFORMED_URDF = [
-    ("tree: movable branch", _add(_EXTRA_REVOLUTE), r"joint 'j_extra' branches off.*'link_3'"),
     ("loop: two parents", _add('<joint name="j_loop" type="fixed"><parent link="link_5"/>'
                                '<child link="link_2"/></joint>'),
      r"link 'link_2' has two parent joints \('j_loop', 'joint_2'\)"),

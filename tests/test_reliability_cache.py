@@ -70,9 +70,10 @@ def test_key_covers_each_tool(monkeypatch: pytest.MonkeyPatch, tool: str,
                               value: object) -> None:
     chain = load_dh(TWO_LINK)
     key = _cache.cache_key(chain)
-    if tool == "sympy":
-        import sympy
-        monkeypatch.setattr(sympy, "__version__", value)
+    if tool == "sympy":  # read from sympy's installed metadata, not by importing it
+        real = _cache.distribution_version
+        monkeypatch.setattr(_cache, "distribution_version",
+                            lambda name: value if name == "sympy" else real(name))
     elif tool == "cffi":
         monkeypatch.setattr(_cache.cffi, "__version__", value)
     elif tool == "compiler":
@@ -156,3 +157,55 @@ def test_two_processes_building_the_same_robot_both_succeed(cache_dir: Path,
     assert [p.returncode for p in procs] == [0, 0], [e for _, e in outs]
     assert outs[0][0] == outs[1][0]
     _entry(cache_dir)  # exactly one entry, no leftovers of the loser's build
+
+
+def test_tool_versions_are_read_without_importing_them() -> None:
+    """The key's versions are the installed ones (sympy is imported here only to check)."""
+    import cffi
+    import sympy
+
+    assert _cache.distribution_version("sympy") == sympy.__version__
+    assert _cache.distribution_version("cffi") == cffi.__version__
+    assert _cache.distribution_version("no-such-distribution-xyz") == "none"
+
+
+def test_compiler_is_asked_once_per_binary(cache_dir: Path,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--version`` runs once; later processes read the note keyed by the binary's stat."""
+    _cache._compiler_version.cache_clear()
+    try:
+        first = _cache._compiler_version()
+        assert "unknown" not in first and (cache_dir / "compilers.json").is_file()
+        _cache._compiler_version.cache_clear()  # as in a new process
+        with monkeypatch.context() as m:
+            m.setattr(subprocess, "run", _no_subprocess)
+            assert _cache._compiler_version() == first
+        notes = json.loads((cache_dir / "compilers.json").read_text())
+        (stamp,) = notes
+        _cache._compiler_version.cache_clear()
+        (cache_dir / "compilers.json").write_text(json.dumps({stamp + "0": "cc stale"}))
+        assert _cache._compiler_version() == first  # a stamp that no longer matches: asked
+    finally:
+        _cache._compiler_version.cache_clear()
+
+
+def _no_subprocess(*args: object, **kwargs: object) -> None:
+    raise AssertionError(f"the compiler was run again: {args}")
+
+
+def test_loading_a_cached_robot_imports_no_sympy(cache_dir: Path, tmp_path: Path) -> None:
+    """Issue 10 item 6: a cached robot loads without sympy (its import alone is ~0.2 s)
+    and without running the compiler; the load time itself is measured in benchmarks."""
+    path = tmp_path / "two_link.toml"
+    path.write_text(TWO_LINK)
+    _gravity_in_subprocess(cache_dir, path)  # builds the entry (and the compiler note)
+    script = ("import sys, subprocess, irb140_fast as irb\n"
+              "def spawn(*a, **k): raise SystemExit(f'spawned {a}')\n"
+              "subprocess.Popen = spawn\n"
+              "r = irb.Robot.from_dh(sys.argv[1])\n"
+              "print('sympy' in sys.modules, r.gravity([0.3, -0.7]).shape)")
+    env = dict(os.environ, IRB140_FAST_CACHE=str(cache_dir))
+    done = subprocess.run([sys.executable, "-c", script, str(path)], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "(2,)"]

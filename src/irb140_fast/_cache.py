@@ -1,7 +1,11 @@
 """Generate and compile user robots on first use, into a per-user cache.
 
 The key is the chain's content hash plus every version that changes the bytes or the
-binary (generator, sympy, cffi, Python ABI, the C compiler and its flags). An entry is
+binary (generator, sympy, cffi, Python ABI, the C compiler and its flags). Computing it
+must stay cheap, since every load of a cached robot does it: sympy's version is read from
+its installed metadata (importing sympy costs ~0.2 s), and the compiler's ``--version``
+line is remembered in the cache directory per compiler binary (path, size, mtime), so it
+is run once per compiler install rather than once per process. An entry is
 built in a private temporary directory and moved into place with an atomic rename, so two
 processes building the same robot both succeed; a file lock avoids building twice. An entry
 whose recorded checksum does not match its shared object is treated as corrupt and rebuilt.
@@ -17,11 +21,8 @@ import importlib.util
 import json
 import os
 import shlex
-import shutil
-import subprocess
 import sys
 import sysconfig
-import tempfile
 from pathlib import Path
 from types import ModuleType
 
@@ -44,43 +45,130 @@ def cache_root() -> Path:
 
 def cache_key(chain: Chain) -> str:
     """Hash of the description and of every tool version that affects the build."""
-    try:
-        import sympy
-    except ImportError:  # pragma: no cover - reported by _generate
-        sympy_version = "none"
-    else:
-        sympy_version = sympy.__version__
     from .codegen import GENERATOR_VERSION
 
-    parts = [chain.content_hash(), GENERATOR_VERSION, sympy_version, cffi.__version__,
+    parts = [chain.content_hash(), GENERATOR_VERSION, distribution_version("sympy"),
+             cffi.__version__,
              sys.implementation.cache_tag, sysconfig.get_config_var("EXT_SUFFIX") or "",
              " ".join(CFLAGS), _compiler_version(), _csrc_digest()]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:24]
 
 
+def distribution_version(name: str) -> str:
+    """Installed version of distribution ``name`` ("none" if absent), without importing it.
+
+    Reads the ``NAME-VERSION.dist-info`` directory name on ``sys.path`` in path order (what
+    ``importlib.metadata`` finds first); ``importlib.metadata`` itself costs ~30 ms to
+    import, so it is only the fallback for other layouts (eggs, editable installs).
+    """
+    prefix = f"{name.lower()}-"
+    for entry in sys.path:
+        try:
+            with os.scandir(entry or ".") as it:
+                for item in it:
+                    low = item.name.lower()
+                    if low.startswith(prefix) and low.endswith(".dist-info"):
+                        return item.name[len(prefix):-len(".dist-info")]
+        except OSError:  # not a directory (a zip file, a missing entry)
+            continue
+    import importlib.metadata  # heavy; only reached for unusual installs
+
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return "none"
+
+
 @functools.lru_cache(maxsize=1)
 def _compiler_version() -> str:
-    """The C compiler setuptools will run ($CC, else Python's) and its ``--version`` line."""
+    """The C compiler setuptools will run ($CC, else Python's) and its ``--version`` line.
+
+    The line is kept in ``compilers.json`` in the cache root, keyed by the compiler binary's
+    resolved path, size and mtime: a reinstalled or switched compiler is asked again.
+    """
     cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
     try:
-        done = subprocess.run([*shlex.split(cc), "--version"], capture_output=True, text=True,
-                              timeout=30)
+        argv = shlex.split(cc)
+        exe = _which(argv[0]) if argv else None
+        if exe is None:
+            return f"{cc} (version unknown)"
+        real = os.path.realpath(exe)
+        st = os.stat(real)
+    except (OSError, ValueError):
+        return f"{cc} (version unknown)"
+    stamp = f"{cc}\0{real}\0{st.st_size}\0{st.st_mtime_ns}"
+    notes = _read_notes()
+    if stamp in notes:
+        return notes[stamp]
+    # Imported here, not at the top: subprocess costs ~20 ms, and loading a cached robot
+    # (which reaches this line only once per compiler install) must stay within a few ms.
+    import subprocess
+
+    try:
+        done = subprocess.run([*argv, "--version"], capture_output=True, text=True, timeout=30)
     except (OSError, ValueError, subprocess.SubprocessError):
         return f"{cc} (version unknown)"
-    return f"{cc} {(done.stdout.splitlines() or [''])[0]}"
+    version = f"{cc} {(done.stdout.splitlines() or [''])[0]}"
+    if done.returncode == 0:
+        _write_notes({**notes, stamp: version})
+    return version
 
 
+def _which(name: str) -> str | None:
+    """``shutil.which`` without importing shutil (~10 ms, with bz2 and lzma)."""
+    if os.sep in name:
+        return name if os.access(name, os.X_OK) else None
+    for d in os.environ.get("PATH", os.defpath).split(os.pathsep):
+        candidate = os.path.join(d or ".", name)
+        if os.path.isfile(candidate) and os.access(candidate, os.X_OK):
+            return candidate
+    return None
+
+
+def _read_notes(name: str = "compilers.json") -> dict:
+    """A memo file in the cache root ({} if missing or unreadable)."""
+    try:
+        notes = json.loads((cache_root() / name).read_text())
+    except (OSError, ValueError):
+        return {}
+    return notes if isinstance(notes, dict) else {}
+
+
+def _write_notes(notes: dict, name: str = "compilers.json") -> None:
+    """Atomic replace, so a concurrent reader sees the old or the new file, never half."""
+    root = cache_root()
+    tmp = root / f".{name}.{os.getpid()}"
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(json.dumps(notes))
+        os.replace(tmp, root / name)
+    except OSError:  # an unwritable cache only costs the recomputation next time
+        tmp.unlink(missing_ok=True)
+
+
+@functools.lru_cache(maxsize=1)
 def _csrc_digest() -> str:
     """Digest of the shared C and of the compiler's own source (so an edited generator
-    never reuses an entry built by the old one, whatever its version string says)."""
+    never reuses an entry built by the old one, whatever its version string says).
+
+    Remembered in ``sources.json`` keyed by every file's path, size and mtime, so a load
+    stats the files instead of reading them; any edit changes the stamp.
+    """
     from ._cffi_build import CSRC
 
     codegen = Path(__file__).resolve().parent / "codegen"
     files = sorted(CSRC.glob("*.[ch]")) + sorted(codegen.rglob("*.py")) \
         + sorted(codegen.rglob("*.in"))
+    stats = [(p, p.stat()) for p in files]
+    stamp = hashlib.sha256("\n".join(f"{p}\0{st.st_size}\0{st.st_mtime_ns}"
+                                      for p, st in stats).encode()).hexdigest()
+    notes = _read_notes("sources.json")
+    if stamp in notes:
+        return notes[stamp]
     h = hashlib.sha256()
     for p in files:
         h.update(p.name.encode() + p.read_bytes())
+    _write_notes({stamp: h.hexdigest()}, "sources.json")  # only today's sources matter
     return h.hexdigest()
 
 
@@ -120,6 +208,10 @@ def _build_locked(chain: Chain, entry: Path, prefix: str) -> None:
 
 
 def _build(chain: Chain, entry: Path, prefix: str) -> None:
+    # Build-only modules are imported here: a cached robot's load never needs them.
+    import shutil
+    import tempfile
+
     try:
         from .codegen.emit import write
     except ImportError as exc:

@@ -21,6 +21,7 @@ __all__ = ["Joint", "Chain", "ModelError", "ModelWarning", "validate_chain", "im
            "naming"]
 
 JOINT_TYPES = ("revolute", "prismatic")
+_EYE = np.eye(3)
 
 
 class ModelError(ValueError):
@@ -204,7 +205,8 @@ def _check_finite(value: object, what: str, shape: tuple) -> np.ndarray:
 def _check_frame(rotation: object, translation: object, what: str) -> None:
     r = _check_finite(rotation, f"{what}: rotation", (3, 3))
     _check_finite(translation, f"{what}: translation", (3,))
-    if not np.allclose(r @ r.T, np.eye(3), atol=1e-9) or np.linalg.det(r) < 0:
+    # np.allclose's rule (|a - b| <= atol + rtol |b|, rtol = 1e-5), without its overhead
+    if np.any(np.abs(r @ r.T - _EYE) > 1e-9 + 1e-5 * _EYE) or np.linalg.det(r) < 0:
         raise ModelError(f"{what}: rotation is not a proper rotation matrix")
 
 
@@ -235,7 +237,7 @@ def _validate_inertia(j: Joint, strict: bool, origin: str) -> None:
     inertia = _check_finite(j.inertia, f"{where}: inertia", (3, 3))
     if j.mass < 0:
         raise ModelError(f"link {j.link!r}: negative mass {j.mass} kg")
-    if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
+    if np.abs(inertia - inertia.T).max() > 1e-12 * max(1.0, np.abs(inertia).max()):
         raise ModelError(f"link {j.link!r}: inertia tensor is not symmetric: {inertia.tolist()}")
     eig = np.linalg.eigvalsh(inertia)
     scale = max(1e-300, np.abs(eig).max())

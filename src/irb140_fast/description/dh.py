@@ -2,11 +2,15 @@
 
 Each link's transform is split as ``pre · motion(q) · post``; the chain's fixed transform
 for joint i is ``post[i-1] · pre[i]`` and the link's inertia, given in its DH frame, is moved
-into the joint frame through ``post[i]``. The tool frame is the last link's DH frame.
+into the joint frame through ``post[i]``. The tool frame is the last link's DH frame, moved
+by the optional ``tool`` transform.
 
-Schema (per ``[[link]]``): joint, a, alpha, d (revolute) or theta (prismatic), offset, qlim,
-mass, com, inertia = [Ixx, Iyy, Izz, Ixy, Iyz, Ixz], and optional armature, viscous, coulomb,
-velocity_limit, effort_limit.
+Schema, top level: convention = "standard" | "modified", [[link]] tables, and optional name,
+gravity = [x, y, z] (m/s², base frame), tool = {xyz = [x, y, z], rpy = [r, p, y], name = ...}
+(m and rad, URDF's fixed-axis roll-pitch-yaw, in the last link's DH frame). Per ``[[link]]``:
+joint, a, alpha, d (revolute) or theta (prismatic), offset, qlim, mass, com, inertia = [Ixx,
+Iyy, Izz, Ixy, Iyz, Ixz], and optional name, armature, viscous, coulomb, velocity_limit,
+effort_limit. Unknown keys are errors (a typo must not silently become a default).
 """
 
 from __future__ import annotations
@@ -17,36 +21,69 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import Chain, ModelError, make_joint, validate_chain
-from .frames import move_body, rot_x, rot_z, rotation, translation
+from ..model import Chain, ModelError, make_joint, naming, validate_chain
+from .frames import homogeneous, move_body, rot_x, rot_z, rotation, rpy_matrix, translation
 
 REQUIRED = ("joint", "a", "alpha", "qlim", "mass", "com", "inertia")
 KNOWN = set(REQUIRED) | {"d", "theta", "offset", "armature", "viscous", "coulomb",
                          "velocity_limit", "effort_limit", "name"}
+TOP_LEVEL = {"convention", "link", "name", "gravity", "tool"}
+TOOL_KEYS = {"xyz", "rpy", "name"}
 
 
 def load_dh(source: str | Path, strict: bool = False) -> Chain:
-    """Read a DH TOML file (or TOML text) into a validated chain."""
+    """Read a DH table into a validated chain.
+
+    Args:
+        source: a path (a :class:`~pathlib.Path`, or a one-line string that is no TOML
+            document, whatever its suffix), or the TOML text itself.
+        strict: turn physical-plausibility warnings into errors.
+
+    Every error names the file (``<toml string>`` for text).
+    """
     text, origin = _read(source)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{origin}: malformed TOML: {exc}") from None
-    return validate_chain(dh_chain(doc, origin), strict=strict)
+    with naming(origin):
+        try:
+            doc = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ModelError(f"{origin}: malformed TOML: {exc}") from None
+        return validate_chain(dh_chain(doc, origin), strict=strict)
 
 
 def _read(source: str | Path) -> tuple[str, str]:
-    if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source
-                                    and source.endswith(".toml")):
-        try:
-            return Path(source).read_text(), str(source)
-        except (OSError, ValueError) as exc:  # ValueError: NUL in the name, not UTF-8
-            raise ModelError(f"cannot read DH table {str(source)!r}: {exc}") from None
-    return str(source), "<toml string>"
+    if isinstance(source, str) and _is_toml_text(source):
+        return source, "<toml string>"
+    if not isinstance(source, (str, Path)):
+        raise ModelError(f"DH table: expected a path or TOML text, got {type(source).__name__}")
+    try:
+        return Path(source).read_text(), str(source)
+    except (OSError, ValueError) as exc:  # ValueError: NUL in the name, not UTF-8
+        raise ModelError(f"cannot read DH table {str(source)!r}: {exc}") from None
+
+
+def _is_toml_text(source: str) -> bool:
+    """Text if it has a line break, or is one line of valid TOML that names no file (a path
+    like ``robot.dh`` or ``a=b.toml`` is no TOML document: ``dh``, ``b.toml`` are no values)."""
+    if "\n" in source:
+        return True
+    try:
+        if Path(source).is_file():
+            return False
+    except (OSError, ValueError):
+        pass
+    try:
+        tomllib.loads(source)
+    except tomllib.TOMLDecodeError:
+        return False
+    return "=" in source  # "" and "  " parse as empty TOML but are no robot either way
 
 
 def dh_chain(doc: dict, origin: str = "<dh>") -> Chain:
     """Build a chain from a parsed DH document (the TOML schema as a dict)."""
+    unknown = sorted(set(doc) - TOP_LEVEL)
+    if unknown:
+        raise ModelError(f"{origin}: unknown top-level key(s) {unknown}; expected "
+                         f"{sorted(TOP_LEVEL)}")
     convention = doc.get("convention")
     if convention not in ("standard", "modified"):
         raise ModelError(f"{origin}: 'convention' must be 'standard' or 'modified', "
@@ -62,9 +99,27 @@ def dh_chain(doc: dict, origin: str = "<dh>") -> Chain:
         fixed = post_prev @ pre
         joints.append(_joint(row, k, fixed, post, origin))
         post_prev = post
-    return Chain(name=name, joints=tuple(joints), tool_rotation=_t(post_prev[:3, :3]),
-                 tool_translation=_t(post_prev[:3, 3]), gravity=tuple(gravity),
-                 tool_name=f"link{len(rows)}", source=origin)
+    tool, tool_name = _tool(doc.get("tool"), f"link{len(rows)}", origin)
+    tip = post_prev @ tool
+    return Chain(name=name, joints=tuple(joints), tool_rotation=_t(tip[:3, :3]),
+                 tool_translation=_t(tip[:3, 3]), gravity=tuple(gravity),
+                 tool_name=tool_name, source=origin)
+
+
+def _tool(table: object, last: str, origin: str) -> tuple[np.ndarray, str]:
+    """The tool transform in the last link's DH frame, and the tool frame's name."""
+    if table is None:
+        return np.eye(4), last
+    where = f"{origin}: tool"
+    if not isinstance(table, dict):
+        raise ModelError(f"{where}: expected a table {{xyz = [x, y, z], rpy = [r, p, y]}}, "
+                         f"got {table!r}")
+    unknown = sorted(set(table) - TOOL_KEYS)
+    if unknown:
+        raise ModelError(f"{where}: unknown key(s) {unknown}; expected {sorted(TOOL_KEYS)}")
+    xyz = _vector(table.get("xyz", [0.0, 0.0, 0.0]), 3, f"{where}: xyz")
+    rpy = _vector(table.get("rpy", [0.0, 0.0, 0.0]), 3, f"{where}: rpy")
+    return homogeneous(rpy_matrix(*rpy), xyz), _name(table.get("name", "tool"), f"{where}: name")
 
 
 def _split(row: object, k: int, convention: str, origin: str) -> tuple[dict, np.ndarray,

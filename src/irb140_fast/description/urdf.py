@@ -141,23 +141,24 @@ def _floats(text: str | None, count: int, what: str, default: tuple | None = Non
             raise ModelError(f"{what}: missing")
         return np.array(default, dtype=float)
     try:
-        values = np.array([float(x) for x in text.split()], dtype=float)
+        values = [float(x) for x in text.split()]
     except ValueError:
         raise ModelError(f"{what}: {text!r} is not a list of numbers") from None
-    if values.shape != (count,):
+    if len(values) != count:
         raise ModelError(f"{what}: expected {count} numbers, got {text!r}")
-    if not np.all(np.isfinite(values)):
+    if not all(math.isfinite(x) for x in values):  # plain floats: numpy's checks cost more
         raise ModelError(f"{what}: contains NaN or inf: {text!r}")
-    return values
+    return np.array(values)
 
 
 def _number(el: ET.Element | None, key: str, what: str, default: float) -> float:
-    if el is None or el.get(key) is None:
+    raw = None if el is None else el.get(key)
+    if raw is None:
         return default
     try:
-        value = float(el.get(key))
+        value = float(raw)
     except ValueError:
-        raise ModelError(f"{what}: {key}={el.get(key)!r} is not a number") from None
+        raise ModelError(f"{what}: {key}={raw!r} is not a number") from None
     if math.isnan(value):
         raise ModelError(f"{what}: {key} is NaN")
     return value
