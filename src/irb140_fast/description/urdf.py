@@ -21,8 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import (Chain, ModelError, ModelWarning, immobile_joints, make_joint, naming,
-                     validate_chain)
+from ..model import (
+    Chain,
+    ModelError,
+    ModelWarning,
+    immobile_joints,
+    make_joint,
+    naming,
+    validate_chain,
+)
 from .frames import axis_rotation, combine_inertias, homogeneous, move_body, rpy_matrix
 
 MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
