@@ -115,7 +115,10 @@ def _check_moving_mass(chain: Chain, bodies: list[list[str]], massless: set,
         return
     names = [link for k in idle for link in bodies[k]]
     bare = [link for link in names if link in massless]
-    why = f"have no <inertial> element ({bare})" if bare else "have zero mass and inertia"
+    if bare:
+        why = "have no <inertial> element" + ("" if bare == names else f" ({bare})")
+    else:
+        why = "have zero mass and inertia"
     msg = (f"{chain.source}: robot {chain.name!r}: the links moved by joints "
            f"{[chain.joints[k].name for k in idle]} ({names}) {why}: the mass matrix is "
            "singular, so forward dynamics and simulation fail (kinematics and inverse "
