@@ -8,7 +8,8 @@ The modules that raise them re-export them under their old names (``irb140_fast.
 from __future__ import annotations
 
 __all__ = ["ModelError", "ModelWarning", "IKError", "IKUnavailableError",
-           "SimulationDivergedError", "SimulationNotConvergedError", "SingularJacobianError"]
+           "SimulationDivergedError", "SimulationNotConvergedError", "SingularJacobianError",
+           "ScenarioRefused"]
 
 
 # Descriptions and models -------------------------------------------------------------------
@@ -50,3 +51,15 @@ class SimulationNotConvergedError(SimulationDivergedError):
 
 class SingularJacobianError(ArithmeticError):
     """The task-space controller's Jacobian is singular (or too ill-conditioned)."""
+
+
+class ScenarioRefused(ValueError):
+    """A scenario cannot run on this robot: ``unmet`` lists the requirements that fail.
+
+    ``scenario`` is its name, ``robot`` the robot's name; the message names both and every
+    unmet requirement (a ValueError: bad input, not a failed run)."""
+
+    def __init__(self, scenario: str, robot: str, unmet: list[str]) -> None:
+        self.scenario, self.robot, self.unmet = scenario, robot, list(unmet)
+        super().__init__(f"scenario {scenario!r} cannot run on robot {robot!r}: "
+                         + "; ".join(self.unmet))

@@ -1,7 +1,9 @@
 """Cartesian path → joint trajectory (t, q, q̇, q̈), analytically (no integration).
 
 q comes from the closed-form IK, each sample seeded by the previous one (branch
-continuity); q̇ = J⁻¹ ẋ and q̈ = J⁻¹ (ẍ − J̇ q̇). Twists are (linear; angular) in base axes.
+continuity), or for a robot without one from the numerical IK seeded the same way (one
+branch, reported as 0); q̇ = J⁻¹ ẋ and q̈ = J⁻¹ (ẍ − J̇ q̇). Twists are (linear; angular)
+in base axes.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: 
     """The joint reference that moves the tool along ``path`` (analytic, no integration).
 
     Args:
-        robot: a robot with a closed-form IK.
+        robot: a robot (closed-form IK where it has one, else the numerical IK).
         path: a path (time-scaled here by a quintic over ``duration`` s, sampled at ``rate``
             Hz or on ``t``), or samples from :func:`sample_path`.
         seed: (n,) joint positions the first sample is nearest to (its branch and turns are
@@ -53,7 +55,10 @@ def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: 
             (the path leaves the seed's branch, e.g. at a joint limit).
     """
     ps = path if isinstance(path, PathSamples) else sample_path(path, duration, rate, t)
-    q, branch = ik.track(robot, ps.poses, seed)
+    if ik.has_closed_form(robot):
+        q, branch = ik.track(robot, ps.poses, seed)
+    else:
+        q, branch = _numerical_track(robot, ps.poses, seed)
     J = robot.jacobian(q)
     sigma = np.linalg.svd(J, compute_uv=False)[:, -1]
     near = np.flatnonzero(sigma < min_sigma)
@@ -66,6 +71,24 @@ def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: 
     qdd = np.linalg.solve(J, (ps.accel - robot.jdot_qdot(q, qd))[:, :, None])[:, :, 0]
     _check_continuity(ps.t, q, qd, qdd, branch)
     return JointTrajectory(ps.t, q, qd, qdd, branch, ps)
+
+
+def _numerical_track(robot: Robot, poses: np.ndarray,
+                     seed: object) -> tuple[np.ndarray, np.ndarray]:
+    """Numerical IK along ``poses`` (N, 4, 4), each sample seeded by the previous one; a
+    solution outside the joint limits is an IKError naming the sample."""
+    q = np.empty((len(poses), robot.n))
+    prev = np.zeros(robot.n) if seed is None else np.asarray(seed, dtype=float)
+    lim = np.asarray(robot.joint_limits, dtype=float)
+    for k, T in enumerate(poses):
+        prev = q[k] = ik.numerical_ik(robot, T, seed=prev)
+        bad = np.flatnonzero((prev < lim[:, 0]) | (prev > lim[:, 1]))
+        if bad.size:
+            j = int(bad[0])
+            raise ik.IKError(f"path: sample {k} needs joint {robot.joint_names[j]} at "
+                             f"{prev[j]:.4g} rad, outside its range [{lim[j, 0]:.4g}, "
+                             f"{lim[j, 1]:.4g}] (numerical IK from the previous sample)")
+    return q, np.zeros(len(poses), dtype=int)
 
 
 def _check_continuity(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...errors import ScenarioRefused
 from ...robot import IRB140
 from ...study.plots import plot_report
 from ...study.tables import scenario_table
@@ -17,6 +18,7 @@ from ..controllers import Controller, by_name
 from ..result import SimResult
 from ..simulate import simulate
 from ..trajectory import Trajectory
+from .requirements import limit_problems
 
 #: Keyword options that go to ``simulate`` (the rest configure the scenario).
 SIM_OPTIONS = {"duration", "dt", "control", "control_rate", "integrator", "saturate", "noise_q",
@@ -57,6 +59,27 @@ class Scenario:
     display: Callable[[np.ndarray], np.ndarray] | None = None
     plot: Callable | None = None  # custom figure: plot(report, path) -> list of paths
     table: Callable | None = None  # custom markdown table: table(report) -> str
+    unmet: list[str] = field(default_factory=list)  # found while building (postures, paths)
+
+    def requirements(self, robot: object = None) -> list[str]:
+        """The requirements this scenario's cases do not meet on ``robot`` (default: each
+        case's own plant), as messages; empty when every case can run.
+
+        Every case must start inside the joint limits and its reference stay inside them;
+        the builder adds what it found while placing the postures or the path."""
+        problems = list(self.unmet)
+        for c in self.cases:
+            plant = c.robot if robot is None else robot
+            problems += limit_problems(plant, c.label, c.trajectory, c.defaults.get("q0"))
+        return problems
+
+    def check(self) -> Scenario:
+        """This scenario, or ScenarioRefused naming every unmet requirement."""
+        unmet = self.requirements()
+        if unmet:
+            raise ScenarioRefused(self.name, self.cases[0].robot.name if self.cases else "?",
+                                  unmet)
+        return self
 
 
 def default_robot(robot: object) -> object:

@@ -2,7 +2,10 @@
 ``builder(robot, **options) -> Scenario`` registered in :mod:`.registry`.
 
 Angles: scenarios are planned in the paper's joint angles and run in the model's (ABB's),
-through ``irb.paper_to_abb``; figures show the paper's angles again.
+through ``irb.paper_to_abb``; figures show the paper's angles again. On another arm the
+postures go to the same fractions of its joint ranges (:mod:`.requirements`), or to the
+``rest``/``start``/``goal`` given (rad); a case that would start or move outside the joint
+limits refuses the scenario (``Scenario.requirements``).
 """
 
 from __future__ import annotations
@@ -24,9 +27,19 @@ from ..controllers import (
     pd,
     zero_torque,
 )
-from ..trajectory import PAPER_REST, Trajectory, hold, paper_trajectory
+from ..trajectory import (
+    PAPER_DURATION,
+    PAPER_GOAL,
+    PAPER_REST,
+    PAPER_START,
+    Trajectory,
+    hold,
+    paper_trajectory,
+    rest_to_rest,
+)
 from ..variants import with_payload
 from .base import Case, Scenario, default_robot
+from .requirements import explicit_posture, is_irb140, posture
 
 #: Where explicit steps cannot resolve PD: the L-stable implicit SDIRK3 in C, same 1 ms step
 #: (tests cross-check it against scipy's Radau and BDF).
@@ -34,16 +47,20 @@ STIFF = {"integrator": "sdirk3", "dt": 1e-3}
 
 
 def _paper_display(robot: object) -> Callable | None:
-    return abb_to_paper if robot.n == 6 and robot.name.startswith("abb_irb140") else None
+    return abb_to_paper if is_irb140(robot) else None
 
 
-def _abb(q_paper: np.ndarray, robot: object) -> np.ndarray:
-    """Paper angles to the model's: the mapping for the IRB 140, identity otherwise."""
-    return paper_to_abb(q_paper) if _paper_display(robot) else np.asarray(q_paper, float)
+def _posture(robot: object, q_paper: np.ndarray, given: object, what: str,
+             unmet: list[str]) -> np.ndarray:
+    """``given`` (rad, (n,)) if the user gave it, else the paper's posture placed on
+    ``robot`` (exact on the IRB 140; fractions of the joint ranges elsewhere)."""
+    if given is not None:
+        return explicit_posture(robot, given, what, unmet)
+    return posture(robot, q_paper, what, unmet)
 
 
-def _rest(robot: object, duration: float) -> Trajectory:
-    return hold(_abb(PAPER_REST, robot), duration)
+def _rest(robot: object, duration: float, rest: object, unmet: list[str]) -> Trajectory:
+    return hold(_posture(robot, PAPER_REST, rest, "rest posture", unmet), duration)
 
 
 def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callable:
@@ -55,24 +72,32 @@ def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callab
 # Builders ------------------------------------------------------------------------------------
 
 
-def open_loop_zero_torque(robot: object = None, duration: float = 5.0) -> Scenario:
-    """Fig. 8: no torque at all; the arm falls from the rest posture under gravity."""
+def open_loop_zero_torque(robot: object = None, duration: float = 5.0, rest: object = None,
+                          start: object = None) -> Scenario:
+    """Fig. 8: no torque at all; the arm falls from the rest posture under gravity.
+
+    ``rest``, ``start``: the two initial postures (rad, (n,)); default the paper's, placed
+    on ``robot`` (see :mod:`.requirements`)."""
     robot = default_robot(robot)
-    rest = _rest(robot, duration)
-    start = hold(_abb(np.zeros(robot.n), robot), duration)
+    unmet: list[str] = []
+    rest = _rest(robot, duration, rest, unmet)
+    start = hold(_posture(robot, PAPER_START, start, "trajectory start", unmet), duration)
     cases = [Case("zero torque, from rest posture", zero_torque(), rest, robot),
              Case("zero torque, from the trajectory start", zero_torque(), start, robot)]
     return Scenario("open-loop-zero-torque", "Open loop without gravity compensation", "Fig. 8",
                     "τ = 0 with gravity: the arm leaves the rest posture at once and moves "
                     "chaotically, through the joint limits (reported, not enforced).",
-                    cases, _case_factory(robot, rest), display=_paper_display(robot))
+                    cases, _case_factory(robot, rest), display=_paper_display(robot),
+                    unmet=unmet)
 
 
 def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
-                           perturbation: float = 1e-3, velocity: float = 0.05) -> Scenario:
+                           perturbation: float = 1e-3, velocity: float = 0.05,
+                           rest: object = None) -> Scenario:
     """Fig. 7: gravity-compensating torque only; equilibrium, but not a stable one."""
     robot = default_robot(robot)
-    rest = _rest(robot, duration)
+    unmet: list[str] = []
+    rest = _rest(robot, duration, rest, unmet)
     q_rest = rest(0.0)
     cases = [
         Case(f"τ = G(q_rest) held, start {perturbation:g} rad off",
@@ -86,13 +111,16 @@ def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
                     "offset grows. Feedback gravity compensation G(q) cancels gravity, so the "
                     "arm coasts with its initial velocity (free, coupled motion).",
                     cases, _case_factory(robot, rest), plots=("errors",),
-                    display=_paper_display(robot))
+                    display=_paper_display(robot), unmet=unmet)
 
 
-def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Scenario:
-    """Figs. 9–10: the flat open-loop control τ*(t) along the paper's trajectory."""
+def flat_feedforward_scenario(robot: object = None, offset: float = 0.02, start: object = None,
+                              goal: object = None) -> Scenario:
+    """Figs. 9–10: the flat open-loop control τ*(t) along the paper's trajectory (from
+    ``start`` to ``goal``, rad (n,), default the paper's placed on ``robot``)."""
     robot = default_robot(robot)
-    traj = _paper_reference(robot)
+    unmet: list[str] = []
+    traj = _paper_reference(robot, start, goal, unmet)
     q_start = traj(traj.t_start)
     cases = [
         Case("feedforward + G, matching IC", flat_feedforward(), traj, robot),
@@ -106,15 +134,19 @@ def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Sce
                     "τ* = M(q*) q̈* + C(q*, q̇*) q̇* + G(q*) reproduces the trajectory when "
                     "the robot starts on it (Fig. 9a) and drifts when it does not (Fig. 9b); "
                     "without G the arm falls (Fig. 10).",
-                    cases, _case_factory(robot, traj), display=_paper_display(robot))
+                    cases, _case_factory(robot, traj), display=_paper_display(robot),
+                    unmet=unmet)
 
 
 def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float = 5.0,
-                        bandwidth: float = 20.0) -> Scenario:
-    """Fig. 11: regulation to a set point, PD against flat control, the paper's gains."""
+                        bandwidth: float = 20.0, rest: object = None) -> Scenario:
+    """Fig. 11: regulation to a set point, PD against flat control, the paper's gains:
+    from ``rest`` (rad (n,), default the paper's placed on ``robot``) to rest + ``step``."""
     robot = default_robot(robot)
-    start = _abb(PAPER_REST, robot)
-    target = hold(_abb(PAPER_REST + step, robot), duration)
+    unmet: list[str] = []
+    start = _posture(robot, PAPER_REST, rest, "rest posture", unmet)
+    exact = is_irb140(robot) and rest is None  # the paper's step is in its own angles
+    target = hold(paper_to_abb(PAPER_REST + step) if exact else start + step, duration)
     k0c, k1c = gains_from_bandwidth(bandwidth)
     cases = [
         Case("flat, paper gains", flat_feedback(), target, robot, {"q0": start}),
@@ -134,13 +166,15 @@ def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float
                     "(reported as unstable/diverged); the L-stable implicit SDIRK3 at the "
                     "same step can.",
                     cases, _case_factory(robot, target, q0=start),
-                    display=_paper_display(robot))
+                    display=_paper_display(robot), unmet=unmet)
 
 
-def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
+def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4, start: object = None,
+                         goal: object = None) -> Scenario:
     """Figs. 12–13: tracking the paper's trajectory, PID against flat feedback."""
     robot = default_robot(robot)
-    traj = _paper_reference(robot)
+    unmet: list[str] = []
+    traj = _paper_reference(robot, start, goal, unmet)
     zoh = {"control": "zoh", "control_rate": 1000.0}
     cases = [
         Case("flat, continuous control", flat_feedback(), traj, robot),
@@ -160,18 +194,20 @@ def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
                     "integration round-off. PID with gravity compensation (paper gains) lags "
                     "on the heavy joints; at 1 kHz its sampled loop is unstable on the wrist.",
                     cases, _case_factory(robot, traj), plots=("errors",),
-                    display=_paper_display(robot))
+                    display=_paper_display(robot), unmet=unmet)
 
 
-def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0) -> Scenario:
+def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0,
+                            start: object = None, goal: object = None) -> Scenario:
     """Tracking with an unmodelled payload: the plant carries it, the controllers do not.
 
     Compiles the payload variant on first use (a few seconds; cached after), so it is not
     part of the default study (``PAPER_STUDY``).
     """
     nominal = default_robot(robot)
+    unmet: list[str] = []
+    traj = _paper_reference(nominal, start, goal, unmet)
     plant = with_payload(nominal, payload_kg)
-    traj = _paper_reference(nominal)
     zoh = {"control": "zoh", "control_rate": 1000.0}
     cases = [
         Case("flat (nominal model), continuous", flat_feedback(model=nominal), traj, plant),
@@ -185,12 +221,15 @@ def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0) -> Sc
                     "The plant carries a point mass at the flange that the controllers' model "
                     "lacks: the flat feedback keeps the error bounded, the feedforward drifts.",
                     cases, _case_factory(plant, traj), plots=("errors",),
-                    display=_paper_display(nominal))
+                    display=_paper_display(nominal), unmet=unmet)
 
 
-def _paper_reference(robot: object) -> Trajectory:
-    if _paper_display(robot):
+def _paper_reference(robot: object, start: object, goal: object,
+                     unmet: list[str]) -> Trajectory:
+    """The paper's trajectory: exactly on the IRB 140 (unless start/goal are given), else
+    rest to rest in 5 s between the paper's start and goal placed on ``robot``."""
+    if is_irb140(robot) and start is None and goal is None:
         return paper_trajectory("abb")
-    if robot.n != 6:
-        raise ValueError(f"robot: the paper's trajectory has 6 joints, got {robot.n}")
-    return paper_trajectory("paper")
+    q0 = _posture(robot, PAPER_START, start, "trajectory start", unmet)
+    q1 = _posture(robot, PAPER_GOAL, goal, "trajectory goal", unmet)
+    return rest_to_rest(q0, q1, PAPER_DURATION)

@@ -10,6 +10,7 @@ import inspect
 from collections.abc import Callable
 
 from ..._arrays import as_scalar
+from ...errors import ScenarioRefused
 from ..controllers import Controller
 from ..result import SimResult
 from ..simulate import check_robot
@@ -24,7 +25,8 @@ from .paper import (
 )
 from .task import task_arc_scenario, task_line_scenario
 
-__all__ = ["SCENARIOS", "PAPER_STUDY", "build", "run_scenario", "scenario_report"]
+__all__ = ["SCENARIOS", "PAPER_STUDY", "build", "requirements", "run_scenario",
+           "scenario_report"]
 
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "open-loop-zero-torque": open_loop_zero_torque,
@@ -62,7 +64,17 @@ def build(name: str, robot: object = None, **options: object) -> tuple[Scenario,
     except TypeError as exc:
         raise TypeError(f"scenario {name!r}: {exc} (simulation options: "
                         f"{sorted(SIM_OPTIONS)})") from None
-    return scenario, sim_opts
+    return scenario.check(), sim_opts
+
+
+def requirements(name: str, robot: object = None, **options: object) -> list[str]:
+    """The requirements scenario ``name`` does not meet on ``robot`` (default the IRB 140),
+    as messages; empty when it can run (see ``Scenario.requirements``)."""
+    try:
+        build(name, robot, **options)
+    except ScenarioRefused as exc:
+        return exc.unmet
+    return []
 
 
 def run_scenario(name: str, controller: Controller | str | None = None,
@@ -76,6 +88,11 @@ def run_scenario(name: str, controller: Controller | str | None = None,
             the scenario has no case for runs on its default set-up. Default: the first case.
         case: pick the case by its label instead.
         robot: the plant (default the IRB 140).
+
+    Raises:
+        ScenarioRefused: the scenario cannot run on ``robot`` (a posture outside its joint
+            limits, no reachable path, a joint count the controller cannot take); the
+            message names each unmet requirement.
         options: ``simulate`` options (duration, dt, control, control_rate, integrator, …)
             override the case's; other keywords go to the scenario builder.
     """

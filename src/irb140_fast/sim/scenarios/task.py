@@ -31,14 +31,24 @@ from ...kinematics.joint_paths import JointTrajectory, joint_trajectory
 from ...kinematics.paths import CartesianPath
 from ...robot import Robot
 from ...study.task_plots import plot_task, task_table
-from ..controllers import Controller, flat_feedback, gains_from_bandwidth, task_flat_feedback
+from ..controllers import (
+    DEFAULT_MAX_CONDITION,
+    Controller,
+    flat_feedback,
+    gains_from_bandwidth,
+    task_flat_feedback,
+)
 from ..result import SimResult
 from ..task import TaskReference, tool_errors
 from ..trajectory import via_points
+from ...errors import ScenarioRefused
+from ...kinematics.ik import IKError
 from .base import Case, Scenario, default_robot
+from .requirements import is_irb140
 
 __all__ = ["TaskScenario", "task_line", "task_arc", "TOOL_DOWN", "task_scenario",
-           "task_line_scenario", "task_arc_scenario"]
+           "task_line_scenario", "task_arc_scenario", "nominal_posture", "workspace_path",
+           "task_requirements"]
 
 # The paths ---------------------------------------------------------------------------------
 
@@ -68,25 +78,89 @@ def _pose(p: object, yaw: float) -> np.ndarray:
 
 
 def task_line(robot: Robot | None = None, duration: float = 3.0, rate: float = 1000.0,
-              start: object = (0.5, -0.25, 0.45), end: object = (0.6, 0.25, 0.35),
-              turn: float = np.pi / 6, seed: object = None) -> TaskScenario:
-    """A 0.52 m straight line, the tool turning by ``turn`` rad about its axis (quintic)."""
+              start: object = None, end: object = None, turn: float = np.pi / 6,
+              seed: object = None) -> TaskScenario:
+    """A straight line, the tool turning by ``turn`` rad about its axis (quintic).
+
+    On the IRB 140 (default ``start``/``end``) the 0.52 m line from (0.5, −0.25, 0.45) to
+    (0.6, 0.25, 0.35) m, tool down; on another arm a line through the tool position at a
+    well-conditioned posture, its length a fifth of the arm's reach (:func:`workspace_path`).
+    """
     robot = default_robot(robot)
-    path = CartesianPath.line(_pose(start, 0.0), _pose(end, turn))
-    ref = joint_trajectory(robot, path, duration, rate=rate, seed=SEED if seed is None else seed)
+    if start is None and end is None and not is_irb140(robot):
+        path, q_seed = workspace_path(robot, "line", turn)
+    else:
+        start = IRB140_LINE[0] if start is None else start
+        end = IRB140_LINE[1] if end is None else end
+        path, q_seed = CartesianPath.line(_pose(start, 0.0), _pose(end, turn)), SEED
+    ref = joint_trajectory(robot, path, duration, rate=rate, seed=q_seed if seed is None
+                           else seed)
     return TaskScenario("task-line", path, duration, ref)
 
 
 def task_arc(robot: Robot | None = None, duration: float = 4.0, rate: float = 1000.0,
-             start: object = (0.5, -0.15, 0.4), via: object = (0.65, 0.0, 0.4),
-             end: object = (0.5, 0.15, 0.4), turn: float = -np.pi / 4,
-             seed: object = None) -> TaskScenario:
-    """A horizontal half circle of radius 0.15 m through three points, the tool turning by
-    ``turn`` rad about its axis (quintic)."""
+             start: object = None, via: object = None, end: object = None,
+             turn: float = -np.pi / 4, seed: object = None) -> TaskScenario:
+    """A half circle through three points, the tool turning by ``turn`` rad about its
+    axis (quintic).
+
+    On the IRB 140 (default points) the horizontal half circle of radius 0.15 m through
+    (0.5, −0.15, 0.4), (0.65, 0, 0.4), (0.5, 0.15, 0.4) m, tool down; on another arm a
+    half circle about the tool position at a well-conditioned posture, in the tool's x-y
+    plane, its radius a tenth of the arm's reach (:func:`workspace_path`)."""
     robot = default_robot(robot)
-    path = CartesianPath.arc(_pose(start, 0.0), via, _pose(end, turn))
-    ref = joint_trajectory(robot, path, duration, rate=rate, seed=SEED if seed is None else seed)
+    if start is None and via is None and end is None and not is_irb140(robot):
+        path, q_seed = workspace_path(robot, "arc", turn)
+    else:
+        pts = [d if p is None else p for p, d in zip((start, via, end), IRB140_ARC,
+                                                       strict=True)]
+        path, q_seed = CartesianPath.arc(_pose(pts[0], 0.0), pts[1], _pose(pts[2], turn)), SEED
+    ref = joint_trajectory(robot, path, duration, rate=rate, seed=q_seed if seed is None
+                           else seed)
     return TaskScenario("task-arc", path, duration, ref)
+
+
+#: The IRB 140's line (start, end) and arc (start, via, end), m.
+IRB140_LINE = ((0.5, -0.25, 0.45), (0.6, 0.25, 0.35))
+IRB140_ARC = ((0.5, -0.15, 0.4), (0.65, 0.0, 0.4), (0.5, 0.15, 0.4))
+#: Postures tried for the nominal one of another arm (deterministic).
+CANDIDATES = 512
+
+
+def nominal_posture(robot: Robot) -> tuple[np.ndarray, float]:
+    """A well-conditioned posture of ``robot`` and its reach (m).
+
+    The candidate (of CANDIDATES uniform in the middle 80 % of the joint ranges, fixed
+    seed) whose Jacobian has the smallest condition number; the reach is the largest tool
+    distance from the base among the candidates."""
+    lim = np.clip(np.asarray(robot.joint_limits, dtype=float), -np.pi, np.pi)
+    lo, hi = lim[:, 0] + 0.1 * (lim[:, 1] - lim[:, 0]), lim[:, 1] - 0.1 * (lim[:, 1] - lim[:, 0])
+    q = np.random.default_rng(0).uniform(lo, hi, size=(CANDIDATES, robot.n))
+    cond = np.linalg.cond(robot.jacobian(q))
+    reach = float(np.max(np.linalg.norm(robot.fk(q)[:, :3, 3], axis=1)))
+    return q[int(np.argmin(cond))], reach
+
+
+def workspace_path(robot: Robot, kind: str, turn: float) -> tuple[CartesianPath, np.ndarray]:
+    """A line or a half circle about the tool at ``nominal_posture``, and that posture
+    (the seed of the IK along it). Line: along the tool's y axis, length reach/5; arc: in
+    the tool's x-y plane, radius reach/10. The tool keeps its orientation, turning by
+    ``turn`` rad about its z axis on the way."""
+    q, reach = nominal_posture(robot)
+    T = robot.fk(q)
+    R, p = T[:3, :3], T[:3, 3]
+    end = T.copy()
+    c, s = np.cos(turn), np.sin(turn)
+    end[:3, :3] = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    u, v = R[:, 0], R[:, 1]
+    start = T.copy()
+    if kind == "line":
+        half = 0.1 * reach
+        start[:3, 3], end[:3, 3] = p - half * v, p + half * v
+        return CartesianPath.line(start, end), q
+    r = 0.1 * reach
+    start[:3, 3], end[:3, 3] = p - r * u, p + r * u
+    return CartesianPath.arc(start, p + r * v, end), q
 
 
 # The scenarios -------------------------------------------------------------------------------
@@ -95,6 +169,34 @@ def task_arc(robot: Robot | None = None, duration: float = 4.0, rate: float = 10
 START_OFFSET = np.array([0.005, -0.004, 0.003, 0.004, -0.003, 0.005])
 ZOH = {"control": "zoh", "control_rate": 1000.0}
 _PAPER_FIGURE = {"line": "Fig. 14", "arc": "Fig. 15"}
+
+
+def task_requirements(robot: object) -> list[str]:
+    """What the task scenarios need from ``robot`` before a path is sought: six joints."""
+    if robot.n != 6:
+        return [f"6 joints: the task-space controller needs a square Jacobian (6 joints), "
+                f"robot {robot.name!r} has {robot.n}"]
+    return []
+
+
+def _task_path(kind: str, robot: object, rate: float, duration: float | None) -> TaskScenario:
+    """The path and its joint reference, or ScenarioRefused saying what is missing."""
+    name = f"task-{kind}"
+    unmet = task_requirements(robot)
+    if unmet:
+        raise ScenarioRefused(name, robot.name, unmet)
+    builder = task_line if kind == "line" else task_arc
+    try:
+        sc = builder(robot, rate=rate, **({} if duration is None else {"duration": duration}))
+    except (IKError, ValueError) as exc:
+        raise ScenarioRefused(name, robot.name, [f"a reachable Cartesian path: {exc}"]) from None
+    cond = float(np.max(np.linalg.cond(robot.jacobian(sc.reference.q[::10]), p=1)))
+    if not cond < DEFAULT_MAX_CONDITION:
+        raise ScenarioRefused(name, robot.name, [
+            f"a well-conditioned Cartesian path: the Jacobian's condition number reaches "
+            f"{cond:.3g} on it (the task-space controller stops above "
+            f"{DEFAULT_MAX_CONDITION:g})"])
+    return sc
 
 
 def _record_tool_errors(robot: object, task: TaskReference, result: SimResult) -> None:
@@ -120,8 +222,7 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
     if kind not in _PAPER_FIGURE:
         raise ValueError(f"kind: expected 'line' or 'arc', got {kind!r}")
     robot = default_robot(robot)
-    builder = task_line if kind == "line" else task_arc
-    sc = builder(robot, rate=rate, **({} if duration is None else {"duration": duration}))
+    sc = _task_path(kind, robot, rate, duration)
     ref = sc.reference
     traj = via_points(ref.t, ref.q, ref.qd, ref.qdd)
     task = TaskReference(sc.path, sc.duration)
@@ -151,6 +252,13 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
     ]
     what = ("a 0.52 m straight line, the tool turning 30° about its axis" if kind == "line"
             else "a horizontal half circle of radius 0.15 m, the tool turning 45° about its axis")
+    if not is_irb140(robot):
+        ends = sc.reference.path.poses[[0, -1], :3, 3]
+        size = float(np.linalg.norm(ends[1] - ends[0]))
+        what = (f"a {size:.2g} m straight line" if kind == "line" else
+                f"a half circle of radius {size / 2:.2g} m") + (
+            " about the tool at a well-conditioned posture (a path derived from the arm's "
+            "workspace), the tool turning about its axis")
     description = (
         f"The tool follows {what}, in {sc.duration:g} s (quintic timing, SLERP orientation). "
         "Joint-space flat control tracks the joint reference converted from the path (closed-"
