@@ -70,7 +70,7 @@ class Run:
         self.checks: dict = {}
         self.extra: dict = {}
         self.states = c_loop.state_pool(robot, 256)
-        self.scenario = scenario.paper_tracking(robot.n)
+        self.scenario = scenario.tracking_for(robot)
 
     def add(self, item: Result | Skip | list) -> None:
         for x in item if isinstance(item, list) else [item]:
@@ -342,7 +342,39 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--skip", default="", help="comma-separated stages to leave out: "
                     "codegen,pinocchio,c,python,scenario,naive")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    ap.add_argument("--robot", type=Path, metavar="FILE",
+                    help="the robot under test: a URDF (.urdf) or a DH table (TOML); "
+                         "default the IRB 140. Rows that do not apply to it (IK without a "
+                         "closed form, Pinocchio on a DH table) are skipped with the reason")
+    ap.add_argument("--tool", metavar="LINK", help="URDF only: the tool link")
+    ap.add_argument("--locked", metavar="JOINT=VALUE", nargs="+", action="extend",
+                    help="URDF only: joints to lock (rad or m)")
     return ap.parse_args(argv)
+
+
+def load_robot(args: argparse.Namespace) -> Robot:
+    """The robot under test: ``--robot FILE`` (with --tool, --locked) or the IRB 140."""
+    if args.robot is None:
+        if args.tool is not None or args.locked:
+            raise SystemExit("irb140-bench: error: --tool and --locked need --robot FILE")
+        return IRB140()
+    if not args.robot.is_file():
+        raise SystemExit(f"irb140-bench: error: --robot {args.robot}: no such file")
+    if args.robot.suffix.lower() not in (".urdf", ".xml"):
+        if args.tool is not None or args.locked:
+            raise SystemExit(f"irb140-bench: error: --tool and --locked apply to a URDF; "
+                             f"--robot {args.robot} is read as a DH table")
+        return Robot.from_dh(args.robot)
+    locked = {}
+    for item in args.locked or []:
+        name, sep, value = item.partition("=")
+        try:
+            locked[name] = float(value) if sep and name else float("nan")
+        except ValueError:
+            locked[name] = float("nan")
+        if locked[name] != locked[name]:
+            raise SystemExit(f"irb140-bench: error: --locked {item}: expected JOINT=VALUE")
+    return Robot.from_urdf(args.robot, tool=args.tool, locked=locked or None)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -355,7 +387,14 @@ def main(argv: list[str] | None = None) -> int:
               "naive": 5 if cfg.quick else 9}
     progress = Progress(sum(v for k, v in stages.items() if k not in skip),
                         enabled=not args.no_progress)
-    run = Run(IRB140(), cfg, progress)
+    try:
+        robot = load_robot(args)
+    except (ValueError, OSError) as exc:  # a description error names its file and element
+        raise SystemExit(f"irb140-bench: error: {exc}") from None
+    run = Run(robot, cfg, progress)
+    run.extra["robot"] = {"name": robot.name, "n": robot.n, "source": robot.chain.source,
+                          "tool": robot.chain.tool_name,
+                          "locked": [[j, float(v)] for j, v in robot.chain.locked]}
     run.extra["load_average_at_start"] = [round(x, 2) for x in os.getloadavg()]
     try:
         harness = c_loop.Harness.build()
@@ -411,7 +450,8 @@ def default_json_path(quick: bool) -> Path | None:
 def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: bool) -> None:
     out = sys.stdout
     mode = "quick (CI)" if quick else "full"
-    out.write(f"irb140-bench ({mode}) {report.now_utc()}: {machine['cpu']}, "
+    out.write(f"irb140-bench ({mode}) {report.now_utc()} on robot {run.robot.name!r} "
+              f"(n = {run.robot.n}): {machine['cpu']}, "
               f"{machine['logical_cpus']} logical CPUs; {machine['c_compiler']}\n")
     out.write("versions: " + ", ".join(f"{k} {v}" for k, v in machine["versions"].items()
                                        if v) + "\n\n")

@@ -49,6 +49,14 @@ def load(robot: Robot) -> tuple[object, object, object] | Skip:
     if Path(robot.chain.source or "").suffix != ".urdf":
         return Skip("*", "pin-python", "Pinocchio", "the robot is not from a URDF")
     model = pin.buildModelFromUrdf(str(path))
+    locked = [(name, value) for name, value in robot.chain.locked
+              if model.existJointName(name)]
+    if locked:  # the joints our loader locked (a gripper's fingers): the same reduced model
+        q_ref = pin.neutral(model)
+        ids = [model.getJointId(name) for name, _ in locked]
+        for (_, value), i in zip(locked, ids, strict=True):
+            q_ref[model.joints[i].idx_q] = value
+        model = pin.buildReducedModel(model, ids, q_ref)
     if model.nq != robot.n or model.nv != robot.n:
         return Skip("*", "pin-python", "Pinocchio",
                     f"Pinocchio's model has nq={model.nq}, nv={model.nv}; robot n={robot.n}")

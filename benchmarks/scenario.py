@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from irb140_fast.conventions import paper_to_abb
+from irb140_fast.sim.scenarios.requirements import is_irb140, posture
 
 PAPER_TARGET = np.array([-np.pi / 2, 0.0, np.pi / 2, -np.pi, np.pi / 3, np.pi])
 K1, K0 = 400.0, 40.0
@@ -49,6 +50,20 @@ def paper_tracking(n: int = 6) -> Tracking:
     """The paper's move in ABB joint angles (the IRB 140's convention)."""
     q0 = paper_to_abb(np.zeros(n))
     return Tracking(q0, paper_to_abb(PAPER_TARGET) - q0)
+
+
+def tracking_for(robot: object) -> Tracking:
+    """The paper's move on ``robot``: exactly :func:`paper_tracking` on the IRB 140, else
+    between the paper's start and goal placed at the same fractions of its joint ranges
+    (as the scenarios place them, ``irb140_fast.sim.scenarios.requirements``)."""
+    if is_irb140(robot):
+        return paper_tracking(robot.n)
+    unmet: list[str] = []
+    q0 = posture(robot, np.zeros(6), "trajectory start", unmet)
+    q1 = posture(robot, PAPER_TARGET, "trajectory goal", unmet)
+    if unmet:
+        raise ValueError(f"robot {robot.name!r}: {'; '.join(unmet)}")
+    return Tracking(q0, q1 - q0)
 
 
 Dynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -104,9 +119,9 @@ def simulate_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], ob
     Same work as the loops here: flat feedback with the paper's gains held at 1 kHz, RK4 at
     1 ms, no torque saturation (the simulator also records every step's state).
     """
-    if not (hasattr(irb, "simulate") and hasattr(irb, "paper_trajectory")):
+    if not (hasattr(irb, "simulate") and hasattr(irb, "rest_to_rest")):
         return "irb.simulate is not in this build (simulator not merged yet)"
-    traj = irb.paper_trajectory()
+    traj = irb.rest_to_rest(scn.q0, scn.q0 + scn.dq, scn.duration)  # the paper's on the IRB 140
 
     def run() -> object:
         res = irb.simulate(robot, traj, "flat", duration=scn.duration, dt=scn.dt,

@@ -106,7 +106,11 @@ class KernelCall:
     """A generated kernel with its single and batch C entry points."""
 
     def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
-                 in_shape: tuple[int, ...], out_shape: tuple[int, ...]) -> None:
+                 in_shape: tuple[int, ...], out_shape: tuple[int, ...], where: str = "",
+                 explain: Callable[[], str] | None = None) -> None:
+        # where: who failed in the user's terms ("robot 'ur5' forward_dynamics"), never the
+        # C symbol; explain(): why a finite input gave a non-finite result
+        self.where, self.explain = where or symbol, explain
         self.single: Callable = getattr(lib, symbol)
         self.batch: Callable = getattr(lib, symbol + "_batch")
         self.symbol = symbol
@@ -154,9 +158,10 @@ class KernelCall:
                 at = "" if row is None else f" (batch row {row})"
                 raise ValueError(msg + at)
         at = "" if row is None else f" at batch row {row}"
-        raise FloatingPointError(
-            f"{self.symbol}: result is not finite{at} (status {status}); the state overflows "
-            "or the mass matrix is singular")
+        why = self.explain() if self.explain else ("the state overflows or the mass matrix "
+                                                    "is singular")
+        raise FloatingPointError(f"{self.where}: result is not finite{at} (status {status}); "
+                                 f"{why}")
 
 
 def fast_kernel(call: KernelCall) -> Callable[..., np.ndarray]:

@@ -20,7 +20,8 @@ from ._cache import compiled_module
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
 from .kinematics import differential, ik
-from .model import Chain, validate_chain
+from .codegen.spec import KERNELS
+from .model import Chain, immobile_joints, validate_chain
 
 
 class CLibrary(NamedTuple):
@@ -71,8 +72,19 @@ class Robot:
                 setattr(self, name, call)
 
     def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]):
+        where = f"robot {self.chain.name!r} {_PUBLIC_NAME.get(name, name)}"
         return fast_kernel(KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins,
-                                      (self.n,), out))
+                                      (self.n,), out, where, self._why_not_finite))
+
+    def _why_not_finite(self) -> str:
+        """Why a kernel gave a non-finite result for a finite state (for its error)."""
+        idle = immobile_joints(self.chain)
+        if not idle:
+            return "the state overflows (or the mass matrix is singular at this state)"
+        joints = [self.chain.joints[k] for k in idle]
+        return (f"the mass matrix is singular: links {', '.join(j.link for j in joints)} "
+                f"(moved by joints {', '.join(j.name for j in joints)}) have no mass or "
+                "inertia; add <inertial> masses to the description")
 
     # Constructors ---------------------------------------------------------------------------
 
@@ -242,6 +254,10 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
+
+
+#: The kernels by their documented Robot method (``rnea`` → ``inverse_dynamics``), for errors.
+_PUBLIC_NAME = {k.name: k.methods[0] for k in KERNELS}
 
 
 def _FAST_METHODS(r: Robot) -> list[tuple[tuple[str, ...], object]]:

@@ -7,7 +7,7 @@ import re
 import sys
 
 from .. import __version__
-from . import codes, commands, terminal
+from . import codes, commands, robots, terminal
 from .codes import CommandError
 
 #: Library parameter names that errors quote and that a flag of the same name sets.
@@ -19,6 +19,8 @@ EXAMPLES = """examples:
   irb140-fast simulate --scenario tracking-pid-vs-flat --controller flat --json run.json
   irb140-fast simulate --scenario setpoint-pd-vs-flat --case 'PD + G, paper gains, RK4 1 ms'
   irb140-fast paper --out paper-study
+  irb140-fast simulate --robot ur5.urdf --tool tool0 --scenario task-line
+  irb140-fast paper --robot panda.urdf --tool panda_hand --out panda-study
 """
 
 
@@ -27,8 +29,9 @@ def parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(
         prog="irb140-fast", formatter_class=raw,
-        description="Flatness-based control of the ABB IRB 140: run one scenario of the "
-                    "paper's study, or the whole study.",
+        description="Flatness-based control of the ABB IRB 140 (or your arm: --robot "
+                    "FILE): run one scenario of the paper's study, or the whole study. A "
+                    "scenario that cannot run on the arm is refused, naming what it needs.",
         epilog=EXAMPLES + "\n" + codes.HELP)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list}")
@@ -52,6 +55,7 @@ def parser() -> argparse.ArgumentParser:
                    "radau, bdf, ...)")
     s.add_argument("--max-steps", type=int, help="refuse runs needing more integrator "
                    "steps (scipy methods: right-hand-side evaluations) than this")
+    robots.add_flags(s)
     s.add_argument("--json", metavar="FILE", help="write the run's summary as JSON here")
     s.add_argument("--plot", metavar="FILE.png", help="write the run's figure here (more "
                    "figures of the scenario go next to it as FILE-<kind>.png)")
@@ -68,6 +72,7 @@ def parser() -> argparse.ArgumentParser:
                    help="run only this scenario (repeatable; default: the paper's study)")
     a.add_argument("--all", action="store_true",
                    help="every registered scenario, also those that compile a model variant")
+    robots.add_flags(a)
     a.add_argument("--dpi", type=int, default=80, help="figure resolution (default 80)")
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_parser("list", help="list scenarios, their controllers and cases",

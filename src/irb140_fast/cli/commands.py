@@ -14,7 +14,7 @@ import time
 
 from ..sim.scenarios import PAPER_STUDY, SCENARIOS, build, run_cases
 from ..study.run import run_study
-from . import choice, outputs, terminal
+from . import choice, outputs, robots, terminal
 from .codes import OK, RUN_FAILED, USAGE, CommandError
 
 #: simulate's flags that are ``simulate`` options, by their option names.
@@ -31,7 +31,8 @@ def simulate(args: argparse.Namespace) -> int:
     outputs.dpi(args.dpi)
     outputs.distinct({"--json": json_path, "--plot": plot_path})
     options = {k: getattr(args, k) for k in SIM_FLAGS if getattr(args, k) is not None}
-    scenario, sim_opts = build(args.scenario, **options)
+    robot = robots.load(args)
+    scenario, sim_opts = build(args.scenario, robot, **options)
     setup = {k: v for k, v in sim_opts.items() if k in choice.SETUP}
     case = choice.choose(scenario, args.controller, args.case, setup)
     choice.check_times(case, sim_opts)
@@ -61,8 +62,9 @@ def paper(args: argparse.Namespace) -> int:
     outputs.dpi(args.dpi)
     out = outputs.writable_dir("--out", args.out)
     outputs.need("matplotlib", "paper")
+    robot = robots.load(args)
     start = time.perf_counter()
-    summary = run_study(out, names=names, progress=not args.quiet, dpi=args.dpi,
+    summary = run_study(out, robot=robot, names=names, progress=not args.quiet, dpi=args.dpi,
                         stream=terminal.ProgressStream(sys.stderr))
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
     columns = terminal.width()
@@ -74,6 +76,13 @@ def paper(args: argparse.Namespace) -> int:
                      "to fail; see summary.md):")
     for r in failed:
         terminal.out(terminal.wrapped("-", f"{r['scenario']} / {r['case']}: {r['message']}",
+                                      columns, field=2))
+    refused = summary["refused"]
+    if refused:
+        terminal.out(f"{len(refused)} scenarios refused robot {summary['robot']!r} (listed in "
+                     "summary.md):")
+    for r in refused:
+        terminal.out(terminal.wrapped("-", f"{r['scenario']}: {'; '.join(r['requirements'])}",
                                       columns, field=2))
     return OK
 

@@ -86,6 +86,10 @@ class CSim:
             if plant.n != 6:
                 raise ValueError(f"controller {c.name!r}: the task-space controller needs 6 "
                                  f"joints (a square Jacobian), the robot has {plant.n}")
+            if c.task is None:
+                raise ValueError(f"controller {c.name!r}: the task-space controller has no tool "
+                                 "path: pass the Cartesian path to simulate (simulate(robot, "
+                                 "path, controller)) or task= to task_flat_feedback")
             cs.path, cs.max_condition = c.task.c_struct(self.ffi), float(c.max_condition)
             self._keep.append(c.task)
         self._keep.append(cs)

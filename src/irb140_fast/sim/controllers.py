@@ -45,7 +45,8 @@ class Controller:
             linear, then angular); units in the module docstring.
         model: the controller's Robot (its model of the plant); None means the plant itself.
         name: label used in tables and JSON.
-        task: "task" only: the tool reference, a :class:`irb140_fast.sim.task.TaskReference`.
+        task: "task" only: the tool reference, a :class:`irb140_fast.sim.task.TaskReference`,
+            or None: the Cartesian path given to ``simulate`` instead of a trajectory.
         max_condition: "task" only: a Jacobian whose 1-norm condition number exceeds this
             counts as singular (the run stops with status "singular").
     """
@@ -64,9 +65,9 @@ class Controller:
         if self.kind not in KINDS:
             raise ValueError(f"kind: expected one of {sorted(KINDS)}, got {self.kind!r}")
         if self.kind == "task":
-            if not isinstance(self.task, TaskReference):
-                raise TypeError(f"task: expected a TaskReference (the tool path), got "
-                                f"{type(self.task).__name__}")
+            if self.task is not None and not isinstance(self.task, TaskReference):
+                raise TypeError(f"task: expected a TaskReference (the tool path) or None "
+                                f"(the path given to simulate), got {type(self.task).__name__}")
             if not (np.isfinite(self.max_condition) and self.max_condition > 1):
                 raise ValueError(f"max_condition: expected a finite number > 1, got "
                                  f"{self.max_condition!r}")
@@ -121,14 +122,15 @@ def pd(kp: float | np.ndarray = PAPER_K0, kd: float | np.ndarray = PAPER_K1,
                       name=name or default)
 
 
-def task_flat_feedback(task: object, kp: float | np.ndarray = 400.0,
+def task_flat_feedback(task: object = None, kp: float | np.ndarray = 400.0,
                        kd: float | np.ndarray = 40.0, ki: float | np.ndarray = 0.0,
                        gravity: bool = True, model: object = None,
                        max_condition: float = DEFAULT_MAX_CONDITION,
                        name: str = "") -> Controller:
     """Task-space flat feedback: v = J⁻¹ (ẍ* − kd ė − kp e [− ki ∫e] − J̇ q̇), τ = M v + C q̇ + G.
 
-    ``task`` is the tool reference (:class:`irb140_fast.sim.task.TaskReference`); gains of
+    ``task`` is the tool reference (:class:`irb140_fast.sim.task.TaskReference`), or None
+    when the path is given to ``simulate(robot, path, controller)`` itself; gains of
     ë + kd ė + kp e (+ ki ∫e) = 0 per task axis (1/s², 1/s, 1/s³); the default 400, 40 is
     critically damped at 20 rad/s. Needs a 6-joint robot (square Jacobian).
     """

@@ -11,17 +11,20 @@ reference, for integration-error measurements and stiff cases.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .._arrays import as_integer, as_scalar, as_vector, real_array
+from ..kinematics.ik import has_closed_form, numerical_ik
+from ..kinematics.paths import CartesianPath
 from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
 from .result import SimResult
 from .scipy_integration import DEFAULT_MAX_EVALUATIONS, SCIPY_METHODS, Outcome, run_reference
 from .stability import check_loop
-from .trajectory import Trajectory
+from .task import TaskReference, tool_errors
+from .trajectory import Trajectory, hold
 
 DEFAULT_BLOWUP = 1e6        # |q| (rad) or |qd| (rad/s) beyond this is divergence
 DEFAULT_MAX_STEPS = 20_000_000
@@ -40,7 +43,8 @@ class _Grid:
         return self.dt * self.substeps
 
 
-def simulate(robot: object, trajectory: Trajectory, controller: Controller | str = "flat", *,
+def simulate(robot: object, trajectory: Trajectory | CartesianPath | TaskReference,
+             controller: Controller | str = "flat", *,
              duration: float | None = None, dt: float = 1e-3, integrator: str = "rk4",
              control: str = "continuous", control_rate: float | None = None,
              q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
@@ -53,7 +57,13 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
     Args:
         robot: the plant (an irb140_fast Robot). The controller uses ``controller.model`` if
             set (a different model: perturbed inertias, payload), else the plant.
-        trajectory: reference in the robot's joint angles, n joints.
+        trajectory: reference in the robot's joint angles, n joints; or, for the
+            task-space controller (``task_flat_feedback()``, its ``task`` left None), the
+            tool's path itself: a TaskReference, or a CartesianPath run in ``duration``
+            s (quintic timing). The run then starts at rest at ``q0`` (default: the IK of
+            the path's start, closed form nearest 0, else numerical from 0); ``q_ref``
+            records q0 held (a path has no joint reference) and ``notes["tool"]`` the tool
+            errors (mm, mrad) of a run that ended ok.
         controller: a Controller, or a name for ``controllers.by_name`` ("flat", "pd", …).
         duration: simulated time, s (default: the trajectory's).
         dt: integrator step, s (fixed-step integrators; the default sample period).
@@ -81,10 +91,13 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
     """
     check_robot(robot)
     n = robot.n
-    traj = _check_trajectory(trajectory, n)
     ctrl = by_name(controller) if isinstance(controller, str) else controller
     if not isinstance(ctrl, Controller):
         raise TypeError(f"controller: expected a Controller or a name, got {type(ctrl).__name__}")
+    task = None
+    if isinstance(trajectory, CartesianPath | TaskReference):
+        task, ctrl, trajectory, q0 = _task_setup(robot, trajectory, ctrl, duration, q0)
+    traj = _check_trajectory(trajectory, n)
     if not isinstance(control, str) or control not in MODES:
         raise ValueError(f"control: expected one of {sorted(MODES)}, got {control!r}")
     if not isinstance(integrator, str) or (integrator not in INTEGRATORS
@@ -119,7 +132,45 @@ def simulate(robot: object, trajectory: Trajectory, controller: Controller | str
     loop = None
     if control == "zoh" or integrator in INTEGRATORS:  # adaptive steps resolve any pole
         loop = check_loop(robot, ctrl, traj, integrator, control, grid.dt, grid.period)
-    return _result(robot, ctrl, outcome, wall, integrator, control, grid, loop)
+    result = _result(robot, ctrl, outcome, wall, integrator, control, grid, loop)
+    if task is not None:
+        _note_tool_errors(robot, task, result)
+    return result
+
+
+def _task_setup(robot: object, path: CartesianPath | TaskReference, ctrl: Controller,
+                duration: float | None,
+                q0: object) -> tuple[TaskReference, Controller, Trajectory, np.ndarray]:
+    """The tool reference, the controller driving it, the joint trajectory the loop
+    records (q0 held over the path's time) and q0, for a run given a Cartesian path."""
+    if ctrl.kind != "task":
+        raise TypeError(f"trajectory: a Cartesian path is tracked by the task-space "
+                        f"controller (irb.sim.task_flat_feedback()), not {ctrl.name!r}; give "
+                        "other controllers a joint Trajectory")
+    if isinstance(path, TaskReference):
+        task = path
+    elif duration is None:
+        raise ValueError("duration: a CartesianPath needs the time to run it, s (or pass a "
+                         "TaskReference(path, duration))")
+    else:
+        task = TaskReference(path, positive(duration, "duration"))
+    if ctrl.task is not None and ctrl.task is not task:
+        raise ValueError(f"controller {ctrl.name!r} tracks its own task reference; give "
+                         "task_flat_feedback() no task to run it on the path given here")
+    ctrl = replace(ctrl, task=task)
+    if q0 is None:
+        start = task.sample(task.t0).poses[0]
+        q0 = robot.ik(start) if has_closed_form(robot) else numerical_ik(robot, start)
+    q0 = _vector(q0, "q0", robot.n)
+    return task, ctrl, hold(q0, task.duration, t0=task.t0), q0
+
+
+def _note_tool_errors(robot: object, task: TaskReference, result: SimResult) -> None:
+    ok = result.ok and result.t.size > 0
+    result.notes["tool"] = tool_errors(robot, task, result.t, result.q).summary() if ok \
+        else None
+    result.notes["reference"] = ("a Cartesian path: q_ref is q0 held (no joint reference); "
+                                 "the tool errors are notes['tool']")
 
 
 def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:

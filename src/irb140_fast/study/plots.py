@@ -11,16 +11,22 @@ MAX_POINTS = 500  # per line: more only costs rasterising time at these sizes
 COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]
 
 
-def _figure(title: str) -> tuple[object, np.ndarray]:
+def _figure(title: str, n: int = 6) -> tuple[object, np.ndarray]:
+    """A figure with one panel per joint (n), three per row."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
-    fig = Figure(figsize=(10, 5.2))  # fixed margins: constrained layout doubles the cost
-    fig.subplots_adjust(left=0.07, right=0.99, top=0.84, bottom=0.16, wspace=0.28, hspace=0.3)
-    axes = fig.subplots(2, 3, sharex=True).ravel()
+    rows = max(1, -(-n // 3))
+    fig = Figure(figsize=(10, 5.2 * rows / 2))  # fixed margins: constrained layout doubles
+    top, bottom = 1 - 0.16 * 2 / rows, 0.16 * 2 / rows
+    fig.subplots_adjust(left=0.07, right=0.99, top=top, bottom=bottom, wspace=0.28, hspace=0.3)
+    grid = fig.subplots(rows, 3, sharex=True).ravel()
+    for ax in grid[n:]:
+        ax.remove()
+    axes = grid[:n]
     for ax in axes:
         ax.yaxis.set_major_locator(MaxNLocator(5))
     fig.suptitle(title, fontsize=10, y=0.99)
@@ -41,8 +47,9 @@ def _label(axes: np.ndarray, ylabel: str) -> None:
         ax.tick_params(labelsize=7)
     for ax in axes[::3]:
         ax.set_ylabel(ylabel, fontsize=7)
-    for ax in axes[3:]:
+    for ax in axes[max(0, len(axes) - 3):]:
         ax.set_xlabel("t (s)", fontsize=7)
+        ax.xaxis.set_tick_params(labelbottom=True)
 
 
 
@@ -63,7 +70,8 @@ def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
     """One panel per joint: every valid run's q(t) and the reference (dashed)."""
     sc, runs = report.scenario, report.runs
     show = sc.display or (lambda q: q)
-    fig, axes = _figure(f"{sc.title} ({sc.figure} of the paper): joint angles")
+    fig, axes = _figure(f"{sc.title} ({sc.figure} of the paper): joint angles",
+                        runs[0][1].q.shape[1] if runs else 6)
     drawn: list[np.ndarray] = []
     for k, (case, res) in enumerate(runs):
         if not res.ok:
@@ -90,7 +98,7 @@ def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
     """One panel per joint: |q − q*| on a log scale for every valid run."""
     sc, runs = report.scenario, report.runs
     fig, axes = _figure(f"{sc.title} ({sc.figure} of the paper): |q − q*|, deviation from "
-                        "the reference")
+                        "the reference", runs[0][1].q.shape[1] if runs else 6)
     for k, (case, res) in enumerate(runs):
         if not res.ok:
             continue

@@ -12,9 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ScenarioRefused
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
+from ..sim.scenarios.requirements import is_irb140
 from .plots import warm_up
 from .tables import scenario_table
 
@@ -63,12 +65,17 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     if robot is None:
         robot = IRB140()
     names = list(PAPER_STUDY) if names is None else names
-    built = [build(name, robot)[0] for name in names]  # each once: task references take IK
+    built, refused = [], []
+    for name in names:  # each once: task references take IK
+        try:
+            built.append(build(name, robot)[0])
+        except ScenarioRefused as exc:  # listed in the summary, not a crash
+            refused.append({"scenario": name, "requirements": exc.unmet})
     bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
         if progress else None
     reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
     warming.join()
-    figures = _draw_all(dict(zip(names, reports, strict=True)), out, dpi)
+    figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
     notes = study_notes(robot)
     summary = {
@@ -78,11 +85,12 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
                        "paper_figure": rep.scenario.figure,
                        "figures": figures[rep.scenario.name],
                        "runs": [res.summary() for _, res in rep.runs]} for rep in reports],
+        "refused": refused,
         "simulation_time_s": sim_time,
     }
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
-    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes))
+    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes, robot))
     return summary
 
 
@@ -132,7 +140,8 @@ def _json_default(x: object) -> object:
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
-def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes: dict) -> str:
+def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes: dict,
+              robot: object) -> str:
     p = notes["flat_error_poles_per_s"]
     lines = [
         f"# Flat control of the {summary['robot']}: the paper's study",
@@ -156,10 +165,20 @@ def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes
         "implicit method in C (3-stage SDIRK, order 3; the tests check it against scipy's "
         "Radau and BDF on the generated C). A digital PD sampled at 1 kHz is "
         "unstable as a sampled-data loop: that is physics of this model, not numerics.",
-        "- Joint angles in the figures are the paper's (through `irb.abb_to_paper`); the "
-        "simulation runs in the model's (ABB) angles.",
-        "",
     ]
+    if is_irb140(robot):
+        lines += ["- Joint angles in the figures are the paper's (through `irb.abb_to_paper`); "
+                  "the simulation runs in the model's (ABB) angles.", ""]
+    else:
+        lines += [f"- The paper's postures are the IRB 140's: on {summary['robot']} each joint "
+                  "is placed at the same fraction of its joint range (joints beyond the "
+                  "sixth mid-range); the task paths are derived from its workspace around "
+                  "a well-conditioned posture.", ""]
+    if summary["refused"]:
+        lines += [f"## Refused on {summary['robot']}", "",
+                  "These scenarios cannot run on this robot; each unmet requirement:", ""]
+        lines += [f"- **{r['scenario']}**: {'; '.join(r['requirements'])}"
+                  for r in summary["refused"]] + [""]
     for rep in reports:
         sc = rep.scenario
         lines += [f"## {sc.name}: {sc.title} ({sc.figure})", "", sc.description, "",
