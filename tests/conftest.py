@@ -91,6 +91,14 @@ class RobotFactory:
         path.write_text(text)
         return self._get(("urdf", text, tool), lambda: irb.Robot.from_urdf(path, tool=tool))
 
+    def urdf_file(self, path: Path, tool: str | None = None, locked: dict | None = None):
+        """Load the file itself (not a copy): a subprocess loading the same path, tool and
+        locks finds it in the session's kernel cache."""
+        import irb140_fast as irb
+
+        key = ("urdf-file", str(path), tool, tuple(sorted((locked or {}).items())))
+        return self._get(key, lambda: irb.Robot.from_urdf(path, tool=tool, locked=locked))
+
     def chain(self, chain):
         import irb140_fast as irb
 
@@ -100,6 +108,31 @@ class RobotFactory:
 @pytest.fixture(scope="session")
 def robots(tmp_path_factory: pytest.TempPathFactory, _kernel_cache) -> RobotFactory:
     return RobotFactory(tmp_path_factory.mktemp("descriptions"))
+
+
+def example_robot_urdf(suffix: str) -> Path:
+    """A URDF shipped by example-robot-data (the test extra), by the end of its path."""
+    import importlib.metadata
+
+    files = importlib.metadata.files("example-robot-data") or []
+    (path,) = [f for f in files if str(f).endswith(suffix)]
+    return Path(path.locate())
+
+
+UR5_URDF = "ur_description/urdf/ur5_robot.urdf"
+PANDA_URDF = "panda_description/urdf/panda.urdf"
+
+
+@pytest.fixture(scope="session")
+def ur5(robots):
+    """The UR5 of example-robot-data at its flange ``tool0`` (6 joints, no closed-form IK)."""
+    return robots.urdf_file(example_robot_urdf(UR5_URDF), tool="tool0")
+
+
+@pytest.fixture(scope="session")
+def panda(robots):
+    """The Panda of example-robot-data at ``panda_hand``, its fingers locked at 0 (7 joints)."""
+    return robots.urdf_file(example_robot_urdf(PANDA_URDF), tool="panda_hand")
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
