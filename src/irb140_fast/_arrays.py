@@ -1,8 +1,10 @@
-"""Argument checking and the cffi call path shared by every kernel wrapper.
+"""Argument checking and the call path shared by every kernel wrapper.
 
 One state is shape (n,), a batch (N, n); outputs follow. Arrays that are already float64,
-C-contiguous and of the right shape go straight to C (the lean path); anything else is
-converted once, or rejected with a message naming the argument and the shapes.
+C-contiguous and of the right shape go straight to C through ``_fastcall`` (a CPython
+extension reading the array data directly); anything else, and any non-finite status, takes
+the general path here, which converts once or raises a message naming the argument and the
+shapes.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from collections.abc import Callable, Sequence
 from functools import partial
 
 import numpy as np
+
+from ._fastcall import Kernel
 
 F64 = np.dtype(np.float64)
 
@@ -105,7 +109,11 @@ def nonfinite_message(name: str, a: np.ndarray, tail: tuple[int, ...]) -> str | 
 
 
 class KernelCall:
-    """A generated kernel with its single and batch C entry points."""
+    """A generated kernel with its single and batch C entry points (through cffi).
+
+    ``general`` is the complete call: conversion, checks, the C call and the errors. The
+    fast path (:func:`fast_kernel`) hands it every call it does not take itself.
+    """
 
     def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
                  in_shape: tuple[int, ...], out_shape: tuple[int, ...]) -> None:
@@ -115,12 +123,13 @@ class KernelCall:
         self.in_names = tuple(in_names)
         self.in_shape = in_shape
         self.out_shape = out_shape
-        self.from_buffer = ffi.from_buffer
+        self.ffi, self.lib = ffi, lib
         self.buf = partial(ffi.from_buffer, "double[]")
         if len(self.in_names) not in (1, 2, 3):
             raise ValueError(f"{symbol}: kernels take 1 to 3 array inputs")
 
-    def _general(self, xs: Sequence[object]) -> np.ndarray:
+    def general(self, *xs: object) -> np.ndarray:
+        """Convert (or reject) the inputs, call C, raise on a non-finite input or result."""
         arrays = [as_array(x, name, self.in_shape) for x, name in zip(xs, self.in_names)]
         ndims = {a.ndim for a in arrays}
         if len(ndims) > 1:
@@ -149,6 +158,18 @@ class KernelCall:
             self._raise(status, arrays, row)
         return out
 
+    def address(self, symbol: str, inputs: int) -> int:
+        """The C address of ``symbol``, after checking its cffi type has the signature the
+        fast path will call it with (``inputs`` double pointers, then the output)."""
+        fn = self.ffi.addressof(self.lib, symbol)
+        args = self.ffi.typeof(fn).args
+        want = ["long"] * (symbol.endswith("_batch")) + ["double *"] * (inputs + 1)
+        got = [t.cname.replace("const ", "") for t in args]
+        if got != want:
+            raise TypeError(f"{symbol}: expected C arguments ({', '.join(want)}), "
+                            f"got ({', '.join(got)})")
+        return int(self.ffi.cast("uintptr_t", fn))
+
     def _raise(self, status: int, arrays: list[np.ndarray], row: int | None) -> None:
         for name, a in zip(self.in_names, arrays):
             msg = nonfinite_message(name, a if row is None else a[row], self.in_shape)
@@ -161,49 +182,14 @@ class KernelCall:
             "or the mass matrix is singular")
 
 
-def fast_kernel(call: KernelCall) -> Callable[..., np.ndarray]:
-    """A closure over ``call`` with a lean path for float64 single states of exact shape.
+def fast_kernel(call: KernelCall, name: str) -> Kernel:
+    """``call`` behind the direct C path: a callable taking the inputs (positionally or by
+    their names) that returns the output array; ``name`` is used in argument-count errors.
 
-    Each from_buffer costs ~0.25 µs, so the lean path does nothing else: dtype and shape
-    checks by identity and tuple compare; a non-contiguous array makes from_buffer raise
-    ValueError, and anything that is not an array raises AttributeError; both fall back to
-    the general path, which converts or explains.
+    Exact float64 arrays, aligned and C-contiguous, all (n,) or all (N, n), cost ~0.1 µs
+    plus the kernel; everything else goes to ``call.general`` with identical results.
     """
-    f, general, fb, shape = call.single, call._general, call.from_buffer, call.in_shape
-    D = "double[]"  # noqa: N806
-    out_shape, empty = call.out_shape, np.empty
-    arity = len(call.in_names)
-    if arity == 1:
-        def run1(a):
-            try:
-                if a.dtype is F64 and a.shape == shape:
-                    out = empty(out_shape)
-                    if f(fb(D, a), fb(D, out)) == 0:
-                        return out
-            except (AttributeError, ValueError):
-                pass
-            return general((a,))
-        return run1
-    if arity == 2:
-        def run2(a, b):
-            try:
-                if a.dtype is F64 and b.dtype is F64 and a.shape == shape and b.shape == shape:
-                    out = empty(out_shape)
-                    if f(fb(D, a), fb(D, b), fb(D, out)) == 0:
-                        return out
-            except (AttributeError, ValueError):
-                pass
-            return general((a, b))
-        return run2
-
-    def run3(a, b, c):
-        try:
-            if a.dtype is F64 and b.dtype is F64 and c.dtype is F64 and a.shape == shape \
-                    and b.shape == shape and c.shape == shape:
-                out = empty(out_shape)
-                if f(fb(D, a), fb(D, b), fb(D, c), fb(D, out)) == 0:
-                    return out
-        except (AttributeError, ValueError):
-            pass
-        return general((a, b, c))
-    return run3
+    (n,) = call.in_shape
+    nin = len(call.in_names)
+    return Kernel(call.address(call.symbol, nin), call.address(call.symbol + "_batch", nin),
+                  call.in_names, n, call.out_shape, call.general, name)

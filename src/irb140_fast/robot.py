@@ -8,6 +8,7 @@ from other descriptions are generated and compiled on first use (see ``_cache``)
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -16,6 +17,7 @@ import numpy as np
 from . import cartesian as _cartesian
 from . import ik as _ik
 from ._arrays import KernelCall, as_integer, fast_kernel
+from .codegen.spec import KERNELS, KernelSpec
 from .description import load_dh, load_urdf
 from .model import Chain, validate_chain
 
@@ -42,26 +44,19 @@ class Robot:
                 "description (stale build): regenerate with `make generate` and reinstall")
         n = chain.n
         self.n: int = n
-        k = self._kernel
-        self._fk = k("fk", ("q",), (4, 4))
-        self._fk_all = k("fk_all", ("q",), (n + 1, 4, 4))
-        self._jacobian = k("jacobian", ("q",), (6, n))
-        self._jdot_qdot = k("jdot_qdot", ("q", "qd"), (6,))
-        self._rnea = k("rnea", ("q", "qd", "qdd"), (n,))
-        self._mass = k("mass_matrix", ("q",), (n, n))
-        self._coriolis = k("coriolis", ("q", "qd"), (n, n))
-        self._gravity = k("gravity", ("q",), (n,))
-        self._nle = k("nle", ("q", "qd"), (n,))
-        self._fd = k("forward_dynamics", ("q", "qd", "tau"), (n,))
-        # The documented methods below are shadowed per instance by the kernel closures
-        # themselves: one Python frame less is ~0.1 µs of a ~1.7 µs single-state call.
-        for names, call in _FAST_METHODS(self):
-            for name in names:
-                setattr(self, name, call)
+        # One direct-call object per kernel of the spec. The documented methods below are
+        # shadowed per instance by these objects themselves: no Python frame between the
+        # caller and C (a frame is ~0.1 µs of a ~0.25 µs single-state call).
+        self._kernels = {spec.name: self._kernel(spec) for spec in KERNELS}
+        for spec in KERNELS:
+            for method in spec.methods:
+                setattr(self, method, self._kernels[spec.name])
 
-    def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]):
-        return fast_kernel(KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins,
-                                      (self.n,), out))
+    def _kernel(self, spec: KernelSpec) -> Callable[..., np.ndarray]:
+        call = KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
+                          [a.name for a in spec.inputs], (self.n,),
+                          spec.outputs[0].dims(self.n))
+        return fast_kernel(call, spec.methods[0])
 
     # Constructors ---------------------------------------------------------------------------
 
@@ -130,51 +125,51 @@ class Robot:
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Tool-frame pose in the base frame: q (n,) → (4, 4); (N, n) → (N, 4, 4). m."""
-        return self._fk(q)
+        return self._kernels["fk"](q)
 
     def fk_all(self, q: np.ndarray) -> np.ndarray:
         """Every joint frame, then the tool frame: q (n,) → (n+1, 4, 4); batch (N, n+1, 4, 4)."""
-        return self._fk_all(q)
+        return self._kernels["fk_all"](q)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric tool-frame Jacobian, base axes, rows (linear; angular): (6, n)."""
-        return self._jacobian(q)
+        return self._kernels["jacobian"](q)
 
     def jdot_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Tool acceleration bias J̇(q, q̇) q̇ (linear m/s²; angular rad/s²): (6,)."""
-        return self._jdot_qdot(q, qd)
+        return self._kernels["jdot_qdot"](q, qd)
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques M qdd + C qd + G + friction (RNEA): (n,) N·m."""
-        return self._rnea(q, qd, qdd)
+        return self._kernels["rnea"](q, qd, qdd)
 
     rnea = inverse_dynamics
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q), armature included (CRBA): (n, n) kg·m²."""
-        return self._mass(q)
+        return self._kernels["mass_matrix"](q)
 
     crba = mass_matrix
 
     def coriolis(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, qd) with dM/dt − 2C skew-symmetric: (n, n) N·m·s."""
-        return self._coriolis(q, qd)
+        return self._kernels["coriolis"](q, qd)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity torques G(q): (n,) N·m."""
-        return self._gravity(q)
+        return self._kernels["gravity"](q)
 
     def nonlinear_effects(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """C(q, qd) qd + G(q), friction excluded: (n,) N·m."""
-        return self._nle(q, qd)
+        return self._kernels["nle"](q, qd)
 
     nle = nonlinear_effects
 
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations solving M qdd = tau − C qd − G − friction: (n,) rad/s²."""
-        return self._fd(q, qd, tau)
+        return self._kernels["forward_dynamics"](q, qd, tau)
 
-    aba = forward_dynamics
+    aba = forward_dynamics  # kept for compatibility: the kernel is RNEA + CRBA + LDLᵀ, not ABA
 
     # Inverse kinematics and Jacobian tools (bodies in ik.py and cartesian.py) -------------
 
@@ -208,14 +203,6 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
-
-
-def _FAST_METHODS(r: Robot) -> list[tuple[tuple[str, ...], object]]:
-    return [(("fk",), r._fk), (("fk_all",), r._fk_all), (("jacobian",), r._jacobian),
-            (("jdot_qdot",), r._jdot_qdot), (("inverse_dynamics", "rnea"), r._rnea),
-            (("mass_matrix", "crba"), r._mass), (("coriolis",), r._coriolis),
-            (("gravity",), r._gravity), (("nonlinear_effects", "nle"), r._nle),
-            (("forward_dynamics", "aba"), r._fd)]
 
 
 def IRB140() -> Robot:

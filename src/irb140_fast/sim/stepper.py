@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._arrays import as_scalar
+from .._fastcall import Step
 from ._cbind import INTEGRATORS, SIM_BAD_SETUP, SIM_NO_CONVERGENCE, CSim
 from .simulate import DEFAULT_BLOWUP, _positive, _tau_limits, _vector
 
@@ -64,7 +65,17 @@ class Stepper:
         self.q = self._c.x[:self.n].view()
         self.qd = self._c.x[self.n:2 * self.n].view()
         self.q.flags.writeable = self.qd.flags.writeable = False
+        # ``step`` is shadowed per instance by the direct C call: a float64 tau (n,) goes
+        # straight into self._tau and the period runs (GIL released); any other tau takes
+        # the documented method below, a failed period self._raise.
+        fn = self._c.ffi.addressof(self._c.lib, "irbf_sim_step_torque")
+        self.step = Step(self._address(fn), self._address(self._c.sim),
+                         self._address(self._c.state), self._tau, self.q,
+                         self._step_general, self._raise, self._c)
         self.reset(q0, qd0, t0)
+
+    def _address(self, cdata: object) -> int:
+        return int(self._c.ffi.cast("uintptr_t", cdata))
 
     def reset(self, q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
               t0: float = 0.0) -> None:
@@ -76,6 +87,9 @@ class Stepper:
 
     def step(self, tau: np.ndarray) -> np.ndarray:
         """Apply tau (n,) N·m (saturated) for one period; returns ``q`` (the live view)."""
+        return self._step_general(tau)
+
+    def _step_general(self, tau: np.ndarray) -> np.ndarray:
         if type(tau) is _NDARRAY and tau.shape == self._shape:
             try:
                 _COPYTO(self._tau, tau)  # real dtypes only (same_kind casting)
