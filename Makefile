@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 SOURCES := $(shell find src codegen generated -type f \( -name '*.py' -o -name '*.c' -o -name '*.h' -o -name '*.in' -o -name '*.urdf' -o -name '*.toml' -o -name '*.json' \) 2>/dev/null) pyproject.toml setup.py
 OUT     ?= paper-study
 
-.PHONY: demo test generate check-generated lint bench sanitize clean
+.PHONY: demo test generate check-generated lint bench sanitize sanitize-fastcall clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -39,7 +39,8 @@ lint: $(STAMP)
 	$(BIN)/ruff check src codegen tests benchmarks
 
 ## sanitize: every C file (generated and csrc) with -Werror, driven under ASan + UBSan, then
-## valgrind memcheck: tests/c/*_driver.c (kernels, IK, simulator) with exact-size buffers
+## valgrind memcheck: tests/c/*_driver.c (kernels, IK, simulator) with exact-size buffers;
+## then the direct-call extension (sanitize-fastcall)
 SAN_DIR     := $(VENV)/sanitize
 SAN_LIB     := $(wildcard generated/irb140/*.c src/irb140_fast/csrc/*.c) tests/c/check.c
 SAN_DRIVERS := kernel_driver ik_driver sim_driver
@@ -64,6 +65,41 @@ sanitize:
 	        || exit 1; \
 	    valgrind -q --error-exitcode=1 --leak-check=full $(SAN_DIR)/plain/$$d || exit 1; \
 	done
+	$(MAKE) --no-print-directory sanitize-fastcall
+
+## sanitize-fastcall: the CPython extension (csrc/py-ext/fastcall.c) with -Werror; then it and
+## the IRB 140 cffi extension (kernels and simulator) built with ASan + UBSan into a copy of
+## the installed package that pytest imports first, and the direct-call tests plus the input
+## contract run in a Python with the ASan runtime preloaded (leak checking off: CPython keeps
+## objects alive at exit by design). Overruns by the kernels into the arrays fastcall.c
+## allocates are caught too, since both sides are instrumented.
+FASTCALL_C  := src/irb140_fast/csrc/py-ext/fastcall.c
+SAN_PY      := $(abspath $(SAN_DIR))/fastcall
+SAN_PYTESTS := tests/test_fastcall.py tests/test_api_inputs.py tests/test_reliability_inputs.py \
+               tests/test_sim_stepper.py
+PYCONF       = $(BIN)/python -c "import sysconfig, numpy; print(sysconfig.get_paths()['include'], \
+               numpy.get_include(), sysconfig.get_config_var('EXT_SUFFIX'))"
+sanitize-fastcall: $(STAMP)
+	rm -rf $(SAN_PY) && mkdir -p $(SAN_PY)
+	set -e; conf=$$($(PYCONF)); set -- $$conf; inc="-I$$1 -I$$2"; \
+	pkg=$$($(BIN)/python -c "import irb140_fast, os; print(os.path.dirname(irb140_fast.__file__))"); \
+	gcc -Wall -Wextra -Werror -O2 -fPIC $$inc -c $(FASTCALL_C) -o $(SAN_PY)/fastcall.o; \
+	cp -r $$pkg $(SAN_PY)/irb140_fast; \
+	gcc -Wall -Wextra -Werror -g -fPIC -shared $(SAN_ASAN) $$inc $(FASTCALL_C) \
+	    -o $(SAN_PY)/irb140_fast/_fastcall$$3; \
+	rm -f $(SAN_PY)/irb140_fast/_irb140*.so; \
+	CFLAGS="$(SAN_ASAN) -g" LDFLAGS="-fsanitize=address,undefined" $(BIN)/python -c \
+	    "import sys; sys.path.insert(0, 'src/irb140_fast'); from _cffi_build import make_builder; \
+	    make_builder('irb140_fast._irb140', 'generated/irb140').compile(tmpdir='$(SAN_PY)')" \
+	    > $(SAN_PY)/cffi-build.log
+	PYTHONPATH=$(SAN_PY) LD_PRELOAD=$$(gcc -print-file-name=libasan.so) PYTHONMALLOC=malloc \
+	    ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
+	    $(BIN)/python -c "import irb140_fast._fastcall as f, irb140_fast._irb140 as k; \
+	    assert all(m.__file__.startswith('$(SAN_PY)/') for m in (f, k)), (f, k); \
+	    print('sanitized:', f.__file__, k.__file__)"
+	PYTHONPATH=$(SAN_PY) LD_PRELOAD=$$(gcc -print-file-name=libasan.so) PYTHONMALLOC=malloc \
+	    ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
+	    $(BIN)/python -m pytest -q -p no:cacheprovider $(SAN_PYTESTS)
 
 bench: $(STAMP)
 	$(BIN)/irb140-bench

@@ -41,15 +41,23 @@ typedef int (*step_fn)(const void*, void*, const double*);
  * always release it, so threads run their C concurrently. */
 #define RELEASE_SINGLE 0
 
+/* A C address passed as a Python int (from cffi's `uintptr_t` cast): non-negative, non-zero. */
 static int arg_address(PyObject* obj, const char* what, uintptr_t* out)
 {
-    void* p = PyLong_AsVoidPtr(obj);
-    if (p == NULL) {
-        if (!PyErr_Occurred())
-            PyErr_Format(PyExc_ValueError, "%s: expected a non-NULL address", what);
+    if (!PyLong_Check(obj)) {
+        PyErr_Format(PyExc_TypeError, "%s: expected an address (int), got %s", what,
+                     Py_TYPE(obj)->tp_name);
         return -1;
     }
-    *out = (uintptr_t)p;
+    unsigned long long v = PyLong_AsUnsignedLongLong(obj);  /* OverflowError if < 0 */
+    if (v == (unsigned long long)-1 && PyErr_Occurred())
+        return -1;
+    if (v == 0 || (uintptr_t)v != v) {
+        PyErr_Format(PyExc_ValueError, "%s: expected a valid non-NULL address, got %llu",
+                     what, v);
+        return -1;
+    }
+    *out = (uintptr_t)v;
     return 0;
 }
 
