@@ -19,11 +19,11 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 from figures import count
+from irb140_fast._fastcall import Kernel, Step
+from irb140_fast.codegen.spec import KERNELS
 from random_robots import random_dh_doc, to_toml
 
 import irb140_fast as irb
-from irb140_fast._fastcall import Kernel, Step
-from irb140_fast.codegen.spec import KERNELS
 
 N = 6
 
