@@ -77,8 +77,8 @@ sanitize:
 ## allocates are caught too, since both sides are instrumented.
 FASTCALL_C  := src/irb140_fast/csrc/py-ext/fastcall.c
 SAN_PY      := $(abspath $(SAN_DIR))/fastcall
-SAN_PYTESTS := tests/test_fastcall.py tests/test_api_inputs.py tests/test_reliability_inputs.py \
-               tests/test_sim_stepper.py
+SAN_PYTESTS := tests/inputs/test_fastcall.py tests/inputs/test_api_inputs.py tests/inputs/test_reliability_inputs.py \
+               tests/simulation/test_sim_stepper.py
 PYCONF       = $(BIN)/python -c "import sysconfig, numpy; print(sysconfig.get_paths()['include'], \
                numpy.get_include(), sysconfig.get_config_var('EXT_SUFFIX'))"
 sanitize-fastcall: $(STAMP)
