@@ -22,6 +22,7 @@ from pathlib import Path
 
 import cffi
 import numpy as np
+from irb140_fast.codegen.ik_class import ik_class_reason
 from irb140_fast.codegen.spec import KERNELS
 
 from irb140_fast._cache import cache_root
@@ -223,7 +224,9 @@ def ik_symbol(robot: Robot) -> tuple[int, int] | Skip:
     name = f"{prefix}_ik"
     label = "generated C, C loop"
     if not hasattr(lib, name):
-        return Skip("ik", "c", label, f"{name} is not in this build (IK not merged yet)")
+        why = ik_class_reason(robot.chain)
+        return Skip("ik", "c", label, f"robot {robot.name!r} has no closed-form IK: {why}"
+                    if why else f"{name} is not in this build")
     fn = getattr(lib, name)
     t = ffi.typeof(fn)
     args = list(t.args)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 __all__ = ["ModelError", "ModelWarning", "IKError", "IKUnavailableError",
            "SimulationDivergedError", "SimulationNotConvergedError", "SingularJacobianError",
-           "ScenarioRefused"]
+           "ScenarioRefusedError"]
 
 
 # Descriptions and models -------------------------------------------------------------------
@@ -53,7 +53,7 @@ class SingularJacobianError(ArithmeticError):
     """The task-space controller's Jacobian is singular (or too ill-conditioned)."""
 
 
-class ScenarioRefused(ValueError):
+class ScenarioRefusedError(ValueError):
     """A scenario cannot run on this robot: ``unmet`` lists the requirements that fail.
 
     ``scenario`` is its name, ``robot`` the robot's name; the message names both and every

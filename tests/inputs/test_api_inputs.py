@@ -161,7 +161,8 @@ def test_single_state_mixed_with_batch(irb140):
 
 
 def test_overflowing_state_is_reported_not_returned(irb140):
-    with pytest.raises(FloatingPointError, match="robot .abb_irb140. inverse_dynamics: result is not finite"):
+    with pytest.raises(FloatingPointError,
+                       match="robot 'abb_irb140' inverse_dynamics: result is not finite"):
         irb140.inverse_dynamics(np.zeros(N), np.full(N, 1e200), np.zeros(N))
     with pytest.raises(FloatingPointError, match="at batch row 1"):
         irb140.inverse_dynamics(np.zeros((2, N)), np.array([np.zeros(N), np.full(N, 1e200)]),

@@ -9,7 +9,7 @@ import pytest
 
 import irb140_fast as irb
 from irb140_fast.conventions import paper_to_abb
-from irb140_fast.errors import ScenarioRefused
+from irb140_fast.errors import ScenarioRefusedError
 from irb140_fast.sim.scenarios import PAPER_STUDY, build, requirements, run_scenario
 from irb140_fast.sim.trajectory import PAPER_GOAL, PAPER_REST, PAPER_START
 
@@ -94,7 +94,7 @@ def test_a_rest_posture_outside_the_limits_is_refused_naming_the_joint(robots):
     puma = robots.dh_file(DATA / "puma560_standard.toml")
     rest = np.zeros(6)
     rest[2] = puma.joint_limits[2, 1] + 0.5
-    with pytest.raises(ScenarioRefused) as info:
+    with pytest.raises(ScenarioRefusedError) as info:
         run_scenario("open-loop-gravity-comp", robot=puma, rest=rest)
     msg = str(info.value)
     assert f"robot {puma.name!r}" in msg and "start inside the joint limits" in msg
@@ -118,7 +118,7 @@ def test_a_robot_without_joint_ranges_is_refused_not_blamed_on_a_trajectory(mass
         unmet = requirements(name, massless)
         assert any("finite joint ranges" in u for u in unmet), (name, unmet)
         assert not any("trajectory has 6 joints" in u for u in unmet)
-    with pytest.raises(ScenarioRefused, match="6 joints: the task-space controller needs a "
+    with pytest.raises(ScenarioRefusedError, match="6 joints: the task-space controller needs a "
                        r"square Jacobian \(6 joints\), robot 'massless_planar' has 2"):
         run_scenario("task-line", robot=massless)
 

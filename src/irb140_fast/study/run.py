@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ScenarioRefused
+from ..errors import ScenarioRefusedError
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
@@ -69,7 +69,7 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     for name in names:  # each once: task references take IK
         try:
             built.append(build(name, robot)[0])
-        except ScenarioRefused as exc:  # listed in the summary, not a crash
+        except ScenarioRefusedError as exc:  # listed in the summary, not a crash
             refused.append({"scenario": name, "requirements": exc.unmet})
     bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
         if progress else None

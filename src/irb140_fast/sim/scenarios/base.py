@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import ScenarioRefused
+from ...errors import ScenarioRefusedError
 from ...robot import IRB140
 from ...study.plots import plot_report
 from ...study.tables import scenario_table
@@ -74,10 +74,10 @@ class Scenario:
         return problems
 
     def check(self) -> Scenario:
-        """This scenario, or ScenarioRefused naming every unmet requirement."""
+        """This scenario, or ScenarioRefusedError naming every unmet requirement."""
         unmet = self.requirements()
         if unmet:
-            raise ScenarioRefused(self.name, self.cases[0].robot.name if self.cases else "?",
+            raise ScenarioRefusedError(self.name, self.cases[0].robot.name if self.cases else "?",
                                   unmet)
         return self
 

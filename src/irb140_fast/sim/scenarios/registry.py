@@ -10,7 +10,7 @@ import inspect
 from collections.abc import Callable
 
 from ..._arrays import as_scalar
-from ...errors import ScenarioRefused
+from ...errors import ScenarioRefusedError
 from ..controllers import Controller
 from ..result import SimResult
 from ..simulate import check_robot
@@ -72,7 +72,7 @@ def requirements(name: str, robot: object = None, **options: object) -> list[str
     as messages; empty when it can run (see ``Scenario.requirements``)."""
     try:
         build(name, robot, **options)
-    except ScenarioRefused as exc:
+    except ScenarioRefusedError as exc:
         return exc.unmet
     return []
 
@@ -90,7 +90,7 @@ def run_scenario(name: str, controller: Controller | str | None = None,
         robot: the plant (default the IRB 140).
 
     Raises:
-        ScenarioRefused: the scenario cannot run on ``robot`` (a posture outside its joint
+        ScenarioRefusedError: the scenario cannot run on ``robot`` (a posture outside its joint
             limits, no reachable path, a joint count the controller cannot take); the
             message names each unmet requirement.
         options: ``simulate`` options (duration, dt, control, control_rate, integrator, …)

@@ -5,7 +5,7 @@ The paper's postures (rest, the trajectory's start and goal) are the IRB 140's. 
 same *fraction of its joint range* as on the IRB 140 (joints beyond the sixth: mid-range), or
 to positions given explicitly. A scenario then checks that every case starts inside the
 joint limits and that its reference stays inside them (:func:`limit_problems`); a builder
-that cannot set a case up raises :class:`irb140_fast.errors.ScenarioRefused` naming every
+that cannot set a case up raises :class:`irb140_fast.errors.ScenarioRefusedError` naming every
 unmet requirement.
 """
 

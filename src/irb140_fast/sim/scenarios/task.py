@@ -27,6 +27,8 @@ from functools import partial
 
 import numpy as np
 
+from ...errors import ScenarioRefusedError
+from ...kinematics.ik import IKError
 from ...kinematics.joint_paths import JointTrajectory, joint_trajectory
 from ...kinematics.paths import CartesianPath
 from ...robot import Robot
@@ -41,8 +43,6 @@ from ..controllers import (
 from ..result import SimResult
 from ..task import TaskReference, tool_errors
 from ..trajectory import via_points
-from ...errors import ScenarioRefused
-from ...kinematics.ik import IKError
 from .base import Case, Scenario, default_robot
 from .requirements import is_irb140
 
@@ -180,19 +180,20 @@ def task_requirements(robot: object) -> list[str]:
 
 
 def _task_path(kind: str, robot: object, rate: float, duration: float | None) -> TaskScenario:
-    """The path and its joint reference, or ScenarioRefused saying what is missing."""
+    """The path and its joint reference, or ScenarioRefusedError saying what is missing."""
     name = f"task-{kind}"
     unmet = task_requirements(robot)
     if unmet:
-        raise ScenarioRefused(name, robot.name, unmet)
+        raise ScenarioRefusedError(name, robot.name, unmet)
     builder = task_line if kind == "line" else task_arc
     try:
         sc = builder(robot, rate=rate, **({} if duration is None else {"duration": duration}))
     except (IKError, ValueError) as exc:
-        raise ScenarioRefused(name, robot.name, [f"a reachable Cartesian path: {exc}"]) from None
+        raise ScenarioRefusedError(name, robot.name,
+                                   [f"a reachable Cartesian path: {exc}"]) from None
     cond = float(np.max(np.linalg.cond(robot.jacobian(sc.reference.q[::10]), p=1)))
     if not cond < DEFAULT_MAX_CONDITION:
-        raise ScenarioRefused(name, robot.name, [
+        raise ScenarioRefusedError(name, robot.name, [
             f"a well-conditioned Cartesian path: the Jacobian's condition number reaches "
             f"{cond:.3g} on it (the task-space controller stops above "
             f"{DEFAULT_MAX_CONDITION:g})"])
