@@ -159,11 +159,10 @@ def test_non_finite_results_raise_floating_point_errors(robot) -> None:
     q = np.zeros((3, N))
     qd = np.zeros((3, N))
     qd[1] = 1e200  # finite input, C qd overflows
-    with pytest.raises(FloatingPointError, match=r"^irb140_nle: result is not finite at "
-                                                 r"batch row 1"):
+    where = r"^robot 'abb_irb140' nonlinear_effects: result is not finite"  # not a C symbol
+    with pytest.raises(FloatingPointError, match=where + r" at batch row 1"):
         robot.nle(q, qd)
-    with pytest.raises(FloatingPointError, match=r"^irb140_nle: result is not finite "
-                                                 r"\(status 2\)"):
+    with pytest.raises(FloatingPointError, match=where + r" \(status 2\)"):
         robot.nle(q[1], qd[1])
 
 

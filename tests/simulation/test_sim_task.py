@@ -199,8 +199,9 @@ def test_bad_task_inputs_are_refused_by_name(setup: tuple) -> None:
     _, sc, _, task = setup
     with pytest.raises(TypeError, match="task: expected a TaskReference"):
         task_flat_feedback(sc.path)
-    with pytest.raises(TypeError, match="task: expected a TaskReference"):
-        Controller("task")
+    # no task: the path comes with simulate(robot, path, ...); a joint trajectory has none
+    with pytest.raises(ValueError, match="has no tool path: pass the Cartesian path"):
+        irb.simulate(irb.IRB140(), irb.paper_trajectory(), Controller("task"))
     with pytest.raises(ValueError, match="max_condition"):
         task_flat_feedback(task, max_condition=0.5)
     with pytest.raises(ValueError, match="duration"):
