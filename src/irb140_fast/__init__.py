@@ -32,6 +32,16 @@ sys.modules[f"{__name__}.cartesian"] = cartesian
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str) -> object:
+    """``irb.identify`` on first use: it needs scipy, an optional dependency."""
+    if name == "identify":
+        import importlib
+
+        return importlib.import_module(".identify", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = ["errors", "cartesian", "ik", "IRB140", "Robot", "Chain", "Joint", "ModelError",
            "ModelWarning", "paper_to_abb", "abb_to_paper", "__version__",
            "simulate", "run_scenario", "scenario_report", "SCENARIOS", "Stepper",

@@ -7,9 +7,12 @@ Needs scipy (the ``study`` extra). Works on any robot with ``n``, ``regressor(q,
 
 from .base import BaseParameters, base_parameters
 from .consistency import inconsistent_links, is_physically_consistent, pseudo_inertia
+from .excitation import Excitation, FourierSeries, excitation
 from .least_squares import Identification, least_squares
+from .measurements import condition_number, from_measurements
 from .parameters import parameter_names
 
 __all__ = ["BaseParameters", "base_parameters", "Identification", "least_squares",
            "pseudo_inertia", "is_physically_consistent", "inconsistent_links",
-           "parameter_names"]
+           "parameter_names", "excitation", "Excitation", "FourierSeries",
+           "from_measurements", "condition_number"]
