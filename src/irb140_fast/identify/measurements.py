@@ -82,8 +82,9 @@ def from_measurements(robot: RegressorRobot, t: np.ndarray, q: np.ndarray, tau: 
     q_k, qd_k, qdd_k, tau_k = qf[keep], qd[keep], qdd[keep], tauf[keep]
     base = options.pop("base", None) or base_parameters(robot)
     if q_k.shape[0] <= base.count:
-        raise ValueError(f"t: {q_k.shape[0]} samples after trimming and decimating by {step}; "
-                         f"expected more than the {base.count} base parameters")
+        raise ValueError(f"t: too short: {q_k.shape[0]} samples after trimming and "
+                         f"decimating by {step}; expected more than the {base.count} base "
+                         "parameters")
     cond = condition_number(base, q_k, qd_k, qdd_k)
     if not cond <= max_condition:
         raise ValueError(f"data: the motion does not excite the base parameters (condition "
