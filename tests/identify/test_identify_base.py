@@ -9,8 +9,8 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from random_robots import random_dh_doc, to_toml
 from support.pin_regressor import PinRegressorRobot
+from support.random_robots import random_dh_doc, to_toml
 
 from irb140_fast import ModelWarning
 from irb140_fast.description import load_dh, load_urdf

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from random_robots import random_body
 from support.pin_regressor import PinRegressorRobot
+from support.random_robots import random_body
 
 from irb140_fast import ModelWarning
 from irb140_fast.description import load_urdf

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from ..model import ModelWarning
+from ..errors import ModelWarning
 from .base import BaseParameters, base_parameters
 from .consistency import inconsistent_links, log_cholesky_jacobian, params_to_log_cholesky
 from .parameters import RegressorRobot
