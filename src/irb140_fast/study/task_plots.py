@@ -8,18 +8,16 @@ from pathlib import Path
 import numpy as np
 
 from ..sim.task import TaskReference, ToolErrors, tool_errors
-from .plots import COLORS, footer, thin
+from .curves import coincidence_note, coincidences, log_curve, styles, zero_band
+from .plots import COLORS, ZERO_LABEL, finish, legend_line, log_panel, thin, zero_handle
 from .tables import status_cell
-
-FLOOR = 1e-12  # log10 floor of the error panels (mm, mrad): below is round-off
-
 
 def _errors(report: object, task: TaskReference) -> list[tuple[int, object, ToolErrors]]:
     return [(k, case, tool_errors(case.robot, task, res.t, res.q))
             for k, (case, res) in enumerate(report.runs) if res.ok and res.t.size]
 
 
-def _figure(title: str) -> tuple[object, object, object, object]:
+def _figure() -> tuple[object, object, object, object]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -27,38 +25,50 @@ def _figure(title: str) -> tuple[object, object, object, object]:
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401 - registers the 3d projection
 
     fig = Figure(figsize=(11, 5.2))
-    fig.subplots_adjust(left=0.02, right=0.98, top=0.80, bottom=0.12, wspace=0.25, hspace=0.35)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1.0))
     ax3 = fig.add_subplot(grid[:, 0], projection="3d")
     ax_p, ax_o = fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1], sharex=None)
-    fig.suptitle(title, fontsize=10, y=0.99)
     return fig, ax3, ax_p, ax_o
 
 
 def plot_task(report: object, path: str | Path, dpi: int = 80,
               task: TaskReference | None = None) -> list[Path]:
     """One figure: the desired path and each valid run's tool path in 3-D (m), and the
-    position (mm) and orientation (mrad) errors against time on log scales."""
+    position (mm) and orientation (mrad) errors against time on log scales (exact zeros
+    on an "exact 0" band; coinciding curves named in the legend)."""
     sc = report.scenario
-    fig, ax3, ax_p, ax_o = _figure(f"{sc.title} ({sc.figure} of the paper): tool path and "
-                                   "tracking error")
+    fig, ax3, ax_p, ax_o = _figure()
     runs = _errors(report, task)
+    handles, labels = [], []
     if runs:
         desired = runs[0][2].desired
-        ax3.plot(*thin(desired[:, 0], desired[:, 1], desired[:, 2]), "--", color="k", lw=1.2,
-                 label="desired")
+        line, = ax3.plot(*thin(desired[:, 0], desired[:, 1], desired[:, 2]), ls=(0, (4, 4)),
+                         color="k", lw=1.0, zorder=6)
+        handles.append(line)
+        labels.append("desired tool path (3-D)")
         _equal_axes(ax3, desired)
-    for k, case, err in runs:
-        # the two controllers often coincide: task-space dashed over joint-space solid
-        style = {"color": COLORS[k % len(COLORS)],
-                 "ls": "--" if case.controller.kind == "task" else "-",
-                 "lw": 1.4 if case.controller.kind == "task" else 1.0}
+    ts, logs = [], []
+    for _, _, err in runs:
+        t, pos, ang = thin(err.t, err.position, err.orientation)
+        ts.append(t)
+        logs.append((log_curve(pos, 1e3), log_curve(ang, 1e3)))  # m → mm, rad → mrad
+    bands = [zero_band([c[j] for c in logs]) for j in range(2)]
+    drawn = [[c[j].drawn(bands[j]) if bands[j] is not None else c[j].log for j in range(2)]
+             for c in logs]
+    same = coincidences(ts, drawn)
+    style = styles(same)
+    colors = [COLORS[k % len(COLORS)] for k, _, _ in runs]
+    names = [case.label for _, case, _ in runs]
+    for m, (_, case, err) in enumerate(runs):
         a = err.actual
-        ax3.plot(*thin(a[:, 0], a[:, 1], a[:, 2]), label=case.label, **style)
-        t, pos, ang = thin(err.t, np.log10(np.maximum(1e3 * err.position, FLOOR)),
-                            np.log10(np.maximum(1e3 * err.orientation, FLOOR)))
-        ax_p.plot(t, pos, **style)
-        ax_o.plot(t, ang, **style)
+        ax3.plot(*thin(a[:, 0], a[:, 1], a[:, 2]), color=colors[m], **style[m])
+        handles.append(legend_line(colors[m], style[m]))
+        labels.append(case.label + coincidence_note(same[m], names, panel="panel"))
+    for j, ax in enumerate((ax_p, ax_o)):
+        log_panel(ax, ts, [c[j] for c in logs], colors, style)
+    if any(b is not None for b in bands):
+        handles.append(zero_handle())
+        labels.append(ZERO_LABEL)
     ax3.set_xlabel("x (m)", fontsize=7)
     ax3.set_ylabel("y (m)", fontsize=7)
     ax3.set_zlabel("z (m)", fontsize=7)
@@ -68,11 +78,8 @@ def plot_task(report: object, path: str | Path, dpi: int = 80,
         ax.set_ylabel(label, fontsize=7)
         ax.tick_params(labelsize=7)
     ax_o.set_xlabel("t (s)", fontsize=7)
-    handles, labels = ax3.get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.95), ncol=3,
-                   fontsize=7, frameon=False)
-    footer(fig, report.runs)
+    finish(fig, f"{sc.title} ({sc.figure} of the paper): tool path and tracking error",
+           handles, labels, report.runs, left=0.02, right=0.98, wspace=0.25, hspace=0.35)
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return [path]
