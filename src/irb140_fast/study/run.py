@@ -15,8 +15,12 @@ import numpy as np
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
+from .animation import animate_report
 from .plots import warm_up
 from .tables import scenario_table
+
+#: Scenarios whose first valid run is also drawn as a GIF of the arm.
+ANIMATED = ("tracking-pid-vs-flat", "task-line", "task-arc")
 
 
 class _Progress:
@@ -87,18 +91,21 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
 
 
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
-    """Draw every scenario's figures, half of them in a forked child where fork exists.
+    """Draw every scenario's figures and the ANIMATED scenarios' GIFs, half of the jobs in
+    a forked child where fork exists.
 
     Drawing is ~80 % of the study's wall time and the machine has two cores; matplotlib is
-    imported before the fork and no other thread runs then, so the child is safe.
+    imported before the fork and no other thread runs then, so the child is safe. The GIFs
+    (the longest jobs) come first so that each process gets a share of them.
     """
-    def draw(names: list[str]) -> dict[str, list]:
-        return {n: [p.name for p in reports[n].plot(out / f"{n}.png", dpi=dpi)] for n in names}
+    jobs = [(n, "gif") for n in reports if n in ANIMATED] + [(n, "png") for n in reports]
 
-    names = list(reports)
-    if not hasattr(os, "fork") or len(names) < 2:
-        return draw(names)
-    mine, theirs = names[0::2], names[1::2]
+    def draw(share: list[tuple[str, str]]) -> list[list]:
+        return [[n, kind, _draw(reports[n], kind, out / n, dpi)] for n, kind in share]
+
+    mine, theirs = jobs[0::2], jobs[1::2]
+    if not hasattr(os, "fork") or len(jobs) < 2:
+        return _by_scenario(reports, draw(jobs))
     read_fd, write_fd = os.pipe()
     pid = os.fork()
     if pid == 0:  # child: draw, report the file names, never return into the caller
@@ -112,16 +119,27 @@ def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[s
             os._exit(code)
     os.close(write_fd)
     try:
-        figures = draw(mine)
+        done = draw(mine)
     finally:
         with os.fdopen(read_fd) as pipe:
             text = pipe.read()
         _, status = os.waitpid(pid, 0)
-    if status != 0 or not text:
-        figures.update(draw(theirs))  # the child failed: draw its share here
-    else:
-        figures.update(json.loads(text))
-    return {n: figures[n] for n in names}
+    done += draw(theirs) if status != 0 or not text else json.loads(text)
+    return _by_scenario(reports, done)
+
+
+def _draw(report: ScenarioReport, kind: str, stem: Path, dpi: int) -> list[str]:
+    """The file names of one job: a scenario's figures (png) or its animation (gif)."""
+    if kind == "gif":
+        gif = animate_report(report, stem.with_suffix(".gif"), dpi=dpi)
+        return [] if gif is None else [gif.name]
+    return [p.name for p in report.plot(stem.with_suffix(".png"), dpi=dpi)]
+
+
+def _by_scenario(reports: dict, done: list[list]) -> dict[str, list]:
+    """Each scenario's files, figures first, in the study's order."""
+    files = {(n, kind): names for n, kind, names in done}
+    return {n: files[(n, "png")] + files.get((n, "gif"), []) for n in reports}
 
 
 def _json_default(x: object) -> object:
