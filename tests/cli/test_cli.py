@@ -110,6 +110,11 @@ def test_a_closed_pipe_does_not_lose_the_files(tmp_path: Path) -> None:
     (SIM + ["--plot", "missing/fig.png"], ["missing/fig.png", "does not exist"]),
     (SIM + ["--plot", "fig.png", "--dpi", "0"], ["--dpi 0", "dots per inch"]),
     (SIM + ["--json", "same.png", "--plot", "same.png"], ["same file", "same.png"]),
+    (SIM + ["--animate", "."], ["--animate .", "is a directory", ".gif"]),
+    (SIM + ["--animate", "arm.png"], ["--animate arm.png", "ending in .gif"]),
+    (SIM + ["--animate", "missing/arm.gif"], ["missing/arm.gif", "does not exist"]),
+    (SIM + ["--json", "same.gif", "--animate", "same.gif"], ["same file", "same.gif"]),
+    (SIM + ["--animate", "arm.gif", "--dpi", "0"], ["--dpi 0"]),
     (["paper", "--out", "missing/a/b"], ["--out missing/a/b", "missing/a does not exist"]),
     (["paper", "--dpi", "0"], ["--dpi 0"]),
     (["paper", "--dpi", "100000"], ["--dpi 100000"]),
@@ -133,6 +138,7 @@ def test_an_unwritable_place_is_refused(tmp_path: Path) -> None:
     before = tree(tmp_path)
     for flag, args in (("--json", SIM + ["--json", str(ro / "run.json")]),
                        ("--plot", SIM + ["--plot", str(ro / "fig.png")]),
+                       ("--animate", SIM + ["--animate", str(ro / "arm.gif")]),
                        ("--out", ["paper", "--out", str(ro / "study")])):
         refused(run(*args, cwd=tmp_path), 1, flag, str(ro), "cannot write")
     assert tree(tmp_path) == before and not (ro / "run.json").exists()
@@ -185,6 +191,24 @@ def test_an_unstable_run_exits_3_and_still_writes_its_summary(tmp_path: Path) ->
     assert proc.returncode == 3 and proc.stderr == ""
     data = json.loads((tmp_path / "pd.json").read_text())
     assert data["status"] in ("unstable", "diverged") and "unstable" in proc.stdout
+
+
+def test_animate_writes_a_gif_of_the_run(tmp_path: Path) -> None:
+    from PIL import Image
+
+    proc = run("simulate", "--scenario", "task-line", "--controller", "task-flat",
+               "--duration", "0.5", "--dpi", "30", "--animate", "arm.gif", cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert "animation: arm.gif" in proc.stdout and tree(tmp_path) == {"arm.gif"}
+    with Image.open(tmp_path / "arm.gif") as gif:
+        assert gif.format == "GIF" and gif.n_frames > 1
+
+
+def test_animate_on_a_run_without_numbers_says_so_and_writes_nothing(tmp_path: Path) -> None:
+    proc = run("simulate", "--scenario", "setpoint-pd-vs-flat", "--case", PD_RK4,
+               "--animate", "pd.gif", cwd=tmp_path)
+    assert proc.returncode == 3 and "Traceback" not in proc.stderr
+    assert "--animate pd.gif: not written" in proc.stderr and tree(tmp_path) == set()
 
 
 PD_STIFF = ["--scenario", "setpoint-pd-vs-flat", "--controller", "pd-gravity", "--duration",

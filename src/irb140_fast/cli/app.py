@@ -18,6 +18,7 @@ EXAMPLES = """examples:
   irb140-fast list
   irb140-fast simulate --scenario tracking-pid-vs-flat --controller flat --json run.json
   irb140-fast simulate --scenario setpoint-pd-vs-flat --case 'PD + G, paper gains, RK4 1 ms'
+  irb140-fast simulate --scenario task-arc --controller task-flat --animate arm.gif
   irb140-fast paper --out paper-study
 """
 
@@ -55,6 +56,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--json", metavar="FILE", help="write the run's summary as JSON here")
     s.add_argument("--plot", metavar="FILE.png", help="write the run's figure here (more "
                    "figures of the scenario go next to it as FILE-<kind>.png)")
+    s.add_argument("--animate", metavar="FILE.gif", help="write a GIF of the arm moving "
+                   "through the run here (links, reference tool path, tool frame)")
     s.add_argument("--dpi", type=int, default=80, help="figure resolution (default 80)")
     a = sub.add_parser("paper", help="the paper's whole study: figures, summary.md/.json",
                        epilog=codes.HELP, formatter_class=raw,

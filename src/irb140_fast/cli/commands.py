@@ -13,6 +13,7 @@ import sys
 import time
 
 from ..sim.scenarios import PAPER_STUDY, SCENARIOS, build, run_cases
+from ..study.animation import animate_result
 from ..study.run import run_study
 from . import choice, outputs, terminal
 from .codes import OK, RUN_FAILED, USAGE, CommandError
@@ -28,8 +29,13 @@ def simulate(args: argparse.Namespace) -> int:
     if args.plot is not None:
         plot_path = outputs.writable_file("--plot", args.plot, suffix=".png")
         outputs.need("matplotlib", "--plot")
+    gif_path = None
+    if args.animate is not None:
+        gif_path = outputs.writable_file("--animate", args.animate, suffix=".gif")
+        outputs.need("matplotlib", "--animate")
+        outputs.need("PIL", "--animate")
     outputs.dpi(args.dpi)
-    outputs.distinct({"--json": json_path, "--plot": plot_path})
+    outputs.distinct({"--json": json_path, "--plot": plot_path, "--animate": gif_path})
     options = {k: getattr(args, k) for k in SIM_FLAGS if getattr(args, k) is not None}
     scenario, sim_opts = build(args.scenario, **options)
     setup = {k: v for k, v in sim_opts.items() if k in choice.SETUP}
@@ -45,7 +51,18 @@ def simulate(args: argparse.Namespace) -> int:
     if plot_path is not None:
         for path in report.plot(str(plot_path), dpi=args.dpi):
             terminal.out(f"figure: {path}")
+    if gif_path is not None:
+        _animate(case.robot, result, gif_path, args.dpi)
     return OK if result.ok else RUN_FAILED
+
+
+def _animate(robot: object, result: object, path: object, dpi: int) -> None:
+    """The run's GIF; a run without valid numbers has nothing to draw, and says so."""
+    if not result.ok:
+        print(f"irb140-fast: --animate {path}: not written, the run gave no valid numbers",
+              file=sys.stderr)
+        return
+    terminal.out(f"animation: {animate_result(robot, result, path, dpi=dpi)}")
 
 
 def paper(args: argparse.Namespace) -> int:

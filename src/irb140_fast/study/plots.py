@@ -107,6 +107,23 @@ def finish(fig: object, title: str, handles: list, labels: list[str], runs: list
 
 
 def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
+    """Write :func:`angles_figure` to ``path`` (PNG)."""
+    return save(angles_figure(report), path, dpi)
+
+
+def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
+    """Write :func:`errors_figure` to ``path`` (PNG)."""
+    return save(errors_figure(report), path, dpi)
+
+
+def save(fig: object, path: str | Path, dpi: int) -> Path:
+    """Write ``fig`` to ``path`` at ``dpi``; returns the path."""
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def angles_figure(report: object) -> object:
     """One panel per joint: every valid run's q(t), and each distinct reference (dashed, on
     top, in the legend with the runs it belongs to when there are several)."""
     sc, runs = report.scenario, report.runs
@@ -128,27 +145,34 @@ def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
     ts = [r[0] for r in refs] + [v[2] for v in valid]
     panels = [[r[1][:, j] for j in range(n)] for r in refs] + \
              [[v[3][:, j] for j in range(n)] for v in valid]
-    same = coincidences(ts, panels)
-    style = styles([[None if i is None else i - len(refs) for i in row]
-                    for row in coincidences(ts[len(refs):], panels[len(refs):])])
+    on_ref = [[i if i is not None and i < len(refs) else None for i in row]
+              for row in coincidences(ts, panels)]  # references come first: found first
+    on_run = coincidences(ts[len(refs):], panels[len(refs):])
+    style = styles(on_run)
+    run_names = names[len(refs):]
     handles, labels = [], []
     for m, (k, case, t, q, _) in enumerate(valid):
         for j, ax in enumerate(axes[:n]):
             line, = ax.plot(t, q[:, j], color=COLORS[k % len(COLORS)], **style[m])
         handles.append(line)
-        labels.append(case.label + coincidence_note(same[len(refs) + m], names))
+        labels.append(case.label + joined(coincidence_note(on_run[m], run_names),
+                                          coincidence_note(on_ref[len(refs) + m], names)))
     for r, (t, qr, _, k) in enumerate(refs):  # on top: a run on its reference hides nothing
         color = "k" if r == 0 else COLORS[k % len(COLORS)]
         for j, ax in enumerate(axes[:n]):
             # dashes offset by half a period: coinciding references alternate colours
             line, = ax.plot(t, qr[:, j], ls=(4 * r, (4, 4)), color=color, lw=0.9, zorder=6)
         handles.append(line)
-        labels.append(ref_names[r] + coincidence_note(same[r], names))
+        labels.append(ref_names[r] + coincidence_note(on_ref[r], names))
     _label(axes, "rad" + (" (paper angles)" if sc.display else ""))
     finish(fig, f"{sc.title} ({sc.figure} of the paper): joint angles", handles, labels, runs)
-    path = Path(path)
-    fig.savefig(path, dpi=dpi)
-    return path
+    return fig
+
+
+def joined(*notes: str) -> str:
+    """Notes " (= A)" and " (= B on joint 2)" as one " (= A; = B on joint 2)"."""
+    parts = [n.strip()[1:-1] for n in notes if n]
+    return f" ({'; '.join(parts)})" if parts else ""
 
 
 def log_panel(ax: object, t: list[np.ndarray], curves: list[LogCurve], colors: list[str],
@@ -204,7 +228,7 @@ def legend_line(color: str, style: dict) -> object:
 ZERO_LABEL = "on the 'exact 0' band: error exactly 0 (no log)"
 
 
-def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
+def errors_figure(report: object) -> object:
     """One panel per joint: |q − q*| on a log scale for every valid run."""
     sc, runs = report.scenario, report.runs
     fig, axes = _figure()
@@ -230,9 +254,7 @@ def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
     _label(axes, "log10 |e| (rad)")
     finish(fig, f"{sc.title} ({sc.figure} of the paper): |q − q*|, deviation from the "
            "reference", handles, labels, runs)
-    path = Path(path)
-    fig.savefig(path, dpi=dpi)
-    return path
+    return fig
 
 
 PLOTTERS = {"angles": plot_angles, "errors": plot_errors}

@@ -9,8 +9,18 @@ import numpy as np
 
 from ..sim.task import TaskReference, ToolErrors, tool_errors
 from .curves import coincidence_note, coincidences, log_curve, styles, zero_band
-from .plots import COLORS, ZERO_LABEL, finish, legend_line, log_panel, thin, zero_handle
+from .plots import (
+    COLORS,
+    ZERO_LABEL,
+    finish,
+    legend_line,
+    log_panel,
+    save,
+    thin,
+    zero_handle,
+)
 from .tables import status_cell
+
 
 def _errors(report: object, task: TaskReference) -> list[tuple[int, object, ToolErrors]]:
     return [(k, case, tool_errors(case.robot, task, res.t, res.q))
@@ -33,6 +43,11 @@ def _figure() -> tuple[object, object, object, object]:
 
 def plot_task(report: object, path: str | Path, dpi: int = 80,
               task: TaskReference | None = None) -> list[Path]:
+    """Write :func:`task_figure` to ``path`` (PNG); returns [path]."""
+    return [save(task_figure(report, task), path, dpi)]
+
+
+def task_figure(report: object, task: TaskReference) -> object:
     """One figure: the desired path and each valid run's tool path in 3-D (m), and the
     position (mm) and orientation (mrad) errors against time on log scales (exact zeros
     on an "exact 0" band; coinciding curves named in the legend)."""
@@ -80,9 +95,7 @@ def plot_task(report: object, path: str | Path, dpi: int = 80,
     ax_o.set_xlabel("t (s)", fontsize=7)
     finish(fig, f"{sc.title} ({sc.figure} of the paper): tool path and tracking error",
            handles, labels, report.runs, left=0.02, right=0.98, wspace=0.25, hspace=0.35)
-    path = Path(path)
-    fig.savefig(path, dpi=dpi)
-    return [path]
+    return fig
 
 
 def _equal_axes(ax3: object, points: np.ndarray) -> None:
