@@ -86,6 +86,8 @@ def test_partial_coincidence_is_named_per_joint() -> None:
     assert coincidence_note([0] * 6, ["flat"]) == " (= flat)"
     assert coincidence_note([None] * 6, ["flat"]) == ""
     assert joint_list([5, 1, 2, 3]) == "1–3, 5"
+    named = coincidence_note([None, 0], ["flat"], ["position", "orientation"])
+    assert named == " (= flat on the orientation)"
 
 
 def test_styles_keep_coinciding_curves_visible() -> None:

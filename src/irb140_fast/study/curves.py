@@ -108,20 +108,26 @@ def joint_list(joints: list[int]) -> str:
     return ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]}–{r[-1]}" for r in runs)
 
 
-def coincidence_note(same: list[int | None], names: list[str], panel: str = "joint") -> str:
+def coincidence_note(same: list[int | None], names: list[str],
+                     panels: list[str] | None = None) -> str:
     """ " (= A; = B on joints 2, 4)": what a curve's legend entry says it coincides with;
     "" if nothing. ``same`` is the curve's row of :func:`coincidences`, ``names`` the
-    earlier curves' labels."""
+    earlier curves' labels, ``panels`` the panels' names (default: joints 1, 2, ...)."""
     by_curve: dict[int, list[int]] = {}
     for j, i in enumerate(same):
         if i is not None:
             by_curve.setdefault(i, []).append(j + 1)
     parts = []
-    for i, panels in by_curve.items():
-        where = "" if len(panels) == len(same) else (
-            f" on {panel}{'s' if len(panels) > 1 else ''} {joint_list(panels)}")
+    for i, on in by_curve.items():
+        where = "" if len(on) == len(same) else _where(on, panels)
         parts.append(f"= {names[i]}{where}")
     return f" ({'; '.join(parts)})" if parts else ""
+
+
+def _where(on: list[int], panels: list[str] | None) -> str:
+    if panels is None:
+        return f" on joint{'s' if len(on) > 1 else ''} {joint_list(on)}"
+    return " on the " + " and ".join(panels[j - 1] for j in on)
 
 
 def styles(same: list[list[int | None]]) -> list[dict]:

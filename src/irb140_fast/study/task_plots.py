@@ -21,6 +21,8 @@ from .plots import (
 )
 from .tables import status_cell
 
+PANELS = ["position errors", "orientation errors"]  # as the legend names them
+
 
 def _errors(report: object, task: TaskReference) -> list[tuple[int, object, ToolErrors]]:
     return [(k, case, tool_errors(case.robot, task, res.t, res.q))
@@ -78,7 +80,7 @@ def task_figure(report: object, task: TaskReference) -> object:
         a = err.actual
         ax3.plot(*thin(a[:, 0], a[:, 1], a[:, 2]), color=colors[m], **style[m])
         handles.append(legend_line(colors[m], style[m]))
-        labels.append(case.label + coincidence_note(same[m], names, panel="panel"))
+        labels.append(case.label + coincidence_note(same[m], names, PANELS))
     for j, ax in enumerate((ax_p, ax_o)):
         log_panel(ax, ts, [c[j] for c in logs], colors, style)
     if any(b is not None for b in bands):
