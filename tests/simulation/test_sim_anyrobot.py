@@ -211,3 +211,16 @@ def test_a_massless_robot_error_names_robot_method_and_links(massless):
     with pytest.raises(FloatingPointError, match=r"forward_dynamics: result is not finite at "
                                                  r"batch row 0"):
         massless.forward_dynamics(np.zeros((2, 2)), np.zeros((2, 2)), np.ones((2, 2)))
+
+
+def test_a_7_joint_arm_gets_a_panel_per_joint(panda):
+    from irb140_fast.sim.scenarios import scenario_report
+    from irb140_fast.study.plots import angles_figure, errors_figure
+
+    report = scenario_report("open-loop-gravity-comp", robot=panda, duration=0.2)
+    for draw in (angles_figure, errors_figure):
+        fig = draw(report)
+        names = sorted(t.get_text() for ax in fig.axes for t in ax.texts
+                       if t.get_text().startswith("joint "))
+        assert names == [f"joint {j}" for j in range(1, 8)], names
+        assert len(fig.axes) == 7

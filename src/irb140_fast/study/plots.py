@@ -32,9 +32,9 @@ ZERO_COLOR = "#666666"
 
 
 def _joints(report: object) -> int:
-    """The robot's joint count (6 for the IRB 140), from the scenario's first case."""
-    cases = report.scenario.cases
-    return cases[0].robot.n if cases else 6
+    """The robot's joint count (6 for the IRB 140), from the first run's samples."""
+    runs = report.runs
+    return int(np.shape(runs[0][1].q)[1]) if runs else 6
 
 
 def _panels_in(n: int) -> float:
