@@ -37,8 +37,18 @@ check-generated: $(STAMP)
 	rm -rf $(VENV)/regen && $(BIN)/python -m irb140_fast.codegen --default --out $(VENV)/regen/irb140
 	diff -ru generated/irb140 $(VENV)/regen/irb140
 
+## lint: ruff, then mypy over the package as installed (src/irb140_fast + codegen/ +
+## benchmarks/ linked into $(TYPECHECK)); reported paths are mapped back to the checkout
+TYPECHECK := $(VENV)/typecheck
 lint: $(STAMP)
 	$(BIN)/ruff check src codegen tests benchmarks
+	rm -rf $(TYPECHECK) && mkdir -p $(TYPECHECK)/irb140_fast
+	ln -s $(CURDIR)/src/irb140_fast/* $(CURDIR)/codegen $(CURDIR)/benchmarks $(TYPECHECK)/irb140_fast/
+	$(BIN)/mypy --cache-dir $(VENV)/mypy-cache > $(TYPECHECK)/report.txt; rc=$$?; \
+	    sed -e 's|^$(TYPECHECK)/irb140_fast/codegen/|codegen/|' \
+	        -e 's|^$(TYPECHECK)/irb140_fast/benchmarks/|benchmarks/|' \
+	        -e 's|^$(TYPECHECK)/irb140_fast/|src/irb140_fast/|' $(TYPECHECK)/report.txt; \
+	    exit $$rc
 
 ## sanitize: every C file (generated and csrc) with -Werror, driven under ASan + UBSan, then
 ## valgrind memcheck: tests/c/*_driver.c (kernels, IK, simulator) with exact-size buffers
