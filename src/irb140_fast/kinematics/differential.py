@@ -15,12 +15,12 @@ from .ik import as_poses
 from .so3 import pose_error
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from .._typing import RobotLike
 
 __all__ = ["manipulability", "min_singular_value", "dls_velocity", "resolved_rate_step"]
 
 
-def manipulability(robot: Robot, q: np.ndarray) -> np.ndarray | float:
+def manipulability(robot: RobotLike, q: np.ndarray) -> np.ndarray | float:
     """Yoshikawa's measure sqrt(det(J Jᵀ)) of the tool Jacobian: q (n,) → float,
     (N, n) → (N,). Zero at a singularity (J mixes m and rad: compare values, not units).
 
@@ -30,13 +30,13 @@ def manipulability(robot: Robot, q: np.ndarray) -> np.ndarray | float:
     return float(w) if np.ndim(w) == 0 else w
 
 
-def min_singular_value(robot: Robot, q: np.ndarray) -> np.ndarray | float:
+def min_singular_value(robot: RobotLike, q: np.ndarray) -> np.ndarray | float:
     """Smallest singular value of the tool Jacobian (distance to a singularity)."""
     s = np.linalg.svd(robot.jacobian(q), compute_uv=False)[..., -1]
     return float(s) if np.ndim(s) == 0 else s
 
 
-def dls_velocity(robot: Robot, q: np.ndarray, twist: np.ndarray, damping: float = 0.05,
+def dls_velocity(robot: RobotLike, q: np.ndarray, twist: np.ndarray, damping: float = 0.05,
                  epsilon: float = 0.05) -> np.ndarray:
     """Damped-least-squares joint velocity q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ ẋ, (n,) rad/s.
 
@@ -58,7 +58,7 @@ def dls_velocity(robot: Robot, q: np.ndarray, twist: np.ndarray, damping: float 
     return J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), x)
 
 
-def resolved_rate_step(robot: Robot, q: np.ndarray, T_des: np.ndarray, dt: float,
+def resolved_rate_step(robot: RobotLike, q: np.ndarray, T_des: np.ndarray, dt: float,
                        twist: np.ndarray | None = None, gain: float = 10.0,
                        damping: float = 0.05, epsilon: float = 0.05) -> np.ndarray:
     """One resolved-rate step toward pose ``T_des``: q + dt · DLS(ẋ_des + gain · e), (n,).

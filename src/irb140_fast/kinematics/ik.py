@@ -20,11 +20,12 @@ and explains failures. Rules, for every robot of the class:
 from __future__ import annotations
 
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import reduce
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._arrays import as_array, nonfinite_message
 from .._cconst import IK_ARM_SINGULAR as ARM_SINGULAR
@@ -38,7 +39,7 @@ from ..errors import IKError, IKUnavailableError  # re-exported: their old home
 from .so3 import pose_error
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from .._typing import RobotLike
 
 __all__ = ["IKError", "IKUnavailableError", "VALID", "UNREACHABLE", "JOINT_LIMITS",
            "WRIST_SINGULAR", "ARM_SINGULAR", "ik", "solutions", "reach_excess", "track",
@@ -56,7 +57,7 @@ _SOLVERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 class _Solver:
     """The generated IK functions of one robot, with buffers for the cffi calls."""
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: RobotLike) -> None:
         c = robot.c_library
         lib, p = c.lib, c.prefix
         if not hasattr(lib, f"{p}_ik"):
@@ -72,27 +73,27 @@ class _Solver:
         self.names = robot.joint_names
         self.name = robot.name
 
-    def d(self, a: np.ndarray) -> object:
+    def d(self, a: np.ndarray) -> Any:
         return self.ffi.from_buffer("double[]", a)
 
-    def i(self, a: np.ndarray) -> object:
+    def i(self, a: np.ndarray) -> Any:
         return self.ffi.from_buffer("int[]", a)
 
 
-def _solver(robot: Robot) -> _Solver:
+def _solver(robot: RobotLike) -> _Solver:
     s = _SOLVERS.get(robot)
     if s is None:
         s = _SOLVERS[robot] = _Solver(robot)
     return s
 
 
-def has_closed_form(robot: Robot) -> bool:
+def has_closed_form(robot: RobotLike) -> bool:
     """True if ``robot`` was generated with a closed-form IK."""
     c = robot.c_library
     return hasattr(c.lib, f"{c.prefix}_ik")
 
 
-def _unavailable_message(robot: Robot) -> str:
+def _unavailable_message(robot: RobotLike) -> str:
     why = ik_class_reason(robot.chain) or "its extension was built without the IK files"
     return (f"robot {robot.name!r} has no closed-form IK: {why}. For one solution near a seed "
             "use irb140_fast.ik.numerical_ik(robot, T, seed) (a numerical, damped "
@@ -101,7 +102,7 @@ def _unavailable_message(robot: Robot) -> str:
 
 # Input checks ------------------------------------------------------------------------------
 
-def as_poses(T: object, name: str = "T") -> np.ndarray:
+def as_poses(T: ArrayLike, name: str = "T") -> np.ndarray:
     """(4, 4) or (N, 4, 4) float64 rigid transforms, or a ValueError naming the fault."""
     a = as_array(T, name, (4, 4))
     if not np.isfinite(a).all():
@@ -120,7 +121,7 @@ def as_poses(T: object, name: str = "T") -> np.ndarray:
     return a
 
 
-def _rigid_errors(e: object, maximum: Callable) -> tuple:
+def _rigid_errors(e: Sequence[float] | np.ndarray, maximum: Callable) -> tuple:
     """(max |RᵀR - I|, det R, bottom-row error) of 16 row-major entries (floats or rows)."""
     r00, r01, r02, _, r10, r11, r12, _, r20, r21, r22, _, z0, z1, z2, one = e
     ortho = (r00 * r00 + r10 * r10 + r20 * r20 - 1.0, r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
@@ -132,18 +133,18 @@ def _rigid_errors(e: object, maximum: Callable) -> tuple:
             maximum(abs(z0), abs(z1), abs(z2), abs(one - 1.0)))
 
 
-def _not_rigid(ortho: object, det: object, bottom: object) -> object:
+def _not_rigid(ortho: Any, det: Any, bottom: Any) -> Any:
     return (ortho > _ROTATION_TOL) | (det < 0) | (bottom > 1e-12)
 
 
-def _rigid_message(errors: tuple, where: str, name: str = "T") -> str:
+def _rigid_message(errors: Sequence[float], where: str, name: str = "T") -> str:
     ortho, det, bottom = errors
     return (f"{name}: expected a rigid transform (rotation with RᵀR = I within {_ROTATION_TOL:g}, "
             f"det +1, bottom row [0, 0, 0, 1]){where}; got |RᵀR - I| = {ortho:.3g}, "
             f"det = {det:.6g}, bottom-row error {bottom:.3g}")
 
 
-def _seeds(seed: object, n: int, count: int | None) -> np.ndarray:
+def _seeds(seed: ArrayLike | None, n: int, count: int | None) -> np.ndarray:
     """Seed rows: (n,) for one pose, (count, n) for a batch (an (n,) seed is repeated)."""
     if seed is None:
         return np.zeros(n) if count is None else np.zeros((count, n))
@@ -164,7 +165,8 @@ def _seeds(seed: object, n: int, count: int | None) -> np.ndarray:
 
 # Public functions --------------------------------------------------------------------------
 
-def solutions(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray, np.ndarray]:
+def solutions(robot: RobotLike, T: ArrayLike,
+              seed: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Every branch solution of a pose, with its status.
 
     Args:
@@ -189,7 +191,8 @@ def solutions(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray,
     return (q[0], st[0]) if single else (q, st)
 
 
-def ik(robot: Robot, T: object, seed: object = None, all: bool = False) -> np.ndarray | list:
+def ik(robot: RobotLike, T: ArrayLike, seed: ArrayLike | None = None,
+       all: bool = False) -> np.ndarray | list:
     """Joint positions reaching tool pose ``T`` (the body of :meth:`Robot.ik`).
 
     Args:
@@ -230,7 +233,8 @@ def ik(robot: Robot, T: object, seed: object = None, all: bool = False) -> np.nd
     return q[0] if single else q
 
 
-def track(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray, np.ndarray]:
+def track(robot: RobotLike, T: ArrayLike,
+          seed: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """IK along a path: pose i is solved nearest pose i-1's solution (pose 0 nearest seed).
 
     Args:
@@ -252,7 +256,7 @@ def track(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray, np.
     return q, branch
 
 
-def reach_excess(robot: Robot, T: object) -> float | np.ndarray:
+def reach_excess(robot: RobotLike, T: ArrayLike) -> float | np.ndarray:
     """How far the wrist centre of ``T`` lies outside the arm's reach, m (0 if inside)."""
     s = _solver(robot)
     a = as_poses(T)
@@ -300,7 +304,7 @@ def _expand(q: np.ndarray, status: np.ndarray, seed: np.ndarray,
     return out[order]
 
 
-def _raise_if_missing(robot: Robot, T: np.ndarray, branch: np.ndarray, seeds: np.ndarray,
+def _raise_if_missing(robot: RobotLike, T: np.ndarray, branch: np.ndarray, seeds: np.ndarray,
                       single: bool) -> None:
     if branch.min(initial=0) >= 0:
         return
@@ -313,7 +317,7 @@ def _raise_if_missing(robot: Robot, T: np.ndarray, branch: np.ndarray, seeds: np
     raise IKError(msg)
 
 
-def _failure(robot: Robot, T: np.ndarray, q: np.ndarray, status: np.ndarray,
+def _failure(robot: RobotLike, T: np.ndarray, q: np.ndarray, status: np.ndarray,
              row: int | None) -> str:
     """Why pose T has no valid solution: out of reach by how much, or the limits hit."""
     at = "" if row is None else f" (batch row {row})"
@@ -336,7 +340,7 @@ def _failure(robot: Robot, T: np.ndarray, q: np.ndarray, status: np.ndarray,
 
 # Numerical fallback ----------------------------------------------------------------------------
 
-def numerical_ik(robot: Robot, T: object, seed: object = None, tol: float = 1e-12,
+def numerical_ik(robot: RobotLike, T: ArrayLike, seed: ArrayLike | None = None, tol: float = 1e-12,
                  max_iter: int = 200, damping: float = 1e-6) -> np.ndarray:
     """A NUMERICAL IK (damped least squares from the seed), for robots without a closed form.
 

@@ -10,12 +10,13 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import ik
 from .paths import CartesianPath, PathSamples, sample_path
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from .._typing import RobotLike
 
 __all__ = ["JointTrajectory", "joint_trajectory"]
 
@@ -33,8 +34,9 @@ class JointTrajectory:
     path: PathSamples
 
 
-def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: float = 0.0,
-                     rate: float | None = 1000.0, t: object = None, seed: object = None,
+def joint_trajectory(robot: RobotLike, path: CartesianPath | PathSamples, duration: float = 0.0,
+                     rate: float | None = 1000.0, t: ArrayLike | None = None,
+                     seed: ArrayLike | None = None,
                      min_sigma: float = 1e-3) -> JointTrajectory:
     """The joint reference that moves the tool along ``path`` (analytic, no integration).
 

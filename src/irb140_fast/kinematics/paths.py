@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .so3 import log_so3, skew
 
@@ -27,7 +28,7 @@ class PositionCurve(Protocol):
         """p, dp/ds, d²p/ds²: each (N, 3) for s (N,)."""
 
 
-def _vec3(x: object, name: str) -> np.ndarray:
+def _vec3(x: ArrayLike, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise ValueError(f"{name}: expected a finite 3-vector (m), got {a.tolist()}")
@@ -92,7 +93,7 @@ class Arc:
         return self.centre + r, dr, -self.angle ** 2 * r
 
 
-def arc_through(p0: object, p1: object, p2: object) -> Arc:
+def arc_through(p0: ArrayLike, p1: ArrayLike, p2: ArrayLike) -> Arc:
     """The circular arc from ``p0`` through ``p1`` to ``p2`` (m)."""
     a, b, c = _vec3(p0, "p0"), _vec3(p1, "p1"), _vec3(p2, "p2")
     u, v = b - a, c - a
@@ -155,7 +156,7 @@ class CartesianPath:
         return cls(Line(T0[:3, 3], T1[:3, 3]), Slerp(T0[:3, :3], T1[:3, :3]))
 
     @classmethod
-    def arc(cls, T0: np.ndarray, via: object, T1: np.ndarray) -> CartesianPath:
+    def arc(cls, T0: np.ndarray, via: ArrayLike, T1: np.ndarray) -> CartesianPath:
         """Arc from pose T0 through point ``via`` to pose T1, orientation by SLERP."""
         return cls(arc_through(T0[:3, 3], via, T1[:3, 3]), Slerp(T0[:3, :3], T1[:3, :3]))
 
@@ -173,7 +174,7 @@ class CartesianPath:
         return T, d1, d2
 
 
-def quintic_time_scaling(t: object, duration: float
+def quintic_time_scaling(t: ArrayLike, duration: float
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rest-to-rest time scaling s = 10τ³ − 15τ⁴ + 6τ⁵, τ = t/duration clipped to [0, 1].
 
@@ -201,7 +202,7 @@ class PathSamples:
     accel: np.ndarray
 
 
-def _grid(duration: float, rate: float | None, t: object) -> np.ndarray:
+def _grid(duration: float, rate: float | None, t: ArrayLike | None) -> np.ndarray:
     if t is not None:
         g = np.asarray(t, dtype=float)
         if g.ndim != 1 or not np.all(np.isfinite(g)) or np.any(np.diff(g) <= 0):
@@ -213,7 +214,7 @@ def _grid(duration: float, rate: float | None, t: object) -> np.ndarray:
 
 
 def sample_path(path: CartesianPath, duration: float, rate: float | None = 1000.0,
-                t: object = None) -> PathSamples:
+                t: ArrayLike | None = None) -> PathSamples:
     """Sample ``path`` time-scaled by :func:`quintic_time_scaling` over ``duration`` s, at
     ``rate`` Hz (from 0 to duration) or on the grid ``t``."""
     grid = _grid(duration, rate, t)
