@@ -69,7 +69,7 @@ class Arc:
             raise ValueError("axis: expected a non-zero vector, got [0, 0, 0]")
         a = a / np.linalg.norm(a)
         r = p - c
-        if abs(r @ a) > 1e-9 * max(1.0, np.linalg.norm(r)):
+        if abs(r @ a) > 1e-9 * max(1.0, float(np.linalg.norm(r))):
             raise ValueError(f"start: must lie in the arc's plane (offset {r @ a:.3g} m along "
                              "the axis from the centre)")
         if not np.isfinite(self.angle):

@@ -3,6 +3,8 @@ the plant robot's cffi module, with every buffer they point to kept alive here."
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .._cconst import (  # noqa: F401 - for simulate, stepper
@@ -14,6 +16,7 @@ from .._cconst import (  # noqa: F401 - for simulate, stepper
     SIM_SINGULAR,
 )
 from .._cconst import CONTROL_MODES as MODES
+from .._typing import RobotLike
 from .controllers import KINDS, Controller
 from .trajectory import Trajectory
 
@@ -34,7 +37,7 @@ class CSim:
         tau_limit: (n,) saturation or None; noise_q, noise_qd: (n,) std or None.
     """
 
-    def __init__(self, plant: object, controller: Controller | None,
+    def __init__(self, plant: RobotLike, controller: Controller | None,
                  trajectory: Trajectory | None, *, integrator: str, mode: str, dt: float,
                  substeps: int, tau_limit: np.ndarray | None, noise_q: np.ndarray | None,
                  noise_qd: np.ndarray | None, blowup: float) -> None:
@@ -58,11 +61,11 @@ class CSim:
         self.state = ffi.new("irbf_sim_state*")
         self.x = np.frombuffer(ffi.buffer(self.state.x), dtype=np.float64)  # (3 * MAX_DOF,)
 
-    def _model(self, robot: object) -> object:
+    def _model(self, robot: RobotLike) -> Any:
         self._keep.append(robot)
         return self.ffi.cast("const irbf_model*", robot.model_table)
 
-    def _vector(self, a: np.ndarray | None) -> object:
+    def _vector(self, a: np.ndarray | None) -> Any:
         if a is None:
             return self.ffi.NULL
         arr = np.ascontiguousarray(a, dtype=np.float64)
@@ -70,8 +73,8 @@ class CSim:
         self._keep += [arr, ptr]
         return ptr
 
-    def _controller(self, c: Controller, plant: object) -> object:
-        model = c.model if c.model is not None else plant
+    def _controller(self, c: Controller, plant: RobotLike) -> Any:
+        model: Any = c.model if c.model is not None else plant  # checked below
         if not hasattr(model, "n"):
             raise TypeError(f"controller model: expected an irb140_fast Robot, got "
                             f"{type(model).__name__}")
@@ -86,6 +89,7 @@ class CSim:
             if plant.n != 6:
                 raise ValueError(f"controller {c.name!r}: the task-space controller needs 6 "
                                  f"joints (a square Jacobian), the robot has {plant.n}")
+            assert c.task is not None  # Controller.__post_init__
             cs.path, cs.max_condition = c.task.c_struct(self.ffi), float(c.max_condition)
             self._keep.append(c.task)
         self._keep.append(cs)

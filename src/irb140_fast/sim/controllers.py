@@ -20,10 +20,12 @@ than the 5 s trajectory. ``gains_from_poles`` and ``gains_from_bandwidth`` give 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
 from .._cconst import CONTROLLER_KINDS as KINDS
+from .._typing import RobotLike
 from .task import TaskReference
 
 PAPER_K0 = 40.0   # 1/s² for the flat controller; N·m/rad for PD
@@ -55,9 +57,9 @@ class Controller:
     k0: float | np.ndarray = 0.0
     k1: float | np.ndarray = 0.0
     ki: float | np.ndarray = 0.0
-    model: object = field(default=None, compare=False)
+    model: RobotLike | None = field(default=None, compare=False)
     name: str = ""
-    task: object = field(default=None, compare=False)
+    task: TaskReference | None = field(default=None, compare=False)
     max_condition: float = DEFAULT_MAX_CONDITION
 
     def __post_init__(self) -> None:
@@ -84,7 +86,7 @@ class Controller:
             if not np.all(np.isfinite(g)):
                 raise ValueError(f"{label}: contains NaN or inf: {g.tolist()}")
             out.append(g)
-        return tuple(out)
+        return cast("tuple[np.ndarray, np.ndarray, np.ndarray]", tuple(out))
 
 
 def zero_torque() -> Controller:
@@ -92,12 +94,12 @@ def zero_torque() -> Controller:
     return Controller("zero", gravity=False, name="zero-torque")
 
 
-def gravity_compensation(model: object = None) -> Controller:
+def gravity_compensation(model: RobotLike | None = None) -> Controller:
     """τ = G(q) at the measured q."""
     return Controller("gravity", model=model, name="gravity-comp")
 
 
-def flat_feedforward(gravity: bool = True, model: object = None) -> Controller:
+def flat_feedforward(gravity: bool = True, model: RobotLike | None = None) -> Controller:
     """Open-loop flat control τ* = M(q*) q̈* + C(q*, q̇*) q̇* [+ G(q*)]."""
     return Controller("feedforward", gravity=gravity, model=model,
                       name="flat-feedforward" + ("" if gravity else "-no-gravity"))
@@ -105,7 +107,7 @@ def flat_feedforward(gravity: bool = True, model: object = None) -> Controller:
 
 def flat_feedback(k0: float | np.ndarray = PAPER_K0, k1: float | np.ndarray = PAPER_K1,
                   ki: float | np.ndarray = 0.0, gravity: bool = True,
-                  model: object = None, name: str = "") -> Controller:
+                  model: RobotLike | None = None, name: str = "") -> Controller:
     """Flat (exact-linearisation) feedback; gains of ë + k1 ė + k0 e (+ ki ∫e) = 0."""
     default = "flat" + ("" if gravity else "-no-gravity")
     return Controller("flat", gravity=gravity, k0=k0, k1=k1, ki=ki, model=model,
@@ -113,7 +115,7 @@ def flat_feedback(k0: float | np.ndarray = PAPER_K0, k1: float | np.ndarray = PA
 
 
 def pd(kp: float | np.ndarray = PAPER_K0, kd: float | np.ndarray = PAPER_K1,
-       ki: float | np.ndarray = 0.0, gravity: bool = False, model: object = None,
+       ki: float | np.ndarray = 0.0, gravity: bool = False, model: RobotLike | None = None,
        name: str = "") -> Controller:
     """PD (ki = 0) or PID, optionally with gravity compensation G(q); N·m/rad, N·m·s/rad."""
     default = ("pid" if np.any(np.asarray(ki) != 0) else "pd") + ("-gravity" if gravity else "")
@@ -121,9 +123,9 @@ def pd(kp: float | np.ndarray = PAPER_K0, kd: float | np.ndarray = PAPER_K1,
                       name=name or default)
 
 
-def task_flat_feedback(task: object, kp: float | np.ndarray = 400.0,
+def task_flat_feedback(task: TaskReference, kp: float | np.ndarray = 400.0,
                        kd: float | np.ndarray = 40.0, ki: float | np.ndarray = 0.0,
-                       gravity: bool = True, model: object = None,
+                       gravity: bool = True, model: RobotLike | None = None,
                        max_condition: float = DEFAULT_MAX_CONDITION,
                        name: str = "") -> Controller:
     """Task-space flat feedback: v = J⁻¹ (ẍ* − kd ė − kp e [− ki ∫e] − J̇ q̇), τ = M v + C q̇ + G.
@@ -171,8 +173,8 @@ def error_poles(k0: float, k1: float) -> np.ndarray:
 def by_name(name: str, **gains: float) -> Controller:
     """A controller from its label: zero, gravity, feedforward[-no-gravity], flat[-no-gravity],
     pd, pd-gravity, pid (PD + gravity + integral). Gains: k0, k1, ki (flat) or kp, kd, ki."""
-    flat_g = {k: gains[k] for k in ("k0", "k1", "ki") if k in gains}
-    pd_g = {k: gains[k] for k in ("kp", "kd", "ki") if k in gains}
+    flat_g: dict[str, Any] = {k: gains[k] for k in ("k0", "k1", "ki") if k in gains}
+    pd_g: dict[str, Any] = {k: gains[k] for k in ("kp", "kd", "ki") if k in gains}
     table = {
         "zero": zero_torque, "zero-torque": zero_torque,
         "gravity": gravity_compensation, "gravity-comp": gravity_compensation,

@@ -70,6 +70,8 @@ class SimResult:
                     f"{self.diverged_at_s:.6g} s (1-norm condition number above its "
                     f"max_condition); the run stopped after {self.steps} steps, no figures "
                     "are reported")
+        # every failed status but "singular" names its joint (and "unstable" its loop)
+        assert self.diverged_joint is not None
         name = self.joint_names[self.diverged_joint]
         if self.status == "not_converged":
             return (f"not converged at t = {self.diverged_at_s:.6g} s: {self.integrator}'s "
@@ -79,6 +81,7 @@ class SimResult:
                     f"{self.diverged_joint + 1} ({name})); the state stayed valid, the run "
                     f"stopped after {self.steps} steps, no figures are reported")
         if self.status == "unstable":
+            assert self.loop is not None
             how = (f"the loop sampled at {1 / self.sample_period_s:g} Hz (zero-order hold)"
                    if self.control == "zoh" else f"{self.integrator} at dt = {self.dt:g} s")
             return (f"unstable: {how} is unstable for this controller (one-step spectral radius "

@@ -8,7 +8,9 @@ noise. With zero-order hold it integrates each control period separately.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -115,7 +117,7 @@ class _Rhs:
         return tau, self.xdot[n:2 * n].copy(), self.xdot[2 * n:].copy()
 
 
-def _solve_ivp() -> object:
+def _solve_ivp() -> Callable[..., Any]:
     try:
         from scipy.integrate import solve_ivp
     except ImportError:  # pragma: no cover - depends on the environment

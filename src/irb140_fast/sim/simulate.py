@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._arrays import as_integer, as_scalar, as_vector, real_array
+from .._typing import RobotLike
 from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
 from .result import SimResult
@@ -40,7 +41,7 @@ class _Grid:
         return self.dt * self.substeps
 
 
-def simulate(robot: object, trajectory: Trajectory, controller: Controller | str = "flat", *,
+def simulate(robot: RobotLike, trajectory: Trajectory, controller: Controller | str = "flat", *,
              duration: float | None = None, dt: float = 1e-3, integrator: str = "rk4",
              control: str = "continuous", control_rate: float | None = None,
              q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
@@ -147,7 +148,7 @@ def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
     return outcome
 
 
-def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
+def _result(robot: RobotLike, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
             control: str, grid: _Grid, loop: dict | None) -> SimResult:
     div = outcome.divergence
     status = ("ok" if div is None else outcome.failure if outcome.failure
@@ -162,15 +163,15 @@ def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, inte
         joint_limit_time_s=outcome.joint_limit_time_s,
         first_joint_limit=outcome.first_joint_limit,
         diverged_at_s=None if div is None else div[0],
-        diverged_joint=(loop["joint"] if status == "unstable" else None) if div is None
-        else (div[1] if div[1] >= 0 else None),
+        diverged_joint=(loop["joint"] if status == "unstable" and loop is not None else None)
+        if div is None else (div[1] if div[1] >= 0 else None),
         diverged_quantity=None if div is None else div[2], notes=dict(outcome.notes))
 
 
 # Argument checks ------------------------------------------------------------------------------
 
 
-def check_robot(robot: object) -> None:
+def check_robot(robot: RobotLike) -> None:
     """TypeError unless ``robot`` is an irb140_fast Robot (its C library and model table)."""
     if not all(hasattr(robot, a) for a in ("c_library", "model_table", "n")):
         raise TypeError(f"robot: expected an irb140_fast Robot, got {type(robot).__name__}")
@@ -225,7 +226,7 @@ def _vector(x: object, name: str, n: int) -> np.ndarray:
     return as_vector(x, name, n)
 
 
-def tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
+def tau_limits(robot: RobotLike, saturate: bool | np.ndarray) -> np.ndarray | None:
     """The saturation of ``saturate``: the robot's effort limits (True), none (False), or
     (n,) positive limits N·m."""
     if saturate is True:

@@ -11,8 +11,11 @@ saturation neglected): above 1 the run's numbers are not a solution of the model
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from .._typing import RobotLike
 from .controllers import Controller
 from .trajectory import Trajectory
 
@@ -22,7 +25,7 @@ UNSTABLE = 1.0 + 1e-9
 EXCESS = 1e-7
 
 
-def loop_blocks(plant: object, ctrl: Controller, q: np.ndarray) -> np.ndarray | None:
+def loop_blocks(plant: RobotLike, ctrl: Controller, q: np.ndarray) -> np.ndarray | None:
     """The (3n, 3n) error-dynamics matrix A of (e, ė, z) at q, or None for open loop.
 
     For the task-space controller e is the tool error (task coordinates, n = 6)."""
@@ -33,8 +36,10 @@ def loop_blocks(plant: object, ctrl: Controller, q: np.ndarray) -> np.ndarray | 
     if ctrl.kind in ("flat", "task") and _exact_model(plant, ctrl):
         b = np.eye(n)  # exact linearisation: the plant sees v itself
     elif ctrl.kind == "flat":  # tau = Mc v: the plant sees M^-1 Mc v
+        assert ctrl.model is not None  # _exact_model: None is the plant itself
         b = np.linalg.solve(plant.mass_matrix(q), ctrl.model.mass_matrix(q))
     elif ctrl.kind == "task":  # the tool sees J M^-1 Mc J^-1 of the commanded acceleration
+        assert ctrl.model is not None
         J = plant.jacobian(q)
         b = J @ np.linalg.solve(plant.mass_matrix(q), ctrl.model.mass_matrix(q)) \
             @ np.linalg.inv(J)
@@ -47,7 +52,7 @@ def loop_blocks(plant: object, ctrl: Controller, q: np.ndarray) -> np.ndarray | 
     return a
 
 
-def _exact_model(plant: object, ctrl: Controller) -> bool:
+def _exact_model(plant: RobotLike, ctrl: Controller) -> bool:
     return ctrl.model is None or ctrl.model is plant
 
 
@@ -90,7 +95,7 @@ def _sdirk3_map(z: np.ndarray) -> np.ndarray:
     return eye + sum(bj * kj for bj, kj in zip(b, ks))
 
 
-def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: str, control: str,
+def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator: str, control: str,
                h: float, period: float, samples: int = 3) -> dict | None:
     """Worst spectral radius of the linearised loop's step map along the reference.
 
@@ -100,7 +105,7 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
     runaway mode; None when stable), ``stable`` (False when the step map grows faster than
     the model: the run is an artefact), ``continuous_loop_stable`` and ``basis``.
     """
-    worst = None
+    worst: dict[str, Any] | None = None
     h_eff = period if control == "zoh" else h
     if ctrl.kind in ("flat", "task") and _exact_model(plant, ctrl):
         samples = 1  # A does not depend on q
@@ -122,6 +127,7 @@ def check_loop(plant: object, ctrl: Controller, traj: Trajectory, integrator: st
                      "fastest_pole_per_s": float(np.max(np.abs(lam))), "joint": None,
                      "stable": not (rho > UNSTABLE and rho > exact + EXCESS),
                      "continuous_loop_stable": bool(np.max(lam.real) <= 0.0), "_s": s}
+    assert worst is not None  # samples >= 1
     s = worst.pop("_s")
     if not worst["stable"]:  # name the joint that dominates the runaway mode
         mu, vec = np.linalg.eig(s)

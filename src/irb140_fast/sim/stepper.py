@@ -7,6 +7,7 @@ import numpy as np
 from .._arrays import as_scalar
 from .._arrays import as_vector as _vector
 from .._cconst import SDIRK_SPLITS
+from .._typing import RobotLike
 from ..errors import SimulationDivergedError, SimulationNotConvergedError
 from ._cbind import INTEGRATORS, SIM_BAD_SETUP, SIM_NO_CONVERGENCE, CSim
 from .simulate import DEFAULT_BLOWUP
@@ -33,7 +34,7 @@ class Stepper:
     allocation per step); copy them to keep a history.
     """
 
-    def __init__(self, robot: object, *, dt: float = 1e-3, substeps: int = 1,
+    def __init__(self, robot: RobotLike, *, dt: float = 1e-3, substeps: int = 1,
                  integrator: str = "rk4", q0: np.ndarray | None = None,
                  qd0: np.ndarray | None = None, t0: float = 0.0,
                  saturate: bool | np.ndarray = True, blowup: float = DEFAULT_BLOWUP) -> None:
@@ -83,7 +84,9 @@ class Stepper:
     def _raise(self, status: int) -> None:
         if status == SIM_BAD_SETUP:
             raise ValueError(f"tau: contains NaN or inf: {self._tau.tolist()}")
-        t, joint, what = self._c.divergence()
+        div = self._c.divergence()
+        assert div is not None  # a failed status names its step
+        t, joint, what = div
         if status == SIM_NO_CONVERGENCE:
             raise SimulationNotConvergedError(
                 f"not converged at t = {t:.6g} s: sdirk3's implicit Newton iteration did not "

@@ -10,10 +10,13 @@ so continuous control sees the exact path, not samples of it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._cconst import PATH_ARC, PATH_LINE, TASK_SINGULAR
+from .._typing import RobotLike
 from ..errors import SingularJacobianError  # re-exported: its old home
 from ..kinematics.paths import Arc, CartesianPath, Line, PathSamples, sample_path
 
@@ -45,33 +48,34 @@ class TaskReference:
             raise ValueError(f"duration: expected a time > 0 s, got {self.duration!r}")
         object.__setattr__(self, "_structs", {})
 
-    def sample(self, t: object) -> PathSamples:
+    def sample(self, t: ArrayLike) -> PathSamples:
         """Poses (N, 4, 4), twists and twist rates (N, 6) at the times t (N,) s (Python)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         ps = sample_path(self.path, self.duration, t=t - self.t0)
         return PathSamples(t, ps.poses, ps.twist, ps.accel)
 
-    def c_struct(self, ffi: object) -> object:
+    def c_struct(self, ffi: Any) -> Any:
         """An ``irbf_task_path*`` for the cffi module ``ffi`` (kept alive by this object)."""
         structs = self._structs  # type: ignore[attr-defined]
         if id(ffi) not in structs:
             structs[id(ffi)] = (ffi, self._build(ffi))
         return structs[id(ffi)][1]
 
-    def _build(self, ffi: object) -> object:
+    def _build(self, ffi: Any) -> Any:
         pos, rot = self.path.position, self.path.orientation
         s = ffi.new("irbf_task_path*")
         s.kind, s.t0, s.duration = PATH_KINDS[type(pos)], float(self.t0), float(self.duration)
         if isinstance(pos, Line):
             s.p0, s.p1 = list(pos.start), list(pos.end)
         else:
+            assert isinstance(pos, Arc)  # __post_init__: a Line or an Arc
             s.p0, s.p1, s.axis, s.angle = list(pos.start), list(pos.centre), list(pos.axis), \
                 pos.angle
         s.R0 = list(np.asarray(rot.R0, dtype=float).ravel())
         s.w = list(rot.w)
         return s
 
-    def evaluate(self, robot: object, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, robot: RobotLike, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The C evaluation at times t (N,): poses (N, 4, 4), twists, twist rates (N, 6)."""
         ffi, lib = robot.c_library.ffi, robot.c_library.lib
         t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
@@ -122,7 +126,7 @@ class ToolErrors:
                 "final_orientation_error_mrad": float(mrad[-1])}
 
 
-def tool_errors(robot: object, reference: TaskReference, t: np.ndarray,
+def tool_errors(robot: RobotLike, reference: TaskReference, t: np.ndarray,
                 q: np.ndarray) -> ToolErrors:
     """Errors of the joint samples q (N, n) at times t (N,) against the tool reference:
     forward kinematics against the path sampled in Python (independent of the C loop)."""

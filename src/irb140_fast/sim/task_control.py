@@ -12,18 +12,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._arrays import as_scalar, as_vector
+from .._typing import RobotLike
 from ..errors import SingularJacobianError
 from ..kinematics.so3 import pose_error
 from ._cbind import CSim
 from .task import TASK_SINGULAR
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from .controllers import Controller
 
 __all__ = ["task_space_acceleration", "task_acceleration", "SingularJacobianError"]
 
 
-def task_space_acceleration(robot: Robot, q: np.ndarray, qd: np.ndarray, T_des: np.ndarray,
+def task_space_acceleration(robot: RobotLike, q: np.ndarray, qd: np.ndarray, T_des: np.ndarray,
                             twist_des: np.ndarray, accel_des: np.ndarray, kp: float = 400.0,
                             kd: float = 40.0) -> np.ndarray:
     """Joint acceleration closing the loop on the Cartesian error through J⁻¹, (n,) rad/s².
@@ -40,7 +41,7 @@ def task_space_acceleration(robot: Robot, q: np.ndarray, qd: np.ndarray, T_des: 
     return np.linalg.solve(J, rhs)
 
 
-def task_acceleration(robot: object, controller: object, t: float, q: np.ndarray,
+def task_acceleration(robot: RobotLike, controller: Controller, t: float, q: np.ndarray,
                       qd: np.ndarray, z: np.ndarray | None = None
                       ) -> tuple[np.ndarray, np.ndarray, float]:
     """The C task-space controller at one state: (v (6,) rad/s², tool error e = x − x* (6,)

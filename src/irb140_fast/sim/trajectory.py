@@ -12,8 +12,10 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable, Sequence
 from math import factorial
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._arrays import as_scalar, nonfinite_message, real_array
 from .._cconst import MAX_DOF as MAX_JOINTS
@@ -103,7 +105,7 @@ class Trajectory:
         """Position at t: (n,) or (N, n), rad."""
         return self.evaluate(t)[0]
 
-    def c_struct(self, ffi: object) -> object:
+    def c_struct(self, ffi: Any) -> Any:
         """An ``irbf_traj*`` for the cffi module ``ffi`` (kept alive by this object)."""
         key = id(ffi)
         if key not in self._structs:
@@ -138,7 +140,7 @@ class Trajectory:
                 f"t=[{self.t_start:g}, {self.t_end:g}] s, degree={self.coefficients.shape[2] - 1})")
 
 
-def _default_lib() -> tuple[object, object]:
+def _default_lib() -> tuple[Any, Any]:
     """Every robot extension carries csrc/; the prebuilt IRB 140's serves standalone calls."""
     module = importlib.import_module("irb140_fast._irb140")
     return module.ffi, module.lib
@@ -190,7 +192,7 @@ def hermite_coefficients(duration: float | np.ndarray, start: np.ndarray,
     return coef.T.copy()
 
 
-def _conditions(n: int, names: tuple[str, ...], *rows: object) -> np.ndarray:
+def _conditions(n: int, names: tuple[str, ...], *rows: ArrayLike) -> np.ndarray:
     """Stack boundary conditions, each a scalar (all joints) or an (n,) vector."""
     out = []
     for name, r in zip(names, rows):
@@ -205,7 +207,7 @@ def _check_duration(duration: float, name: str = "duration") -> float:
     return as_scalar(duration, name, " (s)", positive=True)
 
 
-def _breaks(t0: object, duration: float) -> list[float]:
+def _breaks(t0: float, duration: float) -> list[float]:
     """[t0, t0 + duration], refused when duration vanishes at t0's magnitude."""
     start = as_scalar(t0, "t0", " (s)")
     if not start + duration > start:
@@ -213,7 +215,7 @@ def _breaks(t0: object, duration: float) -> list[float]:
     return [start, start + duration]
 
 
-def _joint_vector(x: object, name: str) -> np.ndarray:
+def _joint_vector(x: ArrayLike, name: str) -> np.ndarray:
     a = real_array(x, name, "a joint vector of numbers")
     if a.ndim != 1 or a.size == 0:
         raise ValueError(f"{name}: expected a joint vector of shape (n,), got shape {a.shape}")
@@ -223,8 +225,8 @@ def _joint_vector(x: object, name: str) -> np.ndarray:
     return a
 
 
-def quintic(q0: np.ndarray, q1: np.ndarray, duration: float, qd0: object = 0.0,
-            qd1: object = 0.0, qdd0: object = 0.0, qdd1: object = 0.0,
+def quintic(q0: np.ndarray, q1: np.ndarray, duration: float, qd0: ArrayLike = 0.0,
+            qd1: ArrayLike = 0.0, qdd0: ArrayLike = 0.0, qdd1: ArrayLike = 0.0,
             t0: float = 0.0) -> Trajectory:
     """One 5th-degree segment from (q0, qd0, qdd0) at t0 to (q1, qd1, qdd1) at t0 + duration.
 
@@ -252,7 +254,7 @@ def hold(q: np.ndarray, duration: float, t0: float = 0.0) -> Trajectory:
     return Trajectory(_breaks(t0, _check_duration(duration)), q[None, :, None])
 
 
-def via_points(times: Sequence[float], positions: np.ndarray,
+def via_points(times: Sequence[float] | np.ndarray, positions: np.ndarray,
                velocities: np.ndarray | None = None,
                accelerations: np.ndarray | None = None) -> Trajectory:
     """Quintic segments through via points, continuous in position, velocity, acceleration.

@@ -12,11 +12,13 @@ import dataclasses
 
 import numpy as np
 
+from .._typing import RobotLike
+from ..model import Chain
 from ..robot import Robot
 
 
-def with_payload(robot: object, mass_kg: float,
-                 offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> object:
+def with_payload(robot: RobotLike, mass_kg: float,
+                 offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Robot:
     """The robot with a point mass ``mass_kg`` at the tool frame origin + ``offset_m``
     (tool axes, m), lumped into the last link (centre of mass and inertia updated)."""
     if not (np.isfinite(mass_kg) and mass_kg > 0):
@@ -36,7 +38,7 @@ def with_payload(robot: object, mass_kg: float,
     return compile_chain(variant)
 
 
-def scaled_inertia(robot: object, factor: float) -> object:
+def scaled_inertia(robot: RobotLike, factor: float) -> Robot:
     """The robot with every link mass and inertia tensor multiplied by ``factor``."""
     if not (np.isfinite(factor) and factor > 0):
         raise ValueError(f"factor: expected a positive scale, got {factor!r}")
@@ -53,6 +55,6 @@ def _shift(mass: float, d: np.ndarray) -> np.ndarray:
     return mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
 
 
-def compile_chain(chain: object) -> object:
+def compile_chain(chain: Chain) -> Robot:
     """``Robot.from_chain``: generate and compile the variant (cached by content hash)."""
     return Robot.from_chain(chain)

@@ -7,9 +7,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from ..._typing import RobotLike
 from ...robot import IRB140
 from ...study.plots import plot_report
 from ...study.tables import scenario_table
@@ -30,12 +33,12 @@ class Case:
     label: str
     controller: Controller
     trajectory: Trajectory
-    robot: object
+    robot: RobotLike
     defaults: dict = field(default_factory=dict)
     note: str = ""
     finish: Callable[[SimResult], None] | None = None  # adds figures to the result's notes
 
-    def run(self, **overrides: object) -> SimResult:
+    def run(self, **overrides: Any) -> SimResult:
         options = {**self.defaults, **overrides}
         result = simulate(self.robot, self.trajectory, self.controller, **options)
         if self.finish is not None:
@@ -59,7 +62,7 @@ class Scenario:
     table: Callable | None = None  # custom markdown table: table(report) -> str
 
 
-def default_robot(robot: object) -> object:
+def default_robot(robot: RobotLike | None) -> RobotLike:
     """``robot``, or the IRB 140 when it is None."""
     return IRB140() if robot is None else robot
 
@@ -104,7 +107,7 @@ class ScenarioReport:
     def table(self) -> str:
         return scenario_table(self)
 
-    def plot(self, path: str, dpi: int = 80) -> list[str]:
+    def plot(self, path: str | Path, dpi: int = 80) -> list[Path]:
         return plot_report(self, path, dpi=dpi)
 
 

@@ -8,9 +8,11 @@ through ``irb.paper_to_abb``; figures show the paper's angles again.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
+from ..._typing import RobotLike
 from ...conventions import abb_to_paper, paper_to_abb
 from ..controllers import (
     PAPER_K0,
@@ -33,20 +35,20 @@ from .base import Case, Scenario, default_robot
 STIFF = {"integrator": "sdirk3", "dt": 1e-3}
 
 
-def _paper_display(robot: object) -> Callable | None:
+def _paper_display(robot: RobotLike) -> Callable | None:
     return abb_to_paper if robot.n == 6 and robot.name.startswith("abb_irb140") else None
 
 
-def _abb(q_paper: np.ndarray, robot: object) -> np.ndarray:
+def _abb(q_paper: np.ndarray, robot: RobotLike) -> np.ndarray:
     """Paper angles to the model's: the mapping for the IRB 140, identity otherwise."""
     return paper_to_abb(q_paper) if _paper_display(robot) else np.asarray(q_paper, float)
 
 
-def _rest(robot: object, duration: float) -> Trajectory:
+def _rest(robot: RobotLike, duration: float) -> Trajectory:
     return hold(_abb(PAPER_REST, robot), duration)
 
 
-def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callable:
+def _case_factory(robot: RobotLike, traj: Trajectory, **defaults: Any) -> Callable:
     def make(ctrl: Controller) -> Case:
         return Case(ctrl.name, ctrl, traj, robot, dict(defaults))
     return make
@@ -55,7 +57,7 @@ def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callab
 # Builders ------------------------------------------------------------------------------------
 
 
-def open_loop_zero_torque(robot: object = None, duration: float = 5.0) -> Scenario:
+def open_loop_zero_torque(robot: RobotLike | None = None, duration: float = 5.0) -> Scenario:
     """Fig. 8: no torque at all; the arm falls from the rest posture under gravity."""
     robot = default_robot(robot)
     rest = _rest(robot, duration)
@@ -68,7 +70,7 @@ def open_loop_zero_torque(robot: object = None, duration: float = 5.0) -> Scenar
                     cases, _case_factory(robot, rest), display=_paper_display(robot))
 
 
-def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
+def open_loop_gravity_comp(robot: RobotLike | None = None, duration: float = 5.0,
                            perturbation: float = 1e-3, velocity: float = 0.05) -> Scenario:
     """Fig. 7: gravity-compensating torque only; equilibrium, but not a stable one."""
     robot = default_robot(robot)
@@ -89,7 +91,7 @@ def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
                     display=_paper_display(robot))
 
 
-def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Scenario:
+def flat_feedforward_scenario(robot: RobotLike | None = None, offset: float = 0.02) -> Scenario:
     """Figs. 9–10: the flat open-loop control τ*(t) along the paper's trajectory."""
     robot = default_robot(robot)
     traj = _paper_reference(robot)
@@ -109,7 +111,7 @@ def flat_feedforward_scenario(robot: object = None, offset: float = 0.02) -> Sce
                     cases, _case_factory(robot, traj), display=_paper_display(robot))
 
 
-def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float = 5.0,
+def setpoint_pd_vs_flat(robot: RobotLike | None = None, step: float = 0.2, duration: float = 5.0,
                         bandwidth: float = 20.0) -> Scenario:
     """Fig. 11: regulation to a set point, PD against flat control, the paper's gains."""
     robot = default_robot(robot)
@@ -137,7 +139,7 @@ def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float
                     display=_paper_display(robot))
 
 
-def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
+def tracking_pid_vs_flat(robot: RobotLike | None = None, noise: float = 1e-4) -> Scenario:
     """Figs. 12–13: tracking the paper's trajectory, PID against flat feedback."""
     robot = default_robot(robot)
     traj = _paper_reference(robot)
@@ -163,7 +165,7 @@ def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4) -> Scenario:
                     display=_paper_display(robot))
 
 
-def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0) -> Scenario:
+def tracking_model_mismatch(robot: RobotLike | None = None, payload_kg: float = 1.0) -> Scenario:
     """Tracking with an unmodelled payload: the plant carries it, the controllers do not.
 
     Compiles the payload variant on first use (a few seconds; cached after), so it is not
@@ -188,7 +190,7 @@ def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0) -> Sc
                     display=_paper_display(nominal))
 
 
-def _paper_reference(robot: object) -> Trajectory:
+def _paper_reference(robot: RobotLike) -> Trajectory:
     if _paper_display(robot):
         return paper_trajectory("abb")
     if robot.n != 6:

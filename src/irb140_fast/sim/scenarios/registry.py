@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
+from typing import Any
 
 from ..._arrays import as_scalar
+from ..._typing import RobotLike
 from ..controllers import Controller
 from ..result import SimResult
 from ..simulate import check_robot
@@ -45,7 +47,7 @@ PAPER_STUDY = ["open-loop-zero-torque", "open-loop-gravity-comp", "flat-feedforw
 # Running -------------------------------------------------------------------------------------
 
 
-def build(name: str, robot: object = None, **options: object) -> tuple[Scenario, dict]:
+def build(name: str, robot: RobotLike | None = None, **options: Any) -> tuple[Scenario, dict]:
     """The scenario ``name`` and the options left for ``simulate``."""
     if name not in SCENARIOS:
         raise ValueError(f"scenario: expected one of {sorted(SCENARIOS)}, got {name!r}")
@@ -66,8 +68,8 @@ def build(name: str, robot: object = None, **options: object) -> tuple[Scenario,
 
 
 def run_scenario(name: str, controller: Controller | str | None = None,
-                 case: str | None = None, robot: object = None,
-                 **options: object) -> SimResult:
+                 case: str | None = None, robot: RobotLike | None = None,
+                 **options: Any) -> SimResult:
     """Run one case of scenario ``name`` and return its SimResult.
 
     Args:
@@ -85,9 +87,9 @@ def run_scenario(name: str, controller: Controller | str | None = None,
 
 
 def scenario_report(name: str, controller: Controller | str | None = None,
-                    case: str | None = None, robot: object = None,
+                    case: str | None = None, robot: RobotLike | None = None,
                     progress: Callable[[str], None] | None = None,
-                    **options: object) -> ScenarioReport:
+                    **options: Any) -> ScenarioReport:
     """Run every (selected) case of scenario ``name``."""
     scenario, sim_opts = build(name, robot, **options)
     return run_cases(scenario, select(scenario, controller, case), sim_opts, progress)

@@ -24,12 +24,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import partial
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..._typing import RobotLike
 from ...kinematics.joint_paths import JointTrajectory, joint_trajectory
 from ...kinematics.paths import CartesianPath
-from ...robot import Robot
 from ...study.task_plots import plot_task, task_table
 from ..controllers import Controller, flat_feedback, gains_from_bandwidth, task_flat_feedback
 from ..result import SimResult
@@ -59,7 +61,7 @@ class TaskScenario:
     reference: JointTrajectory
 
 
-def _pose(p: object, yaw: float) -> np.ndarray:
+def _pose(p: ArrayLike, yaw: float) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     T = np.eye(4)
     T[:3, :3] = TOOL_DOWN @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -67,9 +69,9 @@ def _pose(p: object, yaw: float) -> np.ndarray:
     return T
 
 
-def task_line(robot: Robot | None = None, duration: float = 3.0, rate: float = 1000.0,
-              start: object = (0.5, -0.25, 0.45), end: object = (0.6, 0.25, 0.35),
-              turn: float = np.pi / 6, seed: object = None) -> TaskScenario:
+def task_line(robot: RobotLike | None = None, duration: float = 3.0, rate: float = 1000.0,
+              start: ArrayLike = (0.5, -0.25, 0.45), end: ArrayLike = (0.6, 0.25, 0.35),
+              turn: float = np.pi / 6, seed: ArrayLike | None = None) -> TaskScenario:
     """A 0.52 m straight line, the tool turning by ``turn`` rad about its axis (quintic)."""
     robot = default_robot(robot)
     path = CartesianPath.line(_pose(start, 0.0), _pose(end, turn))
@@ -77,10 +79,10 @@ def task_line(robot: Robot | None = None, duration: float = 3.0, rate: float = 1
     return TaskScenario("task-line", path, duration, ref)
 
 
-def task_arc(robot: Robot | None = None, duration: float = 4.0, rate: float = 1000.0,
-             start: object = (0.5, -0.15, 0.4), via: object = (0.65, 0.0, 0.4),
-             end: object = (0.5, 0.15, 0.4), turn: float = -np.pi / 4,
-             seed: object = None) -> TaskScenario:
+def task_arc(robot: RobotLike | None = None, duration: float = 4.0, rate: float = 1000.0,
+             start: ArrayLike = (0.5, -0.15, 0.4), via: ArrayLike = (0.65, 0.0, 0.4),
+             end: ArrayLike = (0.5, 0.15, 0.4), turn: float = -np.pi / 4,
+             seed: ArrayLike | None = None) -> TaskScenario:
     """A horizontal half circle of radius 0.15 m through three points, the tool turning by
     ``turn`` rad about its axis (quintic)."""
     robot = default_robot(robot)
@@ -97,16 +99,16 @@ ZOH = {"control": "zoh", "control_rate": 1000.0}
 _PAPER_FIGURE = {"line": "Fig. 14", "arc": "Fig. 15"}
 
 
-def _record_tool_errors(robot: object, task: TaskReference, result: SimResult) -> None:
+def _record_tool_errors(robot: RobotLike, task: TaskReference, result: SimResult) -> None:
     """The tool errors of a valid run, into ``result.notes["tool"]`` (mm, mrad)."""
     ok = result.ok and result.t.size > 0
     result.notes["tool"] = tool_errors(robot, task, result.t, result.q).summary() if ok \
         else None
 
 
-def task_scenario(kind: str, robot: object = None, duration: float | None = None,
+def task_scenario(kind: str, robot: RobotLike | None = None, duration: float | None = None,
                   rate: float = 1000.0, bandwidth: float = 20.0,
-                  start_offset: object = START_OFFSET) -> Scenario:
+                  start_offset: ArrayLike = START_OFFSET) -> Scenario:
     """The ``task-line`` (kind "line") or ``task-arc`` ("arc") scenario.
 
     Args:
@@ -138,7 +140,7 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
            f"{e0['max_orientation_error_mrad']:.2g} mrad off")
     finish = partial(_record_tool_errors, robot, task)
 
-    def case(label: str, ctrl: Controller, **defaults: object) -> Case:
+    def case(label: str, ctrl: Controller, **defaults: Any) -> Case:
         return Case(label, ctrl, traj, robot, dict(defaults), finish=finish)
 
     cases = [
@@ -169,11 +171,11 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
                     plot=partial(plot_task, task=task), table=task_table)
 
 
-def task_line_scenario(robot: object = None, **options: object) -> Scenario:
+def task_line_scenario(robot: RobotLike | None = None, **options: Any) -> Scenario:
     """Section 4.2, Fig. 14: the tool along a straight line ."""
     return task_scenario("line", robot, **options)
 
 
-def task_arc_scenario(robot: object = None, **options: object) -> Scenario:
+def task_arc_scenario(robot: RobotLike | None = None, **options: Any) -> Scenario:
     """Section 4.2, Fig. 15: the tool along a circular arc ."""
     return task_scenario("arc", robot, **options)
