@@ -4,14 +4,20 @@ tracking errors on a log scale. Agg backend, no pyplot (no global state), lean o
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ..sim.scenarios.base import ScenarioReport
 
 MAX_POINTS = 500  # per line: more only costs rasterising time at these sizes
 COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]
 
 
-def _figure(title: str) -> tuple[object, np.ndarray]:
+def _figure(title: str) -> tuple[Figure, np.ndarray]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -27,7 +33,7 @@ def _figure(title: str) -> tuple[object, np.ndarray]:
     return fig, axes
 
 
-def _legend(fig: object, axes: np.ndarray) -> None:
+def _legend(fig: Figure, axes: np.ndarray) -> None:
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:  # outside the panels: "best" placement costs a search over every line
         fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.945),
@@ -51,7 +57,7 @@ def thin(t: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
     return (t[::step],) + tuple(y[::step] for y in ys)
 
 
-def footer(fig: object, runs: list) -> None:
+def footer(fig: Figure, runs: list) -> None:
     bad = [f"{case.label}: {res.message}" for case, res in runs if not res.ok]
     if bad:
         text = "\n".join(b if len(b) < 150 else b[:147] + "..." for b in bad)
@@ -59,7 +65,7 @@ def footer(fig: object, runs: list) -> None:
                  va="bottom", color="#a00")
 
 
-def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
+def plot_angles(report: ScenarioReport, path: str | Path, dpi: int = 80) -> Path:
     """One panel per joint: every valid run's q(t) and the reference (dashed)."""
     sc, runs = report.scenario, report.runs
     show = sc.display or (lambda q: q)
@@ -86,7 +92,7 @@ def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
     return path
 
 
-def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
+def plot_errors(report: ScenarioReport, path: str | Path, dpi: int = 80) -> Path:
     """One panel per joint: |q − q*| on a log scale for every valid run."""
     sc, runs = report.scenario, report.runs
     fig, axes = _figure(f"{sc.title} ({sc.figure} of the paper): |q − q*|, deviation from "
@@ -120,7 +126,7 @@ def warm_up() -> None:
     import mpl_toolkits.mplot3d  # noqa: F401 - the task scenarios' 3-D paths
 
 
-def plot_report(report: object, path: str | Path, dpi: int = 80) -> list[Path]:
+def plot_report(report: ScenarioReport, path: str | Path, dpi: int = 80) -> list[Path]:
     """Every figure of a scenario: ``path`` itself for the first, ``<stem>-<kind>.png`` after.
 
     A scenario with its own ``plot`` function draws itself.

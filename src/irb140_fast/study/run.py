@@ -9,9 +9,11 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TextIO
 
 import numpy as np
 
+from .._typing import RobotLike
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
@@ -22,7 +24,7 @@ from .tables import scenario_table
 class _Progress:
     """A one-line progress bar on stderr."""
 
-    def __init__(self, total: int, stream: object = None, width: int = 30) -> None:
+    def __init__(self, total: int, stream: TextIO | None = None, width: int = 30) -> None:
         self.total, self.done, self.width = total, 0, width
         self.stream = stream or sys.stderr
 
@@ -36,7 +38,7 @@ class _Progress:
             self.stream.write("\n")
 
 
-def study_notes(robot: object) -> dict:
+def study_notes(robot: RobotLike) -> dict:
     """Facts the study states, computed (not transcribed): gain poles, wrist stiffness."""
     poles = error_poles(PAPER_K0, PAPER_K1)
     m66 = float(np.min(np.diag(robot.mass_matrix(np.zeros(robot.n)))))
@@ -51,9 +53,9 @@ def study_notes(robot: object) -> dict:
     }
 
 
-def run_study(out: str | Path, robot: object = None, names: list[str] | None = None,
+def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] | None = None,
               progress: bool = True, dpi: int = 80,
-              stream: object = None) -> dict:
+              stream: TextIO | None = None) -> dict:
     """Run every scenario, write figures, summary.md and summary.json into ``out``."""
     start = time.perf_counter()
     warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
@@ -124,7 +126,7 @@ def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[s
     return {n: figures[n] for n in names}
 
 
-def _json_default(x: object) -> object:
+def _json_default(x: object) -> Any:
     if isinstance(x, np.generic):
         return x.item()
     if isinstance(x, np.ndarray):

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
+    from ..sim.result import SimResult
     from ..sim.scenarios.base import ScenarioReport
 
 __all__ = ["scenario_table", "status_cell"]
@@ -16,29 +17,31 @@ def _fmt(x: float) -> str:
     return "—" if x is None or not np.isfinite(x) else f"{x:.3g}"
 
 
-def status_cell(res: object) -> str:
+def status_cell(res: SimResult) -> str:
     if res.ok:
         return "ok"
     if res.status == "singular":
         return f"**singular** Jacobian at t = {res.diverged_at_s:.4g} s"
+    assert res.diverged_joint is not None  # named by every other failed status
     if res.status == "not_converged":
         return (f"**not converged** (implicit solver) at t = {res.diverged_at_s:.4g} s, "
                 f"joint {res.diverged_joint + 1} ({res.diverged_quantity})")
     if res.status == "unstable":
+        assert res.loop is not None
         return (f"**unstable** ({res.integrator if res.control != 'zoh' else 'sampled loop'}, "
                 f"ρ = {res.loop['spectral_radius']:.2g}, joint {res.diverged_joint + 1})")
     return (f"**diverged** at t = {res.diverged_at_s:.4g} s, joint {res.diverged_joint + 1} "
             f"({res.diverged_quantity})")
 
 
-def _saturation_cell(res: object) -> str:
+def _saturation_cell(res: SimResult) -> str:
     busy = [(j, s) for j, s in enumerate(res.saturation_time_s) if s > 0]
     if not res.ok:
         return "—"
     return ", ".join(f"j{j + 1} {s:.3g}" for j, s in busy) or "0"
 
 
-def _limit_cell(res: object) -> str:
+def _limit_cell(res: SimResult) -> str:
     if not res.ok:
         return "—"
     if res.first_joint_limit is None:

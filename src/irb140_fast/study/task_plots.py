@@ -4,6 +4,7 @@ actual, and the tool errors against time in mm and mrad (Agg backend, no pyplot)
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -11,15 +12,20 @@ from ..sim.task import TaskReference, ToolErrors, tool_errors
 from .plots import COLORS, footer, thin
 from .tables import status_cell
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ..sim.scenarios.base import Case, ScenarioReport
+
 FLOOR = 1e-12  # log10 floor of the error panels (mm, mrad): below is round-off
 
 
-def _errors(report: object, task: TaskReference) -> list[tuple[int, object, ToolErrors]]:
+def _errors(report: ScenarioReport, task: TaskReference) -> list[tuple[int, Case, ToolErrors]]:
     return [(k, case, tool_errors(case.robot, task, res.t, res.q))
             for k, (case, res) in enumerate(report.runs) if res.ok and res.t.size]
 
 
-def _figure(title: str) -> tuple[object, object, object, object]:
+def _figure(title: str) -> tuple[Figure, Any, Any, Any]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -35,13 +41,14 @@ def _figure(title: str) -> tuple[object, object, object, object]:
     return fig, ax3, ax_p, ax_o
 
 
-def plot_task(report: object, path: str | Path, dpi: int = 80,
+def plot_task(report: ScenarioReport, path: str | Path, dpi: int = 80,
               task: TaskReference | None = None) -> list[Path]:
     """One figure: the desired path and each valid run's tool path in 3-D (m), and the
     position (mm) and orientation (mrad) errors against time on log scales."""
     sc = report.scenario
     fig, ax3, ax_p, ax_o = _figure(f"{sc.title} ({sc.figure} of the paper): tool path and "
                                    "tracking error")
+    assert task is not None  # bound by the task scenario (functools.partial)
     runs = _errors(report, task)
     if runs:
         desired = runs[0][2].desired
@@ -78,7 +85,7 @@ def plot_task(report: object, path: str | Path, dpi: int = 80,
     return [path]
 
 
-def _equal_axes(ax3: object, points: np.ndarray) -> None:
+def _equal_axes(ax3: Any, points: np.ndarray) -> None:
     """Same scale on x, y and z around the path (a flat arc must look flat)."""
     lo, hi = points.min(axis=0), points.max(axis=0)
     centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-3) * 1.05
@@ -96,7 +103,7 @@ def _cell(value: float | None) -> str:
     return "—" if value is None or not np.isfinite(value) else f"{value:.3g}"
 
 
-def task_table(report: object) -> str:
+def task_table(report: ScenarioReport) -> str:
     """Markdown table: tool position error (mm) and orientation error (mrad), max / RMS and
     final, the largest joint error against the IK reference, peak torque, steps."""
     head = ["case", "controller", "integration", "status", "position max / RMS (mm)",
