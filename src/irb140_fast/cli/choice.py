@@ -14,6 +14,7 @@ import math
 import shlex
 
 from ..sim import by_name, simulate
+from ..sim.scenarios import Case, Scenario
 from .codes import USAGE, CommandError
 
 #: ``simulate`` options that make a case's set-up, with their flags.
@@ -21,8 +22,8 @@ SETUP = {"control": "--control", "control_rate": "--control-rate",
          "integrator": "--integrator", "dt": "--dt"}
 
 
-def choose(scenario: object, controller: str | None, label: str | None,
-           setup: dict) -> object:
+def choose(scenario: Scenario, controller: str | None, label: str | None,
+           setup: dict) -> Case:
     """The Case to run: by ``label`` (checked against ``controller`` and ``setup``), else
     by controller name and ``setup`` (a dict of SETUP keys the user gave)."""
     if label is not None:
@@ -48,7 +49,7 @@ def choose(scenario: object, controller: str | None, label: str | None,
     return scenario.make_case(mine[0].controller if mine else by_name(name))
 
 
-def check_times(case: object, options: dict) -> None:
+def check_times(case: Case, options: dict) -> None:
     """One integrator step and one sample period fit in the run (else the simulator would
     silently run one step past the requested duration)."""
     own = case_setup(case)
@@ -70,7 +71,7 @@ def check_times(case: object, options: dict) -> None:
                                "--duration")
 
 
-def case_setup(case: object) -> dict:
+def case_setup(case: Case) -> dict:
     """The case's control, control_rate, integrator and dt (``simulate``'s defaults where
     the case sets none)."""
     params = inspect.signature(simulate).parameters
@@ -79,7 +80,7 @@ def case_setup(case: object) -> dict:
     return setup
 
 
-def _by_label(scenario: object, label: str) -> object:
+def _by_label(scenario: Scenario, label: str) -> Case:
     for case in scenario.cases:
         if case.label == label:
             return case
@@ -88,7 +89,7 @@ def _by_label(scenario: object, label: str) -> object:
                        f"case; expected one of {labels}")
 
 
-def _clashes(case: object, setup: dict) -> list[str]:
+def _clashes(case: Case, setup: dict) -> list[str]:
     """The set-up values the case's differ from, as "--control zoh, not continuous"."""
     own = case_setup(case)
     if own["control_rate"] is None and _positive(own["dt"]):

@@ -13,6 +13,7 @@ import re
 import shutil
 import sys
 import textwrap
+from typing import TextIO
 
 _reader_gone = False  # stdout's pipe was closed: further output is dropped
 
@@ -68,7 +69,7 @@ class ProgressStream:
     one per finished item — becomes a line of its own, and no ``\\r`` reaches the log.
     """
 
-    def __init__(self, stream: object, tty: bool | None = None) -> None:
+    def __init__(self, stream: TextIO, tty: bool | None = None) -> None:
         self.stream = stream
         self.tty = _isatty(stream) if tty is None else tty
         self.line = ""
@@ -172,14 +173,14 @@ def _num(x: float | None) -> str:
     return "—" if x is None or not math.isfinite(x) else f"{x:.3g}"
 
 
-def _isatty(stream: object) -> bool:
+def _isatty(stream: TextIO) -> bool:
     try:
         return bool(stream.isatty())
     except (AttributeError, ValueError):
         return False
 
 
-def _columns(stream: object) -> int:
+def _columns(stream: TextIO) -> int:
     try:
         return max(20, os.get_terminal_size(stream.fileno()).columns)
     except (AttributeError, OSError, ValueError):

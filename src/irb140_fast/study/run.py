@@ -9,11 +9,11 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 
-from .._typing import RobotLike
+from .._typing import RobotLike, TextSink
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
@@ -24,7 +24,7 @@ from .tables import scenario_table
 class _Progress:
     """A one-line progress bar on stderr."""
 
-    def __init__(self, total: int, stream: TextIO | None = None, width: int = 30) -> None:
+    def __init__(self, total: int, stream: TextSink | None = None, width: int = 30) -> None:
         self.total, self.done, self.width = total, 0, width
         self.stream = stream or sys.stderr
 
@@ -55,7 +55,7 @@ def study_notes(robot: RobotLike) -> dict:
 
 def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] | None = None,
               progress: bool = True, dpi: int = 80,
-              stream: TextIO | None = None) -> dict:
+              stream: TextSink | None = None) -> dict:
     """Run every scenario, write figures, summary.md and summary.json into ``out``."""
     start = time.perf_counter()
     warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
