@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 from irb140_fast.model import Chain
 
@@ -153,11 +154,11 @@ def _zero_configuration(chain: Chain) -> tuple[list[Vec], list[Vec], Mat, Vec]:
     origins, axes = [], []
     for j in chain.joints:
         p = _add(p, _matvec(r, tuple(j.translation)))
-        r = _matmul(r, tuple(tuple(row) for row in j.rotation))
+        r = _matmul(r, cast(Mat, tuple(tuple(row) for row in j.rotation)))
         origins.append(p)
         axes.append(_unit(_matvec(r, tuple(j.axis))))
     tool_p = _add(p, _matvec(r, tuple(chain.tool_translation)))
-    tool_r = _matmul(r, tuple(tuple(row) for row in chain.tool_rotation))
+    tool_r = _matmul(r, cast(Mat, tuple(tuple(row) for row in chain.tool_rotation)))
     return origins, axes, tool_r, tool_p
 
 

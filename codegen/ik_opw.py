@@ -60,21 +60,21 @@ class _Body:
     def __init__(self, prefix: str) -> None:
         self.prefix = prefix
         self.lines: list[str] = []
-        self.ops: Counter = Counter()
+        self.ops: Counter[str] = Counter()
         self.depth = 1
-        self.mult = 1
+        self.mult: float = 1
 
     def line(self, text: str) -> None:
         self.lines.append("    " * self.depth + text)
 
-    def expr(self, e: object) -> str:
+    def expr(self, e: sp.Expr | float) -> str:
         pr = _printer(self.prefix)
         text = pr(sp.sympify(e))
         for key, count in pr.ops.items():
-            self.ops[key] += count * self.mult
+            self.ops[key] += count * self.mult  # type: ignore[assignment]  # weighted: float
         return text
 
-    def let(self, name: str, e: object) -> sp.Expr:
+    def let(self, name: str, e: sp.Expr | float) -> sp.Expr:
         """``const double name = e;`` unless e is a symbol or number (then e itself)."""
         e = sp.sympify(e)
         if e.is_Atom:
@@ -82,7 +82,7 @@ class _Body:
         self.line(f"const double {name} = {self.expr(e)};")
         return sp.Symbol(name, real=True)
 
-    def assign(self, name: str, e: object) -> None:
+    def assign(self, name: str, e: sp.Expr | float) -> None:
         self.line(f"{name} = {self.expr(e)};")
 
     def program(self, prog: Program, outputs: dict[str, sp.Expr]) -> dict[str, sp.Expr]:

@@ -57,6 +57,7 @@ def forward_kinematics(p: Program, chain: Chain, loc: list[Local]
             o = add(p, o, matvec(p, R, t.p))
             R = matmul(p, R, t.R)
         frames.append(Local(R, o))
+    assert R is not None  # a chain has at least one joint
     tool_o = add(p, o, matvec(p, R, const_vec(chain.tool_translation)))
     tool_R = matmul(p, R, const_mat(chain.tool_rotation))
     return frames, Local(tool_R, tool_o)

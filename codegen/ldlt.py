@@ -19,7 +19,7 @@ def ldlt_solve(p: Program, M: list[list], b: list) -> list[sp.Expr]:
         for i in range(j + 1, n):
             s = M[i][j] - sum(L[i][k] * L[j][k] * d[k] for k in range(j))
             L[i][j] = p.let(s * inv_d[j])
-    y = []
+    y: list[sp.Expr] = []
     for i in range(n):
         y.append(p.let(b[i] - sum(L[i][k] * y[k] for k in range(i))))
     z = [p.let(y[i] * inv_d[i]) for i in range(n)]

@@ -11,10 +11,12 @@ without leaving it (used for the Coriolis matrix and for J̇q̇).
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import TypeAlias
 
 import sympy as sp
 
-Expr = sp.Expr
+#: sympy ships no type information: an alias of Any to mypy, the sympy class at run time.
+Expr: TypeAlias = sp.Expr
 
 
 class Program:
@@ -25,7 +27,7 @@ class Program:
         self.assigns: list[tuple[sp.Symbol, Expr]] = []
         self._memo: dict[Expr, Expr] = {}
 
-    def let(self, expr: object) -> Expr:
+    def let(self, expr: Expr | float) -> Expr:
         """Return a temporary equal to ``expr`` (an existing one when the value is known)."""
         e = sp.sympify(expr)
         if _is_trivial(e):

@@ -41,13 +41,15 @@ def rnea(p: Program, chain: Chain, loc: list[Local], qd: list, qdd: list,
 def _backward(p: Program, chain: Chain, loc: list[Local], axes: list,
               forces: list) -> list[sp.Expr]:
     tau = [sp.Integer(0)] * chain.n
-    f_up, n_up = None, None
+    f_up: list[sp.Expr] | None = None
+    n_up: list[sp.Expr] | None = None
     for i in reversed(range(chain.n)):
         f, n = forces[i]
         if f_up is not None:
             t = loc[i + 1]
             rf = matvec(p, t.R, f_up)
             f = add(p, f, rf)
+            assert n_up is not None  # set with f_up
             n = add(p, n, matvec(p, t.R, n_up), cross(p, t.p, rf))
         tau[i] = dot(p, axes[i], n if chain.joints[i].type == "revolute" else f)
         f_up, n_up = f, n
