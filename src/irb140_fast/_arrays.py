@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -105,7 +106,7 @@ def nonfinite_message(name: str, a: np.ndarray, tail: tuple[int, ...]) -> str | 
 class KernelCall:
     """A generated kernel with its single and batch C entry points."""
 
-    def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
+    def __init__(self, ffi: Any, lib: Any, symbol: str, in_names: Sequence[str],
                  in_shape: tuple[int, ...], out_shape: tuple[int, ...]) -> None:
         self.single: Callable = getattr(lib, symbol)
         self.batch: Callable = getattr(lib, symbol + "_batch")

@@ -147,6 +147,7 @@ def _load(entry: Path, module: str) -> ModuleType:
     info = json.loads((entry / "entry.json").read_text())
     loader = importlib.machinery.ExtensionFileLoader(module, str(entry / info["so"]))
     spec = importlib.util.spec_from_file_location(module, entry / info["so"], loader=loader)
+    assert spec is not None  # a file location with a loader always gives a spec
     mod = importlib.util.module_from_spec(spec)
     loader.exec_module(mod)
     return mod

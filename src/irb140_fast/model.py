@@ -12,6 +12,7 @@ import hashlib
 import json
 import warnings
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -105,7 +106,7 @@ class Chain:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _json_float(x: object) -> object:
+def _json_float(x: Any) -> float:
     return float(x)  # numpy scalars; repr of float is exact round trip
 
 
@@ -116,7 +117,7 @@ def _as_tuple(a: np.ndarray) -> tuple:
     return tuple(_as_tuple(r) for r in a)
 
 
-def make_joint(**kw: object) -> Joint:
+def make_joint(**kw: Any) -> Joint:
     """Build a :class:`Joint` from array-like fields (converted to plain float tuples)."""
     for key in ("rotation", "translation", "axis", "com", "inertia"):
         if key in kw:

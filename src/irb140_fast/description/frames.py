@@ -65,7 +65,7 @@ def combine_inertias(parts: list[tuple[float, np.ndarray, np.ndarray]]
     for m, c, i in parts:
         d = c - com
         inertia += i + m * (d @ d * np.eye(3) - np.outer(d, d))
-    return mass, com, inertia
+    return mass, com, inertia  # type: ignore[return-value]  # sums of floats, (3,) arrays
 
 
 def move_body(transform: np.ndarray, com: np.ndarray, inertia: np.ndarray

@@ -12,6 +12,7 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -101,7 +102,7 @@ def _number(el: ET.Element | None, key: str, what: str, default: float) -> float
     if el is None or el.get(key) is None:
         return default
     try:
-        value = float(el.get(key))
+        value = float(cast(str, el.get(key)))  # not None: checked above
     except ValueError:
         raise ModelError(f"{what}: {key}={el.get(key)!r} is not a number") from None
     if math.isnan(value):
@@ -156,7 +157,8 @@ def _parse_joint(el: ET.Element, links: dict) -> _Joint:
     for link in (p, c):
         if link not in links:
             raise ModelError(f"{what}: refers to unknown link {link!r}")
-    axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None,
+    axis = _floats(el.find("axis").get("xyz")  # type: ignore[union-attr]  # checked
+                   if el.find("axis") is not None else None,
                    3, f"{what} axis", (1.0, 0.0, 0.0))
     if jtype in MOVABLE:
         norm = np.linalg.norm(axis)
@@ -181,7 +183,7 @@ def _parse_joint(el: ET.Element, links: dict) -> _Joint:
 
 def _build_chain(name: str, links: dict, joints: list[_Joint], tool: str | None,
                  origin: str) -> Chain:
-    by_child = {}
+    by_child: dict[str, _Joint] = {}
     for j in joints:
         if j.child in by_child:
             raise ModelError(f"{origin}: link {j.child!r} has two parent joints "
@@ -197,7 +199,7 @@ def _build_chain(name: str, links: dict, joints: list[_Joint], tool: str | None,
     if len(roots) != 1:
         raise ModelError(f"{origin}: expected one root link, found {roots or 'none (a loop)'}")
     depth = _depths(by_child, links, origin)
-    tool_link = tool if tool is not None and tool in links else max(links, key=depth.get)
+    tool_link = tool if tool is not None and tool in links else max(links, key=depth.get)  # type: ignore[arg-type]
     path = _path_to(tool_link, by_child, origin)
     _check_serial(joints, path, by_child, origin)
     return _lump(name, links, joints, path, origin)
