@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cffi
 import numpy as np
@@ -49,7 +50,7 @@ class CompileError(RuntimeError):
     """A benchmark source did not compile; the message holds the compiler's output."""
 
 
-def kernel_ids(ffi: cffi.FFI, lib: object) -> dict[str, int]:
+def kernel_ids(ffi: cffi.FFI, lib: Any) -> dict[str, int]:
     """Kernel name → id of the compiled harness (its own enum), checked against the spec.
 
     The C loop must time every kernel of :data:`irb140_fast.codegen.spec.KERNELS`, plus

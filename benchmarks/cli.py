@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from irb140_fast.codegen.spec import KERNELS
@@ -74,7 +75,10 @@ class Run:
 
     def add(self, item: Result | Skip | list) -> None:
         for x in item if isinstance(item, list) else [item]:
-            (self.results if isinstance(x, Result) else self.skips).append(x)
+            if isinstance(x, Result):
+                self.results.append(x)
+            else:
+                self.skips.append(x)
 
 
 # Stages -------------------------------------------------------------------------------------
@@ -118,7 +122,8 @@ def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[c_loop.
     return targets
 
 
-def prepare_pinocchio(run: Run, work: Path) -> tuple[tuple | None, object]:
+def prepare_pinocchio(run: Run, work: Path
+                      ) -> tuple[tuple | None, pinocchio.CppLoop | None]:
     """(Pinocchio loaded in Python or None, CppLoop or None); compiles the C++ loop once."""
     run.progress.step("Pinocchio: model, C++ loop (compiled once, then cached)")
     loaded = pinocchio.load(run.robot)
@@ -142,7 +147,7 @@ def prepare_pinocchio(run: Run, work: Path) -> tuple[tuple | None, object]:
 
 
 def stage_c(run: Run, harness: c_loop.Harness | None, standalone: list[c_loop.Target],
-            cpp: object) -> None:
+            cpp: pinocchio.CppLoop | None) -> None:
     run.progress.step("C loops: generated kernels (extension, standalone) and Pinocchio C++")
     if harness is None:
         return
@@ -207,14 +212,14 @@ def stage_python(run: Run, loaded: tuple | None) -> None:
     robot, cfg, n = run.robot, run.cfg, run.robot.n
     rows = [(s[:n].copy(), s[n:2 * n].copy(), s[2 * n:].copy()) for s in run.states]
     count = len(rows)
-    fns = {}
+    fns: dict[tuple[str, str], Callable[[int], object]] = {}
     for op, fn in _python_ops(robot).items():
-        def call(i: int, fn=fn) -> object:
+        def call(i: int, fn: Callable = fn) -> object:
             return fn(*rows[i % count])
         fns[(op, "python")] = call
     if loaded is not None:
-        for op, call in pinocchio.python_calls(robot, loaded, run.states).items():
-            fns[(op, "pin-python")] = call
+        for op, pin_call in pinocchio.python_calls(robot, loaded, run.states).items():
+            fns[(op, "pin-python")] = pin_call
     labels = {"python": "Robot API from Python, one state (float64 arrays)",
               "pin-python": pinocchio.python_label(loaded) if loaded else ""}
     for (op, path), xs in time_interleaved(fns, cfg.py_calls, cfg.py_repeats).items():
@@ -225,7 +230,7 @@ def stage_python(run: Run, loaded: tuple | None) -> None:
     for op, fn in _python_ops(robot).items():
         if op == "terms":
             continue
-        samples = time_once(lambda fn=fn: fn(Q, QD, X), cfg.batch_repeats)
+        samples = time_once(lambda fn=fn: fn(Q, QD, X), cfg.batch_repeats)  # type: ignore[misc]
         run.add(summarise(op, "python-batch", f"Robot API, batch of {cfg.batch_rows} "
                           "(per row, one C call)", [s / cfg.batch_rows for s in samples],
                           cfg.batch_rows, per="row"))
@@ -245,7 +250,8 @@ def _python_ik(run: Run) -> None:
         run.add(Skip("ik", "python", "Robot API", f"robot.ik(T) failed: {exc}"))
         return
     count = len(poses)
-    fns = {"python": lambda i: robot.ik(poses[i % count]),
+    fns: dict[str, Callable[[int], object]] = {
+           "python": lambda i: robot.ik(poses[i % count]),
            "python-all": lambda i: robot.ik(poses[i % count], all=True)}
     labels = {"python": "robot.ik(T), nearest solution, one pose",
               "python-all": "robot.ik(T, all=True), every solution, one pose"}
@@ -285,23 +291,24 @@ def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | Non
             continue
         run.add(summarise("tracking", path, label, samples, scn.steps, per="run"))
         if getattr(entry, "final", None) is not None:
-            run.extra.setdefault("tracking_final_state", {})[path] = entry.final
+            run.extra.setdefault("tracking_final_state", {})[path] = entry.final  # type: ignore[attr-defined]
     run.progress.step("tracking: Python loops over the Robot API and Pinocchio")
-    loops = {"python": ("Python RK4 loop over the Robot API", robot.inverse_dynamics,
+    loops: dict[str, tuple[str, Callable[..., Any], Callable[..., Any]]] = {
+        "python": ("Python RK4 loop over the Robot API", robot.inverse_dynamics,
                         robot.forward_dynamics)}
     if loaded is not None:
         pin, model, data = loaded
         loops["pin-python"] = (f"Python RK4 loop over Pinocchio {pin.__version__}",
                                lambda q, v, a: pin.rnea(model, data, q, v, a),
                                lambda q, v, t: pin.aba(model, data, q, v, t))
-    samples: dict[str, list[float]] = {k: [] for k in loops}
+    loop_samples: dict[str, list[float]] = {k: [] for k in loops}
     for _ in range(run.cfg.loop_repeats):  # interleaved, as the kernels are
         for path, (_, rnea, fd) in loops.items():
             s, final = scenario.python_loop(scn, rnea, fd)
-            samples[path].append(s)
+            loop_samples[path].append(s)
             run.extra.setdefault("tracking_final_state", {})[path] = final
     for path, (label, _, _) in loops.items():
-        run.add(summarise("tracking", path, label, samples[path], scn.steps, per="run"))
+        run.add(summarise("tracking", path, label, loop_samples[path], scn.steps, per="run"))
 
 
 def stage_naive(run: Run) -> None:

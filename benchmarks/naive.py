@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -156,7 +157,7 @@ class _Expander:
             env[sym] = self._conv(e, env)
         return [self._conv(sp.sympify(o), env) for o in outputs]
 
-    def _conv(self, e: sp.Expr, env: dict) -> object:
+    def _conv(self, e: sp.Expr, env: dict) -> Any:  # a sympy ring element
         hit = env.get(e)
         if hit is not None:
             return hit
@@ -196,7 +197,7 @@ def build(chain: Chain, parts: Sequence[str] = PARTS, budget_s: float | None = N
     return model
 
 
-def _terms(poly: object) -> list[Term]:
+def _terms(poly: Any) -> list[Term]:  # a sympy PolyElement
     """Terms sorted by monomial, for deterministic output; exact zeros dropped."""
     out = [(float(c), tuple(int(x) for x in m)) for m, c in poly.terms() if float(c) != 0.0]
     return sorted(out, key=lambda t: t[1], reverse=True)
@@ -319,7 +320,8 @@ CHUNK = 200  # terms per printed sum: CPython's compiler recurses once per `+` o
 def _lambdify(args: list, exprs: list, parts: Sequence[str], n: int, backend: str) -> Callable:
     """lambdify every entry, long sums split into chunks that are added up afterwards."""
     _check_backend(backend)
-    flat, spans = [], []
+    flat: list[sp.Expr] = []
+    spans: list[list[tuple[int, int]]] = []
     for entries in exprs:
         part_spans = []
         for e in entries:
@@ -341,7 +343,7 @@ def _lambdify(args: list, exprs: list, parts: Sequence[str], n: int, backend: st
                                        for a, b in sp_], n)
                 for p, sp_ in zip(parts, spans, strict=False)}
 
-    evaluate.batch = evaluate_batch
+    evaluate.batch = evaluate_batch  # type: ignore[attr-defined]
     return evaluate
 
 

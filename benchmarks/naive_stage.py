@@ -11,6 +11,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +20,9 @@ from irb140_fast.robot import Robot
 
 from .scenario import Tracking, python_loop, terms_dynamics
 from .timing import Progress, Skip, extrapolate, summarise
+
+if TYPE_CHECKING:
+    from .naive import NaiveModel
 
 
 @dataclass
@@ -107,7 +112,7 @@ def run(robot: Robot, scn: Tracking, cfg: NaiveConfig, progress: Progress) -> Na
     return rep
 
 
-def _subs(robot: Robot, model: object, naive: object, cfg: NaiveConfig, rep: NaiveReport,
+def _subs(robot: Robot, model: NaiveModel, naive: ModuleType, cfg: NaiveConfig, rep: NaiveReport,
           progress: Progress) -> None:
     states = _states(robot, cfg.subs_repeats + 1, seed=11)
     if cfg.quick:
@@ -141,7 +146,7 @@ def _subs(robot: Robot, model: object, naive: object, cfg: NaiveConfig, rep: Nai
                                  samples, 1))
 
 
-def _lambdified(robot: Robot, model: object, naive: object, cfg: NaiveConfig,
+def _lambdified(robot: Robot, model: NaiveModel, naive: ModuleType, cfg: NaiveConfig,
                 parts: tuple, subset: str, rep: NaiveReport, progress: Progress) -> dict:
     """Build and time the lambdified paths; returns path → evaluator."""
     op = "terms" if not cfg.quick else "naive-GM"
@@ -186,13 +191,13 @@ def _batch(robot: Robot, fn: Callable, cfg: NaiveConfig, op: str, path: str, lab
     samples = []
     for _ in range(3):
         t0 = time.perf_counter()
-        fn.batch(Q, QD)
+        fn.batch(Q, QD)  # type: ignore[attr-defined]  # set by naive._lambdify
         samples.append((time.perf_counter() - t0) / cfg.batch_rows)
     rep.results.append(summarise(op, path + "-batch", label + f" (per row, N={cfg.batch_rows})",
                                  samples, cfg.batch_rows, per="row"))
 
 
-def _scenario(robot: Robot, scn: Tracking, cfg: NaiveConfig, model: object, naive: object,
+def _scenario(robot: Robot, scn: Tracking, cfg: NaiveConfig, model: NaiveModel, naive: ModuleType,
               evaluators: dict, rep: NaiveReport, progress: Progress) -> None:
     paths = {"naive-subs": (lambda q, qd: naive.subs_evalf(model, q, qd), cfg.subs_steps),
              **{p: (f, cfg.scenario_steps) for p, f in evaluators.items()}}

@@ -13,6 +13,8 @@ import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +57,7 @@ def load(robot: Robot) -> tuple[object, object, object] | Skip:
     return pin, model, model.createData()
 
 
-def python_ops(pin: object, model: object, data: object, tool: str) -> dict[str, Callable]:
+def python_ops(pin: ModuleType, model: Any, data: Any, tool: str) -> dict[str, Callable]:
     """One Pinocchio call per operation, taking (q, qd, x) of one state."""
     fid = model.getFrameId(tool)
     frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -88,7 +90,7 @@ def python_calls(robot: Robot, loaded: tuple, states: np.ndarray
     n = robot.n
     rows = [(s[:n].copy(), s[n:2 * n].copy(), s[2 * n:].copy()) for s in states]
     count = len(rows)
-    out = {}
+    out: dict[str, Callable[[int], object]] = {}
     for op, fn in python_ops(pin, model, data, robot.chain.tool_name).items():
         def call(i: int, fn: Callable = fn) -> object:
             return fn(*rows[i % count])

@@ -8,6 +8,7 @@ import math
 import os
 import platform
 from pathlib import Path
+from typing import Any
 
 from irb140_fast.codegen.spec import KERNELS
 
@@ -31,10 +32,10 @@ SCHEMA = 1
 
 def machine_info(extra: dict) -> dict:
     """CPU, OS, Python and library versions, plus the compiler details in ``extra``."""
-    info = {"cpu": _cpu_model(), "logical_cpus": os.cpu_count(),
+    info: dict[str, Any] = {"cpu": _cpu_model(), "logical_cpus": os.cpu_count(),
             "platform": platform.platform(), "python": platform.python_version(),
             "load_average_1_5_15min_at_end": [round(x, 2) for x in os.getloadavg()]}
-    versions = {}
+    versions: dict[str, str | None] = {}
     for mod in ("numpy", "cffi", "sympy", "pinocchio", "irb140_fast"):
         try:
             m = __import__(mod)

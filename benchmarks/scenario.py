@@ -13,9 +13,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
+from irb140_fast._typing import RobotLike
 from irb140_fast.conventions import paper_to_abb
 
 PAPER_TARGET = np.array([-np.pi / 2, 0.0, np.pi / 2, -np.pi, np.pi / 3, np.pi])
@@ -98,7 +100,7 @@ def terms_dynamics(evaluate: Callable[[np.ndarray, np.ndarray], dict]
     return rnea, fd
 
 
-def simulate_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], object] | str:
+def simulate_entry(irb: ModuleType, robot: RobotLike, scn: Tracking) -> Callable[[], object] | str:
     """A zero-argument call of ``irb.simulate`` on this scenario, or why there is none.
 
     Same work as the loops here: flat feedback with the paper's gains held at 1 kHz, RK4 at
@@ -114,13 +116,14 @@ def simulate_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], ob
                            saturate=False)
         if getattr(res, "status", "ok") != "ok":
             raise RuntimeError(f"simulate status {res.status!r}")
-        run.final = np.concatenate([res.q[-1], res.qd[-1]])  # for the cross-check
+        # for the cross-check
+        run.final = np.concatenate([res.q[-1], res.qd[-1]])  # type: ignore[attr-defined]
         return res
 
     return run
 
 
-def stepper_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], object] | str:
+def stepper_entry(irb: ModuleType, robot: RobotLike, scn: Tracking) -> Callable[[], object] | str:
     """A Python loop over ``irb.Stepper`` doing this scenario's work, or why there is none."""
     if not hasattr(irb, "Stepper"):
         return "irb.Stepper is not in this build (simulator not merged yet)"
@@ -132,7 +135,8 @@ def stepper_entry(irb: object, robot: object, scn: Tracking) -> Callable[[], obj
             q, v = st.q, st.qd
             r, rd, rdd = scn.reference(k * dt)
             st.step(robot.inverse_dynamics(q, v, rdd - K1 * (v - rd) - K0 * (q - r)))
-        run.final = np.concatenate([st.q, st.qd])  # for the cross-check
+        # for the cross-check
+        run.final = np.concatenate([st.q, st.qd])  # type: ignore[attr-defined]
         return st
 
     return run

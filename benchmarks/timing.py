@@ -13,6 +13,10 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
+from typing import TypeVar
+
+#: Key of a dict of timed functions (a label, or an (operation, path) pair).
+K = TypeVar("K")
 
 
 @dataclass
@@ -110,8 +114,8 @@ def time_calls(fn: Callable[[int], object], calls: int, repeats: int,
     return out
 
 
-def time_interleaved(fns: dict[str, Callable[[int], object]], calls: int, repeats: int
-                     ) -> dict[str, list[float]]:
+def time_interleaved(fns: dict[K, Callable[[int], object]], calls: int, repeats: int
+                     ) -> dict[K, list[float]]:
     """Like :func:`time_calls` for several functions, repeats interleaved round-robin.
 
     On a shared machine the load changes over seconds; interleaving makes every function
@@ -120,7 +124,7 @@ def time_interleaved(fns: dict[str, Callable[[int], object]], calls: int, repeat
     for fn in fns.values():
         for i in range(max(1, calls // 10)):
             fn(i)
-    out: dict[str, list[float]] = {k: [] for k in fns}
+    out: dict[K, list[float]] = {k: [] for k in fns}
     clock = time.perf_counter_ns
     for _ in range(repeats):
         for name, fn in fns.items():
