@@ -28,6 +28,7 @@ poses coincide.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._arrays import as_array, nonfinite_message
 
@@ -47,7 +48,7 @@ for _constant in (PAPER_JOINT_SIGNS, PAPER_ZERO_IN_PAPER, PAPER_FLANGE_TO_TOOL0)
     _constant.flags.writeable = False
 
 
-def _angles(q: object, name: str) -> np.ndarray:
+def _angles(q: ArrayLike, name: str) -> np.ndarray:
     a = as_array(q, name, (6,))
     msg = nonfinite_message(name, a, (6,))
     if msg:

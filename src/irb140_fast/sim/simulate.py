@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._arrays import as_integer, as_scalar, as_vector, real_array
 from .._typing import RobotLike
@@ -45,8 +46,9 @@ def simulate(robot: RobotLike, trajectory: Trajectory, controller: Controller | 
              duration: float | None = None, dt: float = 1e-3, integrator: str = "rk4",
              control: str = "continuous", control_rate: float | None = None,
              q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
-             saturate: bool | np.ndarray = True, noise_q: object = None,
-             noise_qd: object = None, seed: int = 0, blowup: float = DEFAULT_BLOWUP,
+             saturate: bool | np.ndarray = True, noise_q: ArrayLike | None = None,
+             noise_qd: ArrayLike | None = None, seed: int = 0,
+             blowup: float = DEFAULT_BLOWUP,
              max_steps: int | None = None, rtol: float = 1e-10,
              atol: float = 1e-12) -> SimResult:
     """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
@@ -222,7 +224,7 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
     return _Grid(dt=dt, substeps=substeps, periods=periods, t0=traj.t_start)
 
 
-def _vector(x: object, name: str, n: int) -> np.ndarray:
+def _vector(x: ArrayLike, name: str, n: int) -> np.ndarray:
     return as_vector(x, name, n)
 
 
@@ -240,7 +242,7 @@ def tau_limits(robot: RobotLike, saturate: bool | np.ndarray) -> np.ndarray | No
     return lim
 
 
-def _noise(x: object, name: str, n: int) -> np.ndarray | None:
+def _noise(x: ArrayLike | None, name: str, n: int) -> np.ndarray | None:
     if x is None:
         return None
     a = real_array(x, name, f"a standard deviation, scalar or ({n},)")

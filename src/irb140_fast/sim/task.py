@@ -75,7 +75,8 @@ class TaskReference:
         s.w = list(rot.w)
         return s
 
-    def evaluate(self, robot: RobotLike, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, robot: RobotLike, t: ArrayLike
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The C evaluation at times t (N,): poses (N, 4, 4), twists, twist rates (N, 6)."""
         ffi, lib = robot.c_library.ffi, robot.c_library.lib
         t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
