@@ -8,6 +8,7 @@ from .._arrays import as_scalar
 from .._arrays import as_vector as _vector
 from .._cconst import SDIRK_SPLITS
 from .._fastcall import Step
+from .._typing import RobotLike
 from ..errors import SimulationDivergedError, SimulationNotConvergedError
 from ._cbind import INTEGRATORS, SIM_BAD_SETUP, SIM_NO_CONVERGENCE, CSim
 from .simulate import DEFAULT_BLOWUP
@@ -34,7 +35,7 @@ class Stepper:
     allocation per step); copy them to keep a history.
     """
 
-    def __init__(self, robot: object, *, dt: float = 1e-3, substeps: int = 1,
+    def __init__(self, robot: RobotLike, *, dt: float = 1e-3, substeps: int = 1,
                  integrator: str = "rk4", q0: np.ndarray | None = None,
                  qd0: np.ndarray | None = None, t0: float = 0.0,
                  saturate: bool | np.ndarray = True, blowup: float = DEFAULT_BLOWUP) -> None:
@@ -61,9 +62,9 @@ class Stepper:
         # straight into self._tau and the period runs (GIL released); any other tau takes
         # the documented method below, a failed period self._raise.
         fn = self._c.ffi.addressof(self._c.lib, "irbf_sim_step_torque")
-        self.step = Step(self._address(fn), self._address(self._c.sim),
-                         self._address(self._c.state), self._tau, self.q,
-                         self._step_general, self._raise, self._c)
+        self.step = Step(  # type: ignore[method-assign]
+            self._address(fn), self._address(self._c.sim), self._address(self._c.state),
+            self._tau, self.q, self._step_general, self._raise, self._c)
         self.reset(q0, qd0, t0)
 
     def _address(self, cdata: object) -> int:
@@ -97,7 +98,9 @@ class Stepper:
     def _raise(self, status: int) -> None:
         if status == SIM_BAD_SETUP:
             raise ValueError(f"tau: contains NaN or inf: {self._tau.tolist()}")
-        t, joint, what = self._c.divergence()
+        div = self._c.divergence()
+        assert div is not None  # a failed status names its step
+        t, joint, what = div
         if status == SIM_NO_CONVERGENCE:
             raise SimulationNotConvergedError(
                 f"not converged at t = {t:.6g} s: sdirk3's implicit Newton iteration did not "
