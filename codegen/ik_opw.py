@@ -29,93 +29,19 @@ the number of branches that run it; the files are filled from ``templates/ik.*.i
 from __future__ import annotations
 
 import math
-from collections import Counter
-from collections.abc import Iterator
-from contextlib import contextmanager
 
 import sympy as sp
 
 from irb140_fast.model import Chain
 
-from .c_printer import CPrinter, number
 from .ik_class import OPWGeometry, opw_geometry
-from .program import Program, live_assignments
+from .ik_common import Body, c_num, flange_chain, printer, render, seeded, sym
+from .program import Program
 from .symbols import const, const_mat, const_vec
-from .templates import provenance, template
 
 WRIST_EPS = 1e-12  # |sin(q5 + beta)| below which q4 comes from the seed
 ARM_EPS = 1e-12  # m: wrist centre this close to axis 1 (b = 0) keeps the seed's q1
 KAPPA_TOL = 1e-12  # |cos| of the elbow angle up to 1 + this is clamped, not unreachable
-LIMIT_TOL = 1e-12  # rad of slack (then clamped) at the joint limits
-
-
-def _printer(prefix: str) -> CPrinter:
-    """The shared printer, atan2 being the generated file's own (see ik.c.in)."""
-    return CPrinter({sp.atan2: f"{prefix}_ik_atan2"})
-
-
-class _Body:
-    """C statements of a function body, with operation counts weighted by how often they run."""
-
-    def __init__(self, prefix: str) -> None:
-        self.prefix = prefix
-        self.lines: list[str] = []
-        self.ops: Counter = Counter()
-        self.depth = 1
-        self.mult = 1
-
-    def line(self, text: str) -> None:
-        self.lines.append("    " * self.depth + text)
-
-    def expr(self, e: object) -> str:
-        pr = _printer(self.prefix)
-        text = pr(sp.sympify(e))
-        for key, count in pr.ops.items():
-            self.ops[key] += count * self.mult
-        return text
-
-    def let(self, name: str, e: object) -> sp.Expr:
-        """``const double name = e;`` unless e is a symbol or number (then e itself)."""
-        e = sp.sympify(e)
-        if e.is_Atom:
-            return e
-        self.line(f"const double {name} = {self.expr(e)};")
-        return sp.Symbol(name, real=True)
-
-    def assign(self, name: str, e: object) -> None:
-        self.line(f"{name} = {self.expr(e)};")
-
-    def program(self, prog: Program, outputs: dict[str, sp.Expr]) -> dict[str, sp.Expr]:
-        """Emit the live part of ``prog`` for the named outputs."""
-        for sym, e in live_assignments(prog, list(outputs.values())):
-            self.line(f"const double {sym.name} = {self.expr(e)};")
-        return {k: self.let(k, e) for k, e in outputs.items()}
-
-    @contextmanager
-    def block(self, head: str, mult: float = 1) -> Iterator[None]:
-        self.line(head + " {")
-        self.depth += 1
-        outer, self.mult = self.mult, self.mult * mult
-        try:
-            yield
-        finally:
-            self.mult = outer
-            self.depth -= 1
-            self.line("}")
-
-
-def _sym(name: str) -> sp.Symbol:
-    return sp.Symbol(name, real=True)
-
-
-def _seeded(j: int, offset: float) -> str:
-    """C expression: the seed's θ_j (q_j + offset), 0 + offset without a seed."""
-    base = f"(seed ? seed[{j}] : 0.0)"
-    return f"{base} + {_c(offset)}" if offset else base
-
-
-def _c(x: float) -> str:
-    return number(sp.Float(x)) if math.isfinite(x) else ("INFINITY" if x > 0 else "-INFINITY")
 
 
 class _IK:
@@ -124,9 +50,9 @@ class _IK:
     def __init__(self, g: OPWGeometry, prefix: str) -> None:
         self.g = g
         self.prefix, self.P = prefix, prefix.upper()
-        self.T = [_sym(f"T[{i}]") for i in range(16)]
+        self.T = [sym(f"T[{i}]") for i in range(16)]
 
-    def wrist_centre(self, b: _Body) -> dict[str, sp.Expr]:
+    def wrist_centre(self, b: Body) -> dict[str, sp.Expr]:
         """Step 1: wx, wy, wz, r2, rad (= r² - b²)."""
         g, T = self.g, self.T
         R = [[T[0], T[1], T[2]], [T[4], T[5], T[6]], [T[8], T[9], T[10]]]
@@ -142,7 +68,7 @@ class _IK:
         rad = b.let("rad", r2 - const(g.b) ** 2)
         return dict(wx=w[0], wy=w[1], wz=w[2], r2=r2, rad=rad)
 
-    def wrist_frame(self, b: _Body) -> list[list[sp.Expr]]:
+    def wrist_frame(self, b: Body) -> list[list[sp.Expr]]:
         """N = Eᵀ R KR (the pose's rotation in the constant frames of step 4)."""
         T = self.T
         R = [[T[0], T[1], T[2]], [T[4], T[5], T[6]], [T[8], T[9], T[10]]]
@@ -152,7 +78,7 @@ class _IK:
         return [[b.let(f"n{i}{j}", sum((E[i][k] * rk[k][j] for k in range(3)), sp.Integer(0)))
                  for j in range(3)] for i in range(3)]
 
-    def plane(self, b: _Body, w: dict, xp: sp.Expr) -> dict[str, sp.Expr]:
+    def plane(self, b: Body, w: dict, xp: sp.Expr) -> dict[str, sp.Expr]:
         """Step 3, first half: D and κ for one shoulder."""
         g = self.g
         du = b.let("du", w["wz"] - const(g.p2[0]))
@@ -160,13 +86,13 @@ class _IK:
         d2 = b.let("d2", du ** 2 + dv ** 2)
         return dict(du=du, dv=dv, d2=d2)
 
-    def body(self) -> _Body:
-        g, P, b = self.g, self.P, _Body(self.prefix)
+    def body(self) -> Body:
+        g, P, b = self.g, self.P, Body(self.prefix)
         w = self.wrist_centre(b)
         N = self.wrist_frame(b)
         b.line("for (int k = 0; k < 48; ++k) q[k] = NAN;")
         b.line(f"for (int k = 0; k < 8; ++k) status[k] = {P}_IK_UNREACHABLE;")
-        tol = _c(-2.0 * abs(g.b) * ARM_EPS)
+        tol = c_num(-2.0 * abs(g.b) * ARM_EPS)
         rad = b.expr(w["rad"])
         if g.b:
             b.line(f"if ({rad} < {tol}) return;  /* closer than |b| to axis 1 */")
@@ -176,17 +102,17 @@ class _IK:
             self.shoulder(b, w, N)
         return b
 
-    def shoulder(self, b: _Body, w: dict, N: list) -> None:
+    def shoulder(self, b: Body, w: dict, N: list) -> None:
         g, P = self.g, self.P
-        xp, c1, s1 = _sym("xp"), _sym("c1"), _sym("s1")
+        xp, c1, s1 = sym("xp"), sym("c1"), sym("s1")
         b.line("double c1, s1;")
         b.line("int flags = 0;")
-        with b.block(f"if ({b.expr(w['r2'])} > {_c(ARM_EPS ** 2)})"):
+        with b.block(f"if ({b.expr(w['r2'])} > {c_num(ARM_EPS ** 2)})"):
             ir2 = b.let("ir2", 1 / w["r2"])
             b.assign("c1", (w["wx"] * xp + const(g.b) * w["wy"]) * ir2)
             b.assign("s1", (w["wy"] * xp - const(g.b) * w["wx"]) * ir2)
         with b.block("else", 0):
-            b.line(f"const double a1 = {_seeded(0, g.offsets[0])};")
+            b.line(f"const double a1 = {seeded(0, g.offsets[0])};")
             b.line("c1 = cos(a1);")
             b.line("s1 = sin(a1);")
             b.line(f"flags = {P}_IK_ARM_SINGULAR;")
@@ -194,27 +120,27 @@ class _IK:
         d = self.plane(b, w, xp)
         l2, l3 = g.l2, g.l3
         kappa = b.let("kappa", (d["d2"] - const(l2 * l2 + l3 * l3)) * const(1 / (2 * l2 * l3)))
-        b.line(f"if ({b.expr(kappa)} > {_c(1 + KAPPA_TOL)} || {b.expr(kappa)} < "
-               f"{_c(-1 - KAPPA_TOL)}) continue;")
+        b.line(f"if ({b.expr(kappa)} > {c_num(1 + KAPPA_TOL)} || {b.expr(kappa)} < "
+               f"{c_num(-1 - KAPPA_TOL)}) continue;")
         b.line("const double kc = kappa < -1.0 ? -1.0 : (kappa > 1.0 ? 1.0 : kappa);")
-        sg = b.let("sg", sp.sqrt(1 - _sym("kc") ** 2))
-        gam = b.let("gam", sp.atan2(sg, _sym("kc")))
+        sg = b.let("sg", sp.sqrt(1 - sym("kc") ** 2))
+        gam = b.let("gam", sp.atan2(sg, sym("kc")))
         with b.block("for (int el = 0; el < 2; ++el)", 2):
             b.line(f"const double sr = el ? -{sg} : {sg};")
             b.line(f"const double rho = el ? -{gam} : {gam};")
             self.elbow(b, d, N, th1, c1, s1)
 
-    def elbow(self, b: _Body, d: dict, N: list, th1: sp.Expr, c1: sp.Expr,
+    def elbow(self, b: Body, d: dict, N: list, th1: sp.Expr, c1: sp.Expr,
               s1: sp.Expr) -> None:
         g, P = self.g, self.P
         a_u, a_v = g.p3[0] - g.p2[0], g.p3[1] - g.p2[1]
         b_u, b_v = g.w0[0] - g.p3[0], g.w0[1] - g.p3[1]
         ang = math.atan2(a_v, a_u) - math.atan2(b_v, b_u)
         cab, sab = const(math.cos(ang)), const(math.sin(ang))
-        kc, sr = _sym("kc"), _sym("sr")
+        kc, sr = sym("kc"), sym("sr")
         cpsi = b.let("cpsi", kc * cab - sr * sab)
         spsi = b.let("spsi", sr * cab + kc * sab)
-        th3 = b.let("th3", const(g.s3) * (_sym("rho") + const(ang)))
+        th3 = b.let("th3", const(g.s3) * (sym("rho") + const(ang)))
         eu = b.let("eu", const(a_u) + cpsi * const(b_u) - spsi * const(b_v))
         ev = b.let("ev", const(a_v) + spsi * const(b_u) + cpsi * const(b_v))
         c2r = b.let("c2r", eu * d["du"] + ev * d["dv"])
@@ -227,18 +153,18 @@ class _IK:
             b.assign("c2", c2r * inv)
             b.assign("s2", s2r * inv)
         with b.block("else", 0):
-            b.line(f"const double a2 = {_seeded(1, g.offsets[1])};")
+            b.line(f"const double a2 = {seeded(1, g.offsets[1])};")
             b.line("c2 = cos(a2);")
             b.line("s2 = sin(a2);")
             b.line(f"fl |= {P}_IK_ARM_SINGULAR;")
-        c2, s2 = _sym("c2"), _sym("s2")
+        c2, s2 = sym("c2"), sym("s2")
         th2 = b.let("th2", sp.atan2(s2, c2))
         cf = b.let("cf", c2 * cpsi - s2 * spsi)
         sf = b.let("sf", s2 * cpsi + c2 * spsi)
         rm = self.rotation(b, N, c1, s1, cf, sf)
         self.wrist(b, rm, (th1, th2, th3))
 
-    def rotation(self, b: _Body, N: list, c1: sp.Expr, s1: sp.Expr, cf: sp.Expr,
+    def rotation(self, b: Body, N: list, c1: sp.Expr, s1: sp.Expr, cf: sp.Expr,
                  sf: sp.Expr) -> dict[str, sp.Expr]:
         """Rm = KL Ry(-φ) Rz(-θ1) N, the entries the wrist needs."""
         prog = Program("rt")
@@ -251,24 +177,24 @@ class _IK:
               for i, j in ((0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (2, 2))}
         return b.program(prog, rm)
 
-    def wrist(self, b: _Body, r: dict, th: tuple) -> None:
+    def wrist(self, b: Body, r: dict, th: tuple) -> None:
         g, P = self.g, self.P
         sb = b.let("sb", sp.sqrt(r["r02"] ** 2 + r["r12"] ** 2))
         b.line("double a, bb;")
         b.line("int wf = fl;")
-        with b.block(f"if ({sb} > {_c(WRIST_EPS)})"):
+        with b.block(f"if ({sb} > {c_num(WRIST_EPS)})"):
             b.assign("a", sp.atan2(r["r12"], r["r02"]))
             b.assign("bb", sp.atan2(sb, r["r22"]))
         with b.block("else", 0):
-            b.line(f"a = {_seeded(3, g.offsets[3])};")
+            b.line(f"a = {seeded(3, g.offsets[3])};")
             b.line(f"bb = {b.expr(r['r22'])} >= 0.0 ? 0.0 : IK_PI;")
             b.line(f"wf |= {P}_IK_WRIST_SINGULAR;")
-        a = _sym("a")
+        a = sym("a")
         plus = b.expr(sp.atan2(r["r10"] - r["r01"], r["r00"] + r["r11"]) - a)
-        minus = _printer(self.prefix)(a - sp.atan2(-(r["r10"] + r["r01"]), r["r11"] - r["r00"]))
+        minus = printer(self.prefix)(a - sp.atan2(-(r["r10"] + r["r01"]), r["r11"] - r["r00"]))
         b.line(f"const double c = {b.expr(r['r22'])} >= 0.0 ? {plus} : {minus};")
         b.line("const int k = 4*sh + 2*el;")
-        beta = _c(g.beta) if g.beta else None
+        beta = c_num(g.beta) if g.beta else None
         q5 = f"bb - {beta}" if beta else "bb"
         b.line(f"double th[6] = {{{', '.join(str(t) for t in th)}, a, {q5}, c}};")
         b.line(f"{self.prefix}_ik_store(q + 6*k, status + k, th, wf);")
@@ -278,9 +204,9 @@ class _IK:
             b.line(f"th[5] = {self.prefix}_ik_flip(c);")
         b.line(f"{self.prefix}_ik_store(q + 6*k + 6, status + k + 1, th, wf);")
 
-    def reach(self) -> _Body:
+    def reach(self) -> Body:
         """``*excess``: distance of the wrist centre outside the reach of both shoulders."""
-        g, b = self.g, _Body(self.prefix)
+        g, b = self.g, Body(self.prefix)
         w = self.wrist_centre(b)
         lmax, lmin = g.l2 + g.l3, abs(g.l2 - g.l3)
         b.line("double best = INFINITY;")
@@ -288,7 +214,7 @@ class _IK:
         b.line(f"const double xp0 = {rad} > 0.0 ? sqrt({rad}) : 0.0;")
         with b.block("for (int sh = 0; sh < 2; ++sh)", 2):
             b.line("const double xp = sh ? -xp0 : xp0;")
-            d = self.plane(b, w, _sym("xp"))
+            d = self.plane(b, w, sym("xp"))
             dist = b.let("dist", sp.sqrt(d["d2"]))
             b.line(f"best = fmin(best, fmax(fmax({b.expr(dist - const(lmax))}, "
                    f"{b.expr(const(lmin) - dist)}), 0.0));")
@@ -297,43 +223,30 @@ class _IK:
         return b
 
 
-def _turns(g: OPWGeometry, prefix: str) -> tuple[str, str]:
-    """Per-joint whole-turn choice in the nearest search (joints with a range over 2π)."""
-    wide = [j for j in range(6) if g.upper[j] - g.lower[j] > 2 * math.pi]
-    if not wide:
-        return "", ""
-    helper = (
-        "/* The whole turn of x nearest s inside [lo, hi] (x itself is inside). */\n"
-        f"static double {prefix}_ik_turn(double x, double s, double lo, double hi)\n"
-        "{\n"
-        "    double k = nearbyint((s - x) / IK_2PI);\n"
-        f"    k = fmin(k, floor((hi + {_c(LIMIT_TOL)} - x) / IK_2PI));\n"
-        f"    k = fmax(k, ceil((lo - {_c(LIMIT_TOL)} - x) / IK_2PI));\n"
-        "    return x + IK_2PI * k;\n"
-        "}\n\n")
-    lines = [f"        x[{j}] = {prefix}_ik_turn(x[{j}], seed[{j}], {_c(g.lower[j])}, "
-             f"{_c(g.upper[j])});" for j in wide]
-    return helper, "\n".join(lines)
-
-
 def emit_ik(chain: Chain, prefix: str) -> tuple[str, str, dict] | None:
-    """(header, source, op counts) of the IK of ``chain``, or None outside the class."""
+    """(header, source, op counts) of the IK of ``chain``'s flange, or None outside the class
+    (the tool is a run-time input: see :mod:`.ik_common`)."""
     try:
-        g = opw_geometry(chain)
+        g = opw_geometry(flange_chain(chain))
     except ValueError:  # NotInClassError, or geometry no closed form can use
         return None
     ik = _IK(g, prefix)
-    body, reach = ik.body(), ik.reach()
-    ops = {k: int(v) for k, v in sorted(body.ops.items()) if v}
-    ops["total"] = sum(ops.values())
-    helper, turns = _turns(g, prefix)
-    fill = dict(
-        provenance(chain, prefix), ops=ops["total"],
-        wrist_eps=_c(WRIST_EPS), limit_tol=_c(LIMIT_TOL), b=_c(g.b), l2=_c(g.l2),
-        l3=_c(g.l3), beta=_c(g.beta), offsets=", ".join(_c(x) for x in g.offsets),
-        lower=", ".join(_c(x) for x in g.lower), upper=", ".join(_c(x) for x in g.upper),
-        body="\n".join(body.lines), reach="\n".join(reach.lines), turn_helper=helper,
-        turns=turns)
-    header = template("ik.h.in").substitute(fill)
-    source = template("ik.c.in").substitute(fill)
-    return header, source, ops
+    docs = dict(
+        kind="6R, spherical wrist, OPW class", derivation="irb140_fast.codegen.ik_opw",
+        geometry=(f" *   lateral offset b = {c_num(g.b)} m, arm triangle L2 = {c_num(g.l2)} m, "
+                  f"L3 = {c_num(g.l3)} m, beta = {c_num(g.beta)} rad."),
+        branches=BRANCHES.rstrip("\n"),
+        wrist=(f"q5 + beta = 0 or pi (|sin| < {c_num(WRIST_EPS)}); only q4 +/- q6 is "
+               "determined, and\n * q4 is the seed's (0 without a seed). Both wrist branches "
+               "are then the same solution."),
+        arm="the wrist centre is on axis 1 (q1 kept from the seed) or on axis 2 (q2 kept).",
+        reach_doc="the distance of the wrist centre outside both shoulders' annuli")
+    return render(chain, prefix, ik.body(), ik.reach(), g.offsets, g.lower, g.upper, docs)
+
+
+BRANCHES = """\
+ * Solution k of 8 is branch k = 4*shoulder + 2*elbow + wrist:
+ *   shoulder 0: wrist centre in front of axis 1 (x' = +sqrt(r^2 - b^2)), 1: behind it;
+ *   elbow 0 / 1: the two signs of the elbow angle (sin > 0 / < 0 at the arm triangle);
+ *   wrist 0: sin(q5 + beta) >= 0, 1: the flipped wrist (q4 + pi, -q5, q6 + pi).
+"""

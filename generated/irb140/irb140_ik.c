@@ -4,6 +4,7 @@
  * Closed-form IK (derivation: irb140_fast.codegen.ik_opw). Geometry of this robot:
  *   lateral offset b = 0.0 m, arm triangle L2 = 0.36 m, L3 = 0.37999999999999995 m, beta = 0.0 rad. */
 #include <math.h>
+#include <stddef.h>
 #include "irbf_model.h"
 #include "irb140_ik.h"
 
@@ -15,6 +16,8 @@
 static const double irb140_ik_offset[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
 static const double irb140_ik_lower[6] = {-3.14159265, -1.57079633, -4.01425728, -3.4906585, -2.00712864, -6.98131701};
 static const double irb140_ik_upper[6] = {3.14159265, 1.91986218, 0.87266463, 3.4906585, 2.00712864, 6.98131701};
+static const int irb140_ik_wide[6] = {0, 0, 0, 1, 0, 1};  /* range over 2 pi */
+static const int irb140_ik_bounded[6] = {1, 1, 1, 1, 1, 1};  /* both limits finite */
 
 static int irb140_ik_finite(const double* x, int count)
 {
@@ -72,11 +75,11 @@ static int irb140_ik_fit(double* q, double lo, double hi)
 }
 
 /* One solution from its joint angles theta (q = theta - offset). */
-static void irb140_ik_store(double* q, int* status, const double* theta, int flags)
+static void irb140_ik_store(double* q, int* status, const double* th, int flags)
 {
     int ok = 1;
     for (int j = 0; j < 6; ++j) {
-        q[j] = theta[j] - irb140_ik_offset[j];
+        q[j] = th[j] - irb140_ik_offset[j];
         if (!irb140_ik_fit(&q[j], irb140_ik_lower[j], irb140_ik_upper[j])) ok = 0;
     }
     *status = flags | (ok ? IRB140_IK_VALID : IRB140_IK_JOINT_LIMITS);
@@ -88,18 +91,32 @@ static double irb140_ik_flip(double a)
     return a > 0.0 ? a - IK_PI : a + IK_PI;
 }
 
+/* The flange pose F = T tool^-1 (4x4 row-major), the tool (R row-major, p) from theta. */
+static void irb140_ik_flange(const double* theta, const double* T, double* F)
+{
+    const double* t = theta + 81;
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            F[4*i + j] = T[4*i] * t[3*j] + T[4*i + 1] * t[3*j + 1] + T[4*i + 2] * t[3*j + 2];
+        }
+        F[4*i + 3] = T[4*i + 3] - (F[4*i] * t[9] + F[4*i + 1] * t[10] + F[4*i + 2] * t[11]);
+    }
+    F[12] = 0.0;
+    F[13] = 0.0;
+    F[14] = 0.0;
+    F[15] = 1.0;
+}
+
+/* The 8 branches of flange pose T. */
 static void irb140_ik_eval(const double* T, const double* seed, double* q, int* status)
 {
-    const double wx = T[3] - 3.1827827590953834e-13*T[0] - 0.06499999999999995*T[2];
-    const double wy = T[7] - 3.1827827590953834e-13*T[4] - 0.06499999999999995*T[6];
-    const double wz = T[11] - 0.06499999999999995*T[10] - 3.1827827590953834e-13*T[8];
+    const double wx = T[3] - 0.06499999999999995*T[0];
+    const double wy = T[7] - 0.06499999999999995*T[4];
+    const double wz = T[11] - 0.06499999999999995*T[8];
     const double r2 = (wx*wx) + (wy*wy);
-    const double rk00 = T[0] - 4.8965888601467475e-12*T[2];
-    const double rk02 = 4.8965888601467475e-12*T[0] + T[2];
-    const double rk10 = T[4] - 4.8965888601467475e-12*T[6];
-    const double rk12 = 4.8965888601467475e-12*T[4] + T[6];
-    const double rk20 = T[8] - 4.8965888601467475e-12*T[10];
-    const double rk22 = T[10] + 4.8965888601467475e-12*T[8];
+    const double rk00 = -T[2];
+    const double rk10 = -T[6];
+    const double rk20 = -T[10];
     for (int k = 0; k < 48; ++k) q[k] = NAN;
     for (int k = 0; k < 8; ++k) status[k] = IRB140_IK_UNREACHABLE;
     const double xp0 = r2 > 0.0 ? sqrt(r2) : 0.0;
@@ -155,14 +172,14 @@ static void irb140_ik_eval(const double* T, const double* seed, double* q, int* 
             const double sf = c2*spsi + s2*sr;
             const double rt0 = c1*rk00 + rk10*s1;
             const double rt1 = T[1]*c1 + T[5]*s1;
-            const double rt2 = c1*rk02 + rk12*s1;
+            const double rt2 = T[0]*c1 + T[4]*s1;
             const double rt3 = c1*rk10 - rk00*s1;
             const double rt4 = T[5]*c1 - T[1]*s1;
-            const double rt5 = c1*rk12 - rk02*s1;
-            const double rt8 = cf*rt2 - rk22*sf;
+            const double rt5 = T[4]*c1 - T[0]*s1;
+            const double rt8 = cf*rt2 - T[8]*sf;
             const double rt9 = cf*rk20 + rt0*sf;
             const double rt10 = T[9]*cf + rt1*sf;
-            const double rt11 = cf*rk22 + rt2*sf;
+            const double rt11 = T[8]*cf + rt2*sf;
             const double r00 = -rt9;
             const double r01 = -rt10;
             const double r02 = -rt11;
@@ -192,20 +209,23 @@ static void irb140_ik_eval(const double* T, const double* seed, double* q, int* 
     }
 }
 
-int irb140_ik(const double* T, const double* seed, double* q, int* status)
+int irb140_ik(const double* theta, const double* T, const double* seed, double* q,
+                 int* status)
 {
     if (!irb140_ik_finite(T, 16) || (seed && !irb140_ik_finite(seed, 6))) {
         return IRBF_ERR_INPUT;
     }
-    irb140_ik_eval(T, seed, q, status);
+    double F[16];
+    irb140_ik_flange(theta, T, F);
+    irb140_ik_eval(F, seed, q, status);
     return IRBF_OK;
 }
 
-long irb140_ik_batch(long count, const double* T, const double* seed, double* q,
-                        int* status)
+long irb140_ik_batch(long count, const double* theta, const double* T, const double* seed,
+                        double* q, int* status)
 {
     for (long i = 0; i < count; ++i) {
-        if (irb140_ik(T + 16*i, seed ? seed + 6*i : seed, q + 48*i, status + 8*i)
+        if (irb140_ik(theta, T + 16*i, seed ? seed + 6*i : seed, q + 48*i, status + 8*i)
             != IRBF_OK) return i + 1;
     }
     return 0;
@@ -220,18 +240,23 @@ static double irb140_ik_turn(double x, double s, double lo, double hi)
     return x + IK_2PI * k;
 }
 
-int irb140_ik_nearest(const double* T, const double* seed, double* q, int* branch)
+int irb140_ik_nearest(const double* theta, const double* T, const double* seed, double* q,
+                         int* branch)
 {
     double sols[48];
     int status[8];
-    if (!seed || irb140_ik(T, seed, sols, status) != IRBF_OK) return IRBF_ERR_INPUT;
+    if (!seed || irb140_ik(theta, T, seed, sols, status) != IRBF_OK) return IRBF_ERR_INPUT;
     int best = -1;
     double best_d = INFINITY;
     for (int k = 0; k < 8; ++k) {
         if (status[k] & 3) continue;
         double* x = sols + 6*k;
-        x[3] = irb140_ik_turn(x[3], seed[3], -3.4906585, 3.4906585);
-        x[5] = irb140_ik_turn(x[5], seed[5], -6.98131701, 6.98131701);
+        for (int j = 0; j < 6; ++j) {
+            if (irb140_ik_wide[j]) {
+                x[j] = irb140_ik_turn(x[j], seed[j], irb140_ik_lower[j],
+                                         irb140_ik_upper[j]);
+            }
+        }
         double d = 0.0;
         for (int j = 0; j < 6; ++j) d += (x[j] - seed[j]) * (x[j] - seed[j]);
         if (d < best_d) {
@@ -244,34 +269,183 @@ int irb140_ik_nearest(const double* T, const double* seed, double* q, int* branc
     return best < 0 ? IRB140_IK_NONE : IRBF_OK;
 }
 
-long irb140_ik_nearest_batch(long count, const double* T, const double* seed, double* q,
-                                int* branch)
+long irb140_ik_nearest_batch(long count, const double* theta, const double* T,
+                                const double* seed, double* q, int* branch)
 {
     for (long i = 0; i < count; ++i) {
-        if (irb140_ik_nearest(T + 16*i, seed + 6*i, q + 6*i, branch + i)
+        if (irb140_ik_nearest(theta, T + 16*i, seed + 6*i, q + 6*i, branch + i)
             == IRBF_ERR_INPUT) return i + 1;
     }
     return 0;
 }
 
-long irb140_ik_track(long count, const double* T, const double* seed, double* q,
-                        int* branch)
+long irb140_ik_track(long count, const double* theta, const double* T, const double* seed,
+                        double* q, int* branch)
 {
     const double* s = seed;
     for (long i = 0; i < count; ++i) {
-        int rc = irb140_ik_nearest(T + 16*i, s, q + 6*i, branch + i);
+        int rc = irb140_ik_nearest(theta, T + 16*i, s, q + 6*i, branch + i);
         if (rc == IRBF_ERR_INPUT) return i + 1;
         if (rc == IRBF_OK) s = q + 6*i;
     }
     return 0;
 }
 
-int irb140_ik_reach(const double* T, double* excess)
+/* Every solution ------------------------------------------------------------------------ */
+
+#define IK_TURNS 3  /* most whole-turn positions of one joint */
+#define IK_SORT 48  /* solutions sorted through the index arrays below */
+
+/* The turns of one distinct valid branch: n[j] positions x[j][0..n[j]-1] of joint j and
+ * their squared distances d[j][.] to the seed. */
+typedef struct {
+    int n[6];
+    double x[6][IK_TURNS];
+    double d[6][IK_TURNS];
+} irb140_ik_turns;
+
+static int irb140_ik_same(const double* a, const double* b)
+{
+    for (int j = 0; j < 6; ++j) {
+        if (fabs(remainder(a[j] - b[j], IK_2PI)) > 1e-09) return 0;
+    }
+    return 1;
+}
+
+/* Positions of joint j of solution x (inside the limits) for seed s. */
+static void irb140_ik_positions(irb140_ik_turns* t, int j, double x, double s)
+{
+    const double lo = irb140_ik_lower[j], hi = irb140_ik_upper[j];
+    int n = 1;
+    t->x[j][0] = x;
+    if (irb140_ik_wide[j] && !irb140_ik_bounded[j]) {
+        t->x[j][0] = x + IK_2PI * nearbyint((s - x) / IK_2PI);
+    } else if (irb140_ik_wide[j]) {
+        const double k0 = ceil((lo - 1e-12 - x) / IK_2PI);
+        const double k1 = floor((hi + 1e-12 - x) / IK_2PI);
+        n = 0;
+        for (double k = k0; k <= k1 && n < IK_TURNS; k += 1.0) {
+            const double v = x + IK_2PI * k;
+            t->x[j][n++] = v < lo ? lo : (v > hi ? hi : v);
+        }
+        if (n == 0) t->x[j][n++] = x;
+    }
+    t->n[j] = n;
+    for (int i = 0; i < n; ++i) t->d[j][i] = (t->x[j][i] - s) * (t->x[j][i] - s);
+}
+
+/* Solution number m of branch t (turns of joint 1 slowest) into row, returns its key. */
+static double irb140_ik_pick(const irb140_ik_turns* t, int m, double* row)
+{
+    double key = 0.0;
+    for (int j = 5; j >= 0; --j) {
+        const int i = m % t->n[j];
+        m /= t->n[j];
+        if (row) row[j] = t->x[j][i];
+        key += t->d[j][i];
+    }
+    return key;
+}
+
+/* Stable order of keys[0..n-1] into ord (tmp: scratch), bottom-up merge sort. */
+static void irb140_ik_sort(const double* keys, int n, int* ord, int* tmp)
+{
+    for (int i = 0; i < n; ++i) ord[i] = i;
+    for (int w = 1; w < n; w *= 2) {
+        for (int lo = 0; lo < n; lo += 2 * w) {
+            const int mid = lo + w < n ? lo + w : n, hi = lo + 2 * w < n ? lo + 2 * w : n;
+            int a = lo, b = mid, o = lo;
+            while (a < mid && b < hi) tmp[o++] = keys[ord[b]] < keys[ord[a]] ? ord[b++] : ord[a++];
+            while (a < mid) tmp[o++] = ord[a++];
+            while (b < hi) tmp[o++] = ord[b++];
+        }
+        for (int i = 0; i < n; ++i) ord[i] = tmp[i];
+    }
+}
+
+int irb140_ik_all(const double* theta, const double* T, const double* seed, int kmax,
+                     double* q, int* count)
+{
+    static const double zero[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    double sols[48];
+    int status[8], keep[8], nb = 0, total = 0, first[9];
+    irb140_ik_turns turns[8];
+    if (kmax < 0 || (kmax > 0 && !q) || !count) return IRBF_ERR_INPUT;
+    if (irb140_ik(theta, T, seed, sols, status) != IRBF_OK) return IRBF_ERR_INPUT;
+    const double* s = seed ? seed : zero;
+    for (int k = 0; k < 8; ++k) {
+        if (status[k] & 3) continue;
+        int dup = 0;
+        for (int m = 0; m < nb && !dup; ++m) dup = irb140_ik_same(sols + 6*k, sols + 6*keep[m]);
+        if (dup) continue;
+        int many = 1;
+        for (int j = 0; j < 6; ++j) {
+            irb140_ik_positions(&turns[nb], j, sols[6*k + j], s[j]);
+            many *= turns[nb].n[j];
+        }
+        first[nb] = total;
+        keep[nb++] = k;
+        total += many;
+    }
+    first[nb] = total;
+    *count = total;
+    for (long i = 0; i < 6L * kmax; ++i) q[i] = NAN;
+    if (total > kmax) return IRB140_IK_MORE;
+    if (total <= IK_SORT) {
+        double keys[IK_SORT];
+        int ord[IK_SORT], tmp[IK_SORT];
+        for (int b = 0; b < nb; ++b) {
+            for (int m = first[b]; m < first[b + 1]; ++m) {
+                keys[m] = irb140_ik_pick(&turns[b], m - first[b], NULL);
+            }
+        }
+        irb140_ik_sort(keys, total, ord, tmp);
+        for (int r = 0; r < total; ++r) {
+            int b = 0;
+            while (ord[r] >= first[b + 1]) ++b;
+            irb140_ik_pick(&turns[b], ord[r] - first[b], q + 6*r);
+        }
+        return IRBF_OK;
+    }
+    /* More than IK_SORT (joints with many turns): stable insertion sort in q itself. */
+    for (int b = 0, r = 0; b < nb; ++b) {
+        for (int m = 0; m < first[b + 1] - first[b]; ++m, ++r) {
+            double row[6];
+            const double key = irb140_ik_pick(&turns[b], m, row);
+            int at = r;
+            while (at > 0) {
+                double d = 0.0;
+                for (int j = 0; j < 6; ++j) d += (q[6*(at - 1) + j] - s[j]) * (q[6*(at - 1) + j] - s[j]);
+                if (d <= key) break;
+                for (int j = 0; j < 6; ++j) q[6*at + j] = q[6*(at - 1) + j];
+                --at;
+            }
+            for (int j = 0; j < 6; ++j) q[6*at + j] = row[j];
+        }
+    }
+    return IRBF_OK;
+}
+
+long irb140_ik_all_batch(long count, const double* theta, const double* T,
+                            const double* seed, int kmax, double* q, int* counts)
+{
+    for (long i = 0; i < count; ++i) {
+        if (irb140_ik_all(theta, T + 16*i, seed ? seed + 6*i : seed, kmax,
+                             q ? q + 6*kmax*i : q, counts + i) == IRBF_ERR_INPUT) return i + 1;
+    }
+    return 0;
+}
+
+int irb140_ik_reach(const double* theta, const double* T, double* excess)
 {
     if (!irb140_ik_finite(T, 16)) return IRBF_ERR_INPUT;
-    const double wx = T[3] - 3.1827827590953834e-13*T[0] - 0.06499999999999995*T[2];
-    const double wy = T[7] - 3.1827827590953834e-13*T[4] - 0.06499999999999995*T[6];
-    const double wz = T[11] - 0.06499999999999995*T[10] - 3.1827827590953834e-13*T[8];
+    double F[16];
+    irb140_ik_flange(theta, T, F);
+    {
+        const double* T = F;
+    const double wx = T[3] - 0.06499999999999995*T[0];
+    const double wy = T[7] - 0.06499999999999995*T[4];
+    const double wz = T[11] - 0.06499999999999995*T[8];
     const double r2 = (wx*wx) + (wy*wy);
     double best = INFINITY;
     const double xp0 = r2 > 0.0 ? sqrt(r2) : 0.0;
@@ -284,5 +458,6 @@ int irb140_ik_reach(const double* T, double* excess)
         best = fmin(best, fmax(fmax(dist - 0.74, 0.019999999999999962 - dist), 0.0));
     }
     *excess = r2 < 0.0 ? fmax(best, 0.0) : best;
+    }
     return IRBF_OK;
 }

@@ -2,7 +2,10 @@
  * irb140.urdf (chain sha256 2b1ce919b9cb41c2c603a172b73f2b2ebfff9edc0193277221298582e0713502). Do NOT modify by hand: run `make generate`.
  *
  * Closed-form inverse kinematics of robot "abb_irb140" (6R, spherical wrist, OPW class).
- * T is a 4x4 row-major tool pose in the base frame (m); q are joint positions (rad).
+ * theta is the run-time model vector (93 doubles, see the ABI): only the tool
+ * transform theta[81 .. 81+11] (R row-major, then p, in the last joint's frame) is
+ * read, so a new tool needs no recompile; theta is not checked. T is a 4x4 row-major tool
+ * pose in the base frame (m); q are joint positions (rad).
  * Solution k of 8 is branch k = 4*shoulder + 2*elbow + wrist:
  *   shoulder 0: wrist centre in front of axis 1 (x' = +sqrt(r^2 - b^2)), 1: behind it;
  *   elbow 0 / 1: the two signs of the elbow angle (sin > 0 / < 0 at the arm triangle);
@@ -13,6 +16,8 @@
 #define IRB140_IK_H
 
 #define IRB140_IK_SOLUTIONS 8
+/* Most solutions irb140_ik_all can return for one pose (every branch, every turn). */
+#define IRB140_IK_ALL_MAX 48
 /* Status of one solution: VALID, or UNREACHABLE (q is NaN) or JOINT_LIMITS (q is the
  * geometric solution; no whole-turn shift brings it inside the limits), plus flag bits. */
 #define IRB140_IK_VALID 0
@@ -25,36 +30,58 @@
 #define IRB140_IK_ARM_SINGULAR 8
 /* Return code of the nearest-solution functions: no valid solution (q is NaN). */
 #define IRB140_IK_NONE 3
+/* Return code of irb140_ik_all: more solutions than kmax (their number is in *count). */
+#define IRB140_IK_MORE 4
 
-/* irb140_ik: every solution of one pose.
+/* irb140_ik: every branch solution of one pose.
+ *   theta  [in]  (93) run-time model vector (the tool is read)
  *   T      [in]  (16) tool pose
  *   seed   [in]  (6) joint positions for the singular rules, or NULL (zeros)
  *   q      [out] (48) 8 solutions x 6 joints
  *   status [out] (8) status of each solution
  * Returns IRBF_OK or IRBF_ERR_INPUT (T or seed not finite; outputs untouched).
- * 333 floating-point operations on the regular path. */
-int irb140_ik(const double* T, const double* seed, double* q, int* status);
+ * 315 floating-point operations on the regular path (flange pose included). */
+int irb140_ik(const double* theta, const double* T, const double* seed, double* q,
+                 int* status);
 /* Batch: T (count*16), seed (count*6) or NULL, q (count*48), status (count*8).
  * Returns 0, or 1 + the index of the first row with a non-finite input. */
-long irb140_ik_batch(long count, const double* T, const double* seed, double* q,
-                        int* status);
+long irb140_ik_batch(long count, const double* theta, const double* T, const double* seed,
+                        double* q, int* status);
 
 /* irb140_ik_nearest: the valid solution nearest the seed (sum of squared joint
  * differences), joints with a range over 2 pi taking the whole turn nearest the seed.
  *   T [in] (16), seed [in] (6, required), q [out] (6), branch [out] (1): 0..7 or -1.
  * Returns IRBF_OK, IRBF_ERR_INPUT, or IRB140_IK_NONE (no valid solution; q is NaN). */
-int irb140_ik_nearest(const double* T, const double* seed, double* q, int* branch);
+int irb140_ik_nearest(const double* theta, const double* T, const double* seed, double* q,
+                         int* branch);
 /* Batch with one seed per row: seed (count*6), q (count*6), branch (count); rows without a
  * solution get branch -1 and NaN. Returns 0, or 1 + the first row with a non-finite input. */
-long irb140_ik_nearest_batch(long count, const double* T, const double* seed, double* q,
-                                int* branch);
+long irb140_ik_nearest_batch(long count, const double* theta, const double* T,
+                                const double* seed, double* q, int* branch);
 /* Along a path: row i is seeded with row i-1's solution (row 0 with seed (6)), which keeps
  * the branch and the turns continuous. Same outputs and return value as the batch above. */
-long irb140_ik_track(long count, const double* T, const double* seed, double* q,
-                        int* branch);
+long irb140_ik_track(long count, const double* theta, const double* T, const double* seed,
+                        double* q, int* branch);
 
-/* irb140_ik_reach: how far the wrist centre of pose T is outside the arm's reach, m
- * (0 when some branch reaches it). Returns IRBF_OK or IRBF_ERR_INPUT. */
-int irb140_ik_reach(const double* T, double* excess);
+/* irb140_ik_all: every valid solution of one pose, each whole turn of the joints whose
+ * range exceeds 2 pi inside the limits (the turn nearest the seed if a limit is infinite),
+ * branches equal mod 2 pi (within 1e-09 rad) listed once, sorted by the sum of squared
+ * differences to the seed (ties in branch order, then turns of joint 1 slowest).
+ *   T [in] (16), seed [in] (6) or NULL (zeros), kmax [in] capacity of q in rows,
+ *   q [out] (kmax*6) solutions then NaN rows (may be NULL when kmax is 0),
+ *   count [out] (1) number of solutions (at most IRB140_IK_ALL_MAX).
+ * Returns IRBF_OK, IRBF_ERR_INPUT (non-finite T or seed, kmax < 0, q NULL with kmax > 0),
+ * or IRB140_IK_MORE (count > kmax; q is all NaN): call with kmax = 0 to count only. */
+int irb140_ik_all(const double* theta, const double* T, const double* seed, int kmax,
+                     double* q, int* count);
+/* Batch: T (count*16), seed (count*6) or NULL, q (count*kmax*6), counts (count). Rows with
+ * more solutions than kmax are NaN (their counts tell how many). Returns 0, or 1 + the
+ * first row with a non-finite input. */
+long irb140_ik_all_batch(long count, const double* theta, const double* T,
+                            const double* seed, int kmax, double* q, int* counts);
+
+/* irb140_ik_reach: how far pose T is outside the arm's reach, m (0 when some branch
+ * reaches it; the distance of the wrist centre outside both shoulders' annuli). Returns IRBF_OK or IRBF_ERR_INPUT. */
+int irb140_ik_reach(const double* theta, const double* T, double* excess);
 
 #endif

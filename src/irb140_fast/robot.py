@@ -200,12 +200,12 @@ class Robot:
     # Inverse kinematics and Jacobian tools (bodies in kinematics/) ----------------------
 
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
-           all: bool = False) -> np.ndarray | list:
+           all: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Closed-form IK: the valid solution nearest ``seed`` (default 0), rad.
 
         T (4, 4) → (n,); (N, 4, 4) → (N, n). With ``all=True``: every valid solution (k, n),
         nearest the seed first, including the extra whole turns of joints with a range over
-        2π (a list of those for a batch). Raises :class:`irb140_fast.ik.IKError` for a pose
+        2π; for a batch ``(q, counts)``: q (N, k_max, n) NaN-padded, counts (N,). Raises :class:`irb140_fast.ik.IKError` for a pose
         out of reach (saying by how much) or outside the joint limits, and
         :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
         Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.

@@ -138,7 +138,8 @@ def test_random_configuration_arguments(robot: irb.Robot) -> None:
 def test_empty_batches(robot: irb.Robot) -> None:
     assert robot.ik(np.empty((0, 4, 4))).shape == (0, N)
     assert robot.ik(np.empty((0, 4, 4)), seed=np.zeros((0, N))).shape == (0, N)
-    assert robot.ik(np.empty((0, 4, 4)), all=True) == []
+    q_all, counts = robot.ik(np.empty((0, 4, 4)), all=True)
+    assert q_all.shape == (0, 0, N) and counts.shape == (0,)
     solutions, status = irb.ik.solutions(robot, np.empty((0, 4, 4)))
     assert solutions.shape == (0, 8, N) and status.shape == (0, 8)
     q, branch = irb.ik.track(robot, np.empty((0, 4, 4)))

@@ -92,8 +92,14 @@ def test_all_lists_every_valid_solution_and_turn(robot: irb.Robot) -> None:
     d = ((robot.ik(T, seed=q, all=True) - q) ** 2).sum(axis=1)
     assert np.all(np.diff(d) >= 0) and d[0] < 1e-16
     assert np.array_equal(robot.ik(T, seed=q, all=True)[0], robot.ik(T, seed=q))
-    batch = robot.ik(np.stack([T, T]), all=True)
-    assert isinstance(batch, list) and len(batch) == 2 and batch[0].shape == every.shape
+    # A batch: padded (N, k_max, n) plus counts, each row as the single-pose answer.
+    T2 = robot.fk(np.array([0.1, -0.2, 0.3, -0.4, 0.5, -0.6]))
+    q_all, counts = robot.ik(np.stack([T, T2]), all=True)
+    assert counts.tolist() == [len(every), len(robot.ik(T2, all=True))]
+    assert q_all.shape == (2, counts.max(), 6)
+    for k, Tk in enumerate((T, T2)):
+        assert np.array_equal(q_all[k, :counts[k]], robot.ik(Tk, all=True))
+        assert np.isnan(q_all[k, counts[k]:]).all()
 
 
 def test_wrist_singularity_keeps_the_seed_q4(robot: irb.Robot) -> None:
