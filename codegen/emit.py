@@ -19,7 +19,7 @@ from irb140_fast.model import Chain
 
 from . import GENERATOR_VERSION
 from .c_printer import CPrinter
-from .ik_opw import emit_ik
+from . import ik_opw, ik_ur
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
 from .symbols import Symbols
@@ -127,7 +127,7 @@ def write_ik(chain: Chain, directory: Path, prefix: str) -> dict:
     """Write ``<prefix>_ik.c``/``.h`` if ``chain`` has a closed-form IK (:mod:`.ik_class`);
     otherwise remove stale ones. Returns the manifest entries (``{"ik": op counts}`` or {})."""
     header, source = directory / f"{prefix}_ik.h", directory / f"{prefix}_ik.c"
-    out = emit_ik(chain, prefix)
+    out = ik_opw.emit_ik(chain, prefix) or ik_ur.emit_ik(chain, prefix)
     if out is None:
         header.unlink(missing_ok=True)
         source.unlink(missing_ok=True)

@@ -1,6 +1,7 @@
 """Which chains have a closed-form IK, and the numbers that IK needs (no sympy).
 
-The class is the one of OPW-style industrial arms: six revolute joints; axis 1 ⟂ axis 2,
+Two classes. UR-type arms (:func:`ur_geometry`, below) have axes 2, 3, 4 parallel. The
+first is the one of OPW-style industrial arms: six revolute joints; axis 1 ⟂ axis 2,
 axes 2 ∥ 3 (the arm moves its wrist centre in a plane); axes 4, 5, 6 meet in one point (the
 wrist centre) with 4 ⟂ 5 ⟂ 6. Offsets are free: shoulder offset (axis 2 off axis 1), lateral
 offset ``b`` (the arm plane off axis 1), elbow offset (wrist centre off the line of axis 3),
@@ -22,7 +23,8 @@ from dataclasses import dataclass
 
 from irb140_fast.model import Chain
 
-__all__ = ["NotInClassError", "OPWGeometry", "opw_geometry", "ik_class_reason"]
+__all__ = ["NotInClassError", "OPWGeometry", "opw_geometry", "URGeometry", "ur_geometry",
+           "ik_class", "ik_class_reason"]
 
 TOL_ANGLE = 1e-9  # |cos| of an angle that must be 90°, |sin| of one that must be 0°
 TOL_LENGTH = 1e-9  # m, relative to the arm's size
@@ -82,13 +84,28 @@ class OPWGeometry:
         return _norm2(_sub2(self.w0, self.p3))
 
 
-def ik_class_reason(chain: Chain) -> str | None:
-    """None if ``chain`` has a closed-form IK here, else why not (one sentence)."""
-    try:
-        opw_geometry(chain)
-    except NotInClassError as exc:
-        return str(exc)
+def ik_class(chain: Chain) -> str | None:
+    """``"opw"``, ``"ur"`` or None: which closed form ``chain`` has (OPW tried first)."""
+    for name, extract in (("opw", opw_geometry), ("ur", ur_geometry)):
+        try:
+            extract(chain)
+        except NotInClassError:
+            continue
+        return name
     return None
+
+
+def ik_class_reason(chain: Chain) -> str | None:
+    """None if ``chain`` has a closed-form IK here, else why not (one sentence per class)."""
+    why = []
+    for extract in (opw_geometry, ur_geometry):
+        try:
+            extract(chain)
+        except NotInClassError as exc:
+            why.append(str(exc))
+            continue
+        return None
+    return "; ".join(why)
 
 
 def opw_geometry(chain: Chain) -> OPWGeometry:
@@ -139,6 +156,118 @@ def opw_geometry(chain: Chain) -> OPWGeometry:
         s3=1.0 if _dot(z3, ey) > 0 else -1.0, w_tool=w_tool, KL=kl, KR=kr, beta=beta,
         offsets=tuple(float(j.offset) for j in js), lower=tuple(float(j.lower) for j in js),
         upper=tuple(float(j.upper) for j in js))
+
+
+@dataclass(frozen=True)
+class URGeometry:
+    """The constants of the UR-type closed form, all at θ = 0, base-frame numbers.
+
+    The class: six revolute joints; axes 2, 3, 4 parallel (direction e_y), axis 1 ⟂ e_y,
+    axis 5 ⟂ e_y, axis 6 ⟂ axis 5, axes 5 and 6 crossing at the point P. Offsets are free
+    (shoulder, elbow, wrist; the tool is a run-time input). Arm basis E = (e_x, e_y, e_z),
+    e_z = axis 1, e_y = axis 2 (made ⟂ e_z), e_x = e_y × e_z, origin o1 on axis 1; the arm
+    plane holds (u, v) = (e_z, e_x) coordinates, as in :class:`OPWGeometry`.
+
+    With B6 = (x, z6 × x, z6) and B5 = (x, z5 × x, z5), x = z5 × z6 (B5ᵀ B6 = Rx(π/2)), and
+    the flange rotation R_M at θ = 0:
+
+    Attributes:
+        E, o1: arm basis (rows, base coordinates) and its origin, m.
+        d: e_y coordinate of P - o1 (constant under joints 2-6), m.
+        p_flange: (3,) P in the flange frame, m.
+        G: B6ᵀ R_M, so that E R Gᵀ (R the flange rotation) carries the pose in B6 columns.
+        gamma: e_y = cos γ x + sin γ (z5 × x) (angle of e_y in the B5 basis), rad.
+        b_x: (3,) B5ᵀ e_x.
+        v4: (3,) B5ᵀ (o4 - P), o4 the point of axis 4 nearest axis 5, m.
+        p2, p3, w0: (u, v) of axis 2, axis 3 and o4 at θ = 0, m.
+        s3, s4: +1 if axis 3 (4) points along axis 2, -1 if against.
+        offsets, lower, upper: per joint (q = θ - offset), rad.
+    """
+
+    E: Mat
+    o1: Vec
+    d: float
+    p_flange: Vec
+    G: Mat
+    gamma: float
+    b_x: Vec
+    v4: Vec
+    p2: tuple[float, float]
+    p3: tuple[float, float]
+    w0: tuple[float, float]
+    s3: float
+    s4: float
+    offsets: tuple
+    lower: tuple
+    upper: tuple
+
+    @property
+    def l2(self) -> float:
+        """Distance between axes 2 and 3, m."""
+        return _norm2(_sub2(self.p3, self.p2))
+
+    @property
+    def l3(self) -> float:
+        """Distance from axis 3 to axis 4, m."""
+        return _norm2(_sub2(self.w0, self.p3))
+
+
+def ur_geometry(chain: Chain) -> URGeometry:
+    """Detect the UR-type class and extract its constants (of the chain WITH its tool; the
+    generator passes the flange chain); raise :class:`NotInClassError` otherwise."""
+    def need(ok: bool, why: str) -> None:
+        if not ok:
+            raise NotInClassError(f"not a UR-type 6R arm: {why}")
+
+    need(chain.n == 6, f"{chain.n} joints")
+    need(all(j.type == "revolute" for j in chain.joints), "not every joint is revolute")
+    origins, axes, rm, pm = _zero_configuration(chain)
+    scale = max([1.0] + [_norm(o) for o in origins] + [_norm(pm)])
+    tol_len = TOL_LENGTH * scale
+    z1, z2, z3, z4, z5, z6 = axes
+    need(_norm(_cross(z2, z3)) < TOL_ANGLE and _norm(_cross(z2, z4)) < TOL_ANGLE,
+         "axes 2, 3, 4 are not parallel")
+    need(abs(_dot(z1, z2)) < TOL_ANGLE, "axis 1 is not perpendicular to axis 2")
+    need(abs(_dot(z5, z2)) < TOL_ANGLE, "axis 5 is not perpendicular to axes 2, 3, 4")
+    need(abs(_dot(z5, z6)) < TOL_ANGLE, "axis 6 is not perpendicular to axis 5")
+    P = _closest_point(origins[4], z5, origins[5], z6)
+    gap = _line_distance(P, origins[5], z6) + _line_distance(P, origins[4], z5)
+    need(gap < tol_len, f"axes 5 and 6 do not cross ({gap:.3g} m apart)")
+    ez = _unit(z1)
+    ey = _unit(_sub(z2, _scale(_dot(z2, ez), ez)))
+    ex = _cross(ey, ez)
+    o1 = origins[0]
+
+    def plane(q: Vec) -> tuple[float, float]:
+        dq = _sub(q, o1)
+        return (_dot(dq, ez), _dot(dq, ex))
+
+    o4 = _foot(origins[3], z4, origins[4], z5)
+    p2, p3, w0 = plane(origins[1]), plane(origins[2]), plane(o4)
+    need(_norm2(_sub2(p3, p2)) > tol_len, "axes 2 and 3 coincide")
+    need(_norm2(_sub2(w0, p3)) > tol_len, "axes 3 and 4 coincide")
+    x = _unit(_cross(z5, z6))
+    b6 = _columns(x, _cross(z6, x), z6)
+    b5 = _columns(x, _cross(z5, x), z5)
+    v4 = _matvec(_transpose(b5), _sub(o4, P))
+    v4 = tuple(0.0 if abs(c) < tol_len else c for c in v4)  # o4 on axis 5 (UR): exact
+    js = chain.joints
+    return URGeometry(
+        E=(ex, ey, ez), o1=o1, d=_dot(_sub(P, o1), ey),
+        p_flange=_matvec(_transpose(rm), _sub(P, pm)), G=_matmul(_transpose(b6), rm),
+        gamma=math.atan2(_dot(ey, _cross(z5, x)), _dot(ey, x)),
+        b_x=_matvec(_transpose(b5), ex), v4=v4, p2=p2, p3=p3, w0=w0,
+        s3=1.0 if _dot(z3, ey) > 0 else -1.0, s4=1.0 if _dot(z4, ey) > 0 else -1.0,
+        offsets=tuple(float(j.offset) for j in js), lower=tuple(float(j.lower) for j in js),
+        upper=tuple(float(j.upper) for j in js))
+
+
+def _foot(o_a: Vec, z_a: Vec, o_b: Vec, z_b: Vec) -> Vec:
+    """The point of line a nearest line b (the lines not parallel)."""
+    w = _sub(o_a, o_b)
+    a, b, c = _dot(z_a, z_a), _dot(z_a, z_b), _dot(z_b, z_b)
+    d, e = _dot(z_a, w), _dot(z_b, w)
+    return _add(o_a, _scale((b * e - c * d) / (a * c - b * b), z_a))
 
 
 def _require(ok: bool, why: str) -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -72,6 +73,18 @@ class Body:
         for s, e in live_assignments(prog, list(outputs.values())):
             self.line(f"const double {s.name} = {self.expr(e)};")
         return {k: self.let(k, e) for k, e in outputs.items()}
+
+    def prune(self) -> Body:
+        """Drop ``const double x = ...;`` lines whose x is never read (a reach body shares
+        the solver's steps but not all their outputs)."""
+        decl = re.compile(r"^\s*const double (\w+) = ")
+        while True:
+            text = "\n".join(self.lines)
+            dead = [k for k, ln in enumerate(self.lines) if (m := decl.match(ln))
+                    and len(re.findall(rf"\b{m.group(1)}\b", text)) == 1]
+            if not dead:
+                return self
+            self.lines = [ln for k, ln in enumerate(self.lines) if k not in set(dead)]
 
     @contextmanager
     def block(self, head: str, mult: float = 1) -> Iterator[None]:

@@ -240,9 +240,19 @@ def emit_ik(chain: Chain, prefix: str) -> tuple[str, str, dict] | None:
                "determined, and\n * q4 is the seed's (0 without a seed). Both wrist branches "
                "are then the same solution."),
         arm="the wrist centre is on axis 1 (q1 kept from the seed) or on axis 2 (q2 kept).",
-        reach_doc="the distance of the wrist centre outside both shoulders' annuli")
+        reach_doc="the distance of the wrist centre outside both shoulders' annuli",
+        helpers=FLIP.replace("$prefix", prefix))
     return render(chain, prefix, ik.body(), ik.reach(), g.offsets, g.lower, g.upper, docs)
 
+
+FLIP = """\
+/* a + pi wrapped to [-pi, pi] (the flipped wrist). */
+static double $prefix_ik_flip(double a)
+{
+    return a > 0.0 ? a - IK_PI : a + IK_PI;
+}
+
+"""
 
 BRANCHES = """\
  * Solution k of 8 is branch k = 4*shoulder + 2*elbow + wrist:

@@ -436,13 +436,9 @@ long irb140_ik_all_batch(long count, const double* theta, const double* T,
     return 0;
 }
 
-int irb140_ik_reach(const double* theta, const double* T, double* excess)
+/* How far flange pose T is outside the reach (see the header). */
+static void irb140_ik_reach_eval(const double* T, double* excess)
 {
-    if (!irb140_ik_finite(T, 16)) return IRBF_ERR_INPUT;
-    double F[16];
-    irb140_ik_flange(theta, T, F);
-    {
-        const double* T = F;
     const double wx = T[3] - 0.06499999999999995*T[0];
     const double wy = T[7] - 0.06499999999999995*T[4];
     const double wz = T[11] - 0.06499999999999995*T[8];
@@ -458,6 +454,13 @@ int irb140_ik_reach(const double* theta, const double* T, double* excess)
         best = fmin(best, fmax(fmax(dist - 0.74, 0.019999999999999962 - dist), 0.0));
     }
     *excess = r2 < 0.0 ? fmax(best, 0.0) : best;
-    }
+}
+
+int irb140_ik_reach(const double* theta, const double* T, double* excess)
+{
+    if (!irb140_ik_finite(T, 16)) return IRBF_ERR_INPUT;
+    double F[16];
+    irb140_ik_flange(theta, T, F);
+    irb140_ik_reach_eval(F, excess);
     return IRBF_OK;
 }
