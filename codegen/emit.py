@@ -17,9 +17,8 @@ import sympy as sp
 
 from irb140_fast.model import Chain
 
-from . import GENERATOR_VERSION
+from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter
-from . import ik_opw, ik_ur
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
 from .symbols import Symbols

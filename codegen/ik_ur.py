@@ -239,5 +239,5 @@ def emit_ik(chain: Chain, prefix: str) -> tuple[str, str, dict] | None:
              "axis 2 (q2 kept)."),
         reach_doc="the distance of axis 4 outside the arm annulus, or of P inside the "
                   "cylinder |d| about axis 1", helpers="")
-    return render(chain, prefix, ik.body(), ik.body(reach=True).prune(), g.offsets, g.lower, g.upper,
-                  docs)
+    return render(chain, prefix, ik.body(), ik.body(reach=True).prune(), g.offsets, g.lower,
+                  g.upper, docs)

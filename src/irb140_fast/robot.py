@@ -205,8 +205,9 @@ class Robot:
 
         T (4, 4) → (n,); (N, 4, 4) → (N, n). With ``all=True``: every valid solution (k, n),
         nearest the seed first, including the extra whole turns of joints with a range over
-        2π; for a batch ``(q, counts)``: q (N, k_max, n) NaN-padded, counts (N,). Raises :class:`irb140_fast.ik.IKError` for a pose
-        out of reach (saying by how much) or outside the joint limits, and
+        2π; for a batch ``(q, counts)``: q (N, k_max, n) NaN-padded, counts (N,). Raises
+        :class:`irb140_fast.ik.IKError` for a pose out of reach (saying by how much) or
+        outside the joint limits, and
         :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
         Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.
         """

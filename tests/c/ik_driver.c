@@ -15,6 +15,33 @@
 #define S IRB140_IK_SOLUTIONS
 #define POSES 300
 
+/* The run-time model vector (exact size 13n + 15): only its tool slot is read by the IK;
+ * the tool is the last joint frame's inverse times the tool frame of fk_all at q = 0. */
+static double* TH;
+
+static double* tool_theta(int n, int (*fk_all)(const double*, double*))
+{
+    double* q0 = check_fill(n, 0.0);
+    double* F = check_fill((n + 1) * 16, 0.0);
+    double* th = check_fill(13 * n + 15, 0.0);
+    check(fk_all(q0, F) == IRBF_OK, "fk_all at q = 0");
+    const double* A = F + 16 * (n - 1);
+    const double* B = F + 16 * n;
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            double r = 0.0;
+            for (int k = 0; k < 3; ++k) r += A[4 * k + i] * B[4 * k + j];
+            th[13 * n + 3 + 3 * i + j] = r;
+        }
+        double t = 0.0;
+        for (int k = 0; k < 3; ++k) t += A[4 * k + i] * (B[4 * k + 3] - A[4 * k + 3]);
+        th[13 * n + 12 + i] = t;
+    }
+    free(q0);
+    free(F);
+    return th;
+}
+
 static const double LOWER[N] = {-3.14159265, -1.57079633, -4.01425728, -3.4906585,
                                 -2.00712864, -6.98131701};
 static const double UPPER[N] = {3.14159265, 1.91986218, 0.87266463, 3.4906585, 2.00712864,
@@ -55,7 +82,7 @@ static void round_trips(unsigned* seed)
     double* sols = check_fill(POSES * S * N, -7.0);
     int* status = check_ints(POSES * S, -7);
     double* Tk = check_fill(16, 0.0);
-    check(irb140_ik_batch(POSES, T, NULL, sols, status) == 0, "ik_batch, NULL seed");
+    check(irb140_ik_batch(POSES, TH, T, NULL, sols, status) == 0, "ik_batch, NULL seed");
     check_called("irb140_ik_batch", POSES);
     long valid = 0;
     for (long i = 0; i < POSES * S; ++i) {
@@ -67,7 +94,7 @@ static void round_trips(unsigned* seed)
     check(valid >= POSES, "at least one valid solution per pose");
     double* near = check_fill(POSES * N, -7.0);
     int* branch = check_ints(POSES, -7);
-    check(irb140_ik_nearest_batch(POSES, T, q, near, branch) == 0, "nearest_batch");
+    check(irb140_ik_nearest_batch(POSES, TH, T, q, near, branch) == 0, "nearest_batch");
     check_called("irb140_ik_nearest_batch", POSES);
     long home = 0;
     for (long i = 0; i < POSES; ++i) {
@@ -78,14 +105,14 @@ static void round_trips(unsigned* seed)
     }
     check(home >= POSES - 3, "the nearest solution is the generating joints");
     /* A path: each row seeded by the previous solution. */
-    check(irb140_ik_track(POSES, T, q, near, branch) == 0, "track");
+    check(irb140_ik_track(POSES, TH, T, q, near, branch) == 0, "track");
     check_called("irb140_ik_track", POSES);
     for (long i = 0; i < POSES; ++i)
         check(branch[i] >= 0 && irb140_fk(near + i * N, Tk) == IRBF_OK
               && pose_distance(Tk, T + i * 16) < 1e-9, "track solutions reproduce poses");
     for (long i = 0; i < POSES; i += 37) {
         double excess = -1.0;
-        check(irb140_ik_reach(T + i * 16, &excess) == IRBF_OK && excess == 0.0,
+        check(irb140_ik_reach(TH, T + i * 16, &excess) == IRBF_OK && excess == 0.0,
               "reachable pose: zero excess");
         check_called("irb140_ik_reach", 1);
     }
@@ -108,9 +135,9 @@ static void single_poses(unsigned* seed)
     double* one = check_fill(N, -7.0);
     int* branch = check_ints(1, -7);
     double* excess = check_fill(1, -1.0);
-    check(irb140_ik(T, q, sols, status) == IRBF_OK, "ik with a seed");
-    check(irb140_ik(T, NULL, sols, status) == IRBF_OK, "ik without a seed");
-    check(irb140_ik_nearest(T, NULL, one, branch) == IRBF_ERR_INPUT, "nearest needs a seed");
+    check(irb140_ik(TH, T, q, sols, status) == IRBF_OK, "ik with a seed");
+    check(irb140_ik(TH, T, NULL, sols, status) == IRBF_OK, "ik without a seed");
+    check(irb140_ik_nearest(TH, T, NULL, one, branch) == IRBF_ERR_INPUT, "nearest needs a seed");
     check_called("irb140_ik", 1);
     check_called("irb140_ik", 1);
     check_called("irb140_ik_nearest", 1);
@@ -118,10 +145,10 @@ static void single_poses(unsigned* seed)
         double saved = T[i];
         T[i] = i % 2 ? NAN : -INFINITY;
         double* fresh = check_fill(S * N, -7.0);
-        check(irb140_ik(T, NULL, fresh, status) == IRBF_ERR_INPUT, "NaN pose refused");
+        check(irb140_ik(TH, T, NULL, fresh, status) == IRBF_ERR_INPUT, "NaN pose refused");
         check(fresh[0] == -7.0 && fresh[S * N - 1] == -7.0, "outputs untouched");
-        check(irb140_ik_nearest(T, q, one, branch) == IRBF_ERR_INPUT, "NaN pose, nearest");
-        check(irb140_ik_reach(T, excess) == IRBF_ERR_INPUT, "NaN pose, reach");
+        check(irb140_ik_nearest(TH, T, q, one, branch) == IRBF_ERR_INPUT, "NaN pose, nearest");
+        check(irb140_ik_reach(TH, T, excess) == IRBF_ERR_INPUT, "NaN pose, reach");
         check_called("irb140_ik", 1);
         check_called("irb140_ik_nearest", 1);
         check_called("irb140_ik_reach", 1);
@@ -129,17 +156,17 @@ static void single_poses(unsigned* seed)
         free(fresh);
     }
     q[2] = NAN;
-    check(irb140_ik(T, q, sols, status) == IRBF_ERR_INPUT, "NaN seed refused");
+    check(irb140_ik(TH, T, q, sols, status) == IRBF_ERR_INPUT, "NaN seed refused");
     check_called("irb140_ik", 1);
     /* Far away: every branch UNREACHABLE with NaN joints; nearest says NONE. */
     T[3] = 5.0;
-    check(irb140_ik(T, NULL, sols, status) == IRBF_OK, "unreachable pose");
+    check(irb140_ik(TH, T, NULL, sols, status) == IRBF_OK, "unreachable pose");
     for (int k = 0; k < S; ++k)
         check((status[k] & 3) == IRB140_IK_UNREACHABLE && isnan(sols[k * N]), "unreachable");
     q[2] = 0.0;
-    check(irb140_ik_nearest(T, q, one, branch) == IRB140_IK_NONE && *branch == -1
+    check(irb140_ik_nearest(TH, T, q, one, branch) == IRB140_IK_NONE && *branch == -1
           && isnan(one[0]) && isnan(one[N - 1]), "nearest: no solution");
-    check(irb140_ik_reach(T, excess) == IRBF_OK && *excess > 4.0, "reach excess");
+    check(irb140_ik_reach(TH, T, excess) == IRBF_OK && *excess > 4.0, "reach excess");
     check_called("irb140_ik", 1);
     check_called("irb140_ik_nearest", 1);
     check_called("irb140_ik_reach", 1);
@@ -147,11 +174,11 @@ static void single_poses(unsigned* seed)
     double* qs = check_fill(N, 0.3);
     qs[4] = 0.0;
     double* Ts = poses_of(qs, 1);
-    check(irb140_ik(Ts, qs, sols, status) == IRBF_OK, "wrist-singular pose");
+    check(irb140_ik(TH, Ts, qs, sols, status) == IRBF_OK, "wrist-singular pose");
     int flagged = 0;
     for (int k = 0; k < S; ++k) flagged += (status[k] & IRB140_IK_WRIST_SINGULAR) != 0;
     check(flagged > 0, "wrist singularity flagged");
-    check(irb140_ik_nearest(Ts, qs, one, branch) == IRBF_OK && fabs(one[3] - 0.3) < 1e-9,
+    check(irb140_ik_nearest(TH, Ts, qs, one, branch) == IRBF_OK && fabs(one[3] - 0.3) < 1e-9,
           "singular wrist keeps q4 from the seed");
     check_called("irb140_ik", 1);
     check_called("irb140_ik_nearest", 1);
@@ -178,13 +205,13 @@ static void garbage(unsigned* seed)
         int* status = check_ints(40 * S, 0);
         double* near = check_fill(40 * N, 0.0);
         int* branch = check_ints(40, 0);
-        check(irb140_ik_batch(40, T, sd, sols, status) == 0, "garbage poses are finite");
-        check(irb140_ik_batch(40, T, NULL, sols, status) == 0, "garbage, NULL seed");
-        irb140_ik_nearest_batch(40, T, sd, near, branch);
-        irb140_ik_track(40, T, sd, near, branch);
+        check(irb140_ik_batch(40, TH, T, sd, sols, status) == 0, "garbage poses are finite");
+        check(irb140_ik_batch(40, TH, T, NULL, sols, status) == 0, "garbage, NULL seed");
+        irb140_ik_nearest_batch(40, TH, T, sd, near, branch);
+        irb140_ik_track(40, TH, T, sd, near, branch);
         for (long i = 0; i < 40; ++i) {
             double excess;
-            irb140_ik_reach(T + 16 * i, &excess);
+            irb140_ik_reach(TH, T + 16 * i, &excess);
             check(branch[i] >= -1 && branch[i] < S, "branch in -1..7");
         }
         for (long i = 0; i < 40 * S; ++i) check(status[i] >= 0 && status[i] < 16, "status");
@@ -202,12 +229,60 @@ static void garbage(unsigned* seed)
     }
 }
 
+/* Every solution: count (kmax 0, q NULL), then an exact-size buffer; too small: MORE. */
+static void every_solution(unsigned* seed)
+{
+    const long rows = 40;
+    double* q = joint_rows(rows, seed);
+    double* T = poses_of(q, rows);
+    int* counts = check_ints(rows, -7);
+    double* Tk = check_fill(16, 0.0);
+    check(irb140_ik_all_batch(rows, TH, T, q, 0, NULL, counts) == 0, "count only");
+    check_called("irb140_ik_all_batch", rows);
+    int kmax = 0;
+    for (long i = 0; i < rows; ++i) kmax = counts[i] > kmax ? counts[i] : kmax;
+    check(kmax >= 8 && kmax <= IRB140_IK_ALL_MAX, "solution counts");
+    double* all = check_fill(rows * kmax * N, -7.0);
+    check(irb140_ik_all_batch(rows, TH, T, q, kmax, all, counts) == 0, "all_batch");
+    check_called("irb140_ik_all_batch", rows);
+    for (long i = 0; i < rows; ++i) {
+        for (int k = 0; k < kmax; ++k) {
+            const double* x = all + (i * kmax + k) * N;
+            if (k >= counts[i]) {
+                check(isnan(x[0]) && isnan(x[N - 1]), "padding rows are NaN");
+                continue;
+            }
+            check(irb140_fk(x, Tk) == IRBF_OK && pose_distance(Tk, T + 16 * i) < 1e-9,
+                  "every solution reproduces the pose");
+        }
+    }
+    int count = -1;
+    double* small = check_fill(2 * N, -7.0);
+    check(irb140_ik_all(TH, T, NULL, 2, small, &count) == IRB140_IK_MORE && count > 2
+          && isnan(small[0]) && isnan(small[2 * N - 1]), "kmax too small: MORE, NaN");
+    check(irb140_ik_all(TH, T, NULL, 2, NULL, &count) == IRBF_ERR_INPUT, "q NULL, kmax 2");
+    check(irb140_ik_all(TH, T, NULL, -1, small, &count) == IRBF_ERR_INPUT, "kmax < 0");
+    T[3] = NAN;
+    check(irb140_ik_all_batch(rows, TH, T, NULL, 0, NULL, counts) == 1, "NaN row 0");
+    check_called("irb140_ik_all_batch", rows);
+    check_called("irb140_ik_all", 1);
+    check_called("irb140_ik_all", 1);
+    check_called("irb140_ik_all", 1);
+    check_called("irb140_ik_all_batch", rows);
+    free(q);
+    free(T);
+    free(counts);
+    free(Tk);
+    free(all);
+    free(small);
+}
+
 /* Batches: empty with NULL buffers; a NaN row is reported as row + 1, rows after it left. */
 static void batch_edges(unsigned* seed)
 {
-    check(irb140_ik_batch(0, NULL, NULL, NULL, NULL) == 0, "empty ik_batch");
-    check(irb140_ik_nearest_batch(0, NULL, NULL, NULL, NULL) == 0, "empty nearest_batch");
-    check(irb140_ik_track(0, NULL, NULL, NULL, NULL) == 0, "empty track");
+    check(irb140_ik_batch(0, TH, NULL, NULL, NULL, NULL) == 0, "empty ik_batch");
+    check(irb140_ik_nearest_batch(0, TH, NULL, NULL, NULL, NULL) == 0, "empty nearest_batch");
+    check(irb140_ik_track(0, TH, NULL, NULL, NULL, NULL) == 0, "empty track");
     check_called("irb140_ik_batch", 0);
     check_called("irb140_ik_nearest_batch", 0);
     check_called("irb140_ik_track", 0);
@@ -219,15 +294,15 @@ static void batch_edges(unsigned* seed)
     double* near = check_fill(rows * N, -7.0);
     int* branch = check_ints(rows, -7);
     T[11 * 16 + 5] = NAN;
-    check(irb140_ik_batch(rows, T, q, sols, status) == 12, "NaN pose row 11");
+    check(irb140_ik_batch(rows, TH, T, q, sols, status) == 12, "NaN pose row 11");
     check(sols[12 * S * N] == -7.0 && status[rows * S - 1] == -7, "later rows untouched");
-    check(irb140_ik_nearest_batch(rows, T, q, near, branch) == 12, "nearest: NaN row 11");
+    check(irb140_ik_nearest_batch(rows, TH, T, q, near, branch) == 12, "nearest: NaN row 11");
     check(near[12 * N] == -7.0 && branch[rows - 1] == -7, "later rows untouched");
-    check(irb140_ik_track(rows, T, q, near, branch) == 12, "track: NaN row 11");
-    check(irb140_ik_track(rows, T, NULL, near, branch) == 1, "track without a seed");
+    check(irb140_ik_track(rows, TH, T, q, near, branch) == 12, "track: NaN row 11");
+    check(irb140_ik_track(rows, TH, T, NULL, near, branch) == 1, "track without a seed");
     T[11 * 16 + 5] = 0.0;
     q[(rows - 1) * N] = INFINITY;
-    check(irb140_ik_batch(rows - 1, T, q, sols, status) == 0, "seed row past count unread");
+    check(irb140_ik_batch(rows - 1, TH, T, q, sols, status) == 0, "seed row past count unread");
     check_called("irb140_ik_batch", rows);
     check_called("irb140_ik_batch", rows - 1);
     check_called("irb140_ik_nearest_batch", rows);
@@ -244,6 +319,7 @@ static void batch_edges(unsigned* seed)
 int main(void)
 {
     unsigned seed = 2024u;
+    TH = tool_theta(N, irb140_fk_all);
     check_context("round trips");
     round_trips(&seed);
     check_context("single poses");
@@ -252,5 +328,8 @@ int main(void)
     garbage(&seed);
     check_context("batch edges");
     batch_edges(&seed);
+    check_context("every solution");
+    every_solution(&seed);
+    free(TH);
     return check_report("ik_driver");
 }

@@ -131,9 +131,35 @@ static void simulation(const irbf_model* m, unsigned* seed)
 }
 
 #ifdef WITH_IK
+/* The run-time model vector (exact size 13n + 15) with the tool (last joint frame to tool
+ * frame, from fk_all at q = 0) in its tool slot, the only part the IK reads. */
+static double* tool_theta(const irbf_model* m)
+{
+    double* q0 = check_fill(n, 0.0);
+    double* F = check_fill((n + 1) * 16, 0.0);
+    double* th = check_fill(13 * n + 15, 0.0);
+    check(m->fk_all(q0, F) == IRBF_OK, "fk_all at q = 0");
+    const double* A = F + 16 * (n - 1);
+    const double* B = F + 16 * n;
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            double r = 0.0;
+            for (int k = 0; k < 3; ++k) r += A[4 * k + i] * B[4 * k + j];
+            th[13 * n + 3 + 3 * i + j] = r;
+        }
+        double t = 0.0;
+        for (int k = 0; k < 3; ++k) t += A[4 * k + i] * (B[4 * k + 3] - A[4 * k + 3]);
+        th[13 * n + 12 + i] = t;
+    }
+    free(q0);
+    free(F);
+    return th;
+}
+
 static void inverse_kinematics(const irbf_model* m, unsigned* seed)
 {
     const long rows = 50;
+    double* TH = tool_theta(m);
     double* q = check_doubles(rows * n, 0.8, seed);
     double* T = check_fill(rows * 16, 0.0);
     double* sols = check_fill(rows * 8 * n, 0.0);
@@ -142,7 +168,7 @@ static void inverse_kinematics(const irbf_model* m, unsigned* seed)
     int* branch = check_ints(rows, 0);
     double* Tk = check_fill(16, 0.0);
     for (long i = 0; i < rows; ++i) check(m->fk(q + i * n, T + i * 16) == IRBF_OK, "fk");
-    check(FN(_ik_batch)(rows, T, NULL, sols, status) == 0, "ik_batch");
+    check(FN(_ik_batch)(rows, TH, T, NULL, sols, status) == 0, "ik_batch");
     long valid = 0;
     for (long i = 0; i < rows * 8; ++i) {
         if (status[i] & 3) continue;
@@ -153,18 +179,41 @@ static void inverse_kinematics(const irbf_model* m, unsigned* seed)
         check(d < 1e-9, "FK(IK(T)) == T");
     }
     check(valid >= rows, "a valid solution per pose");
-    check(FN(_ik_nearest_batch)(rows, T, q, near, branch) == 0, "nearest_batch");
-    check(FN(_ik_track)(rows, T, q, near, branch) == 0, "track");
-    check(FN(_ik_batch)(0, NULL, NULL, NULL, NULL) == 0, "empty");
+    check(FN(_ik_nearest_batch)(rows, TH, T, q, near, branch) == 0, "nearest_batch");
+    check(FN(_ik_track)(rows, TH, T, q, near, branch) == 0, "track");
+    check(FN(_ik_batch)(0, TH, NULL, NULL, NULL, NULL) == 0, "empty");
     T[16 * 30 + 7] = NAN;
-    check(FN(_ik_batch)(rows, T, q, sols, status) == 31, "NaN row 30");
-    check(FN(_ik_nearest_batch)(rows, T, q, near, branch) == 31, "NaN row 30, nearest");
+    check(FN(_ik_batch)(rows, TH, T, q, sols, status) == 31, "NaN row 30");
+    check(FN(_ik_nearest_batch)(rows, TH, T, q, near, branch) == 31, "NaN row 30, nearest");
     check_called("ik_batch", rows);
     check_called("ik_nearest_batch", rows);
     check_called("ik_track", rows);
     check_called("ik_batch", 0);
     check_called("ik_batch", rows);
     check_called("ik_nearest_batch", rows);
+    /* Every solution: count, then an exact-size buffer; each reproduces its pose. */
+    T[16 * 30 + 7] = 0.0;
+    for (long i = 0; i < rows; ++i) check(m->fk(q + i * n, T + i * 16) == IRBF_OK, "fk");
+    int* counts = check_ints(rows, -7);
+    check(FN(_ik_all_batch)(rows, TH, T, q, 0, NULL, counts) == 0, "all: count only");
+    int kmax = 0;
+    for (long i = 0; i < rows; ++i) kmax = counts[i] > kmax ? counts[i] : kmax;
+    double* all = check_fill(rows * kmax * n, -7.0);
+    check(FN(_ik_all_batch)(rows, TH, T, q, kmax, all, counts) == 0, "all_batch");
+    for (long i = 0; i < rows; ++i) {
+        check(counts[i] >= 1, "a solution per pose");
+        for (int k = 0; k < counts[i]; ++k) {
+            m->fk(all + (i * kmax + k) * n, Tk);
+            double d = 0.0;
+            for (int j = 0; j < 16; ++j) d = fmax(d, fabs(Tk[j] - T[i * 16 + j]));
+            check(d < 1e-9, "FK(every solution) == T");
+        }
+    }
+    check_called("ik_all_batch", rows);
+    check_called("ik_all_batch", rows);
+    free(counts);
+    free(all);
+    free(TH);
     free(q);
     free(T);
     free(sols);

@@ -2,7 +2,8 @@
 
 ``make sanitize`` covers the committed IRB 140 code (kernels, IK, simulator) under ASan,
 UBSan and valgrind. Here the compiler generates C for a random DH robot (with friction), a
-random URDF robot and an OPW-class variant with its own closed-form IK;
+random URDF robot, an OPW-class variant and the UR5 (UR-type), each with its own
+closed-form IK;
 each is compiled with ``-Wall -Wextra -Werror -pedantic`` together with the simulator and
 ``tests/c/model_driver.c``, which drives every kernel of the robot's ``irbf_model`` table,
 the simulator on its n joints and its IK with exact-size heap buffers.
@@ -21,6 +22,7 @@ from irb140_fast.codegen.emit import write
 from support.figures import count
 from support.ik_robots import variant_chain
 from support.random_robots import random_dh_doc, random_urdf, to_toml
+from support.ur_robots import ur_urdf
 
 import irb140_fast as irb
 from irb140_fast.description import load_dh, load_urdf
@@ -50,6 +52,7 @@ ROBOTS = {
     "dh-modified-4": lambda: _dh(12, 4, "modified"),
     "urdf-3": lambda: _urdf(13, 3),
     "opw-variant-6-with-ik": variant_chain,
+    "ur5-6-with-ik": lambda: load_urdf(ur_urdf("ur5"), tool="tool0"),
 }
 
 

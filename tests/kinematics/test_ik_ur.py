@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from irb140_fast.codegen.ik_class import ik_class, ik_class_reason, ur_geometry
-from irb140_fast.kinematics.differential import min_singular_value
 from support.ik_robots import irb140_chain, offset_wrist_chain
 from support.ur_robots import UR_NAMES, ur_urdf
 from test_ik_reference import check_against_reference
@@ -20,6 +19,7 @@ from test_ik_reference import check_against_reference
 import irb140_fast as irb
 from irb140_fast import ik as ikm
 from irb140_fast.description import load_urdf
+from irb140_fast.kinematics.differential import min_singular_value
 
 TWO_PI = 2 * np.pi
 
