@@ -36,8 +36,8 @@ HARNESS = HARNESS_DIR / "bench_harness.c"
 _CDEF = """
 double irbf_bench_kernel(const void* model, int k, const double* states, long count,
                          long calls, double* checksum);
-double irbf_bench_ik(const void* fn, int nptr, const double* poses, long count, long calls,
-                     double* checksum);
+double irbf_bench_ik(const void* fn, int nptr, const double* theta, const double* poses,
+                     long count, long calls, double* checksum);
 double irbf_bench_tracking(const void* model, const double* q0, const double* dq,
                            double duration, long steps, double k1, double k0, double* state);
 int irbf_bench_kernel_count(void);
@@ -143,9 +143,12 @@ class Harness:
             raise RuntimeError(f"C loop of {kernel}: a kernel call failed")
         return ns
 
-    def ik_ns(self, fn_addr: int, nptr: int, poses: np.ndarray, calls: int) -> float:
+    def ik_ns(self, fn_addr: int, nptr: int, theta: np.ndarray, poses: np.ndarray,
+              calls: int) -> float:
+        """ns per IK call; theta: the run-time model vector (its tool is read)."""
         chk = self.ffi.new("double*")
         ns = self.lib.irbf_bench_ik(self.ffi.cast("void*", fn_addr), nptr,
+                                    self.ffi.from_buffer("double[]", theta),
                                     self.ffi.from_buffer("double[]", poses), poses.shape[0],
                                     calls, chk)
         if not ns > 0:
@@ -218,7 +221,8 @@ def time_targets(targets: list[Target], states: np.ndarray, cfg: CLoopConfig,
 
 
 def ik_symbol(robot: Robot) -> tuple[int, int] | Skip:
-    """(address, number of pointer arguments after the pose) of ``<prefix>_ik``, or a Skip."""
+    """(address, number of pointer arguments after theta and the pose) of ``<prefix>_ik``,
+    or a Skip."""
     ffi, lib, prefix = robot.c_library
     name = f"{prefix}_ik"
     label = "generated C, C loop"
@@ -227,12 +231,12 @@ def ik_symbol(robot: Robot) -> tuple[int, int] | Skip:
     fn = getattr(lib, name)
     t = ffi.typeof(fn)
     args = list(t.args)
-    if (not 2 <= len(args) <= 4 or args[0].cname != "double *"
-            or any(a.kind != "pointer" for a in args[1:]) or t.result.kind != "primitive"):
+    if (not 3 <= len(args) <= 5 or any(a.cname != "double *" for a in args[:2])
+            or any(a.kind != "pointer" for a in args[2:]) or t.result.kind != "primitive"):
         return Skip("ik", "c", label, f"{name} has signature {t.cname}; the C loop handles "
-                    "int f(const double* T, <1-3 output pointers>)")
+                    "int f(const double* theta, const double* T, <1-3 output pointers>)")
     addr = int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
-    return addr, len(args) - 1
+    return addr, len(args) - 2
 
 
 # Standalone builds of the generated C -------------------------------------------------------

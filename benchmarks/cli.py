@@ -29,6 +29,7 @@ import numpy as np
 from irb140_fast.codegen.spec import KERNELS
 
 import irb140_fast as irb
+from irb140_fast.kinematics.ik import ik_theta
 from irb140_fast.robot import IRB140, Robot
 
 from . import c_loop, naive_stage, pinocchio, report, scenario
@@ -174,8 +175,9 @@ def _c_ik(run: Run, harness: c_loop.Harness, cfg: c_loop.CLoopConfig) -> None:
         return
     addr, nptr = ik
     poses = np.ascontiguousarray(run.robot.fk(run.states[:, :run.robot.n]).reshape(-1, 16))
-    harness.ik_ns(addr, nptr, poses, max(1, cfg.calls // 10))
-    ns = [harness.ik_ns(addr, nptr, poses, cfg.calls) for _ in range(cfg.repeats)]
+    theta = ik_theta(run.robot)
+    harness.ik_ns(addr, nptr, theta, poses, max(1, cfg.calls // 10))
+    ns = [harness.ik_ns(addr, nptr, theta, poses, cfg.calls) for _ in range(cfg.repeats)]
     run.add(summarise("ik", "c", f"generated C, C loop ({nptr} output buffers)",
                       [x * 1e-9 for x in ns], cfg.calls))
 
@@ -255,6 +257,10 @@ def _python_ik(run: Run) -> None:
     samples = time_once(lambda: robot.ik(poses), cfg.batch_repeats)
     run.add(summarise("ik", "python-batch", f"robot.ik(T), nearest, batch of {count} (per "
                       "pose)", [s / count for s in samples], count, per="row"))
+    samples = time_once(lambda: robot.ik(poses, all=True), cfg.batch_repeats)
+    run.add(summarise("ik", "python-batch-all", f"robot.ik(T, all=True), every solution and "
+                      f"turn, batch of {count} (per pose)", [s / count for s in samples], count,
+                      per="row"))
 
 
 def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | None) -> None:

@@ -88,15 +88,17 @@ double irbf_bench_kernel(const void* model, int k, const double* states, long co
     return (t1 - t0) / (double)calls;
 }
 
-/* Closed-form IK, when the robot has one: int ik(const double* T, <up to 3 pointers>).
- * Every argument after the pose gets its own zeroed scratch buffer; nptr is their number.
+/* Closed-form IK, when the robot has one:
+ * int ik(const double* theta, const double* T, <up to 3 pointers>).
+ * theta is the run-time model vector (the IK reads its tool); every argument after the pose
+ * gets its own zeroed scratch buffer; nptr is their number.
  * The return value (a status or a solution count) is summed into *checksum. */
-typedef int (*ik1_fn)(const double*, void*);
-typedef int (*ik2_fn)(const double*, void*, void*);
-typedef int (*ik3_fn)(const double*, void*, void*, void*);
+typedef int (*ik1_fn)(const double*, const double*, void*);
+typedef int (*ik2_fn)(const double*, const double*, void*, void*);
+typedef int (*ik3_fn)(const double*, const double*, void*, void*, void*);
 
-double irbf_bench_ik(const void* fn, int nptr, const double* poses, long count, long calls,
-                     double* checksum)
+double irbf_bench_ik(const void* fn, int nptr, const double* theta, const double* poses,
+                     long count, long calls, double* checksum)
 {
     static double b1[4096], b2[4096], b3[4096];
     long acc = 0;
@@ -105,9 +107,9 @@ double irbf_bench_ik(const void* fn, int nptr, const double* poses, long count, 
     for (long i = 0, r = 0; i < calls; ++i) {
         const double* T = poses + 16 * r;
         int rc;
-        if (nptr == 1) rc = ((ik1_fn)fn)(T, b1);
-        else if (nptr == 2) rc = ((ik2_fn)fn)(T, b1, b2);
-        else rc = ((ik3_fn)fn)(T, b1, b2, b3);
+        if (nptr == 1) rc = ((ik1_fn)fn)(theta, T, b1);
+        else if (nptr == 2) rc = ((ik2_fn)fn)(theta, T, b1, b2);
+        else rc = ((ik3_fn)fn)(theta, T, b1, b2, b3);
         acc += rc;
         if (++r == count) r = 0;
     }

@@ -41,7 +41,7 @@ if TYPE_CHECKING:
 
 __all__ = ["IKError", "IKUnavailableError", "VALID", "UNREACHABLE", "JOINT_LIMITS",
            "WRIST_SINGULAR", "ARM_SINGULAR", "ik", "solutions", "reach_excess", "track",
-           "numerical_ik", "has_closed_form", "as_poses"]
+           "numerical_ik", "has_closed_form", "as_poses", "ik_theta"]
 
 VALID, UNREACHABLE, JOINT_LIMITS = 0, 1, 2
 WRIST_SINGULAR, ARM_SINGULAR = 4, 8
@@ -62,7 +62,7 @@ class _Solver:
         if not hasattr(lib, f"{p}_ik"):
             raise IKUnavailableError(_unavailable_message(robot))
         self.ffi = c.ffi
-        self.theta = _theta(robot)
+        self.theta = ik_theta(robot)
         self.th = self.ffi.from_buffer("double[]", self.theta)
         self.all = getattr(lib, f"{p}_ik_batch")
         self.every = getattr(lib, f"{p}_ik_all_batch")
@@ -82,7 +82,7 @@ class _Solver:
         return self.ffi.from_buffer("int[]", a)
 
 
-def _theta(robot: Robot) -> np.ndarray:
+def ik_theta(robot: Robot) -> np.ndarray:
     """The run-time model vector the generated IK reads (only its tool slot, 12 entries at
     13n + 3: R row-major then p, in the last joint's frame). The Robot's own once it carries
     one; else zeros around the description's tool."""
