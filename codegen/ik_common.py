@@ -29,6 +29,7 @@ __all__ = ["LIMIT_TOL", "DUPLICATE_TOL", "Body", "sym", "seeded", "c_num", "prin
 
 LIMIT_TOL = 1e-12  # rad of slack (then clamped) at the joint limits
 DUPLICATE_TOL = 1e-9  # rad: branch solutions this close (mod 2π) are one solution
+TURNS_CAP = 15  # whole-turn positions listed per joint (4 bits in the C's packed codes)
 SORT_CAP = 4096  # solutions of one pose sorted through stack index arrays (beyond: in place)
 
 
@@ -143,7 +144,7 @@ def render(chain: Chain, prefix: str, body: Body, reach: Body, offsets: tuple, l
     ops["total"] = sum(ops.values())
     wide = [upper[j] - lower[j] > 2 * math.pi for j in range(6)]
     finite = [math.isfinite(lower[j]) and math.isfinite(upper[j]) for j in range(6)]
-    positions = [_positions(lower[j], upper[j]) for j in range(6)]
+    positions = [min(_positions(lower[j], upper[j]), TURNS_CAP) for j in range(6)]
     most = 8 * math.prod(positions)
     fill = dict(
         provenance(chain, prefix), ops=ops["total"], limit_tol=c_num(LIMIT_TOL),

@@ -341,7 +341,7 @@ static double irb140_ik_pick(const irb140_ik_turns* t, int m, double* row)
     for (int j = 5; j >= 0; --j) {
         const int i = m % t->n[j];
         m /= t->n[j];
-        if (row) row[j] = t->x[j][i];
+        row[j] = t->x[j][i];
         key += t->d[j][i];
     }
     return key;
@@ -389,21 +389,33 @@ int irb140_ik_all(const double* theta, const double* T, const double* seed, int 
     }
     first[nb] = total;
     *count = total;
-    for (long i = 0; i < 6L * kmax; ++i) q[i] = NAN;
+    for (long i = 6L * (total > kmax ? 0 : total); i < 6L * kmax; ++i) q[i] = NAN;
     if (total > kmax) return IRB140_IK_MORE;
     if (total <= IK_SORT) {
+        /* keys and packed turn digits (4 bits a joint, the branch above) in generation
+         * order, an odometer instead of divisions; then a stable sort of the keys. */
         double keys[IK_SORT];
-        int ord[IK_SORT], tmp[IK_SORT];
-        for (int b = 0; b < nb; ++b) {
-            for (int m = first[b]; m < first[b + 1]; ++m) {
-                keys[m] = irb140_ik_pick(&turns[b], m - first[b], NULL);
+        int code[IK_SORT], ord[IK_SORT], tmp[IK_SORT];
+        for (int b = 0, m = 0; b < nb; ++b) {
+            const irb140_ik_turns* t = &turns[b];
+            int dg[6] = {0, 0, 0, 0, 0, 0};
+            for (int left = first[b + 1] - first[b]; left > 0; --left, ++m) {
+                double key = 0.0;
+                int packed = b;
+                for (int j = 0; j < 6; ++j) {
+                    key += t->d[j][dg[j]];
+                    packed = packed << 4 | dg[j];
+                }
+                keys[m] = key;
+                code[m] = packed;
+                for (int j = 5; j >= 0 && ++dg[j] == t->n[j]; --j) dg[j] = 0;
             }
         }
         irb140_ik_sort(keys, total, ord, tmp);
         for (int r = 0; r < total; ++r) {
-            int b = 0;
-            while (ord[r] >= first[b + 1]) ++b;
-            irb140_ik_pick(&turns[b], ord[r] - first[b], q + 6*r);
+            const int packed = code[ord[r]];
+            const irb140_ik_turns* t = &turns[packed >> 24];
+            for (int j = 0; j < 6; ++j) q[6*r + j] = t->x[j][(packed >> (4 * (5 - j))) & 15];
         }
         return IRBF_OK;
     }
