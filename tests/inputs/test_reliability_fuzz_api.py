@@ -197,11 +197,14 @@ def test_ik(T: object, seed: object, all_: bool) -> None:
     if out is None:
         return
     batch = _batch(T, (4, 4))
-    if all_:
-        sols = out if batch else [out]
-        assert len(sols) == (batch[0] if batch else 1)
-        for s in sols:
-            assert s.ndim == 2 and s.shape[1] == N and len(s) >= 1 and np.isfinite(s).all()
+    if all_ and batch:  # padded (count, k_max, N) solutions and their counts
+        q, counts = out
+        assert q.shape == (batch[0], counts.max(initial=0), N) and counts.shape == batch
+        for s, k in zip(q, counts):
+            assert k >= 1 and np.isfinite(s[:k]).all() and np.isnan(s[k:]).all()
+    elif all_:
+        assert out.ndim == 2 and out.shape[1] == N and len(out) >= 1
+        assert np.isfinite(out).all()
     else:
         assert out.shape == batch + (N,) and np.isfinite(out).all()
 
