@@ -170,3 +170,23 @@ def test_the_tool_is_a_run_time_input(urs: dict) -> None:
     assert np.abs(wrap(sols - q)).max(axis=1).min() < 1e-9
     ok = (status & 3) != ikm.UNREACHABLE
     assert np.abs(robot.fk(sols[ok]) @ np.linalg.inv(tool) @ other - pose).max() < 1e-10
+
+
+def test_track_keeps_branch_and_turns_along_a_path(urs: dict) -> None:
+    robot = urs["ur3"]
+    s = np.linspace(0.0, 1.0, 400)[:, None]
+    q0 = np.array([-4.0, -1.0, 1.2, -5.0, 1.0, 4.5])  # beyond ±π on four joints
+    q = q0 + s * np.array([1.5, 0.6, -0.5, 1.0, -0.8, 1.5])  # inside the limits
+    got, branch = ikm.track(robot, robot.fk(q), seed=q0)
+    assert np.abs(got - q).max() < 1e-8
+    assert len(set(branch.tolist())) == 1
+
+
+def test_emitted_ur_ik_is_deterministic_and_class_exclusive() -> None:
+    from irb140_fast.codegen import ik_opw, ik_ur
+
+    chain = load_urdf(ur_urdf("ur5"), tool="tool0")
+    first, second = ik_ur.emit_ik(chain, "ur5"), ik_ur.emit_ik(chain, "ur5")
+    assert first == second and first[2]["total"] > 0
+    assert ik_opw.emit_ik(chain, "ur5") is None
+    assert ik_ur.emit_ik(irb140_chain(), "irb140") is None
