@@ -40,7 +40,7 @@
  *   q      [out] (48) 8 solutions x 6 joints
  *   status [out] (8) status of each solution
  * Returns IRBF_OK or IRBF_ERR_INPUT (T or seed not finite; outputs untouched).
- * 315 floating-point operations on the regular path (flange pose included). */
+ * 315 floating-point operations on the regular path, after the tool step (about 60). */
 int irb140_ik(const double* theta, const double* T, const double* seed, double* q,
                  int* status);
 /* Batch: T (count*16), seed (count*6) or NULL, q (count*48), status (count*8).
