@@ -7,7 +7,7 @@ them) and a test double or payload variant only has to provide these members.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,7 +60,7 @@ class RobotLike(Protocol):
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray,
                          tau: np.ndarray) -> np.ndarray: ...
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
-           all: bool = False) -> np.ndarray | list[Any]: ...
+           all: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
 
 
 class TextSink(Protocol):
