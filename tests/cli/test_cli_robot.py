@@ -110,8 +110,8 @@ def test_tool_on_a_dh_table_is_a_usage_error(tmp_path):
 
 
 def test_bench_quick_runs_on_the_ur5(tmp_path):
-    """The robot under test comes from the file; rows that do not apply (closed-form IK)
-    are skipped with the reason. The naive sympy stage is left out to keep this fast."""
+    """The robot under test comes from the file, Pinocchio loads the same URDF, and every
+    loop runs the same move. The naive sympy stage is left out to keep this fast."""
     cmd = [str(BENCH)] if BENCH.exists() else [sys.executable, "-m",
                                                 "irb140_fast.benchmarks.cli"]
     proc = subprocess.run([*cmd, *ON_UR5, "--quick", "--no-progress", "--skip", "naive",
@@ -121,9 +121,8 @@ def test_bench_quick_runs_on_the_ur5(tmp_path):
     doc = json.loads((tmp_path / "bench.json").read_text())
     assert doc["robot"]["name"] == "ur5" and doc["robot"]["tool"] == "tool0"
     assert "on robot 'ur5' (n = 6)" in proc.stdout
-    skipped = {(s["op"], s["path"]): s["reason"] for s in doc["skipped"]}
-    assert "has no closed-form IK" in skipped[("ik", "python")]
-    assert "has no closed-form IK" in skipped[("ik", "c")]
+    measured = {(r["op"], r["path"]) for r in doc["results"]}
+    assert ("ik", "python") in measured  # the UR5 has the UR-type closed form
     assert doc["checks"]["pinocchio_agreement"]["rnea_rel_diff"] < 1e-9
     finals = doc["checks"]["tracking_final_state_max_abs_diff_vs_c"]
     assert max(finals.values()) < 1e-9  # every loop ran the same move on the same arm

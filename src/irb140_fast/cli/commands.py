@@ -11,12 +11,18 @@ import json
 import shlex
 import sys
 import time
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..sim.scenarios import PAPER_STUDY, SCENARIOS, build, run_cases
 from ..study.animation import animate_result
 from ..study.run import run_study
 from . import choice, outputs, robots, terminal
 from .codes import OK, RUN_FAILED, USAGE, CommandError
+
+if TYPE_CHECKING:
+    from .._typing import RobotLike
+    from ..sim.result import SimResult
 
 #: simulate's flags that are ``simulate`` options, by their option names.
 SIM_FLAGS = ("duration", "dt", "control", "control_rate", "integrator", "max_steps")
@@ -57,7 +63,7 @@ def simulate(args: argparse.Namespace) -> int:
     return OK if result.ok else RUN_FAILED
 
 
-def _animate(robot: object, result: object, path: object, dpi: int) -> None:
+def _animate(robot: RobotLike, result: SimResult, path: str | Path, dpi: int) -> None:
     """The run's GIF; a run without valid numbers has nothing to draw, and says so."""
     if not result.ok:
         print(f"irb140-fast: --animate {path}: not written, the run gave no valid numbers",

@@ -8,6 +8,8 @@ conditioning check, then :func:`.least_squares.least_squares`.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.signal
 
@@ -40,7 +42,7 @@ def condition_number(base: BaseParameters, q: np.ndarray, qd: np.ndarray,
 
 def from_measurements(robot: RegressorRobot, t: np.ndarray, q: np.ndarray, tau: np.ndarray,
                       cutoff: float = 10.0, decimate: int | None = None, trim: float = 0.05,
-                      max_condition: float = MAX_CONDITION, **options: object) -> Identification:
+                      max_condition: float = MAX_CONDITION, **options: Any) -> Identification:
     """Identify ``robot`` from uniformly sampled positions and torques.
 
     Args:
@@ -80,7 +82,7 @@ def from_measurements(robot: RegressorRobot, t: np.ndarray, q: np.ndarray, tau: 
     qdd = np.gradient(qd, dt, axis=0)
     keep = slice(edge, t.size - edge, step)
     q_k, qd_k, qdd_k, tau_k = qf[keep], qd[keep], qdd[keep], tauf[keep]
-    base = options.pop("base", None) or base_parameters(robot)
+    base: BaseParameters = options.pop("base", None) or base_parameters(robot)
     if q_k.shape[0] <= base.count:
         raise ValueError(f"t: too short: {q_k.shape[0]} samples after trimming and "
                          f"decimating by {step}; expected more than the {base.count} base "

@@ -12,12 +12,13 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import ik
 from .paths import CartesianPath, PathSamples, sample_path
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from .._typing import RobotLike
 
 __all__ = ["JointTrajectory", "joint_trajectory"]
 
@@ -35,8 +36,9 @@ class JointTrajectory:
     path: PathSamples
 
 
-def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: float = 0.0,
-                     rate: float | None = 1000.0, t: object = None, seed: object = None,
+def joint_trajectory(robot: RobotLike, path: CartesianPath | PathSamples, duration: float = 0.0,
+                     rate: float | None = 1000.0, t: ArrayLike | None = None,
+                     seed: ArrayLike | None = None,
                      min_sigma: float = 1e-3) -> JointTrajectory:
     """The joint reference that moves the tool along ``path`` (analytic, no integration).
 
@@ -73,7 +75,7 @@ def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: 
     return JointTrajectory(ps.t, q, qd, qdd, branch, ps)
 
 
-def _numerical_track(robot: Robot, poses: np.ndarray,
+def _numerical_track(robot: RobotLike, poses: np.ndarray,
                      seed: object) -> tuple[np.ndarray, np.ndarray]:
     """Numerical IK along ``poses`` (N, 4, 4), each sample seeded by the previous one; a
     solution outside the joint limits is an IKError naming the sample."""

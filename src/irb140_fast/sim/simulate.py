@@ -14,8 +14,10 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._arrays import as_integer, as_scalar, as_vector, real_array
+from .._typing import RobotLike
 from ..kinematics.ik import has_closed_form, numerical_ik
 from ..kinematics.paths import CartesianPath
 from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
@@ -43,13 +45,14 @@ class _Grid:
         return self.dt * self.substeps
 
 
-def simulate(robot: object, trajectory: Trajectory | CartesianPath | TaskReference,
+def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskReference,
              controller: Controller | str = "flat", *,
              duration: float | None = None, dt: float = 1e-3, integrator: str = "rk4",
              control: str = "continuous", control_rate: float | None = None,
              q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
-             saturate: bool | np.ndarray = True, noise_q: object = None,
-             noise_qd: object = None, seed: int = 0, blowup: float = DEFAULT_BLOWUP,
+             saturate: bool | np.ndarray = True, noise_q: ArrayLike | None = None,
+             noise_qd: ArrayLike | None = None, seed: int = 0,
+             blowup: float = DEFAULT_BLOWUP,
              max_steps: int | None = None, rtol: float = 1e-10,
              atol: float = 1e-12) -> SimResult:
     """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
@@ -138,9 +141,9 @@ def simulate(robot: object, trajectory: Trajectory | CartesianPath | TaskReferen
     return result
 
 
-def _task_setup(robot: object, path: CartesianPath | TaskReference, ctrl: Controller,
+def _task_setup(robot: RobotLike, path: CartesianPath | TaskReference, ctrl: Controller,
                 duration: float | None,
-                q0: object) -> tuple[TaskReference, Controller, Trajectory, np.ndarray]:
+                q0: ArrayLike | None) -> tuple[TaskReference, Controller, Trajectory, np.ndarray]:
     """The tool reference, the controller driving it, the joint trajectory the loop
     records (q0 held over the path's time) and q0, for a run given a Cartesian path."""
     if ctrl.kind != "task":
@@ -165,7 +168,7 @@ def _task_setup(robot: object, path: CartesianPath | TaskReference, ctrl: Contro
     return task, ctrl, hold(q0, task.duration, t0=task.t0), q0
 
 
-def _note_tool_errors(robot: object, task: TaskReference, result: SimResult) -> None:
+def _note_tool_errors(robot: RobotLike, task: TaskReference, result: SimResult) -> None:
     ok = result.ok and result.t.size > 0
     result.notes["tool"] = tool_errors(robot, task, result.t, result.q).summary() if ok \
         else None
@@ -198,7 +201,7 @@ def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
     return outcome
 
 
-def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
+def _result(robot: RobotLike, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
             control: str, grid: _Grid, loop: dict | None) -> SimResult:
     div = outcome.divergence
     status = ("ok" if div is None else outcome.failure if outcome.failure
@@ -213,15 +216,15 @@ def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, inte
         joint_limit_time_s=outcome.joint_limit_time_s,
         first_joint_limit=outcome.first_joint_limit,
         diverged_at_s=None if div is None else div[0],
-        diverged_joint=(loop["joint"] if status == "unstable" else None) if div is None
-        else (div[1] if div[1] >= 0 else None),
+        diverged_joint=(loop["joint"] if status == "unstable" and loop is not None else None)
+        if div is None else (div[1] if div[1] >= 0 else None),
         diverged_quantity=None if div is None else div[2], notes=dict(outcome.notes))
 
 
 # Argument checks ------------------------------------------------------------------------------
 
 
-def check_robot(robot: object) -> None:
+def check_robot(robot: RobotLike) -> None:
     """TypeError unless ``robot`` is an irb140_fast Robot (its C library and model table)."""
     if not all(hasattr(robot, a) for a in ("c_library", "model_table", "n")):
         raise TypeError(f"robot: expected an irb140_fast Robot, got {type(robot).__name__}")
@@ -272,11 +275,11 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
     return _Grid(dt=dt, substeps=substeps, periods=periods, t0=traj.t_start)
 
 
-def _vector(x: object, name: str, n: int) -> np.ndarray:
+def _vector(x: ArrayLike, name: str, n: int) -> np.ndarray:
     return as_vector(x, name, n)
 
 
-def tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
+def tau_limits(robot: RobotLike, saturate: bool | np.ndarray) -> np.ndarray | None:
     """The saturation of ``saturate``: the robot's effort limits (True), none (False), or
     (n,) positive limits N·m."""
     if saturate is True:
@@ -290,7 +293,7 @@ def tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
     return lim
 
 
-def _noise(x: object, name: str, n: int) -> np.ndarray | None:
+def _noise(x: ArrayLike | None, name: str, n: int) -> np.ndarray | None:
     if x is None:
         return None
     a = real_array(x, name, f"a standard deviation, scalar or ({n},)")

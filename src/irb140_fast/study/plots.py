@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import textwrap
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +25,10 @@ from .curves import (
     zero_band,
 )
 
+if TYPE_CHECKING:
+    from ..sim.scenarios.base import ScenarioReport
+
+
 MAX_POINTS = 500  # per line: more only costs rasterising time at these sizes
 COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]
 WIDTH_IN, PANELS_IN = 10.0, 4.1  # figure width, height of the panel rows (inches)
@@ -31,7 +36,7 @@ LEGEND_PT, FOOTER_PT = 7.0, 6.0
 ZERO_COLOR = "#666666"
 
 
-def _joints(report: object) -> int:
+def _joints(report: Any) -> int:
     """The robot's joint count (6 for the IRB 140), from the first run's samples."""
     runs = report.runs
     return int(np.shape(runs[0][1].q)[1]) if runs else 6
@@ -42,7 +47,7 @@ def _panels_in(n: int) -> float:
     return PANELS_IN * max(1, math.ceil(n / 3)) / 2
 
 
-def _figure(n: int = 6) -> tuple[object, np.ndarray]:
+def _figure(n: int = 6) -> tuple[Any, np.ndarray]:
     """A figure with one panel per joint, three per row (the IRB 140: two rows)."""
     import matplotlib
 
@@ -93,7 +98,7 @@ def footer_lines(runs: list, width_in: float = WIDTH_IN) -> list[str]:
     return lines
 
 
-def footer(fig: object, runs: list) -> int:
+def footer(fig: Any, runs: list) -> int:
     """Write the footer at the figure's foot; returns its number of lines."""
     lines = footer_lines(runs, fig.get_size_inches()[0])
     if lines:
@@ -101,7 +106,7 @@ def footer(fig: object, runs: list) -> int:
     return len(lines)
 
 
-def finish(fig: object, title: str, handles: list, labels: list[str], runs: list,
+def finish(fig: Any, title: str, handles: list, labels: list[str], runs: list,
            panels_in: float = PANELS_IN, left: float = 0.07, right: float = 0.99,
            wspace: float = 0.28, hspace: float = 0.38) -> None:
     """Title, legend and footer, the figure sized so all three fit around the panels."""
@@ -123,31 +128,32 @@ def finish(fig: object, title: str, handles: list, labels: list[str], runs: list
     footer(fig, runs)
 
 
-def plot_angles(report: object, path: str | Path, dpi: int = 80) -> Path:
+def plot_angles(report: ScenarioReport, path: str | Path, dpi: int = 80) -> Path:
     """Write :func:`angles_figure` to ``path`` (PNG)."""
     return save(angles_figure(report), path, dpi)
 
 
-def plot_errors(report: object, path: str | Path, dpi: int = 80) -> Path:
+def plot_errors(report: ScenarioReport, path: str | Path, dpi: int = 80) -> Path:
     """Write :func:`errors_figure` to ``path`` (PNG)."""
     return save(errors_figure(report), path, dpi)
 
 
-def save(fig: object, path: str | Path, dpi: int) -> Path:
+def save(fig: Any, path: str | Path, dpi: int) -> Path:
     """Write ``fig`` to ``path`` at ``dpi``; returns the path."""
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return path
 
 
-def angles_figure(report: object) -> object:
+def angles_figure(report: ScenarioReport) -> Any:
     """One panel per joint: every valid run's q(t), and each distinct reference (dashed, on
     top, in the legend with the runs it belongs to when there are several)."""
     sc, runs = report.scenario, report.runs
     show = sc.display or (lambda q: q)
     n_joints = _joints(report)
     fig, axes = _figure(n_joints)
-    valid = [(k, case, *thin(res.t, show(res.q), show(res.q_ref)))
+    # (k, case, t, q, q*) per valid run
+    valid: list[Any] = [(k, case, *thin(res.t, show(res.q), show(res.q_ref)))
              for k, (case, res) in enumerate(runs) if res.ok]
     refs: list[tuple[np.ndarray, np.ndarray, list[str], int]] = []  # t, q*, cases, color
     for k, case, t, _, qr in valid:
@@ -194,7 +200,7 @@ def joined(*notes: str) -> str:
     return f" ({'; '.join(parts)})" if parts else ""
 
 
-def log_panel(ax: object, t: list[np.ndarray], curves: list[LogCurve], colors: list[str],
+def log_panel(ax: Any, t: list[np.ndarray], curves: list[LogCurve], colors: list[str],
               style: list[dict]) -> float | None:
     """Draw log10 curves on one panel: the nonzero values as lines, exact zeros as dots on
     an "exact 0" band below the data (its own tick); returns the band's height or None."""
@@ -217,7 +223,7 @@ def isolated(mask: np.ndarray) -> np.ndarray:
     return mask & ~before & ~after
 
 
-def _zero_axis(ax: object, curves: list[LogCurve], band: float) -> None:
+def _zero_axis(ax: Any, curves: list[LogCurve], band: float) -> None:
     from matplotlib.ticker import MaxNLocator
 
     finite = np.concatenate([c.log[np.isfinite(c.log)] for c in curves] + [np.zeros(0)])
@@ -230,14 +236,14 @@ def _zero_axis(ax: object, curves: list[LogCurve], band: float) -> None:
     ax.axhline(band + 0.5, color=ZERO_COLOR, lw=0.5, ls=":", zorder=1)  # the axis break
 
 
-def zero_handle() -> object:
+def zero_handle() -> Any:
     """The legend entry of the exact-zero dots."""
     from matplotlib.lines import Line2D
 
     return Line2D([], [], color=ZERO_COLOR, marker="o", ms=2.2, ls="none")
 
 
-def legend_line(color: str, style: dict) -> object:
+def legend_line(color: str, style: dict) -> Any:
     """A legend entry drawn as a curve is (dash pattern and width included)."""
     from matplotlib.lines import Line2D
 
@@ -247,16 +253,16 @@ def legend_line(color: str, style: dict) -> object:
 ZERO_LABEL = "on the 'exact 0' band: error exactly 0 (no log)"
 
 
-def errors_figure(report: object) -> object:
+def errors_figure(report: ScenarioReport) -> Any:
     """One panel per joint: |q − q*| on a log scale for every valid run."""
     sc, runs = report.scenario, report.runs
     n_joints = _joints(report)
     fig, axes = _figure(n_joints)
-    valid = [(k, case, *thin(res.t, res.error)) for k, (case, res) in enumerate(runs)
+    valid: list[Any] = [(k, case, *thin(res.t, res.error)) for k, (case, res) in enumerate(runs)
              if res.ok]
     logs = [log_curve(e) for *_, e in valid]
     n = valid[0][3].shape[1] if valid else len(axes)
-    bands = [zero_band([column(c, j) for c in logs]) for j in range(n)]
+    bands: list[Any] = [zero_band([column(c, j) for c in logs]) for j in range(n)]
     ts = [v[2] for v in valid]
     panels = [[column(c, j).drawn(bands[j]) if bands[j] is not None else c.log[:, j]
                for j in range(n)] for c in logs]
@@ -292,7 +298,7 @@ def warm_up() -> None:
     import mpl_toolkits.mplot3d  # noqa: F401 - the task scenarios' 3-D paths
 
 
-def plot_report(report: object, path: str | Path, dpi: int = 80) -> list[Path]:
+def plot_report(report: ScenarioReport, path: str | Path, dpi: int = 80) -> list[Path]:
     """Every figure of a scenario: ``path`` itself for the first, ``<stem>-<kind>.png`` after.
 
     A scenario with its own ``plot`` function draws itself.

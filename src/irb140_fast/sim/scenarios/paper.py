@@ -11,9 +11,12 @@ limits refuses the scenario (``Scenario.requirements``).
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..._typing import RobotLike
 from ...conventions import abb_to_paper, paper_to_abb
 from ..controllers import (
     PAPER_K0,
@@ -46,11 +49,11 @@ from .requirements import explicit_posture, is_irb140, posture
 STIFF = {"integrator": "sdirk3", "dt": 1e-3}
 
 
-def _paper_display(robot: object) -> Callable | None:
+def _paper_display(robot: RobotLike) -> Callable | None:
     return abb_to_paper if is_irb140(robot) else None
 
 
-def _posture(robot: object, q_paper: np.ndarray, given: object, what: str,
+def _posture(robot: RobotLike, q_paper: np.ndarray, given: ArrayLike | None, what: str,
              unmet: list[str]) -> np.ndarray:
     """``given`` (rad, (n,)) if the user gave it, else the paper's posture placed on
     ``robot`` (exact on the IRB 140; fractions of the joint ranges elsewhere)."""
@@ -59,11 +62,12 @@ def _posture(robot: object, q_paper: np.ndarray, given: object, what: str,
     return posture(robot, q_paper, what, unmet)
 
 
-def _rest(robot: object, duration: float, rest: object, unmet: list[str]) -> Trajectory:
+def _rest(robot: RobotLike, duration: float, rest: ArrayLike | None,
+          unmet: list[str]) -> Trajectory:
     return hold(_posture(robot, PAPER_REST, rest, "rest posture", unmet), duration)
 
 
-def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callable:
+def _case_factory(robot: RobotLike, traj: Trajectory, **defaults: Any) -> Callable:
     def make(ctrl: Controller) -> Case:
         return Case(ctrl.name, ctrl, traj, robot, dict(defaults))
     return make
@@ -72,50 +76,52 @@ def _case_factory(robot: object, traj: Trajectory, **defaults: object) -> Callab
 # Builders ------------------------------------------------------------------------------------
 
 
-def open_loop_zero_torque(robot: object = None, duration: float = 5.0, rest: object = None,
-                          start: object = None) -> Scenario:
+def open_loop_zero_torque(robot: RobotLike | None = None, duration: float = 5.0,
+                          rest: ArrayLike | None = None,
+                          start: ArrayLike | None = None) -> Scenario:
     """Fig. 8: no torque at all; the arm falls from the rest posture under gravity.
 
     ``rest``, ``start``: the two initial postures (rad, (n,)); default the paper's, placed
     on ``robot`` (see :mod:`.requirements`)."""
     robot = default_robot(robot)
     unmet: list[str] = []
-    rest = _rest(robot, duration, rest, unmet)
-    start = hold(_posture(robot, PAPER_START, start, "trajectory start", unmet), duration)
-    cases = [Case("zero torque, from rest posture", zero_torque(), rest, robot),
-             Case("zero torque, from the trajectory start", zero_torque(), start, robot)]
+    at_rest = _rest(robot, duration, rest, unmet)
+    at_start = hold(_posture(robot, PAPER_START, start, "trajectory start", unmet), duration)
+    cases = [Case("zero torque, from rest posture", zero_torque(), at_rest, robot),
+             Case("zero torque, from the trajectory start", zero_torque(), at_start, robot)]
     return Scenario("open-loop-zero-torque", "Open loop without gravity compensation", "Fig. 8",
                     "τ = 0 with gravity: the arm leaves the rest posture at once and moves "
                     "chaotically, through the joint limits (reported, not enforced).",
-                    cases, _case_factory(robot, rest), display=_paper_display(robot),
+                    cases, _case_factory(robot, at_rest), display=_paper_display(robot),
                     unmet=unmet)
 
 
-def open_loop_gravity_comp(robot: object = None, duration: float = 5.0,
+def open_loop_gravity_comp(robot: RobotLike | None = None, duration: float = 5.0,
                            perturbation: float = 1e-3, velocity: float = 0.05,
-                           rest: object = None) -> Scenario:
+                           rest: ArrayLike | None = None) -> Scenario:
     """Fig. 7: gravity-compensating torque only; equilibrium, but not a stable one."""
     robot = default_robot(robot)
     unmet: list[str] = []
-    rest = _rest(robot, duration, rest, unmet)
-    q_rest = rest(0.0)
+    at_rest = _rest(robot, duration, rest, unmet)
+    q_rest = at_rest(0.0)
     cases = [
         Case(f"τ = G(q_rest) held, start {perturbation:g} rad off",
-             Controller("feedforward", name="gravity-feedforward"), rest, robot,
+             Controller("feedforward", name="gravity-feedforward"), at_rest, robot,
              {"q0": q_rest + perturbation}),
-        Case(f"τ = G(q) measured, start at {velocity:g} rad/s", gravity_compensation(), rest,
+        Case(f"τ = G(q) measured, start at {velocity:g} rad/s", gravity_compensation(), at_rest,
              robot, {"qd0": np.full(robot.n, velocity)}),
     ]
     return Scenario("open-loop-gravity-comp", "Open loop with gravity compensation", "Fig. 7",
                     "The constant torque G(q_rest) holds the rest posture only exactly; a small "
                     "offset grows. Feedback gravity compensation G(q) cancels gravity, so the "
                     "arm coasts with its initial velocity (free, coupled motion).",
-                    cases, _case_factory(robot, rest), plots=("errors",),
+                    cases, _case_factory(robot, at_rest), plots=("errors",),
                     display=_paper_display(robot), unmet=unmet)
 
 
-def flat_feedforward_scenario(robot: object = None, offset: float = 0.02, start: object = None,
-                              goal: object = None) -> Scenario:
+def flat_feedforward_scenario(robot: RobotLike | None = None, offset: float = 0.02,
+                              start: ArrayLike | None = None,
+                              goal: ArrayLike | None = None) -> Scenario:
     """Figs. 9–10: the flat open-loop control τ*(t) along the paper's trajectory (from
     ``start`` to ``goal``, rad (n,), default the paper's placed on ``robot``)."""
     robot = default_robot(robot)
@@ -138,8 +144,8 @@ def flat_feedforward_scenario(robot: object = None, offset: float = 0.02, start:
                     unmet=unmet)
 
 
-def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float = 5.0,
-                        bandwidth: float = 20.0, rest: object = None) -> Scenario:
+def setpoint_pd_vs_flat(robot: RobotLike | None = None, step: float = 0.2, duration: float = 5.0,
+                        bandwidth: float = 20.0, rest: ArrayLike | None = None) -> Scenario:
     """Fig. 11: regulation to a set point, PD against flat control, the paper's gains:
     from ``rest`` (rad (n,), default the paper's placed on ``robot``) to rest + ``step``."""
     robot = default_robot(robot)
@@ -169,8 +175,9 @@ def setpoint_pd_vs_flat(robot: object = None, step: float = 0.2, duration: float
                     display=_paper_display(robot), unmet=unmet)
 
 
-def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4, start: object = None,
-                         goal: object = None) -> Scenario:
+def tracking_pid_vs_flat(robot: RobotLike | None = None, noise: float = 1e-4,
+                         start: ArrayLike | None = None,
+                         goal: ArrayLike | None = None) -> Scenario:
     """Figs. 12–13: tracking the paper's trajectory, PID against flat feedback."""
     robot = default_robot(robot)
     unmet: list[str] = []
@@ -197,8 +204,9 @@ def tracking_pid_vs_flat(robot: object = None, noise: float = 1e-4, start: objec
                     display=_paper_display(robot), unmet=unmet)
 
 
-def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0,
-                            start: object = None, goal: object = None) -> Scenario:
+def tracking_model_mismatch(robot: RobotLike | None = None, payload_kg: float = 1.0,
+                            start: ArrayLike | None = None,
+                            goal: ArrayLike | None = None) -> Scenario:
     """Tracking with an unmodelled payload: the plant carries it, the controllers do not.
 
     Compiles the payload variant on first use (a few seconds; cached after), so it is not
@@ -224,7 +232,7 @@ def tracking_model_mismatch(robot: object = None, payload_kg: float = 1.0,
                     display=_paper_display(nominal), unmet=unmet)
 
 
-def _paper_reference(robot: object, start: object, goal: object,
+def _paper_reference(robot: RobotLike, start: ArrayLike | None, goal: ArrayLike | None,
                      unmet: list[str]) -> Trajectory:
     """The paper's trajectory: exactly on the IRB 140 (unless start/goal are given), else
     rest to rest in 5 s between the paper's start and goal placed on ``robot``."""

@@ -12,7 +12,9 @@ unmet requirement.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..._typing import RobotLike
 from ...conventions import paper_to_abb
 from ...robot import IRB140
 from ..trajectory import Trajectory
@@ -25,7 +27,7 @@ PAPER_JOINTS = 6
 EXTRA_JOINT_FRACTION = 0.5
 
 
-def is_irb140(robot: object) -> bool:
+def is_irb140(robot: RobotLike) -> bool:
     """True for the IRB 140 model (the paper's robot, in ABB joint angles)."""
     return robot.n == PAPER_JOINTS and robot.name.startswith("abb_irb140")
 
@@ -36,7 +38,7 @@ def _fractions(q_paper: np.ndarray) -> np.ndarray:
     return (paper_to_abb(q_paper) - lim[:, 0]) / (lim[:, 1] - lim[:, 0])
 
 
-def posture(robot: object, q_paper: np.ndarray, what: str, unmet: list[str]) -> np.ndarray:
+def posture(robot: RobotLike, q_paper: np.ndarray, what: str, unmet: list[str]) -> np.ndarray:
     """The paper posture ``q_paper`` (paper angles, (6,)) on ``robot``, rad (n,).
 
     Exactly ``paper_to_abb(q_paper)`` on the IRB 140; else each joint at the IRB 140's
@@ -59,7 +61,7 @@ def posture(robot: object, q_paper: np.ndarray, what: str, unmet: list[str]) -> 
     return lim[:, 0] + f * (lim[:, 1] - lim[:, 0])
 
 
-def explicit_posture(robot: object, q: object, what: str, unmet: list[str]) -> np.ndarray:
+def explicit_posture(robot: RobotLike, q: ArrayLike, what: str, unmet: list[str]) -> np.ndarray:
     """A posture the user gave (rad, (n,)); a wrong size or a non-finite value is unmet."""
     a = np.asarray(q, dtype=float)
     if a.shape != (robot.n,) or not np.all(np.isfinite(a)):
@@ -69,7 +71,7 @@ def explicit_posture(robot: object, q: object, what: str, unmet: list[str]) -> n
     return a
 
 
-def _outside(robot: object, q: np.ndarray) -> tuple[int, float, float, float] | None:
+def _outside(robot: RobotLike, q: np.ndarray) -> tuple[int, float, float, float] | None:
     lim = np.asarray(robot.joint_limits, dtype=float)
     tol = 1e-9 * np.maximum(1.0, np.abs(lim))
     bad = np.flatnonzero((q < lim[:, 0] - tol[:, 0]) | (q > lim[:, 1] + tol[:, 1]))
@@ -79,7 +81,7 @@ def _outside(robot: object, q: np.ndarray) -> tuple[int, float, float, float] | 
     return j, float(q[j]), float(lim[j, 0]), float(lim[j, 1])
 
 
-def limit_problems(robot: object, label: str, trajectory: Trajectory,
+def limit_problems(robot: RobotLike, label: str, trajectory: Trajectory,
                    q0: np.ndarray | None, samples: int = 201) -> list[str]:
     """Unmet requirements of one case: it starts inside the joint limits (at ``q0``, else
     the reference's start) and its reference stays inside them (``samples`` times)."""
@@ -95,14 +97,16 @@ def limit_problems(robot: object, label: str, trajectory: Trajectory,
                         f"{robot.joint_names[j]} starts at {q:.4g} rad, its range is "
                         f"[{lo:.4g}, {hi:.4g}])")
     t = np.linspace(trajectory.t_start, trajectory.t_end, samples)
-    q = np.asarray(trajectory(t), dtype=float)
+    qs = np.asarray(trajectory(t), dtype=float)
     lim = np.asarray(robot.joint_limits, dtype=float)
     tol = 1e-9 * np.maximum(1.0, np.abs(lim))
-    rows = np.flatnonzero(np.any((q < lim[:, 0] - tol[:, 0]) | (q > lim[:, 1] + tol[:, 1]),
+    rows = np.flatnonzero(np.any((qs < lim[:, 0] - tol[:, 0]) | (qs > lim[:, 1] + tol[:, 1]),
                                  axis=1))
     if rows.size:
         k = int(rows[0])
-        j, qj, lo, hi = _outside(robot, q[k])
+        out = _outside(robot, qs[k])
+        assert out is not None  # row k is outside by construction
+        j, qj, lo, hi = out
         problems.append(f"case {label!r}: a reference inside the joint limits (joint "
                         f"{robot.joint_names[j]} reaches {qj:.4g} rad at t = {t[k]:.3g} s, "
                         f"its range is [{lo:.4g}, {hi:.4g}])")

@@ -24,14 +24,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import partial
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..._typing import RobotLike
 from ...errors import ScenarioRefusedError
 from ...kinematics.ik import IKError
 from ...kinematics.joint_paths import JointTrajectory, joint_trajectory
 from ...kinematics.paths import CartesianPath
-from ...robot import Robot
 from ...study.task_plots import plot_task, task_table
 from ..controllers import (
     DEFAULT_MAX_CONDITION,
@@ -69,7 +71,7 @@ class TaskScenario:
     reference: JointTrajectory
 
 
-def _pose(p: object, yaw: float) -> np.ndarray:
+def _pose(p: ArrayLike, yaw: float) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     T = np.eye(4)
     T[:3, :3] = TOOL_DOWN @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -77,9 +79,10 @@ def _pose(p: object, yaw: float) -> np.ndarray:
     return T
 
 
-def task_line(robot: Robot | None = None, duration: float = 3.0, rate: float = 1000.0,
-              start: object = None, end: object = None, turn: float = np.pi / 6,
-              seed: object = None) -> TaskScenario:
+def task_line(robot: RobotLike | None = None, duration: float = 3.0, rate: float = 1000.0,
+              start: ArrayLike | None = None, end: ArrayLike | None = None,
+              turn: float = np.pi / 6,
+              seed: ArrayLike | None = None) -> TaskScenario:
     """A straight line, the tool turning by ``turn`` rad about its axis (quintic).
 
     On the IRB 140 (default ``start``/``end``) the 0.52 m line from (0.5, −0.25, 0.45) to
@@ -98,9 +101,10 @@ def task_line(robot: Robot | None = None, duration: float = 3.0, rate: float = 1
     return TaskScenario("task-line", path, duration, ref)
 
 
-def task_arc(robot: Robot | None = None, duration: float = 4.0, rate: float = 1000.0,
-             start: object = None, via: object = None, end: object = None,
-             turn: float = -np.pi / 4, seed: object = None) -> TaskScenario:
+def task_arc(robot: RobotLike | None = None, duration: float = 4.0, rate: float = 1000.0,
+             start: ArrayLike | None = None, via: ArrayLike | None = None,
+             end: ArrayLike | None = None,
+             turn: float = -np.pi / 4, seed: ArrayLike | None = None) -> TaskScenario:
     """A half circle through three points, the tool turning by ``turn`` rad about its
     axis (quintic).
 
@@ -127,7 +131,7 @@ IRB140_ARC = ((0.5, -0.15, 0.4), (0.65, 0.0, 0.4), (0.5, 0.15, 0.4))
 CANDIDATES = 512
 
 
-def nominal_posture(robot: Robot) -> tuple[np.ndarray, float]:
+def nominal_posture(robot: RobotLike) -> tuple[np.ndarray, float]:
     """A well-conditioned posture of ``robot`` and its reach (m).
 
     The candidate (of CANDIDATES uniform in the middle 80 % of the joint ranges, fixed
@@ -141,7 +145,7 @@ def nominal_posture(robot: Robot) -> tuple[np.ndarray, float]:
     return q[int(np.argmin(cond))], reach
 
 
-def workspace_path(robot: Robot, kind: str, turn: float) -> tuple[CartesianPath, np.ndarray]:
+def workspace_path(robot: RobotLike, kind: str, turn: float) -> tuple[CartesianPath, np.ndarray]:
     """A line or a half circle about the tool at ``nominal_posture``, and that posture
     (the seed of the IK along it). Line: along the tool's y axis, length reach/5; arc: in
     the tool's x-y plane, radius reach/10. The tool keeps its orientation, turning by
@@ -171,7 +175,7 @@ ZOH = {"control": "zoh", "control_rate": 1000.0}
 _PAPER_FIGURE = {"line": "Fig. 14", "arc": "Fig. 15"}
 
 
-def task_requirements(robot: object) -> list[str]:
+def task_requirements(robot: RobotLike) -> list[str]:
     """What the task scenarios need from ``robot`` before a path is sought: six joints."""
     if robot.n != 6:
         return [f"6 joints: the task-space controller needs a square Jacobian (6 joints), "
@@ -179,7 +183,7 @@ def task_requirements(robot: object) -> list[str]:
     return []
 
 
-def _task_path(kind: str, robot: object, rate: float, duration: float | None) -> TaskScenario:
+def _task_path(kind: str, robot: RobotLike, rate: float, duration: float | None) -> TaskScenario:
     """The path and its joint reference, or ScenarioRefusedError saying what is missing."""
     name = f"task-{kind}"
     unmet = task_requirements(robot)
@@ -200,16 +204,16 @@ def _task_path(kind: str, robot: object, rate: float, duration: float | None) ->
     return sc
 
 
-def _record_tool_errors(robot: object, task: TaskReference, result: SimResult) -> None:
+def _record_tool_errors(robot: RobotLike, task: TaskReference, result: SimResult) -> None:
     """The tool errors of a valid run, into ``result.notes["tool"]`` (mm, mrad)."""
     ok = result.ok and result.t.size > 0
     result.notes["tool"] = tool_errors(robot, task, result.t, result.q).summary() if ok \
         else None
 
 
-def task_scenario(kind: str, robot: object = None, duration: float | None = None,
+def task_scenario(kind: str, robot: RobotLike | None = None, duration: float | None = None,
                   rate: float = 1000.0, bandwidth: float = 20.0,
-                  start_offset: object = START_OFFSET) -> Scenario:
+                  start_offset: ArrayLike = START_OFFSET) -> Scenario:
     """The ``task-line`` (kind "line") or ``task-arc`` ("arc") scenario.
 
     Args:
@@ -240,7 +244,7 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
            f"{e0['max_orientation_error_mrad']:.2g} mrad off")
     finish = partial(_record_tool_errors, robot, task)
 
-    def case(label: str, ctrl: Controller, **defaults: object) -> Case:
+    def case(label: str, ctrl: Controller, **defaults: Any) -> Case:
         return Case(label, ctrl, traj, robot, dict(defaults), finish=finish)
 
     cases = [
@@ -278,11 +282,11 @@ def task_scenario(kind: str, robot: object = None, duration: float | None = None
                     plot=partial(plot_task, task=task), table=task_table)
 
 
-def task_line_scenario(robot: object = None, **options: object) -> Scenario:
+def task_line_scenario(robot: RobotLike | None = None, **options: Any) -> Scenario:
     """Section 4.2, Fig. 14: the tool along a straight line ."""
     return task_scenario("line", robot, **options)
 
 
-def task_arc_scenario(robot: object = None, **options: object) -> Scenario:
+def task_arc_scenario(robot: RobotLike | None = None, **options: Any) -> Scenario:
     """Section 4.2, Fig. 15: the tool along a circular arc ."""
     return task_scenario("arc", robot, **options)
