@@ -115,7 +115,11 @@ class KernelCall:
     """
 
     def __init__(self, ffi: Any, lib: Any, symbol: str, in_names: Sequence[str],
-                 in_shape: tuple[int, ...], out_shape: tuple[int, ...]) -> None:
+                 in_shape: tuple[int, ...], out_shape: tuple[int, ...], where: str = "",
+                 explain: Callable[[], str] | None = None) -> None:
+        # where: who failed in the user's terms ("robot 'ur5' forward_dynamics"), never the
+        # C symbol; explain(): why a finite input gave a non-finite result
+        self.where, self.explain = where or symbol, explain
         self.single: Callable = getattr(lib, symbol)
         self.batch: Callable = getattr(lib, symbol + "_batch")
         self.symbol = symbol
@@ -176,9 +180,10 @@ class KernelCall:
                 at = "" if row is None else f" (batch row {row})"
                 raise ValueError(msg + at)
         at = "" if row is None else f" at batch row {row}"
-        raise FloatingPointError(
-            f"{self.symbol}: result is not finite{at} (status {status}); the state overflows "
-            "or the mass matrix is singular")
+        why = self.explain() if self.explain else ("the state overflows or the mass matrix "
+                                                    "is singular")
+        raise FloatingPointError(f"{self.where}: result is not finite{at} (status {status}); "
+                                 f"{why}")
 
 
 def fast_kernel(call: KernelCall, name: str) -> Kernel:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from types import ModuleType
 from typing import Any, NamedTuple
@@ -21,7 +22,7 @@ from .codegen.spec import KERNELS, KernelSpec
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
 from .kinematics import differential, ik
-from .model import Chain, validate_chain
+from .model import Chain, immobile_joints, validate_chain
 
 
 class CLibrary(NamedTuple):
@@ -63,9 +64,12 @@ class Robot:
                 setattr(self, method, self._kernels[spec.name])
 
     def _kernel(self, spec: KernelSpec) -> Callable[..., np.ndarray]:
+        # Errors say who failed in the user's terms (robot, method), never the C symbol.
         call = KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
                           [a.name for a in spec.inputs], (self.n,),
-                          spec.outputs[0].dims(self.n))
+                          spec.outputs[0].dims(self.n),
+                          f"robot {self.chain.name!r} {spec.methods[0]}",
+                          partial(_why_not_finite, self.chain))  # the chain: no cycle
         return fast_kernel(call, spec.methods[0])
 
     # Constructors ---------------------------------------------------------------------------
@@ -237,6 +241,17 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
+
+
+def _why_not_finite(chain: Chain) -> str:
+    """Why a kernel gave a non-finite result for a finite state (for its error)."""
+    idle = immobile_joints(chain)
+    if not idle:
+        return "the state overflows (or the mass matrix is singular at this state)"
+    joints = [chain.joints[k] for k in idle]
+    return (f"the mass matrix is singular: links {', '.join(j.link for j in joints)} "
+            f"(moved by joints {', '.join(j.name for j in joints)}) have no mass or "
+            "inertia; add <inertial> masses to the description")
 
 
 def IRB140() -> Robot:

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from ..sim.scenarios import PAPER_STUDY, SCENARIOS, build, run_cases
 from ..study.animation import animate_result
 from ..study.run import run_study
-from . import choice, outputs, terminal
+from . import choice, outputs, robots, terminal
 from .codes import OK, RUN_FAILED, USAGE, CommandError
 
 if TYPE_CHECKING:
@@ -43,7 +43,8 @@ def simulate(args: argparse.Namespace) -> int:
     outputs.dpi(args.dpi)
     outputs.distinct({"--json": json_path, "--plot": plot_path, "--animate": gif_path})
     options = {k: getattr(args, k) for k in SIM_FLAGS if getattr(args, k) is not None}
-    scenario, sim_opts = build(args.scenario, **options)
+    robot = robots.load(args)
+    scenario, sim_opts = build(args.scenario, robot, **options)
     setup = {k: v for k, v in sim_opts.items() if k in choice.SETUP}
     case = choice.choose(scenario, args.controller, args.case, setup)
     choice.check_times(case, sim_opts)
@@ -84,8 +85,9 @@ def paper(args: argparse.Namespace) -> int:
     outputs.dpi(args.dpi)
     out = outputs.writable_dir("--out", args.out)
     outputs.need("matplotlib", "paper")
+    robot = robots.load(args)
     start = time.perf_counter()
-    summary = run_study(out, names=names, progress=not args.quiet, dpi=args.dpi,
+    summary = run_study(out, robot=robot, names=names, progress=not args.quiet, dpi=args.dpi,
                         stream=terminal.ProgressStream(sys.stderr))
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
     columns = terminal.width()
@@ -97,6 +99,13 @@ def paper(args: argparse.Namespace) -> int:
                      "to fail; see summary.md):")
     for r in failed:
         terminal.out(terminal.wrapped("-", f"{r['scenario']} / {r['case']}: {r['message']}",
+                                      columns, field=2))
+    refused = summary["refused"]
+    if refused:
+        terminal.out(f"{len(refused)} scenarios refused robot {summary['robot']!r} (listed in "
+                     "summary.md):")
+    for r in refused:
+        terminal.out(terminal.wrapped("-", f"{r['scenario']}: {'; '.join(r['requirements'])}",
                                       columns, field=2))
     return OK
 
