@@ -19,8 +19,8 @@ import numpy as np
 
 from .errors import ModelError, ModelWarning  # re-exported: their old home
 
-__all__ = ["Joint", "Chain", "ModelError", "ModelWarning", "validate_chain", "immobile_joints",
-           "naming"]
+__all__ = ["Joint", "Chain", "Frame", "ModelError", "ModelWarning", "validate_chain",
+           "immobile_joints", "naming", "frame_table"]
 
 JOINT_TYPES = ("revolute", "prismatic")
 _EYE = np.eye(3)
@@ -69,6 +69,26 @@ class Joint:
 
 
 @dataclass(frozen=True)
+class Frame:
+    """A named frame of the description, rigidly attached to one frame of the chain.
+
+    Attributes:
+        name: the link's or joint's name in the description (or ``"tool"``, ``"base"``).
+        kind: ``"link"``, ``"joint"``, ``"base"`` or ``"tool"`` (the robot's tool frame,
+            whatever tool transform the robot carries).
+        body: index of the joint frame it moves with, or -1 for the base frame.
+        rotation: (3, 3) orientation of the frame in that joint frame (after the joint).
+        translation: (3,) origin of the frame in that joint frame, m.
+    """
+
+    name: str
+    kind: str
+    body: int
+    rotation: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    translation: tuple = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class Chain:
     """A serial robot: base frame, joints from base to tip, and a fixed tool transform.
 
@@ -94,6 +114,7 @@ class Chain:
     tool_name: str = "tool"
     source: str = ""
     locked: tuple = ()
+    frames: tuple = ()
     meta: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property
@@ -114,6 +135,21 @@ class Chain:
             payload["locked"] = [[name, float(value)] for name, value in self.locked]
         text = json.dumps(payload, sort_keys=True, default=_json_float)
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def frame_table(chain: Chain) -> dict[str, Frame]:
+    """Every named frame of ``chain`` by name: ``chain.frames``, or for a hand-built chain its
+    joints' frames (named by joint and by link), then ``"tool"`` (and the tool's own name)."""
+    frames = list(chain.frames)
+    if not frames:
+        for k, j in enumerate(chain.joints):
+            frames += [Frame(j.link, "link", k), Frame(j.name, "joint", k)]
+        frames.append(Frame(chain.tool_name, "tool", chain.n - 1))
+    table: dict[str, Frame] = {}
+    for f in frames:
+        table.setdefault(f.name, f)  # a joint named like a link: the link's frame wins
+    table.setdefault("tool", Frame("tool", "tool", chain.n - 1))
+    return table
 
 
 def _json_float(x: object) -> object:

@@ -21,7 +21,8 @@ from .codegen.spec import KERNELS, KernelSpec
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
 from .kinematics import differential, ik
-from .model import Chain, validate_chain
+from .kinematics.named_frames import frame_jacobian, frame_pose
+from .model import Chain, Frame, frame_table, validate_chain
 
 
 class CLibrary(NamedTuple):
@@ -61,6 +62,10 @@ class Robot:
         for spec in KERNELS:
             for method in spec.methods:
                 setattr(self, method, self._kernels[spec.name])
+        self._frames = frame_table(chain)
+        # fk and jacobian take frame=: one Python layer, frame=None straight to the kernel
+        self.fk = _with_frame(self._kernels["fk"], self._frame_fk)
+        self.jacobian = _with_frame(self._kernels["jacobian"], self._frame_jacobian)
 
     def _kernel(self, spec: KernelSpec) -> Callable[..., np.ndarray]:
         call = KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
@@ -152,17 +157,43 @@ class Robot:
 
     # Kernels ---------------------------------------------------------------------------------
 
-    def fk(self, q: np.ndarray) -> np.ndarray:
-        """Tool-frame pose in the base frame: q (n,) → (4, 4); (N, n) → (N, 4, 4). m."""
-        return self._kernels["fk"](q)
+    @property
+    def frames(self) -> list[str]:
+        """Names ``fk``/``jacobian`` take as ``frame``: every link and joint of the
+        description (merged and locked ones too), and ``"tool"``."""
+        return list(self._frames)
+
+    def frame(self, name: str) -> Frame:
+        """The named frame: the joint frame it moves with (``body``, -1: base) and its fixed
+        transform there. ValueError listing :attr:`frames` for an unknown name."""
+        try:
+            return self._frames[name]
+        except (KeyError, TypeError):
+            raise ValueError(f"robot {self.name!r}: no frame {name!r}; the frames are "
+                             f"{self.frames}") from None
+
+    def fk(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """Pose of ``frame`` (default: the tool) in the base frame: q (n,) → (4, 4);
+        (N, n) → (N, 4, 4). m. ``frame`` is one of :attr:`frames`."""
+        return self._kernels["fk"](q) if frame is None else self._frame_fk(q, frame)
+
+    def _frame_fk(self, q: np.ndarray, frame: str) -> np.ndarray:
+        return frame_pose(self, q, self.frame(frame))
+
+    def _frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
+        return frame_jacobian(self, q, self.frame(frame))
 
     def fk_all(self, q: np.ndarray) -> np.ndarray:
         """Every joint frame, then the tool frame: q (n,) → (n+1, 4, 4); batch (N, n+1, 4, 4)."""
         return self._kernels["fk_all"](q)
 
-    def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Geometric tool-frame Jacobian, base axes, rows (linear; angular): (6, n)."""
-        return self._kernels["jacobian"](q)
+    def jacobian(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """Geometric Jacobian at ``frame``'s origin (default: the tool), base axes, rows
+        (linear; angular): (6, n); batch (N, 6, n). Columns of joints after the frame's
+        body are zero (Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian)."""
+        if frame is None:
+            return self._kernels["jacobian"](q)
+        return self._frame_jacobian(q, frame)
 
     def jdot_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Tool acceleration bias J̇(q, q̇) q̇ (linear m/s²; angular rad/s²): (6,)."""
@@ -242,6 +273,14 @@ def IRB140() -> Robot:
     """The ABB IRB 140 from the packaged URDF, on the prebuilt extension (ABB joint angles)."""
     module = importlib.import_module("irb140_fast._irb140")
     return Robot(load_urdf(DEFAULT_URDF, tool="tool0"), module, DEFAULT_PREFIX)
+
+
+def _with_frame(kernel: Callable[..., np.ndarray],
+                named: Callable[[np.ndarray, str], np.ndarray]) -> Callable[..., np.ndarray]:
+    """``kernel(q)`` when frame is None (the tool), else ``named(q, frame)``."""
+    def call(q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        return kernel(q) if frame is None else named(q, frame)
+    return call
 
 
 def _compiled(chain: Chain) -> Robot:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import Chain, ModelError, make_joint, naming, validate_chain
+from ..model import Chain, Frame, ModelError, make_joint, naming, validate_chain
 from .frames import homogeneous, move_body, rot_x, rot_z, rotation, rpy_matrix, translation
 
 REQUIRED = ("joint", "a", "alpha", "qlim", "mass", "com", "inertia")
@@ -94,16 +94,28 @@ def dh_chain(doc: dict, origin: str = "<dh>") -> Chain:
     name = _name(doc.get("name", "dh_robot"), f"{origin}: name")
     gravity = _vector(doc.get("gravity", [0.0, 0.0, -9.81]), 3, f"{origin}: gravity")
     parts = [_split(row, k, convention, origin) for k, row in enumerate(rows)]
-    joints, post_prev = [], np.eye(4)
+    joints, post_prev, frames = [], np.eye(4), []
     for k, (row, pre, post) in enumerate(parts):
         fixed = post_prev @ pre
         joints.append(_joint(row, k, fixed, post, origin))
+        frames += [_frame(joints[-1].link, "link", k, post),
+                   _frame(joints[-1].name, "joint", k, np.eye(4))]
         post_prev = post
     tool, tool_name = _tool(doc.get("tool"), f"link{len(rows)}", origin)
     tip = post_prev @ tool
+    frames.append(_frame("tool", "tool", len(rows) - 1, tip))
+    if tool_name not in {f.name for f in frames}:
+        frames.append(_frame(tool_name, "link", len(rows) - 1, tip))
+    frames.append(Frame("base", "base", -1))  # last: a joint the table names "base" wins
     return Chain(name=name, joints=tuple(joints), tool_rotation=_t(tip[:3, :3]),
                  tool_translation=_t(tip[:3, 3]), gravity=tuple(gravity),
-                 tool_name=tool_name, source=origin)
+                 tool_name=tool_name, source=origin, frames=tuple(frames))
+
+
+def _frame(name: str, kind: str, body: int, t: np.ndarray) -> Frame:
+    """A frame fixed in joint frame ``body`` at transform ``t`` (link k's DH frame is joint
+    frame k moved by its ``post`` part)."""
+    return Frame(name, kind, body, _t(t[:3, :3]), _t(t[:3, 3]))
 
 
 def _tool(table: object, last: str, origin: str) -> tuple[np.ndarray, str]:

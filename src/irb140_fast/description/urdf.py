@@ -23,6 +23,7 @@ import numpy as np
 
 from ..model import (
     Chain,
+    Frame,
     ModelError,
     ModelWarning,
     immobile_joints,
@@ -276,7 +277,29 @@ def _build_chain(name: str, links: dict, joints: list[_Joint], tool: str | None,
     joints = [_locked(j, values[j.name]) if j.name in values else j for j in joints]
     path = _path_to(tool_link, _by_child(joints, origin), origin)
     chain, bodies = _lump(name, links, joints, path, origin)
-    return replace(chain, locked=tuple(values.items())), bodies
+    frames = _frames(chain, links, joints, roots[0])
+    return replace(chain, locked=tuple(values.items()), frames=frames), bodies
+
+
+def _frames(chain: Chain, links: dict, joints: list[_Joint], root: str) -> tuple[Frame, ...]:
+    """Every link's and joint's frame as (moving joint frame, fixed transform), links then
+    joints in file order. A URDF joint's frame is its child link's frame (after its motion;
+    a locked joint's origin already holds its motion at the locked value)."""
+    index = {j.name: k for k, j in enumerate(chain.joints)}
+    children: dict[str, list[_Joint]] = {}
+    for j in joints:
+        children.setdefault(j.parent, []).append(j)
+    at = {root: (-1, np.eye(4))}
+    stack = [root]
+    while stack:  # parents before children: a tree walk from the root
+        cur = stack.pop()
+        body, t = at[cur]
+        for j in children.get(cur, []):
+            at[j.child] = (index[j.name], np.eye(4)) if j.name in index else (body, t @ j.origin)
+            stack.append(j.child)
+    named = [(link, "link", link) for link in links] + [(j.name, "joint", j.child) for j in joints]
+    return tuple(Frame(name, kind, at[link][0], _tuple(at[link][1][:3, :3]),
+                       _tuple(at[link][1][:3, 3])) for name, kind, link in named)
 
 
 def _by_child(joints: list[_Joint], origin: str) -> dict:
