@@ -62,7 +62,6 @@ class Robot:
         for spec in KERNELS:
             for method in spec.methods:
                 setattr(self, method, self._kernels[spec.name])
-        self._frames = frame_table(chain)
         # fk and jacobian take frame=: one Python layer, frame=None straight to the kernel
         self.fk = _with_frame(self._kernels["fk"], self._frame_fk)
         self.jacobian = _with_frame(self._kernels["jacobian"], self._frame_jacobian)
@@ -161,13 +160,13 @@ class Robot:
     def frames(self) -> list[str]:
         """Names ``fk``/``jacobian`` take as ``frame``: every link and joint of the
         description (merged and locked ones too), and ``"tool"``."""
-        return list(self._frames)
+        return list(frame_table(self.chain))
 
     def frame(self, name: str) -> Frame:
         """The named frame: the joint frame it moves with (``body``, -1: base) and its fixed
         transform there. ValueError listing :attr:`frames` for an unknown name."""
         try:
-            return self._frames[name]
+            return frame_table(self.chain)[name]
         except (KeyError, TypeError):
             raise ValueError(f"robot {self.name!r}: no frame {name!r}; the frames are "
                              f"{self.frames}") from None

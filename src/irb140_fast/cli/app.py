@@ -7,7 +7,7 @@ import re
 import sys
 
 from .. import __version__
-from . import codes, commands, terminal
+from . import codes, commands, generate, terminal
 from .codes import CommandError
 
 #: Library parameter names that errors quote and that a flag of the same name sets.
@@ -19,6 +19,7 @@ EXAMPLES = """examples:
   irb140-fast simulate --scenario tracking-pid-vs-flat --controller flat --json run.json
   irb140-fast simulate --scenario setpoint-pd-vs-flat --case 'PD + G, paper gains, RK4 1 ms'
   irb140-fast paper --out paper-study
+  irb140-fast generate robot.urdf --tool tool0 --out robot_c
 """
 
 
@@ -31,7 +32,7 @@ def parser() -> argparse.ArgumentParser:
                     "paper's study, or the whole study.",
         epilog=EXAMPLES + "\n" + codes.HELP)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list,generate}")
     s = sub.add_parser("simulate", help="run one case of a named scenario", epilog=codes.HELP,
                        formatter_class=raw,
                        description="Run one case of a scenario and print its summary. "
@@ -72,6 +73,7 @@ def parser() -> argparse.ArgumentParser:
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_parser("list", help="list scenarios, their controllers and cases",
                    epilog=codes.HELP, formatter_class=raw)
+    generate.add_parser(sub, codes.HELP)
     return p
 
 
@@ -90,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)  # usage errors exit 2, --help and --version 0
-    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing}
+    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing,
+           "generate": generate.generate}
     try:
         return run[args.command](args)
     except CommandError as exc:
