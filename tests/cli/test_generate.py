@@ -112,6 +112,7 @@ def test_irb140_library_builds_and_prints_the_api(tmp_path):
 
 
 def test_dh_library_builds_and_prints_the_api(tmp_path):
+    (tmp_path / "lib").mkdir()  # an existing empty --out is used
     lib = generated(tmp_path, str(PUMA), "--prefix", "puma")
     assert {"puma.c", "puma.h", "Makefile", "CMakeLists.txt", "example.c"} <= \
         {p.name for p in lib.iterdir()}

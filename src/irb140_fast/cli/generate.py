@@ -63,6 +63,7 @@ def generate(args: argparse.Namespace) -> int:
 
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.absolute().parent))
     try:
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp's 0o700 is for its own privacy, not ours
         files = write_library(chain, tmp, prefix)
         os.replace(tmp, out)  # replaces an empty directory too (POSIX rename)
     except BaseException:
@@ -73,6 +74,12 @@ def generate(args: argparse.Namespace) -> int:
     terminal.out(f"build: make -C {out}   or   cmake -S {out} -B {out}/build && "
                  f"cmake --build {out}/build")
     return OK
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def load_description(file: str, tool: str | None, locked: dict[str, float]) -> Chain:
