@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from types import ModuleType
+from types import MethodType, ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -21,8 +21,8 @@ from .codegen.spec import KERNELS, KernelSpec
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
 from .kinematics import differential, ik
-from .kinematics.named_frames import frame_jacobian, frame_pose
-from .model import Chain, Frame, frame_table, validate_chain
+from .kinematics.named_frames import NamedFrames
+from .model import Chain, Frame, validate_chain
 
 
 class CLibrary(NamedTuple):
@@ -62,9 +62,10 @@ class Robot:
         for spec in KERNELS:
             for method in spec.methods:
                 setattr(self, method, self._kernels[spec.name])
-        # fk and jacobian take frame=: one Python layer, frame=None straight to the kernel
-        self.fk = _with_frame(self._kernels["fk"], self._frame_fk)
-        self.jacobian = _with_frame(self._kernels["jacobian"], self._frame_jacobian)
+        # fk(q, frame=...) and jacobian(q, frame=...): calls with more arguments than the
+        # kernel's inputs go to the documented methods; fk(q) stays the direct C path.
+        self._kernels["fk"].other = MethodType(Robot.fk, self)
+        self._kernels["jacobian"].other = MethodType(Robot.jacobian, self)
 
     def _kernel(self, spec: KernelSpec) -> Callable[..., np.ndarray]:
         call = KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
@@ -160,27 +161,28 @@ class Robot:
     def frames(self) -> list[str]:
         """Names ``fk``/``jacobian`` take as ``frame``: every link and joint of the
         description (merged and locked ones too), and ``"tool"``."""
-        return list(frame_table(self.chain))
+        return self._named().names()
 
     def frame(self, name: str) -> Frame:
         """The named frame: the joint frame it moves with (``body``, -1: base) and its fixed
         transform there. ValueError listing :attr:`frames` for an unknown name."""
-        try:
-            return frame_table(self.chain)[name]
-        except (KeyError, TypeError):
-            raise ValueError(f"robot {self.name!r}: no frame {name!r}; the frames are "
-                             f"{self.frames}") from None
+        return self._named().get(name)
+
+    def _named(self) -> NamedFrames:
+        # built on first use and kept (in __dict__: robots derived without __init__ too)
+        named = self.__dict__.get("_named_frames")
+        if named is None:
+            named = self.__dict__["_named_frames"] = NamedFrames(self.chain)
+        return named
 
     def fk(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
         """Pose of ``frame`` (default: the tool) in the base frame: q (n,) → (4, 4);
         (N, n) → (N, 4, 4). m. ``frame`` is one of :attr:`frames`."""
-        return self._kernels["fk"](q) if frame is None else self._frame_fk(q, frame)
-
-    def _frame_fk(self, q: np.ndarray, frame: str) -> np.ndarray:
-        return frame_pose(self, q, self.frame(frame))
-
-    def _frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
-        return frame_jacobian(self, q, self.frame(frame))
+        if frame is None:
+            return self._kernels["fk"](q)
+        named = self._named()
+        f = named.get(frame)
+        return self._kernels["fk"](q) if f.kind == "tool" else named.pose(self.fk_all(q), f)
 
     def fk_all(self, q: np.ndarray) -> np.ndarray:
         """Every joint frame, then the tool frame: q (n,) → (n+1, 4, 4); batch (N, n+1, 4, 4)."""
@@ -192,7 +194,11 @@ class Robot:
         body are zero (Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian)."""
         if frame is None:
             return self._kernels["jacobian"](q)
-        return self._frame_jacobian(q, frame)
+        named = self._named()
+        f = named.get(frame)
+        if f.kind == "tool":
+            return self._kernels["jacobian"](q)
+        return named.jacobian(self.fk_all(q), f)
 
     def jdot_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Tool acceleration bias J̇(q, q̇) q̇ (linear m/s²; angular rad/s²): (6,)."""
@@ -272,14 +278,6 @@ def IRB140() -> Robot:
     """The ABB IRB 140 from the packaged URDF, on the prebuilt extension (ABB joint angles)."""
     module = importlib.import_module("irb140_fast._irb140")
     return Robot(load_urdf(DEFAULT_URDF, tool="tool0"), module, DEFAULT_PREFIX)
-
-
-def _with_frame(kernel: Callable[..., np.ndarray],
-                named: Callable[[np.ndarray, str], np.ndarray]) -> Callable[..., np.ndarray]:
-    """``kernel(q)`` when frame is None (the tool), else ``named(q, frame)``."""
-    def call(q: np.ndarray, frame: str | None = None) -> np.ndarray:
-        return kernel(q) if frame is None else named(q, frame)
-    return call
 
 
 def _compiled(chain: Chain) -> Robot:

@@ -85,6 +85,8 @@ typedef struct {
     PyObject* fallback;  /* callable(*inputs) -> ndarray: the general path */
     PyObject* names;     /* tuple of the input names, for keyword arguments */
     PyObject* name;      /* str, for messages and repr */
+    PyObject* other;     /* callable taking calls with more arguments than the inputs (a
+                          * Robot method's options, e.g. frame=), or NULL */
 } Kernel;
 
 /* Positional and keyword arguments in the order of k->names, or -1 with TypeError. */
@@ -178,7 +180,12 @@ static PyObject* kernel_vectorcall(PyObject* self, PyObject* const* args, size_t
         for (int i = 0; i < k->nin; i++)
             in[i] = args[i];
     } else if (bind(k, args, nargs, kwnames, in) < 0) {
-        return NULL;
+        Py_ssize_t given = nargs + (kwnames ? PyTuple_GET_SIZE(kwnames) : 0);
+        if (k->other == NULL || k->other == Py_None || given <= k->nin
+            || !PyErr_ExceptionMatches(PyExc_TypeError))
+            return NULL;
+        PyErr_Clear();  /* more arguments than inputs: the options' Python path takes it */
+        return PyObject_Vectorcall(k->other, args, nargsf, kwnames);
     }
     npy_intp rows = fast_rows(k, in);
     if (rows == -2)
@@ -301,6 +308,7 @@ static int kernel_traverse(PyObject* self, visitproc visit, void* arg)
 {
     Kernel* k = (Kernel*)self;
     Py_VISIT(k->fallback);
+    Py_VISIT(k->other);
     return 0;
 }
 
@@ -308,6 +316,7 @@ static int kernel_clear(PyObject* self)
 {
     Kernel* k = (Kernel*)self;
     Py_CLEAR(k->fallback);
+    Py_CLEAR(k->other);
     return 0;
 }
 
@@ -318,6 +327,7 @@ static void kernel_dealloc(PyObject* self)
     Py_CLEAR(k->fallback);
     Py_CLEAR(k->names);
     Py_CLEAR(k->name);
+    Py_CLEAR(k->other);
     Py_TYPE(self)->tp_free(self);
 }
 
@@ -351,6 +361,8 @@ static PyMemberDef kernel_members[] = {
     {"names", T_OBJECT, offsetof(Kernel, names), READONLY, "input names"},
     {"name", T_OBJECT, offsetof(Kernel, name), READONLY, "name used in messages"},
     {"fallback", T_OBJECT, offsetof(Kernel, fallback), READONLY, "the general path"},
+    {"other", T_OBJECT, offsetof(Kernel, other), 0,
+     "callable given the calls with more arguments than the inputs, or None (TypeError)"},
     {"n", T_PYSSIZET, offsetof(Kernel, n), READONLY, "length of each input row"},
     {NULL, 0, 0, 0, NULL},
 };
