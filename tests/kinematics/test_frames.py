@@ -9,14 +9,17 @@ DH link transforms written out here, with a central-difference Jacobian.
 
 from __future__ import annotations
 
+import gc
 import importlib.metadata
 import tomllib
 import warnings
+import weakref
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from irb140_fast._fastcall import Kernel
 from support.paths import DATA
 from support.tolerances import KINEMATICS_TOL, assert_close
 
@@ -181,3 +184,25 @@ def test_dh_frames_are_the_dh_products():
         assert_close(jac, _numeric_jacobian(robot, q, frame), 1e-8, what=frame)
         k = int(frame[-1]) - 1  # joints after the frame's body do not move it
         assert not jac[:, k + 1:].any()
+
+
+def test_frame_calls_keep_the_direct_path():
+    """fk/jacobian without a frame stay the fastcall kernels; a frame (by keyword or
+    position) goes to the named-frame path; argument errors stay the kernel's; a Robot is
+    still freed (the kernel → method → robot cycle is visible to the garbage collector)."""
+    robot = irb.IRB140()
+    q = robot.random_configuration(rng=np.random.default_rng(5))
+    assert isinstance(robot.fk, Kernel) and isinstance(robot.jacobian, Kernel)
+    by_name = robot.fk(q, frame="link_3")
+    assert np.array_equal(robot.fk(q, "link_3"), by_name)
+    assert np.array_equal(robot.fk(q=q, frame="link_3"), by_name)
+    assert np.array_equal(robot.fk(q, frame=None), robot.fk(q))
+    assert np.array_equal(robot.jacobian(q, "joint_2"), robot.jacobian(q, frame="joint_2"))
+    with pytest.raises(TypeError, match="expected 1 array argument"):
+        robot.fk()
+    with pytest.raises(TypeError):
+        robot.fk(q, "link_3", "extra")
+    ref = weakref.ref(robot)
+    del robot
+    gc.collect()
+    assert ref() is None
