@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -113,7 +114,7 @@ class KernelCall:
     fast path (:func:`fast_kernel`) hands it every call it does not take itself.
     """
 
-    def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
+    def __init__(self, ffi: Any, lib: Any, symbol: str, in_names: Sequence[str],
                  in_shape: tuple[int, ...], out_shape: tuple[int, ...]) -> None:
         self.single: Callable = getattr(lib, symbol)
         self.batch: Callable = getattr(lib, symbol + "_batch")

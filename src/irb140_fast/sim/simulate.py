@@ -14,8 +14,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._arrays import as_integer, as_scalar, as_vector, real_array
+from .._typing import RobotLike
 from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
 from .result import SimResult
@@ -40,12 +42,13 @@ class _Grid:
         return self.dt * self.substeps
 
 
-def simulate(robot: object, trajectory: Trajectory, controller: Controller | str = "flat", *,
+def simulate(robot: RobotLike, trajectory: Trajectory, controller: Controller | str = "flat", *,
              duration: float | None = None, dt: float = 1e-3, integrator: str = "rk4",
              control: str = "continuous", control_rate: float | None = None,
              q0: np.ndarray | None = None, qd0: np.ndarray | None = None,
-             saturate: bool | np.ndarray = True, noise_q: object = None,
-             noise_qd: object = None, seed: int = 0, blowup: float = DEFAULT_BLOWUP,
+             saturate: bool | np.ndarray = True, noise_q: ArrayLike | None = None,
+             noise_qd: ArrayLike | None = None, seed: int = 0,
+             blowup: float = DEFAULT_BLOWUP,
              max_steps: int | None = None, rtol: float = 1e-10,
              atol: float = 1e-12) -> SimResult:
     """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
@@ -147,7 +150,7 @@ def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
     return outcome
 
 
-def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
+def _result(robot: RobotLike, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,
             control: str, grid: _Grid, loop: dict | None) -> SimResult:
     div = outcome.divergence
     status = ("ok" if div is None else outcome.failure if outcome.failure
@@ -162,15 +165,15 @@ def _result(robot: object, ctrl: Controller, outcome: Outcome, wall: float, inte
         joint_limit_time_s=outcome.joint_limit_time_s,
         first_joint_limit=outcome.first_joint_limit,
         diverged_at_s=None if div is None else div[0],
-        diverged_joint=(loop["joint"] if status == "unstable" else None) if div is None
-        else (div[1] if div[1] >= 0 else None),
+        diverged_joint=(loop["joint"] if status == "unstable" and loop is not None else None)
+        if div is None else (div[1] if div[1] >= 0 else None),
         diverged_quantity=None if div is None else div[2], notes=dict(outcome.notes))
 
 
 # Argument checks ------------------------------------------------------------------------------
 
 
-def check_robot(robot: object) -> None:
+def check_robot(robot: RobotLike) -> None:
     """TypeError unless ``robot`` is an irb140_fast Robot (its C library and model table)."""
     if not all(hasattr(robot, a) for a in ("c_library", "model_table", "n")):
         raise TypeError(f"robot: expected an irb140_fast Robot, got {type(robot).__name__}")
@@ -221,11 +224,11 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
     return _Grid(dt=dt, substeps=substeps, periods=periods, t0=traj.t_start)
 
 
-def _vector(x: object, name: str, n: int) -> np.ndarray:
+def _vector(x: ArrayLike, name: str, n: int) -> np.ndarray:
     return as_vector(x, name, n)
 
 
-def tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
+def tau_limits(robot: RobotLike, saturate: bool | np.ndarray) -> np.ndarray | None:
     """The saturation of ``saturate``: the robot's effort limits (True), none (False), or
     (n,) positive limits N·m."""
     if saturate is True:
@@ -239,7 +242,7 @@ def tau_limits(robot: object, saturate: bool | np.ndarray) -> np.ndarray | None:
     return lim
 
 
-def _noise(x: object, name: str, n: int) -> np.ndarray | None:
+def _noise(x: ArrayLike | None, name: str, n: int) -> np.ndarray | None:
     if x is None:
         return None
     a = real_array(x, name, f"a standard deviation, scalar or ({n},)")
