@@ -64,8 +64,10 @@ class Robot:
                 setattr(self, method, self._kernels[spec.name])
         # fk(q, frame=...) and jacobian(q, frame=...): calls with more arguments than the
         # kernel's inputs go to the documented methods; fk(q) stays the direct C path.
-        self._kernels["fk"].other = MethodType(Robot.fk, self)
-        self._kernels["jacobian"].other = MethodType(Robot.jacobian, self)
+        fk: Any = self._kernels["fk"]  # fastcall Kernels (an untyped extension)
+        jacobian: Any = self._kernels["jacobian"]
+        fk.other = MethodType(Robot.fk, self)
+        jacobian.other = MethodType(Robot.jacobian, self)
 
     def _kernel(self, spec: KernelSpec) -> Callable[..., np.ndarray]:
         call = KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",

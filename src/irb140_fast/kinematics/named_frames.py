@@ -30,7 +30,7 @@ class NamedFrames:
         """Every frame name, in the description's order."""
         return list(self.table)
 
-    def get(self, name: object) -> Frame:
+    def get(self, name: str) -> Frame:
         """The frame called ``name``; ValueError listing the names otherwise."""
         try:
             return self.table[name]
