@@ -14,6 +14,7 @@ import os
 import re
 import shutil
 import tempfile
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -32,10 +33,11 @@ def add_parser(sub: Any, epilog: str) -> None:
     g = sub.add_parser(
         "generate", help="write a self-contained C library of a robot (needs sympy)",
         epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Generate the C kinematics and dynamics of a robot (and its closed-form "
-        "IK, if it has one) into --out, with the headers they include, manifest.json, a "
-        "Makefile, a CMakeLists.txt and example.c. Build it with `make -C DIR` or "
-        "`cmake -S DIR -B DIR/build && cmake --build DIR/build`.")
+        description=textwrap.fill(
+            "Generate the C kinematics and dynamics of a robot (and its closed-form IK, if "
+            "it has one) into --out, with the headers they include, manifest.json, a "
+            "Makefile, a CMakeLists.txt and example.c. Build it with `make -C DIR` or "
+            "`cmake -S DIR -B DIR/build && cmake --build DIR/build`.", 79))
     g.add_argument("file", metavar="FILE", help="URDF (.urdf, .xml) or DH table (.toml); "
                    "other names are read as URDF if the text starts with '<'")
     g.add_argument("--out", required=True, metavar="DIR",
