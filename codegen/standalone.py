@@ -35,7 +35,14 @@ def write_library(chain: Chain, directory: Path, prefix: str | None = None) -> l
     sources = sorted(p.name for p in directory.glob("*.c") if p.name != "example.c")
     headers = sorted(p.name for p in directory.glob("*.h"))
     fill = dict(provenance(chain, prefix), n=chain.n, sources=" ".join(sources),
-                headers=" ".join(headers), theta="")
+                headers=" ".join(headers), theta=_theta_argument(directory, prefix))
     for name in BUILD_FILES:
         (directory / name).write_text(template(f"standalone.{name}.in").substitute(fill))
     return sorted(p for p in directory.iterdir() if p.is_file())
+
+
+def _theta_argument(directory: Path, prefix: str) -> str:
+    """The example's first kernel argument: the description's own model vector when the
+    kernels take one (ABI.md: ``<prefix>_theta0``), else nothing."""
+    header = (directory / f"{prefix}.h").read_text()
+    return f"{prefix}_theta0, " if f"{prefix}_theta0[" in header else ""

@@ -62,8 +62,12 @@ class Robot:
         for spec in KERNELS:
             for method in spec.methods:
                 setattr(self, method, self._kernels[spec.name])
-        # fk(q, frame=...) and jacobian(q, frame=...): calls with more arguments than the
-        # kernel's inputs go to the documented methods; fk(q) stays the direct C path.
+        self._frame_options()
+
+    def _frame_options(self) -> None:
+        """fk(q, frame=...) and jacobian(q, frame=...): calls with more arguments than the
+        kernel's inputs go to the documented methods; fk(q) stays the direct C path. Call it
+        wherever the kernels are (re)bound."""
         fk: Any = self._kernels["fk"]  # fastcall Kernels (an untyped extension)
         jacobian: Any = self._kernels["jacobian"]
         fk.other = MethodType(Robot.fk, self)
