@@ -11,7 +11,7 @@ import importlib
 from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
-from types import ModuleType
+from types import MethodType, ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -22,7 +22,8 @@ from .codegen.spec import KERNELS, KernelSpec
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
 from .kinematics import differential, ik
-from .model import Chain, immobile_joints, validate_chain
+from .kinematics.named_frames import NamedFrames
+from .model import Chain, Frame, immobile_joints, validate_chain
 
 
 class CLibrary(NamedTuple):
@@ -62,6 +63,16 @@ class Robot:
         for spec in KERNELS:
             for method in spec.methods:
                 setattr(self, method, self._kernels[spec.name])
+        self._frame_options()
+
+    def _frame_options(self) -> None:
+        """fk(q, frame=...) and jacobian(q, frame=...): calls with more arguments than the
+        kernel's inputs go to the documented methods; fk(q) stays the direct C path. Call it
+        wherever the kernels are (re)bound."""
+        fk: Any = self._kernels["fk"]  # fastcall Kernels (an untyped extension)
+        jacobian: Any = self._kernels["jacobian"]
+        fk.other = MethodType(Robot.fk, self)
+        jacobian.other = MethodType(Robot.jacobian, self)
 
     def _kernel(self, spec: KernelSpec) -> Callable[..., np.ndarray]:
         # Errors say who failed in the user's terms (robot, method), never the C symbol.
@@ -156,17 +167,48 @@ class Robot:
 
     # Kernels ---------------------------------------------------------------------------------
 
-    def fk(self, q: np.ndarray) -> np.ndarray:
-        """Tool-frame pose in the base frame: q (n,) → (4, 4); (N, n) → (N, 4, 4). m."""
-        return self._kernels["fk"](q)
+    @property
+    def frames(self) -> list[str]:
+        """Names ``fk``/``jacobian`` take as ``frame``: every link and joint of the
+        description (merged and locked ones too), and ``"tool"``."""
+        return self._named().names()
+
+    def frame(self, name: str) -> Frame:
+        """The named frame: the joint frame it moves with (``body``, -1: base) and its fixed
+        transform there. ValueError listing :attr:`frames` for an unknown name."""
+        return self._named().get(name)
+
+    def _named(self) -> NamedFrames:
+        # built on first use and kept (in __dict__: robots derived without __init__ too)
+        named = self.__dict__.get("_named_frames")
+        if named is None:
+            named = self.__dict__["_named_frames"] = NamedFrames(self.chain)
+        return named
+
+    def fk(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """Pose of ``frame`` (default: the tool) in the base frame: q (n,) → (4, 4);
+        (N, n) → (N, 4, 4). m. ``frame`` is one of :attr:`frames`."""
+        if frame is None:
+            return self._kernels["fk"](q)
+        named = self._named()
+        f = named.get(frame)
+        return self._kernels["fk"](q) if f.kind == "tool" else named.pose(self.fk_all(q), f)
 
     def fk_all(self, q: np.ndarray) -> np.ndarray:
         """Every joint frame, then the tool frame: q (n,) → (n+1, 4, 4); batch (N, n+1, 4, 4)."""
         return self._kernels["fk_all"](q)
 
-    def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Geometric tool-frame Jacobian, base axes, rows (linear; angular): (6, n)."""
-        return self._kernels["jacobian"](q)
+    def jacobian(self, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+        """Geometric Jacobian at ``frame``'s origin (default: the tool), base axes, rows
+        (linear; angular): (6, n); batch (N, 6, n). Columns of joints after the frame's
+        body are zero (Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian)."""
+        if frame is None:
+            return self._kernels["jacobian"](q)
+        named = self._named()
+        f = named.get(frame)
+        if f.kind == "tool":
+            return self._kernels["jacobian"](q)
+        return named.jacobian(self.fk_all(q), f)
 
     def jdot_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Tool acceleration bias J̇(q, q̇) q̇ (linear m/s²; angular rad/s²): (6,)."""

@@ -7,7 +7,7 @@ import re
 import sys
 
 from .. import __version__
-from . import codes, commands, robots, terminal
+from . import codes, commands, generate, robots, terminal
 from .codes import CommandError
 
 #: Library parameter names that errors quote and that a flag of the same name sets.
@@ -22,6 +22,7 @@ EXAMPLES = """examples:
   irb140-fast paper --out paper-study
   irb140-fast simulate --robot ur5.urdf --tool tool0 --scenario task-line
   irb140-fast paper --robot panda.urdf --tool panda_hand --out panda-study
+  irb140-fast generate robot.urdf --tool tool0 --out robot_c
 """
 
 
@@ -35,7 +36,7 @@ def parser() -> argparse.ArgumentParser:
                     "scenario that cannot run on the arm is refused, naming what it needs.",
         epilog=EXAMPLES + "\n" + codes.HELP)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list,generate}")
     s = sub.add_parser("simulate", help="run one case of a named scenario", epilog=codes.HELP,
                        formatter_class=raw,
                        description="Run one case of a scenario and print its summary. "
@@ -80,6 +81,7 @@ def parser() -> argparse.ArgumentParser:
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_parser("list", help="list scenarios, their controllers and cases",
                    epilog=codes.HELP, formatter_class=raw)
+    generate.add_parser(sub, codes.HELP)
     return p
 
 
@@ -98,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)  # usage errors exit 2, --help and --version 0
-    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing}
+    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing,
+           "generate": generate.generate}
     try:
         return run[args.command](args)
     except CommandError as exc:
