@@ -24,7 +24,25 @@ class ModelWarning(UserWarning):
 # Inverse kinematics ------------------------------------------------------------------------
 
 class IKError(ValueError):
-    """A pose without a valid solution; the message says how far out of reach, or which limit."""
+    """A pose without a valid solution; the message says how far out of reach, or which limit.
+
+    ``result`` (an :class:`irb140_fast.kinematics.ik_numerical.IKResult`, or None) carries
+    every pose of the call: ``status`` (N,) and ``q`` (N, n), the solutions found (NaN rows
+    for the failures), so one failing pose of a batch does not lose the others."""
+
+    def __init__(self, message: str, result: object = None) -> None:
+        super().__init__(message)
+        self.result = result
+
+    @property
+    def status(self) -> object:
+        """(N,) status of every pose (see IKResult), or None."""
+        return getattr(self.result, "status", None)
+
+    @property
+    def q(self) -> object:
+        """(N, n) solutions found, NaN rows for the failures, or None."""
+        return getattr(self.result, "q", None)
 
 
 class IKUnavailableError(NotImplementedError):

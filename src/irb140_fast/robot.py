@@ -199,19 +199,34 @@ class Robot:
 
     # Inverse kinematics and Jacobian tools (bodies in kinematics/) ----------------------
 
-    def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
-           all: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-        """Closed-form IK: the valid solution nearest ``seed`` (default 0), rad.
+    def ik(self, T: np.ndarray, seed: np.ndarray | None = None, all: bool = False,
+           method: str = "auto", errors: str = "raise", rest: np.ndarray | None = None,
+           options: ik.NumericalOptions | None = None
+           ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Inverse kinematics: the solution nearest ``seed`` (default 0), rad (m).
 
-        T (4, 4) → (n,); (N, 4, 4) → (N, n). With ``all=True``: every valid solution (k, n),
-        nearest the seed first, including the extra whole turns of joints with a range over
-        2π; for a batch ``(q, counts)``: q (N, k_max, n) NaN-padded, counts (N,). Raises
-        :class:`irb140_fast.ik.IKError` for a pose out of reach (saying by how much) or
-        outside the joint limits, and
-        :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
+        T (4, 4) → (n,); (N, 4, 4) → (N, n). ``method="auto"`` uses the generated closed
+        form where the chain has one (OPW or UR class), else the numerical solver in C
+        (Levenberg–Marquardt with restarts; ``rest``: posture of redundant arms; ``options``:
+        :class:`irb140_fast.ik.NumericalOptions`); "closed_form" or "numerical" force one.
+        With ``all=True`` (closed form): every valid solution (k, n), nearest the seed first,
+        including the extra whole turns of joints with a range over 2π; for a batch
+        ``(q, counts)``: q (N, k_max, n) NaN-padded, counts (N,). A pose without a solution
+        raises :class:`irb140_fast.ik.IKError` (``err.result``: every pose's status and the
+        solutions found), or with ``errors="nan"`` gets a NaN row. ``method="closed_form"``
+        on a robot outside the class raises :class:`irb140_fast.ik.IKUnavailableError`.
         Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.
         """
-        return ik.ik(self, T, seed=seed, all=all)
+        return ik.ik(self, T, seed=seed, all=all, method=method, errors=errors, rest=rest,
+                     options=options)
+
+    def ik_info(self, T: np.ndarray, seed: np.ndarray | None = None, method: str = "auto",
+                rest: np.ndarray | None = None,
+                options: ik.NumericalOptions | None = None) -> ik.IKResult:
+        """:meth:`ik` with its report: an :class:`irb140_fast.ik.IKResult` (q, status,
+        position and rotation residuals, iterations, the method that answered); never
+        raises for a pose without a solution (its q row is NaN)."""
+        return ik.ik_info(self, T, seed=seed, method=method, rest=rest, options=options)
 
     def manipulability(self, q: np.ndarray) -> np.ndarray | float:
         """Yoshikawa's sqrt(det(J Jᵀ)): q (n,) → float, (N, n) → (N,); 0 at a singularity."""

@@ -124,7 +124,9 @@ def test_robot_outside_the_class(built: dict) -> None:
     T = robot.fk(np.array([0.2, 0.3, -0.4, 0.5, 0.6, 0.7]))
     with pytest.raises(ikm.IKUnavailableError, match="no closed-form IK: .*do not meet in one "
                                                     "point.*numerical_ik"):
-        robot.ik(T)
+        robot.ik(T, method="closed_form")
+    auto = robot.ik(T, seed=np.array([0.25, 0.25, -0.35, 0.45, 0.65, 0.65]))  # numerical
+    assert np.abs(robot.fk(auto) - T).max() < 1e-9
     q = ikm.numerical_ik(robot, T, seed=np.array([0.25, 0.25, -0.35, 0.45, 0.65, 0.65]))
     assert np.abs(robot.fk(q) - T).max() < 1e-10
     with pytest.raises(ikm.IKError, match="numerical IK did not converge"):

@@ -53,7 +53,7 @@ void irbf_ikn_default_options(irbf_ikn_options* o)
     o->tol_position = 1e-10;
     o->tol_rotation = 1e-10;
     o->max_iterations = 60;
-    o->max_attempts = 50;
+    o->max_attempts = 200;
     o->posture_gain = 0.1;
     o->rng_seed = 0;
 }

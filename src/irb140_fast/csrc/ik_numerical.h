@@ -38,7 +38,7 @@ typedef struct irbf_ikn_options {
     unsigned long long rng_seed;  /* restarts of pose i use the stream rng_seed + i */
 } irbf_ikn_options;
 
-/* Defaults: tolerances 1e-10 m and 1e-10 rad, 60 steps per attempt, 50 attempts, posture
+/* Defaults: tolerances 1e-10 m and 1e-10 rad, 60 steps per attempt, 200 attempts, posture
  * gain 0.1, rng_seed 0. */
 void irbf_ikn_default_options(irbf_ikn_options* options);
 

@@ -34,6 +34,8 @@ import numpy as np
 from .._arrays import as_array, nonfinite_message
 from ..codegen.ik_class import ik_class_reason
 from ..errors import IKError, IKUnavailableError  # re-exported: their old home
+from .ik_numerical import CONVERGED, NOT_CONVERGED, STATUS_NAMES, IKResult, NumericalOptions
+from .ik_numerical import solve as numerical_solve
 from .so3 import pose_error
 
 if TYPE_CHECKING:
@@ -41,11 +43,14 @@ if TYPE_CHECKING:
 
 __all__ = ["IKError", "IKUnavailableError", "VALID", "UNREACHABLE", "JOINT_LIMITS",
            "WRIST_SINGULAR", "ARM_SINGULAR", "ik", "solutions", "reach_excess", "track",
-           "numerical_ik", "has_closed_form", "as_poses", "ik_theta"]
+           "numerical_ik", "has_closed_form", "as_poses", "ik_theta", "ik_info", "IKResult",
+           "NumericalOptions", "CONVERGED", "NOT_CONVERGED", "METHODS"]
 
 VALID, UNREACHABLE, JOINT_LIMITS = 0, 1, 2
 WRIST_SINGULAR, ARM_SINGULAR = 4, 8
 BRANCHES = 8
+METHODS = ("auto", "closed_form", "numerical")
+_ERRORS = ("raise", "nan")
 _KIND = 3  # status bits holding VALID / UNREACHABLE / JOINT_LIMITS
 _ROTATION_TOL = 1e-9  # |RᵀR - I| accepted in a pose
 
@@ -113,7 +118,7 @@ def _unavailable_message(robot: Robot) -> str:
     why = ik_class_reason(robot.chain) or "its extension was built without the IK files"
     return (f"robot {robot.name!r} has no closed-form IK: {why}. For one solution near a seed "
             "use irb140_fast.ik.numerical_ik(robot, T, seed) (a numerical, damped "
-            "least-squares IK)")
+            "least-squares IK), or robot.ik(T, method='numerical') (the numerical solver in C)")
 
 
 # Input checks ------------------------------------------------------------------------------
@@ -206,9 +211,121 @@ def solutions(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray,
     return (q[0], st[0]) if single else (q, st)
 
 
-def ik(robot: Robot, T: object, seed: object = None,
-       all: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+def ik(robot: Robot, T: object, seed: object = None, all: bool = False, method: str = "auto",
+       errors: str = "raise", rest: object = None,
+       options: NumericalOptions | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Joint positions reaching tool pose ``T`` (the body of :meth:`Robot.ik`).
+
+    Args:
+        robot: any robot.
+        T: (4, 4) tool pose in the base frame (m), or a batch (N, 4, 4).
+        seed: (n,) joint positions (rad | m) to be near, or (N, n) one per pose; default 0.
+        all: return every valid solution instead of the nearest one (closed form only).
+        method: "auto" (the closed form where the chain has one, else the numerical
+            solver), "closed_form" or "numerical".
+        errors: "raise" (an IKError carrying every pose's status and the solutions found)
+            or "nan" (NaN rows for the poses without a solution).
+        rest: (n,) posture the numerical solver pulls redundant arms towards (default the
+            seed); options: :class:`NumericalOptions` (tolerances, budget, rng_seed).
+
+    Returns:
+        all=False: (n,), or (N, n) for a batch.
+        all=True, one pose: (k, n) valid solutions, nearest the seed first (sum of squared
+        differences, rad²), with each extra whole turn of the joints whose range exceeds 2π
+        (the turn nearest the seed if a limit is infinite), branches equal mod 2π listed
+        once. all=True, a batch: ``(q, counts)``, q (N, k_max, n) with pose i's counts[i]
+        solutions in rows [0, counts[i]) in the same order and NaN rows after them, k_max
+        the largest count of the batch, counts (N,) int. Enumerated in C (two passes: count,
+        then fill).
+
+    Raises:
+        IKError: a pose without a solution (closed form: how far out of reach, or which
+            limit; numerical: its status and residual). ``err.result`` holds every pose.
+        IKUnavailableError: method="closed_form" on a robot without one.
+        ValueError: all=True with the numerical solver (it finds one solution per pose).
+    """
+    if _use_numerical(robot, method, errors):
+        if all:
+            raise ValueError("all=True enumerates the closed-form solutions; the numerical "
+                             f"solver (method={method!r} on {robot.name!r}) finds one per pose")
+        a = as_poses(T)
+        res = _numerical(robot, a, seed, rest, options)
+        if errors == "raise" and not res.ok.all():
+            raise IKError(_numerical_failure(robot, res, a.ndim == 2), res)
+        return res.q[0] if a.ndim == 2 else res.q
+    return _closed_form(robot, T, seed, all, errors)
+
+
+def ik_info(robot: Robot, T: object, seed: object = None, method: str = "auto",
+            rest: object = None, options: NumericalOptions | None = None) -> IKResult:
+    """Like :func:`ik` (all=False) but never raises for a pose without a solution: which
+    method answered, every pose's status, residual (FK(q) against T) and iterations.
+    Arrays keep a leading axis of length 1 for one pose."""
+    a = as_poses(T)
+    if _use_numerical(robot, method, "raise"):
+        return _numerical(robot, a, seed, rest, options)
+    poses = a.reshape(-1, 4, 4)
+    count = poses.shape[0]
+    seeds = _seeds(seed, robot.n, None if a.ndim == 2 else count).reshape(count, robot.n)
+    q = np.asarray(_closed_form(robot, poses, seeds, errors="nan"))
+    return _closed_result(robot, poses, seeds, q)
+
+
+def _use_numerical(robot: Robot, method: object, errors: object) -> bool:
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(map(repr, METHODS))}, "
+                         f"got {method!r}")
+    if errors not in _ERRORS:
+        raise ValueError(f"errors: expected 'raise' or 'nan', got {errors!r}")
+    if method == "closed_form":
+        return False
+    return method == "numerical" or not has_closed_form(robot)
+
+
+def _numerical(robot: Robot, a: np.ndarray, seed: object, rest: object,
+               options: NumericalOptions | None, track: bool = False) -> IKResult:
+    poses = a.reshape(-1, 4, 4)
+    count = poses.shape[0]
+    if track:
+        seeds = _seeds(seed, robot.n, None)
+    else:
+        seeds = _seeds(seed, robot.n, None if a.ndim == 2 else count).reshape(count, robot.n)
+    return numerical_solve(robot, ik_theta(robot), poses, seeds, rest, options, track)
+
+
+def _residuals(robot: Robot, poses: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """|p* − p| (m) and the angle of R* Rᵀ (rad) of FK(q) against poses; NaN for NaN rows."""
+    ep = np.full(len(q), np.nan)
+    er = np.full(len(q), np.nan)
+    ok = np.flatnonzero(np.isfinite(q).all(axis=1))
+    if ok.size:
+        F = robot.fk(q[ok]).reshape(-1, 4, 4)
+        for i, k in enumerate(ok):
+            e = pose_error(poses[k], F[i])
+            ep[k], er[k] = np.linalg.norm(e[:3]), np.linalg.norm(e[3:])
+    return ep, er
+
+
+def _numerical_failure(robot: Robot, res: IKResult, single: bool) -> str:
+    """Which poses the numerical solver did not solve, the first one's status and residual."""
+    bad = np.flatnonzero(~res.ok)
+    k = int(bad[0])
+    at = "" if single else f" (batch row {k})"
+    msg = (f"numerical IK of {robot.name!r}: pose{at} {STATUS_NAMES[int(res.status[k])]}: "
+           f"best residual {res.position_error[k]:.3g} m, {res.rotation_error[k]:.3g} rad "
+           f"after {int(res.iterations[k])} steps")
+    if res.status[k] == UNREACHABLE:
+        msg += " (the position is farther than the arm's total reach)"
+    elif res.status[k] == NOT_CONVERGED:
+        msg += " (out of reach, outside the limits, or the budget too small: see NumericalOptions)"
+    if not single:
+        msg += f"; {bad.size} of {len(res.status)} poses not solved (err.result has them all)"
+    return msg
+
+
+def _closed_form(robot: Robot, T: object, seed: object = None, all: bool = False,
+                 errors: str = "raise") -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """The closed form of :func:`ik` (``errors="nan"``: NaN rows instead of IKError).
 
     Args:
         robot: a robot with a closed-form IK.
@@ -237,7 +354,7 @@ def ik(robot: Robot, T: object, seed: object = None,
     seeds = _seeds(seed, s.n, None if single else count).reshape(count, s.n)
     if all:
         q, counts = _every(s, a, seeds, count)
-        if count and counts.min() == 0:
+        if count and counts.min() == 0 and errors == "raise":
             k = int(np.argmin(counts))
             poses = a.reshape(count, 4, 4)
             qk, st = solutions(robot, poses[k], seeds[k])
@@ -247,29 +364,38 @@ def ik(robot: Robot, T: object, seed: object = None,
     branch = np.empty(count, dtype=np.intc)
     if count:
         s.nearest(count, s.th, s.d(a), s.d(seeds), s.d(q), s.i(branch))
-    _raise_if_missing(robot, a.reshape(count, 4, 4), branch, seeds, single)
+    if errors == "raise":
+        _raise_if_missing(robot, a.reshape(count, 4, 4), branch, seeds, single, q)
     return q[0] if single else q
 
 
-def track(robot: Robot, T: object, seed: object = None) -> tuple[np.ndarray, np.ndarray]:
+def track(robot: Robot, T: object, seed: object = None,
+          method: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """IK along a path: pose i is solved nearest pose i-1's solution (pose 0 nearest seed).
 
     Args:
-        T: (N, 4, 4) poses along a path; seed: (n,) start, default 0.
+        T: (N, 4, 4) poses along a path; seed: (n,) start, default 0; method: as in
+            :func:`ik` (numerical: each pose seeded with the previous pose's solution).
 
     Returns:
-        q (N, n) rad and branch (N,) (0..7). Raises IKError if a pose has no valid solution.
+        q (N, n) rad and branch (N,) (closed form 0..7; numerical 0). Raises IKError if a
+        pose has no valid solution.
     """
-    s = _solver(robot)
     a = as_poses(T)
     if a.ndim != 3:
         raise ValueError(f"T: expected a path of poses (N, 4, 4), got {a.shape}")
+    if _use_numerical(robot, method, "raise"):
+        res = _numerical(robot, a, seed, None, None, track=True)
+        if not res.ok.all():
+            raise IKError(_numerical_failure(robot, res, False), res)
+        return res.q, np.zeros(len(res.q), dtype=np.intc)
+    s = _solver(robot)
     seed0 = _seeds(seed, s.n, None)
     q = np.empty((a.shape[0], s.n))
     branch = np.empty(a.shape[0], dtype=np.intc)
     if a.shape[0]:
         s.track(a.shape[0], s.th, s.d(a), s.d(seed0), s.d(q), s.i(branch))
-    _raise_if_missing(robot, a, branch, np.broadcast_to(seed0, q.shape), False)
+    _raise_if_missing(robot, a, branch, np.broadcast_to(seed0, q.shape), False, q)
     return q, branch
 
 
@@ -303,7 +429,7 @@ def _every(s: _Solver, T: np.ndarray, seeds: np.ndarray,
 
 
 def _raise_if_missing(robot: Robot, T: np.ndarray, branch: np.ndarray, seeds: np.ndarray,
-                      single: bool) -> None:
+                      single: bool, answers: np.ndarray) -> None:
     if branch.min(initial=0) >= 0:
         return
     missing = np.flatnonzero(branch < 0)
@@ -312,7 +438,18 @@ def _raise_if_missing(robot: Robot, T: np.ndarray, branch: np.ndarray, seeds: np
     msg = _failure(robot, T[k], q, st, None if single else k)
     if missing.size > 1:
         msg += f" ({missing.size} of {len(branch)} poses have no valid solution)"
-    raise IKError(msg)
+    raise IKError(msg, _closed_result(robot, T, seeds, answers))
+
+
+def _closed_result(robot: Robot, T: np.ndarray, seeds: np.ndarray, q: np.ndarray) -> IKResult:
+    """Every pose's status and answer (NaN rows for failures) for an IKError."""
+    q = q.reshape(-1, robot.n)
+    status = np.full(len(q), CONVERGED)
+    for k in np.flatnonzero(np.isnan(q[:, 0])):
+        _, st = solutions(robot, T[k], seeds[k])
+        status[k] = JOINT_LIMITS if np.any((st & _KIND) == JOINT_LIMITS) else UNREACHABLE
+    ep, er = _residuals(robot, T.reshape(-1, 4, 4), q)
+    return IKResult(q, status, ep, er, np.zeros(len(q), dtype=int), "closed_form", q)
 
 
 def _failure(robot: Robot, T: np.ndarray, q: np.ndarray, status: np.ndarray,

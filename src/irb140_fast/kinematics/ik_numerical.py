@@ -41,7 +41,7 @@ class NumericalOptions:
     tol_position: float = 1e-10
     tol_rotation: float = 1e-10
     max_iterations: int = 60
-    max_attempts: int = 50
+    max_attempts: int = 200
     posture_gain: float = 0.1
     rng_seed: int = 0
 

@@ -1,7 +1,9 @@
 """Cartesian path → joint trajectory (t, q, q̇, q̈), analytically (no integration).
 
-q comes from the closed-form IK, each sample seeded by the previous one (branch
-continuity); q̇ = J⁻¹ ẋ and q̈ = J⁻¹ (ẍ − J̇ q̇). Twists are (linear; angular) in base axes.
+q comes from the IK (closed form where the chain has one, else the numerical solver), each
+sample seeded by the previous one (branch continuity); q̇ = J⁺ ẋ and q̈ = J⁺ (ẍ − J̇ q̇)
+(J⁺ = J⁻¹ for n = 6; the least-squares, minimum-norm inverse otherwise). Twists are
+(linear; angular) in base axes.
 """
 
 from __future__ import annotations
@@ -35,11 +37,11 @@ class JointTrajectory:
 
 def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: float = 0.0,
                      rate: float | None = 1000.0, t: object = None, seed: object = None,
-                     min_sigma: float = 1e-3) -> JointTrajectory:
+                     min_sigma: float = 1e-3, method: str = "auto") -> JointTrajectory:
     """The joint reference that moves the tool along ``path`` (analytic, no integration).
 
     Args:
-        robot: a robot with a closed-form IK.
+        robot: a robot (closed-form or numerical IK: ``method`` as in :meth:`Robot.ik`).
         path: a path (time-scaled here by a quintic over ``duration`` s, sampled at ``rate``
             Hz or on ``t``), or samples from :func:`sample_path`.
         seed: (n,) joint positions the first sample is nearest to (its branch and turns are
@@ -53,7 +55,7 @@ def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: 
             (the path leaves the seed's branch, e.g. at a joint limit).
     """
     ps = path if isinstance(path, PathSamples) else sample_path(path, duration, rate, t)
-    q, branch = ik.track(robot, ps.poses, seed)
+    q, branch = ik.track(robot, ps.poses, seed, method=method)
     J = robot.jacobian(q)
     sigma = np.linalg.svd(J, compute_uv=False)[:, -1]
     near = np.flatnonzero(sigma < min_sigma)
@@ -62,10 +64,17 @@ def joint_trajectory(robot: Robot, path: CartesianPath | PathSamples, duration: 
         raise ValueError(f"path: passes a singularity at t = {ps.t[k]:.6g} s (smallest "
                          f"singular value of J {sigma[k]:.3g} < min_sigma = {min_sigma:g}); "
                          f"q = {np.round(q[k], 6).tolist()}")
-    qd = np.linalg.solve(J, ps.twist[:, :, None])[:, :, 0]
-    qdd = np.linalg.solve(J, (ps.accel - robot.jdot_qdot(q, qd))[:, :, None])[:, :, 0]
+    qd = _inverse(J, ps.twist)
+    qdd = _inverse(J, ps.accel - robot.jdot_qdot(q, qd))
     _check_continuity(ps.t, q, qd, qdd, branch)
     return JointTrajectory(ps.t, q, qd, qdd, branch, ps)
+
+
+def _inverse(J: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """J⁺ b row by row: J (N, 6, n), b (N, 6) → (N, n); an exact solve when n = 6."""
+    if J.shape[2] == 6:
+        return np.linalg.solve(J, b[:, :, None])[:, :, 0]
+    return (np.linalg.pinv(J) @ b[:, :, None])[:, :, 0]
 
 
 def _check_continuity(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,

@@ -49,6 +49,11 @@ SEED = np.array([0.0, 0.4, -0.1, 0.0, 1.27, 0.0])
 """Joint positions near which both paths start (elbow up, wrist not flipped), rad."""
 
 
+def _seed(robot: Robot, seed: object) -> object:
+    """The IRB 140's start posture for 6-joint arms without a seed of their own; others 0."""
+    return SEED if seed is None and robot.n == 6 else seed
+
+
 @dataclass(frozen=True)
 class TaskScenario:
     """A Cartesian path and the joint reference that follows it."""
@@ -73,7 +78,7 @@ def task_line(robot: Robot | None = None, duration: float = 3.0, rate: float = 1
     """A 0.52 m straight line, the tool turning by ``turn`` rad about its axis (quintic)."""
     robot = default_robot(robot)
     path = CartesianPath.line(_pose(start, 0.0), _pose(end, turn))
-    ref = joint_trajectory(robot, path, duration, rate=rate, seed=SEED if seed is None else seed)
+    ref = joint_trajectory(robot, path, duration, rate=rate, seed=_seed(robot, seed))
     return TaskScenario("task-line", path, duration, ref)
 
 
@@ -85,7 +90,7 @@ def task_arc(robot: Robot | None = None, duration: float = 4.0, rate: float = 10
     ``turn`` rad about its axis (quintic)."""
     robot = default_robot(robot)
     path = CartesianPath.arc(_pose(start, 0.0), via, _pose(end, turn))
-    ref = joint_trajectory(robot, path, duration, rate=rate, seed=SEED if seed is None else seed)
+    ref = joint_trajectory(robot, path, duration, rate=rate, seed=_seed(robot, seed))
     return TaskScenario("task-arc", path, duration, ref)
 
 
