@@ -40,10 +40,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check src codegen tests benchmarks
 
 ## sanitize: every C file (generated and csrc) with -Werror, driven under ASan + UBSan, then
-## valgrind memcheck: tests/c/*_driver.c (kernels, IK, simulator) with exact-size buffers
+## valgrind memcheck: tests/c/*_driver.c (kernels, IK, numerical IK, simulator) with exact-size buffers
 SAN_DIR     := $(VENV)/sanitize
 SAN_LIB     := $(wildcard generated/irb140/*.c src/irb140_fast/csrc/*.c) tests/c/check.c
-SAN_DRIVERS := kernel_driver ik_driver sim_driver
+SAN_DRIVERS := kernel_driver ik_driver ikn_driver sim_driver
 SAN_CFLAGS  := -std=c99 -g -Wall -Wextra -Werror -pedantic -Igenerated/irb140 \
                -Isrc/irb140_fast/csrc -Itests/c
 SAN_ASAN    := -O1 -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow \
