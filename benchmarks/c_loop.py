@@ -40,6 +40,10 @@ double irbf_bench_ik(const void* fn, int nptr, const double* theta, const double
                      long count, long calls, double* checksum);
 double irbf_bench_tracking(const void* model, const double* q0, const double* dq,
                            double duration, long steps, double k1, double k0, double* state);
+double irbf_bench_ikn(const void* fn, const void* model, int n, const double* theta,
+                      const double* lower, const double* upper, const double* poses,
+                      const double* seeds, long count, double* ns, int* status,
+                      double* checksum);
 int irbf_bench_kernel_count(void);
 const char* irbf_bench_kernel_name(int k);
 """

@@ -118,6 +118,37 @@ double irbf_bench_ik(const void* fn, int nptr, const double* theta, const double
     return (t1 - t0) / (double)calls;
 }
 
+/* The numerical IK (csrc/ik_numerical.h), one pose per call, each call timed alone so that
+ * the caller gets the distribution (the median), not only the mean:
+ * fn is irbf_ikn_solve of a robot's extension, called with default options and no rest;
+ * seeds (count*n); ns (count) the time of each call; status (count); *checksum gets q[0]s.
+ * Returns the total time in ns, or -1 if a call refused its inputs. */
+typedef int (*ikn_fn)(const void*, const double*, const double*, const double*, const void*,
+                      const double*, const double*, const double*, double*, int*, double*,
+                      int*);
+
+double irbf_bench_ikn(const void* fn, const void* model, int n, const double* theta,
+                      const double* lower, const double* upper, const double* poses,
+                      const double* seeds, long count, double* ns, int* status,
+                      double* checksum)
+{
+    double q[IRBF_MAX_DOF], residual[2];
+    int iterations;
+    double total = 0.0;
+    if (n < 1 || n > IRBF_MAX_DOF || count <= 0) return -1.0;
+    for (long i = 0; i < count; ++i) {
+        const double t0 = now_ns();
+        int rc = ((ikn_fn)fn)(model, theta, lower, upper, NULL, poses + 16 * i, seeds + n * i,
+                              NULL, q, status + i, residual, &iterations);
+        const double t1 = now_ns();
+        if (rc != IRBF_OK) return -1.0;
+        ns[i] = t1 - t0;
+        total += ns[i];
+        *checksum += q[0];
+    }
+    return total;
+}
+
 /* The tracking scenario, the same work as the Python loops in scenario.py:
  * reference q*(t) = q0 + dq * s(t/T), s the rest-to-rest quintic 10τ³ − 15τ⁴ + 6τ⁵;
  * flat feedback held over each step, tau = rnea(q, qd, qdd* − k1 ė − k0 e) (one rnea);
