@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.ik_robots import offset_wrist_chain
 from support.panda import locked_panda_urdf
 from support.random_robots import random_dh_doc, random_urdf, to_toml
 
@@ -210,6 +211,19 @@ def test_irb140_path_numerical_follows_the_closed_form_branch(robots: dict) -> N
                                          method="numerical")
     assert np.abs(num.q - closed.q).max() < 1e-8
     assert np.abs(num.qd - closed.qd).max() < 1e-6
+
+
+def test_task_scenario_path_without_a_closed_form() -> None:
+    """The task-line reference on a 6R arm outside both closed-form classes (the IRB 140
+    with an offset wrist): numerical IK along the path, each sample seeded by the last."""
+    robot = irb.Robot.from_chain(offset_wrist_chain())
+    assert not ikm.has_closed_form(robot)
+    sc = irb.sim.scenarios.task.task_line(robot, rate=100.0)
+    ref = sc.reference
+    assert np.abs(robot.fk(ref.q) - ref.path.poses).max() < 1e-9
+    # the IRB 140's closed-form branch along the whole path, moved a little by the 1 cm
+    near = irb.sim.scenarios.task.task_line(irb.IRB140(), rate=100.0).reference
+    assert np.abs(ref.q - near.q).max() < 0.1
 
 
 def test_bad_input(robots: dict) -> None:

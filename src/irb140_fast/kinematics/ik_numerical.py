@@ -106,6 +106,8 @@ class _Numerical:
         self.lower = np.ascontiguousarray(lim[:, 0])
         self.upper = np.ascontiguousarray(lim[:, 1])
         self.n = robot.n
+        self.fixed = [self.d(self.theta), self.d(self.lower), self.d(self.upper)]
+        self.default = self.options(_DEFAULT)
 
     def d(self, a: np.ndarray) -> object:
         return self.ffi.from_buffer("double[]", a)
@@ -118,6 +120,7 @@ class _Numerical:
         return c
 
 
+_DEFAULT = NumericalOptions()
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -132,11 +135,11 @@ def solve(robot: Robot, theta: np.ndarray, T: np.ndarray, seeds: np.ndarray,
           rest: object = None, options: NumericalOptions | None = None,
           track: bool = False) -> IKResult:
     """Numerical IK of poses T (N, 4, 4) (checked rigid) from seeds (N, n) (or (n,) with
-    ``track``: row i then starts from row i−1's answer), in one C call."""
+    ``track``: row i then starts from row i−1's answer), in one C call. ``theta``, the
+    robot's model vector, is bound to the robot on its first call (a Robot is immutable)."""
     s = _numerical(robot, theta)
-    opt = NumericalOptions() if options is None else options
-    if not isinstance(opt, NumericalOptions):
-        raise TypeError(f"options: expected NumericalOptions, got {type(opt).__name__}")
+    if options is not None and not isinstance(options, NumericalOptions):
+        raise TypeError(f"options: expected NumericalOptions, got {type(options).__name__}")
     rest_a = None if rest is None else _rest(rest, s.n)
     count = T.shape[0]
     q = np.empty((count, s.n))
@@ -146,7 +149,7 @@ def solve(robot: Robot, theta: np.ndarray, T: np.ndarray, seeds: np.ndarray,
     if count:
         seeds = np.ascontiguousarray(seeds, dtype=float)
         rc = s.lib.irbf_ikn_solve_batch(
-            count, s.model, s.d(s.theta), s.d(s.lower), s.d(s.upper), s.options(opt),
+            count, s.model, *s.fixed, s.default if options is None else s.options(options),
             s.d(T), s.d(seeds), int(track), s.ffi.NULL if rest_a is None else s.d(rest_a),
             s.d(q), s.ffi.from_buffer("int[]", status), s.d(residual),
             s.ffi.from_buffer("int[]", iterations))
