@@ -51,11 +51,11 @@ lint: $(STAMP)
 	    exit $$rc
 
 ## sanitize: every C file (generated and csrc) with -Werror, driven under ASan + UBSan, then
-## valgrind memcheck: tests/c/*_driver.c (kernels, IK, simulator) with exact-size buffers;
-## then the direct-call extension (sanitize-fastcall)
+## valgrind memcheck: tests/c/*_driver.c (kernels, IK, numerical IK, simulator) with exact-size
+## buffers; then the direct-call extension (sanitize-fastcall)
 SAN_DIR     := $(VENV)/sanitize
 SAN_LIB     := $(wildcard generated/irb140/*.c src/irb140_fast/csrc/*.c) tests/c/check.c
-SAN_DRIVERS := kernel_driver ik_driver sim_driver
+SAN_DRIVERS := kernel_driver ik_driver ikn_driver sim_driver
 SAN_CFLAGS  := -std=c99 -g -Wall -Wextra -Werror -pedantic -Igenerated/irb140 \
                -Isrc/irb140_fast/csrc -Itests/c
 SAN_ASAN    := -O1 -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow \

@@ -15,7 +15,7 @@ from cffi import FFI
 CSRC = Path(__file__).resolve().parent / "csrc"
 CFLAGS = ["-O3", "-std=c99", "-fno-math-errno", "-Wall", "-Wextra"]
 # The C interface of csrc/ (the rest of its headers are private to its C files).
-PUBLIC_HEADERS = ("irbf_model.h", "sim.h")
+PUBLIC_HEADERS = ("irbf_model.h", "sim.h", "ik_numerical.h")
 _DEFINE = re.compile(r"^#define\s+\w+\s+-?\d+\s*$")
 
 

@@ -61,6 +61,7 @@ SEED = np.array([0.0, 0.4, -0.1, 0.0, 1.27, 0.0])
 """Joint positions near which both paths start (elbow up, wrist not flipped), rad."""
 
 
+
 @dataclass(frozen=True)
 class TaskScenario:
     """A Cartesian path and the joint reference that follows it."""
