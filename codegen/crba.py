@@ -12,13 +12,13 @@ from irb140_fast.model import Chain
 
 from .kinematics import Local
 from .program import Program, add, cross, dot, matmul, matvec, scale
-from .symbols import Body, bodies, const, const_vec
+from .symbols import Body, Symbols, const_vec
 
 
-def crba(p: Program, chain: Chain, loc: list[Local]) -> list[list[sp.Expr]]:
-    """Mass matrix M(q) (n x n, symmetric), armature on the diagonal."""
+def crba(p: Program, chain: Chain, s: Symbols, loc: list[Local]) -> list[list[sp.Expr]]:
+    """Mass matrix M(q) (n x n, symmetric), armature on the diagonal (inertias from theta)."""
     n = chain.n
-    comp = bodies(chain)
+    comp = s.bodies()
     for i in reversed(range(1, n)):
         comp[i - 1] = _merge(p, comp[i - 1], comp[i], loc[i])
     axes = [const_vec(j.axis) for j in chain.joints]
@@ -37,7 +37,7 @@ def crba(p: Program, chain: Chain, loc: list[Local]) -> list[list[sp.Expr]]:
                 ff = ff_new
             val = dot(p, axes[k], nn if chain.joints[k].type == "revolute" else ff)
             M[i][k] = M[k][i] = val
-        M[i][i] = p.let(M[i][i] + const(chain.joints[i].armature))
+        M[i][i] = p.let(M[i][i] + s.armature(i))
     return M
 
 

@@ -16,9 +16,10 @@ from pathlib import Path
 import sympy as sp
 
 from irb140_fast.model import Chain
+from irb140_fast.parameters import n_theta, theta_from_chain
 
 from . import GENERATOR_VERSION
-from .c_printer import CPrinter
+from .c_printer import CPrinter, number
 from .ik_opw import emit_ik
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
@@ -55,7 +56,7 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
             raise AssertionError(f"{k.name}: {arg.name} has {len(exprs)} entries")
         lines += [f"    {arg.name}[{i}] = {pr(e)};" for i, e in enumerate(exprs)]
     used = {s.name.split("[")[0] for e in flat + [e for _, e in live] for s in e.free_symbols}
-    unused = [f"    (void){a.name};" for a in k.inputs if a.name not in used]
+    unused = [f"    (void){a.name};" for a in k.spec.shared + k.inputs if a.name not in used]
     ops = dict(sorted(pr.ops.items()))
     ops["total"] = sum(pr.ops.values())
     fill = _fill(k, prefix, n)
@@ -66,18 +67,28 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
 
 
 def _fill(k: Kernel, prefix: str, n: int) -> dict:
-    ins = [f"const double* {a.name}" for a in k.inputs]
+    shared = k.spec.shared
+    ins = [f"const double* {a.name}" for a in shared + k.inputs]
     outs = [f"double* {a.name}" for a in k.outputs]
-    docs = [f" *   {a.name:<4} [in]  ({a.length(n)}) {a.doc}" for a in k.inputs]
-    docs += [f" *   {a.name:<4} [out] ({a.length(n)}) {a.doc}" for a in k.outputs]
+    docs = [f" *   {a.name:<5} [in]  ({a.length(n)}) {a.doc}" for a in shared + k.inputs]
+    docs += [f" *   {a.name:<5} [out] ({a.length(n)}) {a.doc}" for a in k.outputs]
+    # theta is validated once by its owner (Robot), so only the state is checked per call.
     checks = " || ".join(f"!irbf_finite({a.name}, {a.length(n)})" for a in k.inputs)
     out_ok = " && ".join(f"irbf_finite({a.name}, {a.length(n)})" for a in k.outputs)
-    strides = [f"{a.name} + {a.length(n)}*i" for a in k.inputs + k.outputs]
+    strides = [a.name for a in shared]
+    strides += [f"{a.name} + {a.length(n)}*i" for a in k.inputs + k.outputs]
     return dict(
         prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
-        args=", ".join(a.name for a in k.inputs + k.outputs), argdocs="\n".join(docs),
-        checks=checks, out_ok=out_ok, strided=", ".join(strides),
+        args=", ".join(a.name for a in shared + k.inputs + k.outputs),
+        argdocs="\n".join(docs), checks=checks, out_ok=out_ok, strided=", ".join(strides),
     )
+
+
+def theta0_initializer(chain: Chain) -> str:
+    """The description's theta as C initializer lines (exact doubles, 4 per line)."""
+    vals = [number(sp.Float(x)) if x != 0 else "0.0" for x in theta_from_chain(chain)]
+    rows = [", ".join(vals[i:i + 4]) for i in range(0, len(vals), 4)]
+    return ",\n".join(f"    {r}" for r in rows)
 
 
 def emit(chain: Chain, prefix: str | None = None) -> Emitted:
@@ -91,9 +102,10 @@ def emit(chain: Chain, prefix: str | None = None) -> Emitted:
         ops[k.name] = o
     # Designated initializers, one per spec name (= irbf_model field): order cannot mis-wire.
     table = "\n".join(f"    .{k.name} = {prefix}_{k.name}," for k in KERNELS)
-    common = dict(provenance(chain, prefix), n=chain.n)
+    common = dict(provenance(chain, prefix), n=chain.n, n_theta=n_theta(chain.n))
     header = template("robot.h.in").substitute(common, kernels="\n".join(decls))
-    source = template("robot.c.in").substitute(common, kernels="\n".join(defns), table=table)
+    source = template("robot.c.in").substitute(common, kernels="\n".join(defns), table=table,
+                                               theta0=theta0_initializer(chain))
     return Emitted(header, source, ops)
 
 

@@ -17,12 +17,20 @@ from irb140_fast.model import Chain
 from . import spec
 from .coriolis import coriolis
 from .crba import crba
-from .kinematics import forward_kinematics, homogeneous, jacobian, local_transforms, matrix_vector
+from .kinematics import (
+    Local,
+    forward_kinematics,
+    homogeneous,
+    jacobian,
+    local_transforms,
+    matrix_vector,
+)
 from .ldlt import ldlt_solve
 from .program import Program
+from .regressor import regressor
 from .rnea import friction, rnea
 from .spec import Arg, KernelSpec
-from .symbols import Symbols, const
+from .symbols import Symbols
 
 Build = Callable[[Program, Chain, Symbols], list[list[sp.Expr]]]
 
@@ -51,66 +59,78 @@ class Kernel:
         return self.spec.outputs
 
 
+def _loc(p: Program, c: Chain, s: Symbols) -> list[Local]:
+    return local_transforms(p, c, s.q)
+
+
+def _frames(p: Program, c: Chain, s: Symbols) -> tuple[list[Local], Local]:
+    return forward_kinematics(p, _loc(p, c, s), Local(*s.tool()))
+
+
 def _fk(p: Program, c: Chain, s: Symbols) -> list[list]:
-    _, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    _, tool = _frames(p, c, s)
     return [homogeneous(tool)]
 
 
 def _fk_all(p: Program, c: Chain, s: Symbols) -> list[list]:
-    frames, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    frames, tool = _frames(p, c, s)
     return [sum((homogeneous(f) for f in frames + [tool]), [])]
 
 
 def _jacobian(p: Program, c: Chain, s: Symbols) -> list[list]:
-    frames, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    frames, tool = _frames(p, c, s)
     return [sum(jacobian(p, c, frames, tool), [])]
 
 
 def _jdot_qdot(p: Program, c: Chain, s: Symbols) -> list[list]:
-    frames, tool = forward_kinematics(p, c, local_transforms(p, c, s.q))
+    frames, tool = _frames(p, c, s)
     jqd = matrix_vector(p, jacobian(p, c, frames, tool), s.qd)
     return [p.tangent(jqd, dict(zip(s.q, s.qd)))]
 
 
 def _rnea(p: Program, c: Chain, s: Symbols) -> list[list]:
-    tau = rnea(p, c, local_transforms(p, c, s.q), s.qd, s.qdd)
-    fr = friction(p, c, s.qd)
-    arm = [const(j.armature) for j in c.joints]
-    return [[p.let(t + f + a * x) for t, f, a, x in zip(tau, fr, arm, s.qdd)]]
+    tau = rnea(p, c, s, _loc(p, c, s), s.qd, s.qdd)
+    fr = friction(p, s, s.qd)
+    return [[p.let(t + f + s.armature(i) * x)
+             for i, (t, f, x) in enumerate(zip(tau, fr, s.qdd))]]
 
 
 def _gravity(p: Program, c: Chain, s: Symbols) -> list[list]:
     zero = [sp.Integer(0)] * c.n
-    return [rnea(p, c, local_transforms(p, c, s.q), zero, zero)]
+    return [rnea(p, c, s, _loc(p, c, s), zero, zero)]
 
 
 def _nle(p: Program, c: Chain, s: Symbols) -> list[list]:
     zero = [sp.Integer(0)] * c.n
-    return [rnea(p, c, local_transforms(p, c, s.q), s.qd, zero)]
+    return [rnea(p, c, s, _loc(p, c, s), s.qd, zero)]
 
 
 def _mass(p: Program, c: Chain, s: Symbols) -> list[list]:
-    return [sum(crba(p, c, local_transforms(p, c, s.q)), [])]
+    return [sum(crba(p, c, s, _loc(p, c, s)), [])]
 
 
 def _coriolis(p: Program, c: Chain, s: Symbols) -> list[list]:
-    M = crba(p, c, local_transforms(p, c, s.q))
+    M = crba(p, c, s, _loc(p, c, s))
     return [sum(coriolis(p, M, s.q, s.qd), [])]
 
 
 def _forward(p: Program, c: Chain, s: Symbols) -> list[list]:
-    loc = local_transforms(p, c, s.q)
+    loc = _loc(p, c, s)
     zero = [sp.Integer(0)] * c.n
-    h = rnea(p, c, loc, s.qd, zero)
-    fr = friction(p, c, s.qd)
+    h = rnea(p, c, s, loc, s.qd, zero)
+    fr = friction(p, s, s.qd)
     rhs = [p.let(t - x - f) for t, x, f in zip(s.tau, h, fr)]
-    return [ldlt_solve(p, crba(p, c, loc), rhs)]
+    return [ldlt_solve(p, crba(p, c, s, loc), rhs)]
+
+
+def _regressor(p: Program, c: Chain, s: Symbols) -> list[list]:
+    return [sum(regressor(p, c, s, _loc(p, c, s), s.qd, s.qdd), [])]
 
 
 BUILDERS: dict[str, Build] = {
     "fk": _fk, "fk_all": _fk_all, "jacobian": _jacobian, "jdot_qdot": _jdot_qdot,
     "rnea": _rnea, "mass_matrix": _mass, "coriolis": _coriolis, "gravity": _gravity,
-    "nle": _nle, "forward_dynamics": _forward,
+    "nle": _nle, "forward_dynamics": _forward, "regressor": _regressor,
 }
 
 

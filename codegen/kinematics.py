@@ -46,9 +46,10 @@ def _axis_rotation(p: Program, a: list, s: sp.Expr, c: sp.Expr) -> list[list[sp.
             for i in range(3)]
 
 
-def forward_kinematics(p: Program, chain: Chain, loc: list[Local]
+def forward_kinematics(p: Program, loc: list[Local], tool: Local
                        ) -> tuple[list[Local], Local]:
-    """World (base-frame) pose of every joint frame and of the tool frame."""
+    """World (base-frame) pose of every joint frame and of the tool frame (``tool``: its
+    pose in the last joint frame, run-time symbols of theta)."""
     frames, R, o = [], None, ZERO3
     for t in loc:
         if R is None:
@@ -57,8 +58,8 @@ def forward_kinematics(p: Program, chain: Chain, loc: list[Local]
             o = add(p, o, matvec(p, R, t.p))
             R = matmul(p, R, t.R)
         frames.append(Local(R, o))
-    tool_o = add(p, o, matvec(p, R, const_vec(chain.tool_translation)))
-    tool_R = matmul(p, R, const_mat(chain.tool_rotation))
+    tool_o = add(p, o, matvec(p, R, tool.p))
+    tool_R = matmul(p, R, tool.R)
     return frames, Local(tool_R, tool_o)
 
 

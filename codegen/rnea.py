@@ -1,10 +1,13 @@
 """Recursive Newton–Euler (RNEA) on a :class:`~.program.Program`, and joint friction.
 
 Forward pass of velocities and accelerations, backward pass of forces, all in joint frames
-with link inertia as (m, h = m·c, I about the origin) (:class:`~.symbols.Body`).
+with link inertia as (m, h = m·c, I about the origin) (:class:`~.symbols.Body`), read from
+the run-time model vector theta (:class:`~.symbols.Symbols`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import sympy as sp
 
@@ -12,17 +15,27 @@ from irb140_fast.model import Chain
 
 from .kinematics import Local
 from .program import Program, add, cross, dot, matTvec, matvec, scale
-from .symbols import ZERO3, bodies, const, const_vec
+from .symbols import ZERO3, Symbols, const_vec
 
 
-def rnea(p: Program, chain: Chain, loc: list[Local], qd: list, qdd: list,
-         gravity: bool = True) -> list[sp.Expr]:
-    """Joint forces (n,) for motion (q, qd, qdd), rigid bodies only (no friction, armature)."""
-    axes = [const_vec(j.axis) for j in chain.joints]
-    g = const_vec(chain.gravity) if gravity else ZERO3
+@dataclass
+class Motion:
+    """A link's angular velocity w, angular acceleration wd and the acceleration vd of its
+    frame origin minus gravity, all in its joint frame."""
+
+    w: list
+    wd: list
+    vd: list
+
+
+def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list,
+                 qdd: list, gravity: bool = True) -> list[Motion]:
+    """Velocities and accelerations of every link (gravity as a base acceleration −g)."""
+    g = s.gravity() if gravity else ZERO3
     w, wd, vd = ZERO3, ZERO3, [-x for x in g]
-    forces = []
-    for j, t, a, b, v1, a1 in zip(chain.joints, loc, axes, bodies(chain), qd, qdd):
+    out = []
+    for j, t, v1, a1 in zip(chain.joints, loc, qd, qdd):
+        a = const_vec(j.axis)
         vd = matTvec(p, t.R, add(p, vd, cross(p, wd, t.p), cross(p, w, cross(p, w, t.p))))
         w_in, wd_in = matTvec(p, t.R, w), matTvec(p, t.R, wd)
         if j.type == "revolute":
@@ -31,6 +44,17 @@ def rnea(p: Program, chain: Chain, loc: list[Local], qd: list, qdd: list,
         else:
             w, wd = w_in, wd_in
             vd = add(p, vd, scale(p, 2 * v1, cross(p, w, a)), scale(p, a1, a))
+        out.append(Motion(w, wd, vd))
+    return out
+
+
+def rnea(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list, qdd: list,
+         gravity: bool = True) -> list[sp.Expr]:
+    """Joint forces (n,) for motion (q, qd, qdd), rigid bodies only (no friction, armature)."""
+    axes = [const_vec(j.axis) for j in chain.joints]
+    forces = []
+    for mo, b in zip(forward_pass(p, chain, s, loc, qd, qdd, gravity), s.bodies()):
+        w, wd, vd = mo.w, mo.wd, mo.vd
         f = add(p, scale(p, b.m, vd), cross(p, wd, b.h), cross(p, w, cross(p, w, b.h)))
         iw = matvec(p, b.I, w)
         n = add(p, matvec(p, b.I, wd), cross(p, w, iw), cross(p, b.h, vd))
@@ -54,7 +78,6 @@ def _backward(p: Program, chain: Chain, loc: list[Local], axes: list,
     return tau
 
 
-def friction(p: Program, chain: Chain, qd: list) -> list[sp.Expr]:
-    """Joint friction forces (n,): viscous·qd + coulomb·sign(qd)."""
-    return [p.let(const(j.viscous) * v + const(j.coulomb) * sp.sign(v))
-            for j, v in zip(chain.joints, qd)]
+def friction(p: Program, s: Symbols, qd: list) -> list[sp.Expr]:
+    """Joint friction forces (n,): viscous·qd + coulomb·sign(qd) (theta's coefficients)."""
+    return [p.let(s.viscous(i) * v + s.coulomb(i) * sp.sign(v)) for i, v in enumerate(qd)]

@@ -3,12 +3,17 @@
 One source of truth read by the compiler (which kernels to build and how to declare them),
 the runtime bindings (argument names, shapes of inputs and outputs, Robot method names) and
 the benchmarks (which kernels to time). Shapes are tuples whose entries are ints or the
-strings ``"n"`` / ``"n+1"``, resolved for a robot of ``n`` joints by :meth:`Arg.dims`.
+strings ``"n"`` / ``"n+1"`` / ``"13n"`` / ``"n_theta"`` (13n + 15, the run-time model vector of
+ABI.md), resolved for a robot of ``n`` joints by :meth:`Arg.dims`.
+
+Every kernel takes the model vector ``theta`` first (:data:`THETA`, in ``KernelSpec.shared``):
+one vector for a single state and for every row of a batch (never strided), not checked for
+finiteness per call (the Python side validates it once per Robot).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from math import prod
 
 Dim = int | str
@@ -21,7 +26,23 @@ def _dim(d: Dim, n: int) -> int:
         return n
     if d == "n+1":
         return n + 1
-    raise ValueError(f"unknown dimension {d!r} (expected an int, 'n' or 'n+1')")
+    if d == "n_theta":
+        return n_theta(n)
+    if d == "13n":
+        return n_regressor(n)
+    raise ValueError(f"unknown dimension {d!r} (expected an int, 'n', 'n+1', '13n' or "
+                     "'n_theta')")
+
+
+def n_theta(n: int) -> int:
+    """Length of the model vector theta of a robot with ``n`` joints (ABI.md): 13n + 15."""
+    return 13 * n + 15
+
+
+def n_regressor(n: int) -> int:
+    """Columns of the regressor: the 13n parameters it is linear in (inertial, armature,
+    viscous, Coulomb)."""
+    return 13 * n
 
 
 @dataclass(frozen=True)
@@ -43,21 +64,25 @@ class Arg:
 
 @dataclass(frozen=True)
 class KernelSpec:
-    """A generated function ``<prefix>_<name>(inputs..., outputs...)`` and its batch form
-    ``<prefix>_<name>_batch(count, inputs..., outputs...)``; ``methods`` are the Robot
-    method names that call it (the first is the documented one)."""
+    """A generated function ``<prefix>_<name>(shared..., inputs..., outputs...)`` and its
+    batch form ``<prefix>_<name>_batch(count, shared..., inputs..., outputs...)``; ``shared``
+    arguments (theta) are the same for every batch row and not checked per call; ``methods``
+    are the Robot method names that call it (the first is the documented one)."""
 
     name: str
     doc: str
     inputs: tuple[Arg, ...]
     outputs: tuple[Arg, ...]
     methods: tuple[str, ...]
+    shared: tuple[Arg, ...] = ()
 
 
 Q = Arg("q", ("n",), "joint positions (rad | m)")
 QD = Arg("qd", ("n",), "joint velocities (rad/s | m/s)")
 QDD = Arg("qdd", ("n",), "joint accelerations (rad/s^2 | m/s^2)")
 TAU = Arg("tau", ("n",), "joint forces (N m | N)")
+THETA = Arg("theta", ("n_theta",),
+            "model vector, one for every batch row (layout: top of this header)")
 
 KERNELS: tuple[KernelSpec, ...] = (
     KernelSpec("fk", "Forward kinematics: tool-frame pose in the base frame.", (Q,),
@@ -86,7 +111,15 @@ KERNELS: tuple[KernelSpec, ...] = (
     KernelSpec("forward_dynamics",
                "Forward dynamics: solves M qdd = tau - C qd - G - friction by LDL^T.",
                (Q, QD, TAU), (QDD,), ("forward_dynamics",)),
+    KernelSpec("regressor",
+               "Torque regressor Y (n x 13n): Y @ theta[:13n] = rnea (theta's gravity).",
+               (Q, QD, QDD), (Arg("Y", ("n", "13n"),
+                                  "n x 13n row-major; columns in theta's order"),),
+               ("regressor",)),
 )
+
+# Every kernel takes theta first (ABI.md), kinematic ones included, for uniformity.
+KERNELS = tuple(replace(k, shared=(THETA,)) for k in KERNELS)
 
 BY_NAME: dict[str, KernelSpec] = {k.name: k for k in KERNELS}
 

@@ -1,9 +1,11 @@
-"""The chain's numbers and the kernels' inputs as sympy: constants, input symbols, inertias.
+"""The chain's geometry and the kernels' inputs as sympy: constants, input symbols, inertias.
 
-Constants within 1e-15 of 0 or ±1 become exact integers so that axes along frame axes, zero
-offsets and unit entries fold away while a program is built. Link inertia is carried as
+Geometry constants within 1e-15 of 0 or ±1 become exact integers so that axes along frame
+axes, zero offsets and unit entries fold away while a program is built. Every physical
+number (inertia, friction, armature, gravity, tool) is a run-time input: an entry of the
+model vector ``theta`` (layout in :mod:`irb140_fast.parameters`). Link inertia is carried as
 (m, h = m·c, I about the joint-frame origin), which saves the centre-of-mass shifts of the
-textbook form.
+textbook form and makes every kernel's program linear in theta's inertial entries.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 import sympy as sp
 from numpy.typing import ArrayLike
 
-from irb140_fast.model import Chain
+from irb140_fast.parameters import n_theta
 
 ZERO3 = [sp.Integer(0)] * 3
 
@@ -40,18 +42,50 @@ def const_mat(m: ArrayLike) -> list[list[sp.Expr]]:
 
 @dataclass
 class Symbols:
-    """Input symbols of a kernel: q, qd, qdd, tau, each a list of n symbols ``q[i]``…"""
+    """Input symbols of a kernel: q, qd, qdd, tau, each a list of n symbols ``q[i]``…, and
+    the model vector theta (13n + 15 symbols ``theta[k]``) with accessors by meaning."""
 
     q: list
     qd: list
     qdd: list
     tau: list
+    theta: list
 
     @classmethod
     def make(cls, n: int) -> Symbols:
-        def arr(name: str) -> list:
-            return [sp.Symbol(f"{name}[{i}]", real=True) for i in range(n)]
-        return cls(arr("q"), arr("qd"), arr("qdd"), arr("tau"))
+        def arr(name: str, size: int = n) -> list:
+            return [sp.Symbol(f"{name}[{i}]", real=True) for i in range(size)]
+        return cls(arr("q"), arr("qd"), arr("qdd"), arr("tau"), arr("theta", n_theta(n)))
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    def body(self, i: int) -> Body:
+        """Link i's inertia from theta[10i : 10i + 10] (m, h, Ixx Ixy Iyy Ixz Iyz Izz)."""
+        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = self.theta[10 * i:10 * i + 10]
+        return Body(m, [hx, hy, hz], [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+    def bodies(self) -> list[Body]:
+        return [self.body(i) for i in range(self.n)]
+
+    def armature(self, i: int) -> sp.Symbol:
+        return self.theta[10 * self.n + i]
+
+    def viscous(self, i: int) -> sp.Symbol:
+        return self.theta[11 * self.n + i]
+
+    def coulomb(self, i: int) -> sp.Symbol:
+        return self.theta[12 * self.n + i]
+
+    def gravity(self) -> list:
+        """Gravity acceleration (3,) in the base frame, m/s²."""
+        return self.theta[13 * self.n:13 * self.n + 3]
+
+    def tool(self) -> tuple[list[list], list]:
+        """Tool frame in the last joint frame: rotation (3x3 rows), origin (3,)."""
+        t = self.theta[13 * self.n + 3:13 * self.n + 15]
+        return [t[0:3], t[3:6], t[6:9]], t[9:12]
 
 
 @dataclass
@@ -62,12 +96,3 @@ class Body:
     h: list
     I: list
 
-
-def bodies(chain: Chain) -> list[Body]:
-    """Each link's :class:`Body` (inertia moved from the centre of mass to the joint origin)."""
-    out = []
-    for j in chain.joints:
-        c, ic = np.asarray(j.com), np.asarray(j.inertia)
-        io = ic + j.mass * (c @ c * np.eye(3) - np.outer(c, c))
-        out.append(Body(const(j.mass), const_vec(j.mass * c), const_mat(io)))
-    return out

@@ -18,14 +18,14 @@
  * and checks that every kernel of codegen/spec.py has one. */
 enum {
     K_FK, K_FK_ALL, K_JACOBIAN, K_JDOT_QDOT, K_RNEA, K_MASS, K_CORIOLIS, K_GRAVITY, K_NLE,
-    K_FD, K_TERMS, K_COUNT
+    K_FD, K_REGRESSOR, K_TERMS, K_COUNT
 };
 
 static const char* const NAMES[K_COUNT] = {
     [K_FK] = "fk", [K_FK_ALL] = "fk_all", [K_JACOBIAN] = "jacobian",
     [K_JDOT_QDOT] = "jdot_qdot", [K_RNEA] = "rnea", [K_MASS] = "mass_matrix",
     [K_CORIOLIS] = "coriolis", [K_GRAVITY] = "gravity", [K_NLE] = "nle",
-    [K_FD] = "forward_dynamics", [K_TERMS] = "terms",
+    [K_FD] = "forward_dynamics", [K_REGRESSOR] = "regressor", [K_TERMS] = "terms",
 };
 
 int irbf_bench_kernel_count(void) { return K_COUNT; }
@@ -36,7 +36,7 @@ const char* irbf_bench_kernel_name(int k)
     return (k >= 0 && k < K_COUNT && NAMES[k]) ? NAMES[k] : "";
 }
 
-#define SCRATCH (IRBF_MAX_DOF * IRBF_MAX_DOF * 4 + 256)
+#define SCRATCH (IRBF_MAX_DOF * IRBF_MAX_DOF * 13 + 256)
 
 static double now_ns(void)
 {
@@ -45,24 +45,26 @@ static double now_ns(void)
     return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
 }
 
+/* Kernels run on the description's own model vector (theta0), read at run time. */
 static int call_kernel(const irbf_model* m, int k, const double* s, double* out)
 {
     const int n = m->n;
-    const double *q = s, *qd = s + n, *x = s + 2 * n;
+    const double *q = s, *qd = s + n, *x = s + 2 * n, *th = m->theta0;
     switch (k) {
-    case K_FK: return m->fk(q, out);
-    case K_FK_ALL: return m->fk_all(q, out);
-    case K_JACOBIAN: return m->jacobian(q, out);
-    case K_JDOT_QDOT: return m->jdot_qdot(q, qd, out);
-    case K_RNEA: return m->rnea(q, qd, x, out);
-    case K_MASS: return m->mass_matrix(q, out);
-    case K_CORIOLIS: return m->coriolis(q, qd, out);
-    case K_GRAVITY: return m->gravity(q, out);
-    case K_NLE: return m->nle(q, qd, out);
-    case K_FD: return m->forward_dynamics(q, qd, x, out);
+    case K_FK: return m->fk(th, q, out);
+    case K_FK_ALL: return m->fk_all(th, q, out);
+    case K_JACOBIAN: return m->jacobian(th, q, out);
+    case K_JDOT_QDOT: return m->jdot_qdot(th, q, qd, out);
+    case K_RNEA: return m->rnea(th, q, qd, x, out);
+    case K_MASS: return m->mass_matrix(th, q, out);
+    case K_CORIOLIS: return m->coriolis(th, q, qd, out);
+    case K_GRAVITY: return m->gravity(th, q, out);
+    case K_NLE: return m->nle(th, q, qd, out);
+    case K_FD: return m->forward_dynamics(th, q, qd, x, out);
+    case K_REGRESSOR: return m->regressor(th, q, qd, x, out);
     case K_TERMS: /* what the naive path evaluates: M, C qd + G, and G */
-        return m->mass_matrix(q, out) | m->nle(q, qd, out + n * n)
-               | m->gravity(q, out + n * n + n);
+        return m->mass_matrix(th, q, out) | m->nle(th, q, qd, out + n * n)
+               | m->gravity(th, q, out + n * n + n);
     default: return -1;
     }
 }
@@ -151,7 +153,7 @@ double irbf_bench_tracking(const void* model, const double* q0, const double* dq
     for (long k = 0; k < steps; ++k) {
         reference(n, q0, dq, duration, (double)k * dt, r, rd, rdd);
         for (int i = 0; i < n; ++i) cmd[i] = rdd[i] - k1 * (v[i] - rd[i]) - k0 * (q[i] - r[i]);
-        if (m->rnea(q, v, cmd, tau) != IRBF_OK) return -1.0;
+        if (m->rnea(m->theta0, q, v, cmd, tau) != IRBF_OK) return -1.0;
         for (int j = 0; j < 4; ++j) {
             for (int i = 0; i < n; ++i) {
                 const double h = j ? stage[j] * dt : 0.0;
@@ -159,7 +161,7 @@ double irbf_bench_tracking(const void* model, const double* q0, const double* dq
                 vs[i] = v[i] + h * (j ? kv[j - 1][i] : 0.0);
                 kq[j][i] = vs[i];
             }
-            if (m->forward_dynamics(qs, vs, tau, kv[j]) != IRBF_OK) return -1.0;
+            if (m->forward_dynamics(m->theta0, qs, vs, tau, kv[j]) != IRBF_OK) return -1.0;
         }
         for (int i = 0; i < n; ++i) {
             q[i] += dt / 6.0 * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);

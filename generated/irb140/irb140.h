@@ -2,119 +2,157 @@
  * irb140.urdf (chain sha256 2b1ce919b9cb41c2c603a172b73f2b2ebfff9edc0193277221298582e0713502). Do NOT modify by hand: run `make generate`.
  *
  * Robot "abb_irb140": 6 joints. Every array is float64, contiguous, row-major; sizes are
- * given in elements. Functions are pure and reentrant: no globals, no allocation. */
+ * given in elements. Functions are pure and reentrant: no globals, no allocation.
+ *
+ * Every kernel takes the model vector theta (IRB140_NTHETA = 13n + 15 doubles) first,
+ * shared by every row of a batch and not checked for finiteness per call:
+ *   theta[0, 10n)        link i at 10i: m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz
+ *                        (kg, kg m, kg m^2; c and I in the joint frame, I about its origin)
+ *   theta[10n, 11n)      armature (kg m^2 | kg)
+ *   theta[11n, 12n)      viscous friction (N m s/rad | N s/m)
+ *   theta[12n, 13n)      Coulomb friction (N m | N)
+ *   theta[13n, 13n+3)    gravity acceleration in the base frame (m/s^2)
+ *   theta[13n+3, 13n+15) tool frame in the last joint frame: R row-major (9), then p (3, m)
+ * Geometry (joint placements, axes, types) is compiled in. */
 #ifndef IRB140_H
 #define IRB140_H
 #include "irbf_model.h"
 
 #define IRB140_NDOF 6
+#define IRB140_NTHETA 93
+
+/* The description's own theta (its masses, inertias, friction, gravity and tool). */
+extern const double irb140_theta0[93];
 
 /* irb140_fk: Forward kinematics: tool-frame pose in the base frame.
- *   q    [in]  (6) joint positions (rad | m)
- *   T    [out] (16) 4x4 homogeneous transform, row-major (m)
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   T     [out] (16) 4x4 homogeneous transform, row-major (m)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 130 floating-point operations. */
-int irb140_fk(const double* q, double* T);
+ * not finite). 181 floating-point operations. */
+int irb140_fk(const double* theta, const double* q, double* T);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_fk_batch(long count, const double* q, double* T);
+long irb140_fk_batch(long count, const double* theta, const double* q, double* T);
 
 /* irb140_fk_all: Pose of every joint frame (after its joint) and of the tool frame.
- *   q    [in]  (6) joint positions (rad | m)
- *   T    [out] (112) n+1 row-major 4x4 transforms, joints then tool
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   T     [out] (112) n+1 row-major 4x4 transforms, joints then tool
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 130 floating-point operations. */
-int irb140_fk_all(const double* q, double* T);
+ * not finite). 181 floating-point operations. */
+int irb140_fk_all(const double* theta, const double* q, double* T);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_fk_all_batch(long count, const double* q, double* T);
+long irb140_fk_all_batch(long count, const double* theta, const double* q, double* T);
 
 /* irb140_jacobian: Geometric Jacobian of the tool frame, base-frame axes.
- *   q    [in]  (6) joint positions (rad | m)
- *   J    [out] (36) 6 x n row-major, rows (linear; angular)
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   J     [out] (36) 6 x n row-major, rows (linear; angular)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 129 floating-point operations. */
-int irb140_jacobian(const double* q, double* J);
+ * not finite). 188 floating-point operations. */
+int irb140_jacobian(const double* theta, const double* q, double* J);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_jacobian_batch(long count, const double* q, double* J);
+long irb140_jacobian_batch(long count, const double* theta, const double* q, double* J);
 
 /* irb140_jdot_qdot: Tool-frame acceleration bias dJ/dt qd (base-frame axes).
- *   q    [in]  (6) joint positions (rad | m)
- *   qd   [in]  (6) joint velocities (rad/s | m/s)
- *   a    [out] (6) (linear m/s^2; angular rad/s^2)
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   a     [out] (6) (linear m/s^2; angular rad/s^2)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 377 floating-point operations. */
-int irb140_jdot_qdot(const double* q, const double* qd, double* a);
+ * not finite). 540 floating-point operations. */
+int irb140_jdot_qdot(const double* theta, const double* q, const double* qd, double* a);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_jdot_qdot_batch(long count, const double* q, const double* qd, double* a);
+long irb140_jdot_qdot_batch(long count, const double* theta, const double* q, const double* qd, double* a);
 
 /* irb140_rnea: Inverse dynamics: tau = M qdd + C qd + G + friction (RNEA).
- *   q    [in]  (6) joint positions (rad | m)
- *   qd   [in]  (6) joint velocities (rad/s | m/s)
- *   qdd  [in]  (6) joint accelerations (rad/s^2 | m/s^2)
- *   tau  [out] (6) joint forces (N m | N)
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
+ *   tau   [out] (6) joint forces (N m | N)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 680 floating-point operations. */
-int irb140_rnea(const double* q, const double* qd, const double* qdd, double* tau);
+ * not finite). 787 floating-point operations. */
+int irb140_rnea(const double* theta, const double* q, const double* qd, const double* qdd, double* tau);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_rnea_batch(long count, const double* q, const double* qd, const double* qdd, double* tau);
+long irb140_rnea_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* tau);
 
 /* irb140_mass_matrix: Joint-space inertia matrix M(q), armature included (CRBA).
- *   q    [in]  (6) joint positions (rad | m)
- *   M    [out] (36) n x n row-major, symmetric positive definite
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   M     [out] (36) n x n row-major, symmetric positive definite
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 327 floating-point operations. */
-int irb140_mass_matrix(const double* q, double* M);
+ * not finite). 450 floating-point operations. */
+int irb140_mass_matrix(const double* theta, const double* q, double* M);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_mass_matrix_batch(long count, const double* q, double* M);
+long irb140_mass_matrix_batch(long count, const double* theta, const double* q, double* M);
 
 /* irb140_coriolis: Coriolis matrix C(q, qd) (Christoffel symbols; dM/dt - 2C skew).
- *   q    [in]  (6) joint positions (rad | m)
- *   qd   [in]  (6) joint velocities (rad/s | m/s)
- *   C    [out] (36) n x n row-major
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   C     [out] (36) n x n row-major
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1007 floating-point operations. */
-int irb140_coriolis(const double* q, const double* qd, double* C);
+ * not finite). 1558 floating-point operations. */
+int irb140_coriolis(const double* theta, const double* q, const double* qd, double* C);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_coriolis_batch(long count, const double* q, const double* qd, double* C);
+long irb140_coriolis_batch(long count, const double* theta, const double* q, const double* qd, double* C);
 
 /* irb140_gravity: Generalized gravity G(q).
- *   q    [in]  (6) joint positions (rad | m)
- *   g    [out] (6) N m | N
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   g     [out] (6) N m | N
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 169 floating-point operations. */
-int irb140_gravity(const double* q, double* g);
+ * not finite). 209 floating-point operations. */
+int irb140_gravity(const double* theta, const double* q, double* g);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_gravity_batch(long count, const double* q, double* g);
+long irb140_gravity_batch(long count, const double* theta, const double* q, double* g);
 
 /* irb140_nle: Nonlinear effects C(q, qd) qd + G(q) (friction excluded).
- *   q    [in]  (6) joint positions (rad | m)
- *   qd   [in]  (6) joint velocities (rad/s | m/s)
- *   h    [out] (6) N m | N
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   h     [out] (6) N m | N
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 638 floating-point operations. */
-int irb140_nle(const double* q, const double* qd, double* h);
+ * not finite). 709 floating-point operations. */
+int irb140_nle(const double* theta, const double* q, const double* qd, double* h);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_nle_batch(long count, const double* q, const double* qd, double* h);
+long irb140_nle_batch(long count, const double* theta, const double* q, const double* qd, double* h);
 
 /* irb140_forward_dynamics: Forward dynamics: solves M qdd = tau - C qd - G - friction by LDL^T.
- *   q    [in]  (6) joint positions (rad | m)
- *   qd   [in]  (6) joint velocities (rad/s | m/s)
- *   tau  [in]  (6) joint forces (N m | N)
- *   qdd  [out] (6) joint accelerations (rad/s^2 | m/s^2)
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   tau   [in]  (6) joint forces (N m | N)
+ *   qdd   [out] (6) joint accelerations (rad/s^2 | m/s^2)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1152 floating-point operations. */
-int irb140_forward_dynamics(const double* q, const double* qd, const double* tau, double* qdd);
+ * not finite). 1377 floating-point operations. */
+int irb140_forward_dynamics(const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
-long irb140_forward_dynamics_batch(long count, const double* q, const double* qd, const double* tau, double* qdd);
+long irb140_forward_dynamics_batch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
+
+/* irb140_regressor: Torque regressor Y (n x 13n): Y @ theta[:13n] = rnea (theta's gravity).
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
+ *   Y     [out] (468) n x 13n row-major; columns in theta's order
+ * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
+ * not finite). 1299 floating-point operations. */
+int irb140_regressor(const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
+/* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
+ * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
+long irb140_regressor_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
 
 /* SHA-256 of the robot chain this code was generated from (hex, 64 characters). */
 const char* irb140_chain_sha256(void);

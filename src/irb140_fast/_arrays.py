@@ -105,11 +105,16 @@ def nonfinite_message(name: str, a: np.ndarray, tail: tuple[int, ...]) -> str | 
 
 
 class KernelCall:
-    """A generated kernel with its single and batch C entry points."""
+    """A generated kernel with its single and batch C entry points, bound to one model
+    vector ``theta`` (a validated float64 array, kept alive here; passed first to C)."""
 
     def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
-                 in_shape: tuple[int, ...], out_shape: tuple[int, ...]) -> None:
-        self.single: Callable = getattr(lib, symbol)
+                 in_shape: tuple[int, ...], out_shape: tuple[int, ...],
+                 theta: np.ndarray) -> None:
+        self.theta = theta
+        self.theta_buf = ffi.from_buffer("double[]", theta)
+        self.c_single: Callable = getattr(lib, symbol)  # (theta, inputs..., output)
+        self.single: Callable = partial(self.c_single, self.theta_buf)
         self.batch: Callable = getattr(lib, symbol + "_batch")
         self.symbol = symbol
         self.in_names = tuple(in_names)
@@ -141,7 +146,7 @@ class KernelCall:
         out = np.empty((n_rows,) + self.out_shape)
         if n_rows == 0:
             return out
-        failed = self.batch(n_rows, *[buf(a) for a in arrays], buf(out))
+        failed = self.batch(n_rows, self.theta_buf, *[buf(a) for a in arrays], buf(out))
         if failed:
             row = failed - 1
             status = self.single(*[buf(np.ascontiguousarray(a[row])) for a in arrays],
@@ -169,7 +174,8 @@ def fast_kernel(call: KernelCall) -> Callable[..., np.ndarray]:
     ValueError, and anything that is not an array raises AttributeError; both fall back to
     the general path, which converts or explains.
     """
-    f, general, fb, shape = call.single, call._general, call.from_buffer, call.in_shape
+    f, general, fb, shape = call.c_single, call._general, call.from_buffer, call.in_shape
+    th = call.theta_buf
     D = "double[]"  # noqa: N806
     out_shape, empty = call.out_shape, np.empty
     arity = len(call.in_names)
@@ -178,7 +184,7 @@ def fast_kernel(call: KernelCall) -> Callable[..., np.ndarray]:
             try:
                 if a.dtype is F64 and a.shape == shape:
                     out = empty(out_shape)
-                    if f(fb(D, a), fb(D, out)) == 0:
+                    if f(th, fb(D, a), fb(D, out)) == 0:
                         return out
             except (AttributeError, ValueError):
                 pass
@@ -189,7 +195,7 @@ def fast_kernel(call: KernelCall) -> Callable[..., np.ndarray]:
             try:
                 if a.dtype is F64 and b.dtype is F64 and a.shape == shape and b.shape == shape:
                     out = empty(out_shape)
-                    if f(fb(D, a), fb(D, b), fb(D, out)) == 0:
+                    if f(th, fb(D, a), fb(D, b), fb(D, out)) == 0:
                         return out
             except (AttributeError, ValueError):
                 pass
@@ -201,7 +207,7 @@ def fast_kernel(call: KernelCall) -> Callable[..., np.ndarray]:
             if a.dtype is F64 and b.dtype is F64 and c.dtype is F64 and a.shape == shape \
                     and b.shape == shape and c.shape == shape:
                 out = empty(out_shape)
-                if f(fb(D, a), fb(D, b), fb(D, c), fb(D, out)) == 0:
+                if f(th, fb(D, a), fb(D, b), fb(D, c), fb(D, out)) == 0:
                     return out
         except (AttributeError, ValueError):
             pass

@@ -1,8 +1,13 @@
-"""The Robot API: a chain plus its compiled kernels.
+"""The Robot API: a chain plus its compiled kernels and its model vector theta.
 
 ``Robot`` is the constant model (Pinocchio's Model); results are returned as fresh arrays, so
 no call has hidden state. ``IRB140()`` uses the extension built by ``pip install``; robots
 from other descriptions are generated and compiled on first use (see ``_cache``).
+
+Geometry is compiled in; every physical number (inertias, friction, armature, gravity, the
+tool transform) is the run-time vector ``theta`` (layout: :mod:`irb140_fast.parameters`).
+``with_parameters``, ``with_payload`` and ``with_tool`` return a Robot sharing the compiled
+module with a new theta: no compiler runs.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import numpy as np
 
 from . import cartesian as _cartesian
 from . import ik as _ik
+from . import parameters as _params
 from ._arrays import KernelCall, as_integer, fast_kernel
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
@@ -50,8 +56,16 @@ class Robot:
             raise RuntimeError(
                 f"compiled kernels for {chain.name!r} were generated from a different "
                 "description (stale build): regenerate with `make generate` and reinstall")
-        n = chain.n
-        self.n: int = n
+        self.n: int = chain.n
+        theta0 = self._ffi.buffer(getattr(self._lib, f"{prefix}_theta0"))
+        self._theta0 = np.frombuffer(theta0, dtype=np.float64).copy()
+        self._theta0.setflags(write=False)
+        self._bind(self._theta0)
+
+    def _bind(self, theta: np.ndarray) -> None:
+        """Bind every kernel to ``theta`` (validated, read-only, owned by this Robot)."""
+        self._theta = theta
+        n = self.n
         k = self._kernel
         self._fk = k("fk", ("q",), (4, 4))
         self._fk_all = k("fk_all", ("q",), (n + 1, 4, 4))
@@ -63,6 +77,7 @@ class Robot:
         self._gravity = k("gravity", ("q",), (n,))
         self._nle = k("nle", ("q", "qd"), (n,))
         self._fd = k("forward_dynamics", ("q", "qd", "tau"), (n,))
+        self._regressor = k("regressor", ("q", "qd", "qdd"), (n, 13 * n))
         # The documented methods below are shadowed per instance by the kernel closures
         # themselves: one Python frame less is ~0.1 µs of a ~1.7 µs single-state call.
         for names, call in _FAST_METHODS(self):
@@ -71,7 +86,16 @@ class Robot:
 
     def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]):
         return fast_kernel(KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins,
-                                      (self.n,), out))
+                                      (self.n,), out, self._theta))
+
+    def _derived(self, theta: np.ndarray) -> Robot:
+        """A Robot on the same compiled module and chain with model vector ``theta``."""
+        theta.setflags(write=False)
+        new = object.__new__(Robot)
+        new.chain, new.prefix, new.n = self.chain, self.prefix, self.n
+        new._ffi, new._lib, new._theta0 = self._ffi, self._lib, self._theta0
+        new._bind(theta)
+        return new
 
     # Constructors ---------------------------------------------------------------------------
 
@@ -118,7 +142,77 @@ class Robot:
     @property
     def gravity_vector(self) -> np.ndarray:
         """(3,) gravity acceleration in the base frame, m/s²."""
-        return np.array(self.chain.gravity)
+        return self._theta[_params.gravity_slice(self.n)].copy()
+
+    # Run-time parameters ---------------------------------------------------------------------
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The model vector every kernel runs on (read-only, (13n + 15,)): inertial (10n),
+        armature, viscous, Coulomb (n each), gravity (3), tool R row-major (9) and p (3);
+        layout in :mod:`irb140_fast.parameters`. ``chain`` keeps the description's values."""
+        return self._theta
+
+    @property
+    def inertial_parameters(self) -> np.ndarray:
+        """(n, 10) per link: m, m·cx, m·cy, m·cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz (kg, kg·m,
+        kg·m²), c and I in the joint frame, I about its origin (Pinocchio's
+        ``toDynamicParameters``)."""
+        return self._theta[:10 * self.n].reshape(self.n, 10).copy()
+
+    @property
+    def friction_parameters(self) -> np.ndarray:
+        """(n, 3) per joint: armature (kg·m² | kg), viscous (N·m·s/rad | N·s/m), Coulomb
+        (N·m | N)."""
+        n = self.n
+        return self._theta[10 * n:13 * n].reshape(3, n).T.copy()
+
+    @property
+    def tool_transform(self) -> np.ndarray:
+        """(4, 4) tool frame in the last joint's frame (m)."""
+        return _tool_matrix(self._theta, self.n)
+
+    def parameter_vector(self) -> np.ndarray:
+        """(13n,) inertial_parameters.ravel(), then armature, viscous, Coulomb (n each): the
+        vector the regressor is linear in (``regressor(q, qd, qdd) @ parameter_vector()``
+        is ``inverse_dynamics(q, qd, qdd)``)."""
+        return self._theta[:13 * self.n].copy()
+
+    def with_parameters(self, inertial: np.ndarray | None = None,
+                        friction: np.ndarray | None = None) -> Robot:
+        """This robot with other link inertias (n, 10) and/or friction (n, 3) (layouts of
+        ``inertial_parameters`` / ``friction_parameters``); None keeps the current ones.
+
+        Shares the compiled code (no compiler runs). Raises ValueError naming the joint for
+        a wrong shape, NaN or inf, a negative mass or friction coefficient, or a link whose
+        pseudo-inertia is not positive semi-definite (no mass distribution has it).
+        """
+        n, names = self.n, self.joint_names
+        theta = self._theta.copy()
+        if inertial is not None:
+            theta[:10 * n] = _params.check_inertial(inertial, names).ravel()
+        if friction is not None:
+            theta[10 * n:13 * n] = _params.check_friction(friction, names).T.ravel()
+        return self._derived(theta)
+
+    def with_payload(self, mass: float, com: np.ndarray = (0.0, 0.0, 0.0),
+                     inertia: np.ndarray | None = None) -> Robot:
+        """This robot carrying a rigid payload fixed to the tool frame: ``mass`` kg, centre
+        of mass ``com`` (3,) m in tool axes, ``inertia`` (3, 3) kg·m² about that centre in
+        tool axes (None: a point mass). Lumped into the last link; no compiler runs."""
+        extra = _params.payload_parameters(mass, com, inertia, self.tool_transform)
+        inertial = self.inertial_parameters
+        inertial[-1] += extra
+        return self.with_parameters(inertial=inertial)
+
+    def with_tool(self, T: np.ndarray) -> Robot:
+        """This robot with tool frame ``T`` (4, 4, rigid) given in the last joint's frame;
+        fk, fk_all, jacobian, jdot_qdot and ik use it, dynamics do not change (a tool's
+        mass is a payload: ``with_payload``). No compiler runs."""
+        a = _params.rigid_transform(T, "T")
+        theta = self._theta.copy()
+        theta[_params.tool_slice(self.n)] = np.concatenate([a[:3, :3].ravel(), a[:3, 3]])
+        return self._derived(theta)
 
     @property
     def c_library(self) -> CLibrary:
@@ -193,6 +287,12 @@ class Robot:
 
     aba = forward_dynamics
 
+    def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torque regressor Y (n, 13n), batch (N, n, 13n): Y @ parameter_vector() ==
+        inverse_dynamics(q, qd, qdd). Columns in parameter_vector()'s order (the first 10n
+        are Pinocchio's ``computeJointTorqueRegressor``)."""
+        return self._regressor(q, qd, qdd)
+
     # Inverse kinematics and Jacobian tools (bodies in ik.py and cartesian.py) -------------
 
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
@@ -206,7 +306,22 @@ class Robot:
         :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
         Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.
         """
-        return _ik.ik(self, T, seed=seed, all=all)
+        return _ik.ik(self, self._description_tool_pose(T), seed=seed, all=all)
+
+    def _description_tool_pose(self, T: object) -> object:
+        """The closed-form IK is compiled for the description's tool: the pose that tool has
+        when this robot's tool is at T (T itself when the tool is unchanged or T is not an
+        array of poses, which the IK then reports)."""
+        sl = _params.tool_slice(self.n)
+        if np.array_equal(self._theta[sl], self._theta0[sl]):
+            return T
+        try:
+            a = np.asarray(T, dtype=float)
+        except (TypeError, ValueError):
+            return T
+        if a.shape[-2:] != (4, 4):
+            return T
+        return a @ (np.linalg.inv(self.tool_transform) @ _tool_matrix(self._theta0, self.n))
 
     def manipulability(self, q: np.ndarray) -> np.ndarray | float:
         """Yoshikawa's sqrt(det(J Jᵀ)): q (n,) → float, (N, n) → (N,); 0 at a singularity."""
@@ -232,7 +347,14 @@ def _FAST_METHODS(r: Robot) -> list[tuple[tuple[str, ...], object]]:
             (("jdot_qdot",), r._jdot_qdot), (("inverse_dynamics", "rnea"), r._rnea),
             (("mass_matrix", "crba"), r._mass), (("coriolis",), r._coriolis),
             (("gravity",), r._gravity), (("nonlinear_effects", "nle"), r._nle),
-            (("forward_dynamics", "aba"), r._fd)]
+            (("forward_dynamics", "aba"), r._fd), (("regressor",), r._regressor)]
+
+
+def _tool_matrix(theta: np.ndarray, n: int) -> np.ndarray:
+    t = theta[_params.tool_slice(n)]
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = t[:9].reshape(3, 3), t[9:]
+    return out
 
 
 def IRB140() -> Robot:

@@ -3,7 +3,8 @@
  * documented size. For every kernel: single-state calls (finite, NaN/inf in each argument:
  * refused with the output untouched; overflowing inputs: status 2), batches equal to the
  * single-state results bit for bit, a NaN in the last row of each argument (reported as that
- * row, later rows untouched), empty batches with NULL buffers, and the irbf_model table. */
+ * row, later rows untouched), empty batches with NULL buffers, and the irbf_model table.
+ * Kernels run on the description's theta (irb140_theta0). */
 #include <math.h>
 #include <stdlib.h>
 
@@ -13,12 +14,15 @@
 #define N IRB140_NDOF
 #define ROWS 257
 
-typedef int (*single1)(const double*, double*);
-typedef int (*single2)(const double*, const double*, double*);
-typedef int (*single3)(const double*, const double*, const double*, double*);
-typedef long (*batch1)(long, const double*, double*);
-typedef long (*batch2)(long, const double*, const double*, double*);
-typedef long (*batch3)(long, const double*, const double*, const double*, double*);
+#define TH irb140_theta0
+
+typedef int (*single1)(const double*, const double*, double*);
+typedef int (*single2)(const double*, const double*, const double*, double*);
+typedef int (*single3)(const double*, const double*, const double*, const double*, double*);
+typedef long (*batch1)(long, const double*, const double*, double*);
+typedef long (*batch2)(long, const double*, const double*, const double*, double*);
+typedef long (*batch3)(long, const double*, const double*, const double*, const double*,
+                       double*);
 
 typedef struct kernel {
     const char* name;
@@ -46,22 +50,24 @@ static const kernel KERNELS[] = {
     {"nle", 2, N, NULL, irb140_nle, NULL, NULL, irb140_nle_batch, NULL, 1},
     {"forward_dynamics", 3, N, NULL, NULL, irb140_forward_dynamics, NULL, NULL,
      irb140_forward_dynamics_batch, 1},
+    {"regressor", 3, N * 13 * N, NULL, NULL, irb140_regressor, NULL, NULL,
+     irb140_regressor_batch, 1},
 };
 
 static int single(const kernel* k, double* const* in, double* out)
 {
     check_called(k->name, 1);
-    if (k->arity == 1) return k->s1(in[0], out);
-    if (k->arity == 2) return k->s2(in[0], in[1], out);
-    return k->s3(in[0], in[1], in[2], out);
+    if (k->arity == 1) return k->s1(TH, in[0], out);
+    if (k->arity == 2) return k->s2(TH, in[0], in[1], out);
+    return k->s3(TH, in[0], in[1], in[2], out);
 }
 
 static long batch(const kernel* k, long count, double* const* in, double* out)
 {
     check_called(k->name, count);
-    if (k->arity == 1) return k->b1(count, in[0], out);
-    if (k->arity == 2) return k->b2(count, in[0], in[1], out);
-    return k->b3(count, in[0], in[1], in[2], out);
+    if (k->arity == 1) return k->b1(count, TH, in[0], out);
+    if (k->arity == 2) return k->b2(count, TH, in[0], in[1], out);
+    return k->b3(count, TH, in[0], in[1], in[2], out);
 }
 
 static void single_states(const kernel* k, unsigned* seed)
@@ -134,17 +140,18 @@ static void batches(const kernel* k, unsigned* seed)
 static void model_table(unsigned* seed)
 {
     const irbf_model* m = irb140_model();
-    check(m->n == N, "model table size");
+    check(m->n == N && m->n_theta == IRB140_NTHETA && m->theta0 == irb140_theta0,
+          "model table size and theta0");
     double* q = check_doubles(N, 2.0, seed);
     double* qd = check_doubles(N, 2.0, seed);
     double* qdd = check_doubles(N, 2.0, seed);
     double* tau = check_fill(N, 0.0);
     double* back = check_fill(N, 0.0);
     double* direct = check_fill(N, 0.0);
-    check(m->rnea(q, qd, qdd, tau) == IRBF_OK, "table rnea");
-    check(irb140_rnea(q, qd, qdd, direct) == IRBF_OK && check_same(tau, direct, N),
+    check(m->rnea(TH, q, qd, qdd, tau) == IRBF_OK, "table rnea");
+    check(irb140_rnea(TH, q, qd, qdd, direct) == IRBF_OK && check_same(tau, direct, N),
           "table rnea == irb140_rnea");
-    check(m->forward_dynamics(q, qd, tau, back) == IRBF_OK, "table forward_dynamics");
+    check(m->forward_dynamics(TH, q, qd, tau, back) == IRBF_OK, "table forward_dynamics");
     for (int i = 0; i < N; ++i)  /* FD(ID(qdd)) = qdd */
         check(fabs(back[i] - qdd[i]) < 1e-8 * (1 + fabs(qdd[i])), "FD(ID(qdd)) == qdd");
     check_called("model->rnea", 1);

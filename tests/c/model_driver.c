@@ -30,6 +30,7 @@ static double rel_gap(double a, double b) { return fabs(a - b) / (1.0 + fabs(a) 
 
 static void kernels(const irbf_model* m, unsigned* seed)
 {
+    const double* th = m->theta0;  /* the description's own model vector */
     double* q = check_doubles(n, 2.0, seed);
     double* qd = check_doubles(n, 2.0, seed);
     double* qdd = check_doubles(n, 2.0, seed);
@@ -50,15 +51,15 @@ static void kernels(const irbf_model* m, unsigned* seed)
             qd[j] = 0.5 * q[(j + 1) % n];
             qdd[j] = -0.7 * q[(j + 2) % n];
         }
-        check(m->fk(q, T) == IRBF_OK && m->fk_all(q, frames) == IRBF_OK, "fk, fk_all");
+        check(m->fk(th, q, T) == IRBF_OK && m->fk_all(th, q, frames) == IRBF_OK, "fk, fk_all");
         check(check_same(T, frames + n * 16, 16), "last frame of fk_all is fk");
-        check(m->jacobian(q, J) == IRBF_OK && m->jdot_qdot(q, qd, a) == IRBF_OK, "J, Jdot qd");
-        check(m->mass_matrix(q, M) == IRBF_OK && m->coriolis(q, qd, C) == IRBF_OK, "M, C");
-        check(m->gravity(q, g) == IRBF_OK && m->nle(q, qd, h) == IRBF_OK, "G, nle");
+        check(m->jacobian(th, q, J) == IRBF_OK && m->jdot_qdot(th, q, qd, a) == IRBF_OK, "J, Jdot qd");
+        check(m->mass_matrix(th, q, M) == IRBF_OK && m->coriolis(th, q, qd, C) == IRBF_OK, "M, C");
+        check(m->gravity(th, q, g) == IRBF_OK && m->nle(th, q, qd, h) == IRBF_OK, "G, nle");
         for (int i = 0; i < n; ++i)
             for (int j = 0; j < i; ++j) check(M[i * n + j] == M[j * n + i], "M symmetric");
-        check(m->rnea(q, qd, qdd, tau) == IRBF_OK, "rnea");
-        check(m->forward_dynamics(q, qd, tau, back) == IRBF_OK, "forward dynamics");
+        check(m->rnea(th, q, qd, qdd, tau) == IRBF_OK, "rnea");
+        check(m->forward_dynamics(th, q, qd, tau, back) == IRBF_OK, "forward dynamics");
         for (int j = 0; j < n; ++j) check(rel_gap(back[j], qdd[j]) < 1e-8, "FD(ID(qdd))");
         for (int k = 0; k < 10; ++k) check_called("model table", 1);
     }
@@ -67,9 +68,9 @@ static void kernels(const irbf_model* m, unsigned* seed)
     for (int j = 0; j < n; ++j) {
         double saved = q[j];
         q[j] = NAN;
-        check(m->mass_matrix(q, M) == IRBF_ERR_INPUT && check_same(M, keep, n * n), "NaN q");
-        check(m->forward_dynamics(q, qd, tau, back) == IRBF_ERR_INPUT, "NaN q, FD");
-        check(m->fk_all(q, frames) == IRBF_ERR_INPUT, "NaN q, fk_all");
+        check(m->mass_matrix(th, q, M) == IRBF_ERR_INPUT && check_same(M, keep, n * n), "NaN q");
+        check(m->forward_dynamics(th, q, qd, tau, back) == IRBF_ERR_INPUT, "NaN q, FD");
+        check(m->fk_all(th, q, frames) == IRBF_ERR_INPUT, "NaN q, fk_all");
         q[j] = saved;
         for (int k = 0; k < 3; ++k) check_called("model table", 1);
     }
@@ -133,6 +134,7 @@ static void simulation(const irbf_model* m, unsigned* seed)
 #ifdef WITH_IK
 static void inverse_kinematics(const irbf_model* m, unsigned* seed)
 {
+    const double* th = m->theta0;
     const long rows = 50;
     double* q = check_doubles(rows * n, 0.8, seed);
     double* T = check_fill(rows * 16, 0.0);
@@ -141,13 +143,13 @@ static void inverse_kinematics(const irbf_model* m, unsigned* seed)
     double* near = check_fill(rows * n, 0.0);
     int* branch = check_ints(rows, 0);
     double* Tk = check_fill(16, 0.0);
-    for (long i = 0; i < rows; ++i) check(m->fk(q + i * n, T + i * 16) == IRBF_OK, "fk");
+    for (long i = 0; i < rows; ++i) check(m->fk(th, q + i * n, T + i * 16) == IRBF_OK, "fk");
     check(FN(_ik_batch)(rows, T, NULL, sols, status) == 0, "ik_batch");
     long valid = 0;
     for (long i = 0; i < rows * 8; ++i) {
         if (status[i] & 3) continue;
         ++valid;
-        m->fk(sols + i * n, Tk);
+        m->fk(th, sols + i * n, Tk);
         double d = 0.0;
         for (int k = 0; k < 16; ++k) d = fmax(d, fabs(Tk[k] - T[(i / 8) * 16 + k]));
         check(d < 1e-9, "FK(IK(T)) == T");

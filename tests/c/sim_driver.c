@@ -437,7 +437,7 @@ static void torque_steps(unsigned* seed)
         double* tau = check_fill(N, 0.0);
         double* g = check_fill(N, 0.0);
         for (int i = 0; i < 50; ++i) {
-            irb140_gravity(st->x, g);
+            irb140_gravity(irb140_theta0, st->x, g);
             for (int j = 0; j < N; ++j) tau[j] = g[j] + (j == 5 ? 1e3 : 0.0);
             check(irbf_sim_step_torque(&s.sim, st, tau) == IRBF_SIM_OK, "step");
             check_called("irbf_sim_step_torque", 1);
@@ -509,7 +509,7 @@ static irbf_task_path* new_path(const double* q0, int kind)
     irbf_task_path* p = malloc(sizeof *p);
     memset(p, 0, sizeof *p);
     double* T = check_fill(16, 0.0);
-    check(irb140_fk(q0, T) == IRBF_OK, "fk of the start");
+    check(irb140_fk(irb140_theta0, q0, T) == IRBF_OK, "fk of the start");
     p->kind = kind;
     p->t0 = 0.0;
     p->duration = 0.3;

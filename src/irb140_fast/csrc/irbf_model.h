@@ -1,7 +1,9 @@
 /* irbf_model.h: the contract between generated robot kernels and the hand-written C
  * (simulator, controllers) of irb140_fast. Every robot's generated code exports one
  * irbf_model table; code that runs a robot takes `const irbf_model*` and holds no state.
- * All arrays are float64, contiguous, row-major; n = model->n. */
+ * All arrays are float64, contiguous, row-major; n = model->n. Every kernel takes the
+ * run-time model vector theta (n_theta = 13n + 15 doubles, layout in the generated header)
+ * first; theta0 is the description's own. */
 #ifndef IRBF_MODEL_H
 #define IRBF_MODEL_H
 
@@ -12,18 +14,26 @@
 
 typedef struct irbf_model {
     int n;                /* degrees of freedom */
+    int n_theta;          /* length of theta: 13n + 15 */
     const char* name;     /* C prefix of the robot */
-    int (*fk)(const double* q, double* T);                       /* q (n) -> T (16) */
-    int (*fk_all)(const double* q, double* T);                   /* q (n) -> T ((n+1)*16) */
-    int (*jacobian)(const double* q, double* J);                 /* q (n) -> J (6*n) */
-    int (*jdot_qdot)(const double* q, const double* qd, double* a);           /* -> a (6) */
-    int (*rnea)(const double* q, const double* qd, const double* qdd, double* tau);
-    int (*mass_matrix)(const double* q, double* M);              /* -> M (n*n) */
-    int (*coriolis)(const double* q, const double* qd, double* C);            /* -> C (n*n) */
-    int (*gravity)(const double* q, double* g);                  /* -> g (n) */
-    int (*nle)(const double* q, const double* qd, double* h);    /* -> C qd + G (n) */
-    int (*forward_dynamics)(const double* q, const double* qd, const double* tau,
-                            double* qdd);                        /* -> qdd (n) */
+    const double* theta0; /* the description's own theta (n_theta) */
+    int (*fk)(const double* theta, const double* q, double* T);         /* -> T (16) */
+    int (*fk_all)(const double* theta, const double* q, double* T);     /* -> T ((n+1)*16) */
+    int (*jacobian)(const double* theta, const double* q, double* J);   /* -> J (6*n) */
+    int (*jdot_qdot)(const double* theta, const double* q, const double* qd,
+                     double* a);                                        /* -> a (6) */
+    int (*rnea)(const double* theta, const double* q, const double* qd, const double* qdd,
+                double* tau);                                           /* -> tau (n) */
+    int (*mass_matrix)(const double* theta, const double* q, double* M);  /* -> M (n*n) */
+    int (*coriolis)(const double* theta, const double* q, const double* qd,
+                    double* C);                                         /* -> C (n*n) */
+    int (*gravity)(const double* theta, const double* q, double* g);    /* -> g (n) */
+    int (*nle)(const double* theta, const double* q, const double* qd,
+               double* h);                                              /* -> C qd + G (n) */
+    int (*forward_dynamics)(const double* theta, const double* q, const double* qd,
+                            const double* tau, double* qdd);            /* -> qdd (n) */
+    int (*regressor)(const double* theta, const double* q, const double* qd,
+                     const double* qdd, double* Y);                     /* -> Y (n*13n) */
 } irbf_model;
 
 #endif

@@ -271,10 +271,12 @@ static void log_so3(const double* R, double* w)
 static double gain(const double* k, int j) { return k ? k[j] : 0.0; }
 
 /* tau -= G(q): the kernels return full dynamics; dropping G is the paper's "without gravity". */
+/* TODO(params phase 2): the plant and the controller get their own theta pointers
+ * (ABI.md); until then every kernel call runs on its model's own theta0. */
 static int drop_gravity(const irbf_model* m, const double* q, double* tau)
 {
     double g[IRBF_MAX_DOF];
-    int rc = m->gravity(q, g);
+    int rc = m->gravity(m->theta0, q, g);
     for (int j = 0; j < m->n; ++j) tau[j] -= g[j];
     return rc;
 }
@@ -292,9 +294,9 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
         for (int j = 0; j < n; ++j) tau[j] = 0.0;
         return IRBF_OK;
     case IRBF_CTRL_GRAVITY:
-        return m->gravity(q, tau);
+        return m->gravity(m->theta0, q, tau);
     case IRBF_CTRL_FEEDFORWARD:
-        rc = m->rnea(qr, qdr, qddr, tau);
+        rc = m->rnea(m->theta0, qr, qdr, qddr, tau);
         if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, qr, tau);
         return rc;
     case IRBF_CTRL_FLAT:
@@ -303,12 +305,12 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
         for (int j = 0; j < n; ++j)
             v[j] = qddr[j] - gain(c->k1, j) * (qd[j] - qdr[j]) - gain(c->k0, j) * (q[j] - qr[j])
                  - gain(c->ki, j) * z[j];
-        rc = m->rnea(q, qd, v, tau);
+        rc = m->rnea(m->theta0, q, qd, v, tau);
         if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, q, tau);
         return rc;
     case IRBF_CTRL_PD:
         if (c->gravity) {
-            rc = m->gravity(q, tau);
+            rc = m->gravity(m->theta0, q, tau);
             if (rc != IRBF_OK) return rc;
         } else {
             for (int j = 0; j < n; ++j) tau[j] = 0.0;
@@ -364,9 +366,9 @@ int irbf_task_acceleration(const irbf_controller* c, double t, const double* q,
     double Td[16], xd[6], ad[6], T[16], J[36], lu[36], jdqd[6], err[6], rhs[6];
     int piv[6];
     int rc = irbf_task_path_eval(c->path, t, Td, xd, ad);
-    if (rc == IRBF_OK) rc = m->fk(q, T);
-    if (rc == IRBF_OK) rc = m->jacobian(q, J);
-    if (rc == IRBF_OK) rc = m->jdot_qdot(q, qd, jdqd);
+    if (rc == IRBF_OK) rc = m->fk(m->theta0, q, T);
+    if (rc == IRBF_OK) rc = m->jacobian(m->theta0, q, J);
+    if (rc == IRBF_OK) rc = m->jdot_qdot(m->theta0, q, qd, jdqd);
     if (rc != IRBF_OK) return rc;
     tool_error(T, Td, err);
     if (e) memcpy(e, err, sizeof err);
@@ -393,7 +395,7 @@ int irbf_task_control(const irbf_controller* c, double t, const double* q, const
     if (!tau) return IRBF_ERR_INPUT;
     int rc = irbf_task_acceleration(c, t, q, qd, z, v, e, NULL);
     if (rc != IRBF_OK) return rc;
-    rc = c->model->rnea(q, qd, v, tau);
+    rc = c->model->rnea(c->model->theta0, q, qd, v, tau);
     if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(c->model, q, tau);
     return rc;
 }
@@ -542,7 +544,7 @@ static int derivative(const irbf_sim* s, double t, const double* x, const double
         int rc = control_torque(s, t, x, noise, ref, tau, e, flags);
         if (rc != IRBF_OK) return rc;
     }
-    int rc = s->plant->forward_dynamics(x, x + n, tau, xdot + n);
+    int rc = s->plant->forward_dynamics(s->plant->theta0, x, x + n, tau, xdot + n);
     if (rc != IRBF_OK) return rc;
     memcpy(xdot, x + n, (size_t)n * sizeof(double));
     memcpy(xdot + 2 * n, e, (size_t)n * sizeof(double));

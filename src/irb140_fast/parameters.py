@@ -1,0 +1,162 @@
+"""The run-time model vector theta (ABI.md): layout, the description's own values, checks.
+
+theta (13n + 15 float64) of a robot with n joints:
+    [0, 10n)          inertial parameters of link i at 10i: m, m·cx, m·cy, m·cz,
+                      Ixx, Ixy, Iyy, Ixz, Iyz, Izz (Pinocchio's toDynamicParameters order;
+                      c and I in the joint frame, I about the joint-frame origin)
+    [10n, 13n)        armature, then viscous, then Coulomb friction (n each)
+    [13n, 13n + 3)    gravity acceleration in the base frame, m/s²
+    [13n + 3, 13n+15) tool transform in the last joint's frame: R row-major (9), p (3)
+Geometry (joint placements, axes, types) is not in theta: it is folded into the C.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .model import Chain
+
+# Index pairs (row, col) of the 6 inertia entries, in the order of a link's 10 parameters.
+INERTIA_ORDER = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
+INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+FRICTION_NAMES = ("armature", "viscous", "coulomb")
+_ROWS = np.array([r for r, _ in INERTIA_ORDER])
+_COLS = np.array([c for _, c in INERTIA_ORDER])
+_SYM = np.array([0, 1, 3, 1, 2, 4, 3, 4, 5])  # 3x3 row-major entry → index in the 6
+
+
+def n_theta(n: int) -> int:
+    """Length of theta for n joints: 13n + 15."""
+    return 13 * n + 15
+
+
+def gravity_slice(n: int) -> slice:
+    return slice(13 * n, 13 * n + 3)
+
+
+def tool_slice(n: int) -> slice:
+    return slice(13 * n + 3, 13 * n + 15)
+
+
+def link_parameters(mass: float, com: Sequence[float], inertia_com: np.ndarray) -> np.ndarray:
+    """A link's 10 parameters from its mass (kg), centre of mass (3,) m and inertia about the
+    centre of mass (3, 3) kg·m², all in the joint frame (parallel-axis shift to the origin)."""
+    c = np.asarray(com, dtype=float)
+    io = np.asarray(inertia_com, dtype=float) + mass * (c @ c * np.eye(3) - np.outer(c, c))
+    return np.concatenate([[mass], mass * c, io[_ROWS, _COLS]])
+
+
+def inertia_matrices(inertial: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) inertias about the joint origins from (n, 10) parameters."""
+    p = np.asarray(inertial, dtype=float)
+    return p[:, 4:][:, _SYM].reshape(-1, 3, 3)
+
+
+def pseudo_inertias(inertial: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) pseudo-inertia matrices J = [[½ tr(I) 1 − I, h], [hᵀ, m]] of (n, 10)
+    parameters (I about the joint origin, h = m·c): J ⪰ 0 iff the link is physically
+    realisable by a non-negative mass density (Wensing, Kim & Slotine 2017)."""
+    p = np.asarray(inertial, dtype=float)
+    inertia = inertia_matrices(p)
+    trace = np.trace(inertia, axis1=1, axis2=2)
+    J = np.zeros((p.shape[0], 4, 4))
+    J[:, :3, :3] = 0.5 * trace[:, None, None] * np.eye(3) - inertia
+    J[:, :3, 3] = J[:, 3, :3] = p[:, 1:4]
+    J[:, 3, 3] = p[:, 0]
+    return J
+
+
+def theta_from_chain(chain: Chain) -> np.ndarray:
+    """The description's own theta (13n + 15,), as ``<prefix>_theta0`` in the generated C."""
+    n = chain.n
+    js = chain.joints
+    inertial = [link_parameters(j.mass, j.com, np.asarray(j.inertia, dtype=float)) for j in js]
+    friction = [[getattr(j, k) for j in js] for k in FRICTION_NAMES]
+    tool = np.concatenate([np.asarray(chain.tool_rotation, dtype=float).ravel(),
+                           np.asarray(chain.tool_translation, dtype=float)])
+    theta = np.concatenate([np.ravel(inertial), np.ravel(friction),
+                            np.asarray(chain.gravity, dtype=float), tool])
+    assert theta.shape == (n_theta(n),)
+    return theta
+
+
+def check_inertial(inertial: object, names: Sequence[str]) -> np.ndarray:
+    """``inertial`` as a (n, 10) float64 array of physically consistent links, or ValueError
+    naming the joint: wrong shape, NaN/inf, negative mass, pseudo-inertia not PSD."""
+    n = len(names)
+    p = _finite_array(inertial, "inertial", (n, 10), "(m, m·c, I about the joint origin)")
+    for i in np.flatnonzero(p[:, 0] < 0):
+        raise ValueError(f"inertial: joint {names[i]!r}: negative mass {p[i, 0]!r} kg")
+    J = pseudo_inertias(p)
+    eig = np.linalg.eigvalsh(J)
+    scale = np.maximum(np.abs(J).max(axis=(1, 2)), 1e-300)
+    for i in np.flatnonzero(eig[:, 0] < -1e-12 * scale):
+        raise ValueError(
+            f"inertial: joint {names[i]!r}: pseudo-inertia is not positive semi-definite "
+            f"(eigenvalues {eig[i].tolist()}): no mass distribution has these parameters")
+    return p
+
+
+def check_friction(friction: object, names: Sequence[str]) -> np.ndarray:
+    """``friction`` as a (n, 3) array (armature, viscous, Coulomb) of non-negative finite
+    values, or ValueError naming the joint."""
+    f = _finite_array(friction, "friction", (len(names), 3), "(armature, viscous, coulomb)")
+    bad = np.argwhere(f < 0)
+    if bad.size:
+        i, k = bad[0]
+        raise ValueError(f"friction: joint {names[i]!r}: {FRICTION_NAMES[k]} = {f[i, k]!r} "
+                         "is negative")
+    return f
+
+
+def _finite_array(x: object, name: str, shape: tuple[int, int], cols: str) -> np.ndarray:
+    a = np.array(x, dtype=float) if not isinstance(x, np.ndarray) else x.astype(float)
+    if a.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape} {cols}, got {a.shape}")
+    bad = np.argwhere(~np.isfinite(a))
+    if bad.size:
+        i, k = bad[0]
+        raise ValueError(f"{name}: row {i} column {k} is {a[i, k]!r} (NaN or inf)")
+    return a
+
+
+def rigid_transform(T: object, name: str = "T") -> np.ndarray:
+    """``T`` as a (4, 4) rigid homogeneous transform (proper rotation to 1e-9, last row
+    0 0 0 1), or ValueError saying what is wrong."""
+    a = np.array(T, dtype=float)
+    if a.shape != (4, 4):
+        raise ValueError(f"{name}: expected a 4x4 homogeneous transform, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: contains NaN or inf")
+    if not np.array_equal(a[3], [0.0, 0.0, 0.0, 1.0]):
+        raise ValueError(f"{name}: last row must be [0, 0, 0, 1], got {a[3].tolist()}")
+    r = a[:3, :3]
+    if not np.allclose(r @ r.T, np.eye(3), rtol=0, atol=1e-9) or np.linalg.det(r) < 0:
+        raise ValueError(f"{name}: rotation part is not a proper rotation (rigid transforms "
+                         "only: no scaling, shear or reflection)")
+    return a
+
+
+def payload_parameters(mass: float, com: object, inertia: object,
+                       tool: np.ndarray) -> np.ndarray:
+    """The 10 parameters, in the last joint's frame, of a rigid payload at the tool frame:
+    mass (kg), com (3,) m in tool axes, inertia (3, 3) kg·m² about the com in tool axes;
+    ``tool`` (4, 4) is the tool frame in the last joint's frame."""
+    m = float(mass)
+    if not np.isfinite(m) or m < 0:
+        raise ValueError(f"mass: expected a finite payload mass >= 0 kg, got {mass!r}")
+    c = np.array(com, dtype=float)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise ValueError(f"com: expected 3 finite numbers (m, tool axes), got {com!r}")
+    ic = np.zeros((3, 3)) if inertia is None else np.array(inertia, dtype=float)
+    if ic.shape != (3, 3) or not np.all(np.isfinite(ic)):
+        raise ValueError(f"inertia: expected a finite 3x3 matrix (kg m², about the com, tool "
+                         f"axes), got shape {ic.shape}")
+    if not np.allclose(ic, ic.T, rtol=0, atol=1e-12 * max(1.0, np.abs(ic).max())):
+        raise ValueError("inertia: not symmetric")
+    r, p = tool[:3, :3], tool[:3, 3]
+    params = link_parameters(m, r @ c + p, r @ ic @ r.T)
+    check_inertial(params[None], ["payload"])
+    return params
