@@ -125,6 +125,15 @@ class KernelCall:
         if len(self.in_names) not in (1, 2, 3):
             raise ValueError(f"{symbol}: kernels take 1 to 3 array inputs")
 
+    def with_theta(self, theta: np.ndarray, theta_buf: object) -> KernelCall:
+        """The same kernel bound to another model vector (``theta_buf``: its cffi buffer,
+        shared by every kernel of one Robot); no symbol lookup, so cheap."""
+        new = object.__new__(KernelCall)
+        new.__dict__.update(self.__dict__)
+        new.theta, new.theta_buf = theta, theta_buf
+        new.single = partial(self.c_single, theta_buf)
+        return new
+
     def _general(self, xs: Sequence[object]) -> np.ndarray:
         arrays = [as_array(x, name, self.in_shape) for x, name in zip(xs, self.in_names)]
         ndims = {a.ndim for a in arrays}

@@ -54,18 +54,29 @@ def inertia_matrices(inertial: np.ndarray) -> np.ndarray:
     return p[:, 4:][:, _SYM].reshape(-1, 3, 3)
 
 
+def _pseudo_map() -> np.ndarray:
+    """The linear map (10, 16) from a link's parameters to its pseudo-inertia (row-major)."""
+    A = np.zeros((10, 4, 4))
+    A[0, 3, 3] = 1.0
+    for k in range(3):
+        A[1 + k, k, 3] = A[1 + k, 3, k] = 1.0
+    for k, (r, c) in enumerate(INERTIA_ORDER):
+        if r == c:  # ½ tr(I) on every diagonal entry, minus I_rr on its own
+            A[4 + k, [0, 1, 2], [0, 1, 2]] += 0.5
+            A[4 + k, r, r] -= 1.0
+        else:
+            A[4 + k, r, c] = A[4 + k, c, r] = -1.0
+    return A.reshape(10, 16)
+
+
+_PSEUDO = _pseudo_map()
+
+
 def pseudo_inertias(inertial: np.ndarray) -> np.ndarray:
     """(n, 4, 4) pseudo-inertia matrices J = [[½ tr(I) 1 − I, h], [hᵀ, m]] of (n, 10)
     parameters (I about the joint origin, h = m·c): J ⪰ 0 iff the link is physically
     realisable by a non-negative mass density (Wensing, Kim & Slotine 2017)."""
-    p = np.asarray(inertial, dtype=float)
-    inertia = inertia_matrices(p)
-    trace = np.trace(inertia, axis1=1, axis2=2)
-    J = np.zeros((p.shape[0], 4, 4))
-    J[:, :3, :3] = 0.5 * trace[:, None, None] * np.eye(3) - inertia
-    J[:, :3, 3] = J[:, 3, :3] = p[:, 1:4]
-    J[:, 3, 3] = p[:, 0]
-    return J
+    return (np.asarray(inertial, dtype=float) @ _PSEUDO).reshape(-1, 4, 4)
 
 
 def theta_from_chain(chain: Chain) -> np.ndarray:
@@ -87,37 +98,53 @@ def check_inertial(inertial: object, names: Sequence[str]) -> np.ndarray:
     naming the joint: wrong shape, NaN/inf, negative mass, pseudo-inertia not PSD."""
     n = len(names)
     p = _finite_array(inertial, "inertial", (n, 10), "(m, m·c, I about the joint origin)")
-    for i in np.flatnonzero(p[:, 0] < 0):
+    if (p[:, 0] < 0).any():
+        i = int(np.argmax(p[:, 0] < 0))
         raise ValueError(f"inertial: joint {names[i]!r}: negative mass {p[i, 0]!r} kg")
     J = pseudo_inertias(p)
-    eig = np.linalg.eigvalsh(J)
-    scale = np.maximum(np.abs(J).max(axis=(1, 2)), 1e-300)
-    for i in np.flatnonzero(eig[:, 0] < -1e-12 * scale):
+    doubtful = np.flatnonzero(~_positive_definite(J))
+    if doubtful.size == 0:
+        return p
+    eig = np.linalg.eigvalsh(J[doubtful])
+    # relative to the link's largest eigenvalue: round-off of a valid rank-deficient link
+    bad = eig[:, 0] < -1e-12 * np.maximum(eig[:, 3], 1e-300)
+    if bad.any():
+        k = int(np.argmax(bad))
+        i = doubtful[k]
         raise ValueError(
             f"inertial: joint {names[i]!r}: pseudo-inertia is not positive semi-definite "
-            f"(eigenvalues {eig[i].tolist()}): no mass distribution has these parameters")
+            f"(eigenvalues {eig[k].tolist()}): no mass distribution has these parameters")
     return p
+
+
+def _positive_definite(J: np.ndarray) -> np.ndarray:
+    """Per link, Sylvester's criterion (every leading minor > 0): the cheap test that
+    accepts the usual, strictly realisable links; the others go to the eigenvalue test."""
+    m2 = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] ** 2
+    return ((J[:, 0, 0] > 0) & (m2 > 0) & (np.linalg.det(J[:, :3, :3]) > 0)
+            & (np.linalg.det(J) > 0))
 
 
 def check_friction(friction: object, names: Sequence[str]) -> np.ndarray:
     """``friction`` as a (n, 3) array (armature, viscous, Coulomb) of non-negative finite
     values, or ValueError naming the joint."""
     f = _finite_array(friction, "friction", (len(names), 3), "(armature, viscous, coulomb)")
-    bad = np.argwhere(f < 0)
-    if bad.size:
-        i, k = bad[0]
+    if (f < 0).any():
+        i, k = np.argwhere(f < 0)[0]
         raise ValueError(f"friction: joint {names[i]!r}: {FRICTION_NAMES[k]} = {f[i, k]!r} "
                          "is negative")
     return f
 
 
 def _finite_array(x: object, name: str, shape: tuple[int, int], cols: str) -> np.ndarray:
-    a = np.array(x, dtype=float) if not isinstance(x, np.ndarray) else x.astype(float)
+    try:
+        a = np.array(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a {shape} array of numbers {cols} ({exc})") from None
     if a.shape != shape:
         raise ValueError(f"{name}: expected shape {shape} {cols}, got {a.shape}")
-    bad = np.argwhere(~np.isfinite(a))
-    if bad.size:
-        i, k = bad[0]
+    if not np.isfinite(a).all():
+        i, k = np.argwhere(~np.isfinite(a))[0]
         raise ValueError(f"{name}: row {i} column {k} is {a[i, k]!r} (NaN or inf)")
     return a
 
@@ -133,7 +160,7 @@ def rigid_transform(T: object, name: str = "T") -> np.ndarray:
     if not np.array_equal(a[3], [0.0, 0.0, 0.0, 1.0]):
         raise ValueError(f"{name}: last row must be [0, 0, 0, 1], got {a[3].tolist()}")
     r = a[:3, :3]
-    if not np.allclose(r @ r.T, np.eye(3), rtol=0, atol=1e-9) or np.linalg.det(r) < 0:
+    if np.abs(r @ r.T - np.eye(3)).max() > 1e-9 or np.linalg.det(r) < 0:
         raise ValueError(f"{name}: rotation part is not a proper rotation (rigid transforms "
                          "only: no scaling, shear or reflection)")
     return a
@@ -154,7 +181,7 @@ def payload_parameters(mass: float, com: object, inertia: object,
     if ic.shape != (3, 3) or not np.all(np.isfinite(ic)):
         raise ValueError(f"inertia: expected a finite 3x3 matrix (kg m², about the com, tool "
                          f"axes), got shape {ic.shape}")
-    if not np.allclose(ic, ic.T, rtol=0, atol=1e-12 * max(1.0, np.abs(ic).max())):
+    if np.abs(ic - ic.T).max() > 1e-12 * max(1.0, np.abs(ic).max()):
         raise ValueError("inertia: not symmetric")
     r, p = tool[:3, :3], tool[:3, 3]
     params = link_parameters(m, r @ c + p, r @ ic @ r.T)

@@ -60,42 +60,48 @@ class Robot:
         theta0 = self._ffi.buffer(getattr(self._lib, f"{prefix}_theta0"))
         self._theta0 = np.frombuffer(theta0, dtype=np.float64).copy()
         self._theta0.setflags(write=False)
-        self._bind(self._theta0)
-
-    def _bind(self, theta: np.ndarray) -> None:
-        """Bind every kernel to ``theta`` (validated, read-only, owned by this Robot)."""
-        self._theta = theta
         n = self.n
-        k = self._kernel
-        self._fk = k("fk", ("q",), (4, 4))
-        self._fk_all = k("fk_all", ("q",), (n + 1, 4, 4))
-        self._jacobian = k("jacobian", ("q",), (6, n))
-        self._jdot_qdot = k("jdot_qdot", ("q", "qd"), (6,))
-        self._rnea = k("rnea", ("q", "qd", "qdd"), (n,))
-        self._mass = k("mass_matrix", ("q",), (n, n))
-        self._coriolis = k("coriolis", ("q", "qd"), (n, n))
-        self._gravity = k("gravity", ("q",), (n,))
-        self._nle = k("nle", ("q", "qd"), (n,))
-        self._fd = k("forward_dynamics", ("q", "qd", "tau"), (n,))
-        self._regressor = k("regressor", ("q", "qd", "qdd"), (n, 13 * n))
+        ffi, lib, pre, th = self._ffi, self._lib, prefix, self._theta0
+        self._calls = {name: KernelCall(ffi, lib, f"{pre}_{name}", ins, (n,), out, th)
+                       for name, ins, out in _kernel_table(n)}
+        self._theta = th
+        self._bind()
+
+    def _bind(self) -> None:
+        """Bind every kernel to ``self._theta`` (validated, read-only, owned by this Robot)."""
+        theta = self._theta
+        buf = self._ffi.from_buffer("double[]", theta)
+        calls = {k: c.with_theta(theta, buf) for k, c in self._calls.items()}
+        self._fk, self._fk_all = fast_kernel(calls["fk"]), fast_kernel(calls["fk_all"])
+        self._jacobian = fast_kernel(calls["jacobian"])
+        self._jdot_qdot = fast_kernel(calls["jdot_qdot"])
+        self._rnea, self._mass = fast_kernel(calls["rnea"]), fast_kernel(calls["mass_matrix"])
+        self._coriolis = fast_kernel(calls["coriolis"])
+        self._gravity, self._nle = fast_kernel(calls["gravity"]), fast_kernel(calls["nle"])
+        self._fd = fast_kernel(calls["forward_dynamics"])
+        self._regressor = fast_kernel(calls["regressor"])
         # The documented methods below are shadowed per instance by the kernel closures
         # themselves: one Python frame less is ~0.1 µs of a ~1.7 µs single-state call.
         for names, call in _FAST_METHODS(self):
             for name in names:
                 setattr(self, name, call)
 
-    def _kernel(self, name: str, ins: tuple[str, ...], out: tuple[int, ...]):
-        return fast_kernel(KernelCall(self._ffi, self._lib, f"{self.prefix}_{name}", ins,
-                                      (self.n,), out, self._theta))
-
     def _derived(self, theta: np.ndarray) -> Robot:
-        """A Robot on the same compiled module and chain with model vector ``theta``."""
+        """A Robot on the same compiled module and chain with model vector ``theta``; its
+        kernels are bound on first use (``__getattr__``), so deriving costs microseconds."""
         theta.setflags(write=False)
         new = object.__new__(Robot)
         new.chain, new.prefix, new.n = self.chain, self.prefix, self.n
         new._ffi, new._lib, new._theta0 = self._ffi, self._lib, self._theta0
-        new._bind(theta)
+        new._calls, new._theta = self._calls, theta
         return new
+
+    def __getattr__(self, name: str) -> object:
+        # Only reached for attributes not set yet: a derived Robot's kernel closures.
+        if name in _BOUND_LAZILY and "_calls" in self.__dict__:
+            self._bind()
+            return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # Constructors ---------------------------------------------------------------------------
 
@@ -348,6 +354,20 @@ def _FAST_METHODS(r: Robot) -> list[tuple[tuple[str, ...], object]]:
             (("mass_matrix", "crba"), r._mass), (("coriolis",), r._coriolis),
             (("gravity",), r._gravity), (("nonlinear_effects", "nle"), r._nle),
             (("forward_dynamics", "aba"), r._fd), (("regressor",), r._regressor)]
+
+
+_BOUND_LAZILY = frozenset({"_fk", "_fk_all", "_jacobian", "_jdot_qdot", "_rnea", "_mass",
+                           "_coriolis", "_gravity", "_nle", "_fd", "_regressor"})
+
+
+def _kernel_table(n: int) -> list[tuple[str, tuple[str, ...], tuple[int, ...]]]:
+    """(kernel, input names, output shape) of every generated kernel."""
+    return [("fk", ("q",), (4, 4)), ("fk_all", ("q",), (n + 1, 4, 4)),
+            ("jacobian", ("q",), (6, n)), ("jdot_qdot", ("q", "qd"), (6,)),
+            ("rnea", ("q", "qd", "qdd"), (n,)), ("mass_matrix", ("q",), (n, n)),
+            ("coriolis", ("q", "qd"), (n, n)), ("gravity", ("q",), (n,)),
+            ("nle", ("q", "qd"), (n,)), ("forward_dynamics", ("q", "qd", "tau"), (n,)),
+            ("regressor", ("q", "qd", "qdd"), (n, 13 * n))]
 
 
 def _tool_matrix(theta: np.ndarray, n: int) -> np.ndarray:

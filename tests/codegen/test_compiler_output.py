@@ -96,7 +96,7 @@ def _python_kernel(kernel_name: str, chain: irb.Chain):
     outputs = [e for out in kernel.build(prog, chain, syms) for e in out]
     live = live_assignments(prog, outputs)
     rename = {s: sp.Symbol(s.name.replace("[", "_").replace("]", "")) for group in
-              (syms.q, syms.qd, syms.qdd, syms.tau) for s in group}
+              (syms.q, syms.qd, syms.qdd, syms.tau, syms.theta) for s in group}
     printer = PythonCodePrinter({"fully_qualified_modules": True})
     lines = [f"{sym.name} = {printer.doprint(sp.sympify(e).xreplace(rename))}"
              for sym, e in live]
@@ -114,7 +114,8 @@ def _python_kernel(kernel_name: str, chain: irb.Chain):
 
 
 @pytest.mark.parametrize("kernel", ["fk", "jacobian", "rnea", "mass_matrix", "coriolis",
-                                    "gravity", "nle", "forward_dynamics", "jdot_qdot"])
+                                    "gravity", "nle", "forward_dynamics", "jdot_qdot",
+                                    "regressor"])
 def test_c_matches_python_evaluation_of_the_program(kernel: str) -> None:
     robot = irb.IRB140()
     run = _python_kernel(kernel, robot.chain)
@@ -124,10 +125,11 @@ def test_c_matches_python_evaluation_of_the_program(kernel: str) -> None:
         qd, qdd, tau = rng.normal(size=(3, 6)) * [[2.0], [5.0], [50.0]]
         args = {"fk": (q,), "jacobian": (q,), "mass_matrix": (q,), "gravity": (q,),
                 "rnea": (q, qd, qdd), "coriolis": (q, qd), "nle": (q, qd),
-                "forward_dynamics": (q, qd, tau), "jdot_qdot": (q, qd)}[kernel]
-        names = {"rnea": ("q", "qd", "qdd"), "forward_dynamics": ("q", "qd", "tau")}.get(
-            kernel, ("q", "qd")[:len(args)])
-        expected = run(**dict(zip(names, args)))
+                "forward_dynamics": (q, qd, tau), "jdot_qdot": (q, qd),
+                "regressor": (q, qd, qdd)}[kernel]
+        names = {"rnea": ("q", "qd", "qdd"), "forward_dynamics": ("q", "qd", "tau"),
+                 "regressor": ("q", "qd", "qdd")}.get(kernel, ("q", "qd")[:len(args)])
+        expected = run(theta=robot.theta, **dict(zip(names, args)))
         method = {"rnea": robot.inverse_dynamics}.get(kernel) or getattr(robot, kernel)
         got = np.ravel(method(*args))
         scale = max(1.0, float(np.abs(expected).max()))
