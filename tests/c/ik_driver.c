@@ -34,7 +34,7 @@ static double* joint_rows(long count, unsigned* seed)
 static double* poses_of(const double* q, long count)
 {
     double* T = check_fill(count * 16, 0.0);
-    check(irb140_fk_batch(count, q, T) == 0, "fk of the sampled joints");
+    check(irb140_fk_batch(count, irb140_theta0, q, T) == 0, "fk of the sampled joints");
     check_called("irb140_fk_batch", count);
     return T;
 }
@@ -61,7 +61,7 @@ static void round_trips(unsigned* seed)
     for (long i = 0; i < POSES * S; ++i) {
         if ((status[i] & 3) != IRB140_IK_VALID) continue;
         ++valid;
-        check(irb140_fk(sols + i * N, Tk) == IRBF_OK, "fk of a solution");
+        check(irb140_fk(irb140_theta0, sols + i * N, Tk) == IRBF_OK, "fk of a solution");
         check(pose_distance(Tk, T + (i / S) * 16) < 1e-9, "FK(IK(T)) == T");
     }
     check(valid >= POSES, "at least one valid solution per pose");
@@ -81,7 +81,7 @@ static void round_trips(unsigned* seed)
     check(irb140_ik_track(POSES, T, q, near, branch) == 0, "track");
     check_called("irb140_ik_track", POSES);
     for (long i = 0; i < POSES; ++i)
-        check(branch[i] >= 0 && irb140_fk(near + i * N, Tk) == IRBF_OK
+        check(branch[i] >= 0 && irb140_fk(irb140_theta0, near + i * N, Tk) == IRBF_OK
               && pose_distance(Tk, T + i * 16) < 1e-9, "track solutions reproduce poses");
     for (long i = 0; i < POSES; i += 37) {
         double excess = -1.0;
