@@ -40,6 +40,7 @@ from sympy.polys.rings import ring
 
 from irb140_fast._cache import cache_root
 from irb140_fast.model import Chain
+from irb140_fast.parameters import theta_from_chain
 
 FORMAT_VERSION = 1
 PARTS = ("G", "M", "cqd")  # build order: cheapest first, so a time budget keeps the most
@@ -93,20 +94,28 @@ class NaiveModel:
 # Building -----------------------------------------------------------------------------------
 
 
-def _symbols(n: int) -> Symbols:
-    """The programs' input symbols (named like C array entries: ``q[0]``)."""
-    return Symbols.make(n)
+def _folded_theta(chain: Chain) -> list:
+    """The description's own theta as sympy constants: the naive closed forms are those of
+    one fixed model (every physical number folded in, as textbook symbolic codegen does)."""
+    return [const(x) for x in theta_from_chain(chain)]
 
 
-def _plain_symbols(n: int) -> Symbols:
+def _symbols(chain: Chain) -> Symbols:
+    """The programs' input symbols (named like C array entries: ``q[0]``), theta folded."""
+    s = Symbols.make(chain.n)
+    s.theta = _folded_theta(chain)
+    return s
+
+
+def _plain_symbols(chain: Chain) -> Symbols:
     """Symbols with identifier names (``q0``, ``qd0``) for the closed forms.
 
     ``lambdify`` would otherwise replace every ``q[0]`` by a dummy, rebuilding the whole
     expression (seconds for the expanded C·qd) before printing it.
     """
     def arr(name: str) -> list:
-        return [sp.Symbol(f"{name}{i}", real=True) for i in range(n)]
-    return Symbols(arr("q"), arr("qd"), arr("qdd"), arr("tau"))
+        return [sp.Symbol(f"{name}{i}", real=True) for i in range(chain.n)]
+    return Symbols(arr("q"), arr("qd"), arr("qdd"), arr("tau"), _folded_theta(chain))
 
 
 def generators(chain: Chain, s: Symbols) -> list:
@@ -130,12 +139,12 @@ def _programs(chain: Chain, s: Symbols, part: str) -> tuple[Program, list]:
     p = Program()
     loc = local_transforms(p, chain, s.q)
     if part == "M":
-        M = crba(p, chain, loc)
+        M = crba(p, chain, s, loc)
         return p, [M[i][j] for i in range(n) for j in range(i + 1)]
     if part == "cqd":
-        return p, rnea(p, chain, loc, s.qd, zero, gravity=False)
+        return p, rnea(p, chain, s, loc, s.qd, zero, gravity=False)
     if part == "G":
-        return p, rnea(p, chain, loc, zero, zero)
+        return p, rnea(p, chain, s, loc, zero, zero)
     raise ValueError(f"part: expected one of {PARTS}, got {part!r}")
 
 
@@ -181,7 +190,7 @@ def build(chain: Chain, parts: Sequence[str] = PARTS, budget_s: float | None = N
     With ``budget_s``, parts are skipped once that many seconds have gone by (a part in
     progress is finished, and the first part is always built); check ``model.polys``.
     """
-    s, plain = _symbols(chain.n), _plain_symbols(chain.n)
+    s, plain = _symbols(chain), _plain_symbols(chain)
     model = NaiveModel(chain.n, generators(chain, plain), list(plain.q), list(plain.qd))
     exp = _Expander(chain, s)
     start = time.perf_counter()
@@ -261,7 +270,7 @@ def _load(path: Path, chain: Chain) -> NaiveModel | None:
         return None
     if doc.get("format") != FORMAT_VERSION or doc.get("chain_sha256") != chain.content_hash():
         return None
-    s = _plain_symbols(chain.n)
+    s = _plain_symbols(chain)
     polys = {k: [[(float(c), tuple(m)) for c, m in e] for e in v]
              for k, v in doc["polys"].items()}
     return NaiveModel(chain.n, generators(chain, s), list(s.q), list(s.qd), polys,
@@ -369,7 +378,7 @@ def recursive_expressions(chain: Chain, parts: Sequence[str] = PARTS) -> dict:
 
     Returns part → list of expressions, stored like :class:`NaiveModel` (M lower triangle).
     """
-    s, plain = _symbols(chain.n), _plain_symbols(chain.n)
+    s, plain = _symbols(chain), _plain_symbols(chain)
     rename = dict(zip(s.q + s.qd, plain.q + plain.qd, strict=False))
     out = {}
     for part in [p for p in PARTS if p in parts]:
@@ -386,6 +395,6 @@ def lambdify_recursive(chain: Chain, parts: Sequence[str] = PARTS,
     """``f(q, qd) -> dict`` of the inlined recursive model through ``lambdify`` (no CSE)."""
     _check_backend(backend)
     exprs = recursive_expressions(chain, parts)
-    s = _plain_symbols(chain.n)
+    s = _plain_symbols(chain)
     return _lambdify(list(s.q) + list(s.qd), [exprs[p] for p in parts if p in exprs],
                      [p for p in parts if p in exprs], chain.n, backend)

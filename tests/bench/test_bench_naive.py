@@ -149,4 +149,4 @@ def test_bad_arguments(robot, model):
     with pytest.raises(ValueError, match="backend"):
         naive.lambdified(model, "fortran")
     with pytest.raises(ValueError, match="part"):
-        naive._programs(robot.chain, naive._symbols(robot.n), "X")
+        naive._programs(robot.chain, naive._symbols(robot.chain), "X")
