@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     src.add_argument("--urdf", type=Path, help="URDF file")
     src.add_argument("--dh", type=Path, help="DH table (TOML)")
     src.add_argument("--default", action="store_true", help="the packaged IRB 140 URDF")
-    ap.add_argument("--tool", default="tool0", help="tool link name (URDF)")
+    ap.add_argument("--tool", default=None, help="tool link name (URDF; default: the deepest link)")
     ap.add_argument("--prefix", default=None, help="C prefix (default: from the robot name)")
     ap.add_argument("--out", type=Path, required=True, help="output directory")
     args = ap.parse_args(argv)

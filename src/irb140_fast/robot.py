@@ -13,18 +13,20 @@ module with a new theta: no compiler runs.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import cartesian as _cartesian
-from . import ik as _ik
 from . import parameters as _params
 from ._arrays import KernelCall, as_integer, fast_kernel
+from ._cache import compiled_module
+from .codegen.spec import KERNELS, KernelSpec
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
+from .kinematics import differential, ik
 from .model import Chain, validate_chain
 
 
@@ -56,35 +58,31 @@ class Robot:
             raise RuntimeError(
                 f"compiled kernels for {chain.name!r} were generated from a different "
                 "description (stale build): regenerate with `make generate` and reinstall")
-        self.n: int = chain.n
+        n = chain.n
+        self.n: int = n
         theta0 = self._ffi.buffer(getattr(self._lib, f"{prefix}_theta0"))
         self._theta0 = np.frombuffer(theta0, dtype=np.float64).copy()
         self._theta0.setflags(write=False)
-        n = self.n
-        ffi, lib, pre, th = self._ffi, self._lib, prefix, self._theta0
-        self._calls = {name: KernelCall(ffi, lib, f"{pre}_{name}", ins, (n,), out, th)
-                       for name, ins, out in _kernel_table(n)}
-        self._theta = th
+        self._theta = self._theta0
+        # Per-kernel cffi bindings (symbol lookups, signature checks) made once per module
+        # and shared by every Robot derived from this one.
+        self._calls = {spec.name: self._call(spec) for spec in KERNELS}
         self._bind()
 
+    def _call(self, spec: KernelSpec) -> KernelCall:
+        return KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
+                          [a.name for a in spec.inputs], (self.n,),
+                          spec.outputs[0].dims(self.n), self._theta)
+
     def _bind(self) -> None:
-        """Bind every kernel to ``self._theta`` (validated, read-only, owned by this Robot)."""
-        theta = self._theta
-        buf = self._ffi.from_buffer("double[]", theta)
-        calls = {k: c.with_theta(theta, buf) for k, c in self._calls.items()}
-        self._fk, self._fk_all = fast_kernel(calls["fk"]), fast_kernel(calls["fk_all"])
-        self._jacobian = fast_kernel(calls["jacobian"])
-        self._jdot_qdot = fast_kernel(calls["jdot_qdot"])
-        self._rnea, self._mass = fast_kernel(calls["rnea"]), fast_kernel(calls["mass_matrix"])
-        self._coriolis = fast_kernel(calls["coriolis"])
-        self._gravity, self._nle = fast_kernel(calls["gravity"]), fast_kernel(calls["nle"])
-        self._fd = fast_kernel(calls["forward_dynamics"])
-        self._regressor = fast_kernel(calls["regressor"])
-        # The documented methods below are shadowed per instance by the kernel closures
-        # themselves: one Python frame less is ~0.1 µs of a ~1.7 µs single-state call.
-        for names, call in _FAST_METHODS(self):
-            for name in names:
-                setattr(self, name, call)
+        """One direct-call object per kernel of the spec, bound to ``self._theta``. The
+        documented methods below are shadowed per instance by these objects themselves: no
+        Python frame between the caller and C (a frame is ~0.1 µs of a ~0.25 µs call)."""
+        self._kernels = {spec.name: fast_kernel(self._calls[spec.name].with_theta(self._theta),
+                                                spec.methods[0]) for spec in KERNELS}
+        for spec in KERNELS:
+            for method in spec.methods:
+                setattr(self, method, self._kernels[spec.name])
 
     def _derived(self, theta: np.ndarray) -> Robot:
         """A Robot on the same compiled module and chain with model vector ``theta``; its
@@ -97,8 +95,8 @@ class Robot:
         return new
 
     def __getattr__(self, name: str) -> object:
-        # Only reached for attributes not set yet: a derived Robot's kernel closures.
-        if name in _BOUND_LAZILY and "_calls" in self.__dict__:
+        # Only reached for attributes not set yet: a derived Robot's kernels.
+        if name == "_kernels" and "_calls" in self.__dict__:
             self._bind()
             return self.__dict__[name]
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
@@ -106,9 +104,21 @@ class Robot:
     # Constructors ---------------------------------------------------------------------------
 
     @classmethod
-    def from_urdf(cls, path: str | Path, tool: str = "tool0", strict: bool = False) -> Robot:
-        """Load a URDF, generating and compiling its kernels on first use (needs sympy)."""
-        return _compiled(load_urdf(path, tool=tool, strict=strict))
+    def from_urdf(cls, path: str | Path, tool: str | None = None,
+                  locked: Mapping[str, float] | None = None, strict: bool = False) -> Robot:
+        """Load a URDF, generating and compiling its kernels on first use (needs sympy).
+
+        The chain runs from the root link to ``tool`` (a link name; ``None``: the deepest
+        link; a name that is no link raises :class:`ModelError` listing the links). Movable
+        joints off that path (a gripper's fingers, other arms) are locked, at the value in
+        ``locked`` (joint name → rad or m), else following the joint they ``<mimic>``, else
+        0; path joints named in ``locked`` are locked too and leave the chain. A locked
+        joint's links are lumped rigidly into the body they hang from, as Pinocchio's
+        ``buildReducedModel`` does; ``robot.chain.locked`` lists every (joint, value).
+        Implausible links (and links moving no mass, which make M singular) warn with
+        :class:`ModelWarning`, or raise under ``strict``.
+        """
+        return _compiled(load_urdf(path, tool=tool, locked=locked, strict=strict))
 
     @classmethod
     def from_dh(cls, path: str | Path, strict: bool = False) -> Robot:
@@ -247,59 +257,63 @@ class Robot:
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Tool-frame pose in the base frame: q (n,) → (4, 4); (N, n) → (N, 4, 4). m."""
-        return self._fk(q)
+        return self._kernels["fk"](q)
 
     def fk_all(self, q: np.ndarray) -> np.ndarray:
         """Every joint frame, then the tool frame: q (n,) → (n+1, 4, 4); batch (N, n+1, 4, 4)."""
-        return self._fk_all(q)
+        return self._kernels["fk_all"](q)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric tool-frame Jacobian, base axes, rows (linear; angular): (6, n)."""
-        return self._jacobian(q)
+        return self._kernels["jacobian"](q)
 
     def jdot_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Tool acceleration bias J̇(q, q̇) q̇ (linear m/s²; angular rad/s²): (6,)."""
-        return self._jdot_qdot(q, qd)
+        return self._kernels["jdot_qdot"](q, qd)
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques M qdd + C qd + G + friction (RNEA): (n,) N·m."""
-        return self._rnea(q, qd, qdd)
+        return self._kernels["rnea"](q, qd, qdd)
 
     rnea = inverse_dynamics
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q), armature included (CRBA): (n, n) kg·m²."""
-        return self._mass(q)
+        return self._kernels["mass_matrix"](q)
 
     crba = mass_matrix
 
     def coriolis(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, qd) with dM/dt − 2C skew-symmetric: (n, n) N·m·s."""
-        return self._coriolis(q, qd)
+        return self._kernels["coriolis"](q, qd)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity torques G(q): (n,) N·m."""
-        return self._gravity(q)
+        return self._kernels["gravity"](q)
 
     def nonlinear_effects(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """C(q, qd) qd + G(q), friction excluded: (n,) N·m."""
-        return self._nle(q, qd)
+        return self._kernels["nle"](q, qd)
 
     nle = nonlinear_effects
 
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Joint accelerations solving M qdd = tau − C qd − G − friction: (n,) rad/s²."""
-        return self._fd(q, qd, tau)
+        """Joint accelerations solving M qdd = tau − C qd − G − friction: (n,) rad/s².
 
+        One C kernel: RNEA for the bias, CRBA for M, an LDLᵀ solve (``aba`` is an alias)."""
+        return self._kernels["forward_dynamics"](q, qd, tau)
+
+    #: Alias kept for Pinocchio's name. The kernel is NOT the articulated-body algorithm:
+    #: it is RNEA (for C q̇ + G + friction) + CRBA (M) + an LDLᵀ solve, O(n³), exact.
     aba = forward_dynamics
 
     def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torque regressor Y (n, 13n), batch (N, n, 13n): Y @ parameter_vector() ==
         inverse_dynamics(q, qd, qdd). Columns in parameter_vector()'s order (the first 10n
         are Pinocchio's ``computeJointTorqueRegressor``)."""
-        return self._regressor(q, qd, qdd)
+        return self._kernels["regressor"](q, qd, qdd)
 
-    # Inverse kinematics and Jacobian tools (bodies in ik.py and cartesian.py) -------------
+    # Inverse kinematics and Jacobian tools (bodies in kinematics/) ----------------------
 
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
            all: bool = False) -> np.ndarray | list:
@@ -312,7 +326,7 @@ class Robot:
         :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
         Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.
         """
-        return _ik.ik(self, self._description_tool_pose(T), seed=seed, all=all)
+        return ik.ik(self, self._description_tool_pose(T), seed=seed, all=all)
 
     def _description_tool_pose(self, T: object) -> object:
         """The closed-form IK is compiled for the description's tool: the pose that tool has
@@ -331,7 +345,7 @@ class Robot:
 
     def manipulability(self, q: np.ndarray) -> np.ndarray | float:
         """Yoshikawa's sqrt(det(J Jᵀ)): q (n,) → float, (N, n) → (N,); 0 at a singularity."""
-        return _cartesian.manipulability(self, q)
+        return differential.manipulability(self, q)
 
     def dls_step(self, q: np.ndarray, T_des: np.ndarray, dt: float,
                  twist: np.ndarray | None = None, gain: float = 10.0,
@@ -341,33 +355,17 @@ class Robot:
         q + dt · Jᵀ (J Jᵀ + λ² I)⁻¹ (twist + gain · pose error); λ grows from 0 to
         ``damping`` near singularities (:func:`irb140_fast.cartesian.dls_velocity`).
         """
-        return _cartesian.resolved_rate_step(self, q, T_des, dt, twist=twist, gain=gain,
-                                             damping=damping)
+        return differential.resolved_rate_step(self, q, T_des, dt, twist=twist, gain=gain,
+                                               damping=damping)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
 
 
-def _FAST_METHODS(r: Robot) -> list[tuple[tuple[str, ...], object]]:
-    return [(("fk",), r._fk), (("fk_all",), r._fk_all), (("jacobian",), r._jacobian),
-            (("jdot_qdot",), r._jdot_qdot), (("inverse_dynamics", "rnea"), r._rnea),
-            (("mass_matrix", "crba"), r._mass), (("coriolis",), r._coriolis),
-            (("gravity",), r._gravity), (("nonlinear_effects", "nle"), r._nle),
-            (("forward_dynamics", "aba"), r._fd), (("regressor",), r._regressor)]
-
-
-_BOUND_LAZILY = frozenset({"_fk", "_fk_all", "_jacobian", "_jdot_qdot", "_rnea", "_mass",
-                           "_coriolis", "_gravity", "_nle", "_fd", "_regressor"})
-
-
-def _kernel_table(n: int) -> list[tuple[str, tuple[str, ...], tuple[int, ...]]]:
-    """(kernel, input names, output shape) of every generated kernel."""
-    return [("fk", ("q",), (4, 4)), ("fk_all", ("q",), (n + 1, 4, 4)),
-            ("jacobian", ("q",), (6, n)), ("jdot_qdot", ("q", "qd"), (6,)),
-            ("rnea", ("q", "qd", "qdd"), (n,)), ("mass_matrix", ("q",), (n, n)),
-            ("coriolis", ("q", "qd"), (n, n)), ("gravity", ("q",), (n,)),
-            ("nle", ("q", "qd"), (n,)), ("forward_dynamics", ("q", "qd", "tau"), (n,)),
-            ("regressor", ("q", "qd", "qdd"), (n, 13 * n))]
+def IRB140() -> Robot:
+    """The ABB IRB 140 from the packaged URDF, on the prebuilt extension (ABB joint angles)."""
+    module = importlib.import_module("irb140_fast._irb140")
+    return Robot(load_urdf(DEFAULT_URDF, tool="tool0"), module, DEFAULT_PREFIX)
 
 
 def _tool_matrix(theta: np.ndarray, n: int) -> np.ndarray:
@@ -377,14 +375,6 @@ def _tool_matrix(theta: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def IRB140() -> Robot:
-    """The ABB IRB 140 from the packaged URDF, on the prebuilt extension (ABB joint angles)."""
-    module = importlib.import_module("irb140_fast._irb140")
-    return Robot(load_urdf(DEFAULT_URDF, tool="tool0"), module, DEFAULT_PREFIX)
-
-
 def _compiled(chain: Chain) -> Robot:
-    from ._cache import compiled_module
-
     module, prefix = compiled_module(chain)
     return Robot(chain, module, prefix)

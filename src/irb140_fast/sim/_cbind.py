@@ -5,17 +5,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._cconst import (  # noqa: F401 - for simulate, stepper
+    BAD_WHAT,
+    INTEGRATORS,
+    SIM_BAD_SETUP,
+    SIM_DIVERGED,
+    SIM_NO_CONVERGENCE,
+    SIM_SINGULAR,
+)
+from .._cconst import CONTROL_MODES as MODES
 from .controllers import KINDS, Controller
 from .trajectory import Trajectory
 
-INTEGRATORS = {"rk4": 0, "euler": 1, "sdirk3": 2}
-MODES = {"continuous": 0, "zoh": 1}
-SIM_OK, SIM_DIVERGED, SIM_BAD_SETUP, SIM_SINGULAR, SIM_NO_CONVERGENCE = 0, 3, 4, 5, 6
 # How a C run ended, as SimResult.status names it (no entry: ok or a bad setup).
 FAILURES = {SIM_DIVERGED: "diverged", SIM_SINGULAR: "singular",
             SIM_NO_CONVERGENCE: "not_converged"}
-BAD_WHAT = {0: "q", 1: "qd", 2: "integral", 3: "dynamics", 4: "jacobian"}
-MAX_DOF = 16
 
 
 class CSim:
@@ -34,11 +38,11 @@ class CSim:
                  trajectory: Trajectory | None, *, integrator: str, mode: str, dt: float,
                  substeps: int, tau_limit: np.ndarray | None, noise_q: np.ndarray | None,
                  noise_qd: np.ndarray | None, blowup: float) -> None:
-        ffi = plant._ffi
-        self.ffi, self.lib, self.n = ffi, plant._lib, plant.n
+        ffi, lib, _ = plant.c_library
+        self.ffi, self.lib, self.n = ffi, lib, plant.n
         self._keep: list[object] = [plant]
         s = ffi.new("irbf_sim*")
-        s.plant = self._model(plant)
+        s.plant, s.theta = self._model(plant), self._theta(plant)
         s.integrator, s.mode = INTEGRATORS[integrator], MODES[mode]
         s.dt, s.substeps, s.blowup = dt, substeps, blowup
         s.tau_limit = self._vector(tau_limit)
@@ -57,6 +61,12 @@ class CSim:
     def _model(self, robot: object) -> object:
         self._keep.append(robot)
         return self.ffi.cast("const irbf_model*", robot.model_table)
+
+    def _theta(self, robot: object) -> object:
+        """The robot's own model vector (its parameters, payload, tool), kept alive here."""
+        ptr = self.ffi.from_buffer("double[]", robot.theta)
+        self._keep += [robot.theta, ptr]
+        return ptr
 
     def _vector(self, a: np.ndarray | None) -> object:
         if a is None:
@@ -77,6 +87,7 @@ class CSim:
         k0, k1, ki = c.gains(plant.n)
         cs = self.ffi.new("irbf_controller*")
         cs.kind, cs.gravity, cs.model = KINDS[c.kind], int(bool(c.gravity)), self._model(model)
+        cs.theta = self._theta(model)
         cs.k0, cs.k1, cs.ki = self._vector(k0), self._vector(k1), self._vector(ki)
         if c.kind == "task":
             if plant.n != 6:
