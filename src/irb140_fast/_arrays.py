@@ -123,7 +123,7 @@ class KernelCall:
         self.c_single: Callable = getattr(lib, symbol)  # (theta, inputs..., output)
         self.single: Callable = partial(self.c_single, self.theta_buf)
         self.batch: Callable = getattr(lib, symbol + "_batch")
-        self._addresses: dict[str, int] = {}  # shared by with_theta copies
+        self._addresses: dict[tuple[str, int], int] = {}  # shared by with_theta copies
         self.symbol = symbol
         self.in_names = tuple(in_names)
         self.in_shape = in_shape
@@ -175,7 +175,7 @@ class KernelCall:
     def address(self, symbol: str, inputs: int) -> int:
         """The C address of ``symbol``, after checking its cffi type has the signature the
         fast path will call it with (theta, ``inputs`` double pointers, then the output)."""
-        hit = self._addresses.get(symbol)
+        hit = self._addresses.get((symbol, inputs))
         if hit is not None:
             return hit
         fn = self.ffi.addressof(self.lib, symbol)
@@ -185,7 +185,7 @@ class KernelCall:
         if got != want:
             raise TypeError(f"{symbol}: expected C arguments ({', '.join(want)}), "
                             f"got ({', '.join(got)})")
-        self._addresses[symbol] = address = int(self.ffi.cast("uintptr_t", fn))
+        self._addresses[symbol, inputs] = address = int(self.ffi.cast("uintptr_t", fn))
         return address
 
     def _raise(self, status: int, arrays: list[np.ndarray], row: int | None) -> None:

@@ -233,22 +233,28 @@ def test_single_states_keep_the_gil_and_are_reentrant(robot) -> None:
 def test_construction_is_checked(robot) -> None:
     k = robot.fk
     args = dict(single=1, batch=1, names=("q",), n=6, out_shape=(4, 4), fallback=k.fallback,
-                name="fk")
+                name="fk", theta=robot.theta)
     for bad, exc in [(dict(names=()), ValueError), (dict(names=("a", "b", "c", "d")),
                                                     ValueError),
                      (dict(names=(1,)), TypeError), (dict(n=0), ValueError),
                      (dict(out_shape=()), ValueError), (dict(out_shape=(4, 0)), ValueError),
                      (dict(out_shape=(1, 2, 3, 4)), ValueError), (dict(fallback=3), TypeError),
-                     (dict(single=0), ValueError), (dict(batch=-1), OverflowError)]:
+                     (dict(single=0), ValueError), (dict(batch=-1), OverflowError),
+                     (dict(theta=robot.theta.tolist()), TypeError),
+                     (dict(theta=robot.theta.astype(np.float32)), TypeError),
+                     (dict(theta=robot.theta[::2]), TypeError),
+                     (dict(theta=np.zeros((2, 3))), TypeError), (dict(theta=np.zeros(0)),
+                                                                  TypeError)]:
         with pytest.raises(exc):
             Kernel(**{**args, **bad})
     assert k.names == ("q",) and k.n == N and k.out_shape == (4, 4) and k.name == "fk"
+    assert k.theta is robot.theta
 
 
 def test_signatures_are_checked_before_building(robot) -> None:
     call = robot.inverse_dynamics.fallback.__self__  # the KernelCall behind the kernel
     with pytest.raises(TypeError, match=r"^irb140_rnea: expected C arguments \(double \*, "
-                                        r"double \*, double \*\), got"):
+                                        r"double \*, double \*, double \*\), got"):
         call.address("irb140_rnea", 2)
 
 
