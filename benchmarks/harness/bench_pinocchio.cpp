@@ -15,6 +15,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 
@@ -179,6 +180,9 @@ int main(int argc, char** argv)
         {"forward_dynamics", [&](long i) {
             const State& s = states[i % count];
             sink += pin::aba(model, data, s.q, s.v, s.a)[0]; }},
+        {"regressor", [&](long i) {  // the 10 inertial columns per joint (ours: 13)
+            const State& s = states[i % count];
+            sink += pin::computeJointTorqueRegressor(model, data, s.q, s.v, s.a)(0, 0); }},
         {"terms", [&](long i) {  // M, C qd + G and G, as the naive path evaluates them
             const State& s = states[i % count];
             sink += pin::crba(model, data, s.q)(0, 0);
