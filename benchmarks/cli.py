@@ -24,11 +24,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from irb140_fast.codegen.spec import KERNELS
 
 import irb140_fast as irb
+from irb140_fast.kinematics.ik import ik_theta
 from irb140_fast.robot import IRB140, Robot
 
 from . import c_loop, naive_stage, pinocchio, report, scenario
@@ -70,11 +72,14 @@ class Run:
         self.checks: dict = {}
         self.extra: dict = {}
         self.states = c_loop.state_pool(robot, 256)
-        self.scenario = scenario.paper_tracking(robot.n)
+        self.scenario = scenario.tracking_for(robot)
 
     def add(self, item: Result | Skip | list) -> None:
         for x in item if isinstance(item, list) else [item]:
-            (self.results if isinstance(x, Result) else self.skips).append(x)
+            if isinstance(x, Result):
+                self.results.append(x)
+            else:
+                self.skips.append(x)
 
 
 # Stages -------------------------------------------------------------------------------------
@@ -118,7 +123,8 @@ def prepare_codegen(run: Run, explicit: Path | None, work: Path) -> list[c_loop.
     return targets
 
 
-def prepare_pinocchio(run: Run, work: Path) -> tuple[tuple | None, object]:
+def prepare_pinocchio(run: Run, work: Path
+                      ) -> tuple[tuple | None, pinocchio.CppLoop | None]:
     """(Pinocchio loaded in Python or None, CppLoop or None); compiles the C++ loop once."""
     run.progress.step("Pinocchio: model, C++ loop (compiled once, then cached)")
     loaded = pinocchio.load(run.robot)
@@ -142,7 +148,7 @@ def prepare_pinocchio(run: Run, work: Path) -> tuple[tuple | None, object]:
 
 
 def stage_c(run: Run, harness: c_loop.Harness | None, standalone: list[c_loop.Target],
-            cpp: object) -> None:
+            cpp: pinocchio.CppLoop | None) -> None:
     run.progress.step("C loops: generated kernels (extension, standalone) and Pinocchio C++")
     if harness is None:
         return
@@ -174,8 +180,9 @@ def _c_ik(run: Run, harness: c_loop.Harness, cfg: c_loop.CLoopConfig) -> None:
         return
     addr, nptr = ik
     poses = np.ascontiguousarray(run.robot.fk(run.states[:, :run.robot.n]).reshape(-1, 16))
-    harness.ik_ns(addr, nptr, poses, max(1, cfg.calls // 10))
-    ns = [harness.ik_ns(addr, nptr, poses, cfg.calls) for _ in range(cfg.repeats)]
+    theta = ik_theta(run.robot)
+    harness.ik_ns(addr, nptr, theta, poses, max(1, cfg.calls // 10))
+    ns = [harness.ik_ns(addr, nptr, theta, poses, cfg.calls) for _ in range(cfg.repeats)]
     run.add(summarise("ik", "c", f"generated C, C loop ({nptr} output buffers)",
                       [x * 1e-9 for x in ns], cfg.calls))
 
@@ -207,14 +214,14 @@ def stage_python(run: Run, loaded: tuple | None) -> None:
     robot, cfg, n = run.robot, run.cfg, run.robot.n
     rows = [(s[:n].copy(), s[n:2 * n].copy(), s[2 * n:].copy()) for s in run.states]
     count = len(rows)
-    fns = {}
+    fns: dict[tuple[str, str], Callable[[int], object]] = {}
     for op, fn in _python_ops(robot).items():
-        def call(i: int, fn=fn) -> object:
+        def call(i: int, fn: Callable = fn) -> object:
             return fn(*rows[i % count])
         fns[(op, "python")] = call
     if loaded is not None:
-        for op, call in pinocchio.python_calls(robot, loaded, run.states).items():
-            fns[(op, "pin-python")] = call
+        for op, pin_call in pinocchio.python_calls(robot, loaded, run.states).items():
+            fns[(op, "pin-python")] = pin_call
     labels = {"python": "Robot API from Python, one state (float64 arrays)",
               "pin-python": pinocchio.python_label(loaded) if loaded else ""}
     for (op, path), xs in time_interleaved(fns, cfg.py_calls, cfg.py_repeats).items():
@@ -225,7 +232,7 @@ def stage_python(run: Run, loaded: tuple | None) -> None:
     for op, fn in _python_ops(robot).items():
         if op == "terms":
             continue
-        samples = time_once(lambda fn=fn: fn(Q, QD, X), cfg.batch_repeats)
+        samples = time_once(lambda fn=fn: fn(Q, QD, X), cfg.batch_repeats)  # type: ignore[misc]
         run.add(summarise(op, "python-batch", f"Robot API, batch of {cfg.batch_rows} "
                           "(per row, one C call)", [s / cfg.batch_rows for s in samples],
                           cfg.batch_rows, per="row"))
@@ -245,7 +252,8 @@ def _python_ik(run: Run) -> None:
         run.add(Skip("ik", "python", "Robot API", f"robot.ik(T) failed: {exc}"))
         return
     count = len(poses)
-    fns = {"python": lambda i: robot.ik(poses[i % count]),
+    fns: dict[str, Callable[[int], object]] = {
+           "python": lambda i: robot.ik(poses[i % count]),
            "python-all": lambda i: robot.ik(poses[i % count], all=True)}
     labels = {"python": "robot.ik(T), nearest solution, one pose",
               "python-all": "robot.ik(T, all=True), every solution, one pose"}
@@ -255,6 +263,10 @@ def _python_ik(run: Run) -> None:
     samples = time_once(lambda: robot.ik(poses), cfg.batch_repeats)
     run.add(summarise("ik", "python-batch", f"robot.ik(T), nearest, batch of {count} (per "
                       "pose)", [s / count for s in samples], count, per="row"))
+    samples = time_once(lambda: robot.ik(poses, all=True), cfg.batch_repeats)
+    run.add(summarise("ik", "python-batch-all", f"robot.ik(T, all=True), every solution and "
+                      f"turn, batch of {count} (per pose)", [s / count for s in samples], count,
+                      per="row"))
 
 
 def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | None) -> None:
@@ -285,23 +297,24 @@ def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | Non
             continue
         run.add(summarise("tracking", path, label, samples, scn.steps, per="run"))
         if getattr(entry, "final", None) is not None:
-            run.extra.setdefault("tracking_final_state", {})[path] = entry.final
+            run.extra.setdefault("tracking_final_state", {})[path] = entry.final  # type: ignore[attr-defined]
     run.progress.step("tracking: Python loops over the Robot API and Pinocchio")
-    loops = {"python": ("Python RK4 loop over the Robot API", robot.inverse_dynamics,
+    loops: dict[str, tuple[str, Callable[..., Any], Callable[..., Any]]] = {
+        "python": ("Python RK4 loop over the Robot API", robot.inverse_dynamics,
                         robot.forward_dynamics)}
     if loaded is not None:
         pin, model, data = loaded
         loops["pin-python"] = (f"Python RK4 loop over Pinocchio {pin.__version__}",
                                lambda q, v, a: pin.rnea(model, data, q, v, a),
                                lambda q, v, t: pin.aba(model, data, q, v, t))
-    samples: dict[str, list[float]] = {k: [] for k in loops}
+    loop_samples: dict[str, list[float]] = {k: [] for k in loops}
     for _ in range(run.cfg.loop_repeats):  # interleaved, as the kernels are
         for path, (_, rnea, fd) in loops.items():
             s, final = scenario.python_loop(scn, rnea, fd)
-            samples[path].append(s)
+            loop_samples[path].append(s)
             run.extra.setdefault("tracking_final_state", {})[path] = final
     for path, (label, _, _) in loops.items():
-        run.add(summarise("tracking", path, label, samples[path], scn.steps, per="run"))
+        run.add(summarise("tracking", path, label, loop_samples[path], scn.steps, per="run"))
 
 
 def stage_naive(run: Run) -> None:
@@ -342,7 +355,39 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--skip", default="", help="comma-separated stages to leave out: "
                     "codegen,pinocchio,c,python,scenario,naive")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    ap.add_argument("--robot", type=Path, metavar="FILE",
+                    help="the robot under test: a URDF (.urdf) or a DH table (TOML); "
+                         "default the IRB 140. Rows that do not apply to it (IK without a "
+                         "closed form, Pinocchio on a DH table) are skipped with the reason")
+    ap.add_argument("--tool", metavar="LINK", help="URDF only: the tool link")
+    ap.add_argument("--locked", metavar="JOINT=VALUE", nargs="+", action="extend",
+                    help="URDF only: joints to lock (rad or m)")
     return ap.parse_args(argv)
+
+
+def load_robot(args: argparse.Namespace) -> Robot:
+    """The robot under test: ``--robot FILE`` (with --tool, --locked) or the IRB 140."""
+    if args.robot is None:
+        if args.tool is not None or args.locked:
+            raise SystemExit("irb140-bench: error: --tool and --locked need --robot FILE")
+        return IRB140()
+    if not args.robot.is_file():
+        raise SystemExit(f"irb140-bench: error: --robot {args.robot}: no such file")
+    if args.robot.suffix.lower() not in (".urdf", ".xml"):
+        if args.tool is not None or args.locked:
+            raise SystemExit(f"irb140-bench: error: --tool and --locked apply to a URDF; "
+                             f"--robot {args.robot} is read as a DH table")
+        return Robot.from_dh(args.robot)
+    locked = {}
+    for item in args.locked or []:
+        name, sep, value = item.partition("=")
+        try:
+            locked[name] = float(value) if sep and name else float("nan")
+        except ValueError:
+            locked[name] = float("nan")
+        if locked[name] != locked[name]:
+            raise SystemExit(f"irb140-bench: error: --locked {item}: expected JOINT=VALUE")
+    return Robot.from_urdf(args.robot, tool=args.tool, locked=locked or None)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -355,7 +400,14 @@ def main(argv: list[str] | None = None) -> int:
               "naive": 5 if cfg.quick else 9}
     progress = Progress(sum(v for k, v in stages.items() if k not in skip),
                         enabled=not args.no_progress)
-    run = Run(IRB140(), cfg, progress)
+    try:
+        robot = load_robot(args)
+    except (ValueError, OSError) as exc:  # a description error names its file and element
+        raise SystemExit(f"irb140-bench: error: {exc}") from None
+    run = Run(robot, cfg, progress)
+    run.extra["robot"] = {"name": robot.name, "n": robot.n, "source": robot.chain.source,
+                          "tool": robot.chain.tool_name,
+                          "locked": [[j, float(v)] for j, v in robot.chain.locked]}
     run.extra["load_average_at_start"] = [round(x, 2) for x in os.getloadavg()]
     try:
         harness = c_loop.Harness.build()
@@ -411,7 +463,8 @@ def default_json_path(quick: bool) -> Path | None:
 def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: bool) -> None:
     out = sys.stdout
     mode = "quick (CI)" if quick else "full"
-    out.write(f"irb140-bench ({mode}) {report.now_utc()}: {machine['cpu']}, "
+    out.write(f"irb140-bench ({mode}) {report.now_utc()} on robot {run.robot.name!r} "
+              f"(n = {run.robot.n}): {machine['cpu']}, "
               f"{machine['logical_cpus']} logical CPUs; {machine['c_compiler']}\n")
     out.write("versions: " + ", ".join(f"{k} {v}" for k, v in machine["versions"].items()
                                        if v) + "\n\n")

@@ -13,6 +13,8 @@ import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -49,13 +51,21 @@ def load(robot: Robot) -> tuple[object, object, object] | Skip:
     if Path(robot.chain.source or "").suffix != ".urdf":
         return Skip("*", "pin-python", "Pinocchio", "the robot is not from a URDF")
     model = pin.buildModelFromUrdf(str(path))
+    locked = [(name, value) for name, value in robot.chain.locked
+              if model.existJointName(name)]
+    if locked:  # the joints our loader locked (a gripper's fingers): the same reduced model
+        q_ref = pin.neutral(model)
+        ids = [model.getJointId(name) for name, _ in locked]
+        for (_, value), i in zip(locked, ids, strict=True):
+            q_ref[model.joints[i].idx_q] = value
+        model = pin.buildReducedModel(model, ids, q_ref)
     if model.nq != robot.n or model.nv != robot.n:
         return Skip("*", "pin-python", "Pinocchio",
                     f"Pinocchio's model has nq={model.nq}, nv={model.nv}; robot n={robot.n}")
     return pin, model, model.createData()
 
 
-def python_ops(pin: object, model: object, data: object, tool: str) -> dict[str, Callable]:
+def python_ops(pin: ModuleType, model: Any, data: Any, tool: str) -> dict[str, Callable]:
     """One Pinocchio call per operation, taking (q, qd, x) of one state."""
     fid = model.getFrameId(tool)
     frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -88,7 +98,7 @@ def python_calls(robot: Robot, loaded: tuple, states: np.ndarray
     n = robot.n
     rows = [(s[:n].copy(), s[n:2 * n].copy(), s[2 * n:].copy()) for s in states]
     count = len(rows)
-    out = {}
+    out: dict[str, Callable[[int], object]] = {}
     for op, fn in python_ops(pin, model, data, robot.chain.tool_name).items():
         def call(i: int, fn: Callable = fn) -> object:
             return fn(*rows[i % count])

@@ -58,6 +58,7 @@ def forward_kinematics(p: Program, loc: list[Local], tool: Local
             o = add(p, o, matvec(p, R, t.p))
             R = matmul(p, R, t.R)
         frames.append(Local(R, o))
+    assert R is not None  # a chain has at least one joint
     tool_o = add(p, o, matvec(p, R, tool.p))
     tool_R = matmul(p, R, tool.R)
     return frames, Local(tool_R, tool_o)

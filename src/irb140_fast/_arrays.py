@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -115,9 +116,12 @@ class KernelCall:
     fast path (:func:`fast_kernel`) hands it every call it does not take itself.
     """
 
-    def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
-                 in_shape: tuple[int, ...], out_shape: tuple[int, ...],
-                 theta: np.ndarray) -> None:
+    def __init__(self, ffi: Any, lib: Any, symbol: str, in_names: Sequence[str],
+                 in_shape: tuple[int, ...], out_shape: tuple[int, ...], theta: np.ndarray,
+                 where: str = "", explain: Callable[[], str] | None = None) -> None:
+        # where: who failed in the user's terms ("robot 'ur5' forward_dynamics"), never the
+        # C symbol; explain(): why a finite input gave a non-finite result
+        self.where, self.explain = where or symbol, explain
         self.theta = theta
         self.theta_buf = ffi.from_buffer("double[]", theta)
         self.c_single: Callable = getattr(lib, symbol)  # (theta, inputs..., output)
@@ -195,9 +199,10 @@ class KernelCall:
                 at = "" if row is None else f" (batch row {row})"
                 raise ValueError(msg + at)
         at = "" if row is None else f" at batch row {row}"
-        raise FloatingPointError(
-            f"{self.symbol}: result is not finite{at} (status {status}); the state overflows "
-            "or the mass matrix is singular")
+        why = self.explain() if self.explain else ("the state overflows or the mass matrix "
+                                                    "is singular")
+        raise FloatingPointError(f"{self.where}: result is not finite{at} (status {status}); "
+                                 f"{why}")
 
 
 def fast_kernel(call: KernelCall, name: str) -> Kernel:

@@ -9,20 +9,28 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from .._typing import RobotLike, TextSink
+from ..errors import ScenarioRefusedError
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
+from ..sim.scenarios.requirements import is_irb140
+from .animation import animate_report
 from .plots import warm_up
 from .tables import scenario_table
+
+#: Scenarios whose first valid run is also drawn as a GIF of the arm.
+ANIMATED = ("tracking-pid-vs-flat", "task-line", "task-arc")
 
 
 class _Progress:
     """A one-line progress bar on stderr."""
 
-    def __init__(self, total: int, stream: object = None, width: int = 30) -> None:
+    def __init__(self, total: int, stream: TextSink | None = None, width: int = 30) -> None:
         self.total, self.done, self.width = total, 0, width
         self.stream = stream or sys.stderr
 
@@ -36,7 +44,7 @@ class _Progress:
             self.stream.write("\n")
 
 
-def study_notes(robot: object) -> dict:
+def study_notes(robot: RobotLike) -> dict:
     """Facts the study states, computed (not transcribed): gain poles, wrist stiffness."""
     poles = error_poles(PAPER_K0, PAPER_K1)
     m66 = float(np.min(np.diag(robot.mass_matrix(np.zeros(robot.n)))))
@@ -51,9 +59,9 @@ def study_notes(robot: object) -> dict:
     }
 
 
-def run_study(out: str | Path, robot: object = None, names: list[str] | None = None,
+def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] | None = None,
               progress: bool = True, dpi: int = 80,
-              stream: object = None) -> dict:
+              stream: TextSink | None = None) -> dict:
     """Run every scenario, write figures, summary.md and summary.json into ``out``."""
     start = time.perf_counter()
     warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
@@ -63,12 +71,17 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
     if robot is None:
         robot = IRB140()
     names = list(PAPER_STUDY) if names is None else names
-    built = [build(name, robot)[0] for name in names]  # each once: task references take IK
+    built, refused = [], []
+    for name in names:  # each once: task references take IK
+        try:
+            built.append(build(name, robot)[0])
+        except ScenarioRefusedError as exc:  # listed in the summary, not a crash
+            refused.append({"scenario": name, "requirements": exc.unmet})
     bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
         if progress else None
     reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
     warming.join()
-    figures = _draw_all(dict(zip(names, reports, strict=True)), out, dpi)
+    figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
     notes = study_notes(robot)
     summary = {
@@ -78,27 +91,31 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
                        "paper_figure": rep.scenario.figure,
                        "figures": figures[rep.scenario.name],
                        "runs": [res.summary() for _, res in rep.runs]} for rep in reports],
+        "refused": refused,
         "simulation_time_s": sim_time,
     }
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
-    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes))
+    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes, robot))
     return summary
 
 
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
-    """Draw every scenario's figures, half of them in a forked child where fork exists.
+    """Draw every scenario's figures and the ANIMATED scenarios' GIFs, half of the jobs in
+    a forked child where fork exists.
 
     Drawing is ~80 % of the study's wall time and the machine has two cores; matplotlib is
-    imported before the fork and no other thread runs then, so the child is safe.
+    imported before the fork and no other thread runs then, so the child is safe. The GIFs
+    (the longest jobs) come first so that each process gets a share of them.
     """
-    def draw(names: list[str]) -> dict[str, list]:
-        return {n: [p.name for p in reports[n].plot(out / f"{n}.png", dpi=dpi)] for n in names}
+    jobs = [(n, "gif") for n in reports if n in ANIMATED] + [(n, "png") for n in reports]
 
-    names = list(reports)
-    if not hasattr(os, "fork") or len(names) < 2:
-        return draw(names)
-    mine, theirs = names[0::2], names[1::2]
+    def draw(share: list[tuple[str, str]]) -> list[list]:
+        return [[n, kind, _draw(reports[n], kind, out / n, dpi)] for n, kind in share]
+
+    mine, theirs = jobs[0::2], jobs[1::2]
+    if not hasattr(os, "fork") or len(jobs) < 2:
+        return _by_scenario(reports, draw(jobs))
     read_fd, write_fd = os.pipe()
     pid = os.fork()
     if pid == 0:  # child: draw, report the file names, never return into the caller
@@ -112,19 +129,30 @@ def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[s
             os._exit(code)
     os.close(write_fd)
     try:
-        figures = draw(mine)
+        done = draw(mine)
     finally:
         with os.fdopen(read_fd) as pipe:
             text = pipe.read()
         _, status = os.waitpid(pid, 0)
-    if status != 0 or not text:
-        figures.update(draw(theirs))  # the child failed: draw its share here
-    else:
-        figures.update(json.loads(text))
-    return {n: figures[n] for n in names}
+    done += draw(theirs) if status != 0 or not text else json.loads(text)
+    return _by_scenario(reports, done)
 
 
-def _json_default(x: object) -> object:
+def _draw(report: ScenarioReport, kind: str, stem: Path, dpi: int) -> list[str]:
+    """The file names of one job: a scenario's figures (png) or its animation (gif)."""
+    if kind == "gif":
+        gif = animate_report(report, stem.with_suffix(".gif"), dpi=dpi)
+        return [] if gif is None else [gif.name]
+    return [p.name for p in report.plot(stem.with_suffix(".png"), dpi=dpi)]
+
+
+def _by_scenario(reports: dict, done: list[list]) -> dict[str, list]:
+    """Each scenario's files, figures first, in the study's order."""
+    files = {(n, kind): names for n, kind, names in done}
+    return {n: files[(n, "png")] + files.get((n, "gif"), []) for n in reports}
+
+
+def _json_default(x: object) -> Any:
     if isinstance(x, np.generic):
         return x.item()
     if isinstance(x, np.ndarray):
@@ -132,7 +160,8 @@ def _json_default(x: object) -> object:
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
-def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes: dict) -> str:
+def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes: dict,
+              robot: RobotLike) -> str:
     p = notes["flat_error_poles_per_s"]
     lines = [
         f"# Flat control of the {summary['robot']}: the paper's study",
@@ -156,10 +185,20 @@ def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes
         "implicit method in C (3-stage SDIRK, order 3; the tests check it against scipy's "
         "Radau and BDF on the generated C). A digital PD sampled at 1 kHz is "
         "unstable as a sampled-data loop: that is physics of this model, not numerics.",
-        "- Joint angles in the figures are the paper's (through `irb.abb_to_paper`); the "
-        "simulation runs in the model's (ABB) angles.",
-        "",
     ]
+    if is_irb140(robot):
+        lines += ["- Joint angles in the figures are the paper's (through `irb.abb_to_paper`); "
+                  "the simulation runs in the model's (ABB) angles.", ""]
+    else:
+        lines += [f"- The paper's postures are the IRB 140's: on {summary['robot']} each joint "
+                  "is placed at the same fraction of its joint range (joints beyond the "
+                  "sixth mid-range); the task paths are derived from its workspace around "
+                  "a well-conditioned posture.", ""]
+    if summary["refused"]:
+        lines += [f"## Refused on {summary['robot']}", "",
+                  "These scenarios cannot run on this robot; each unmet requirement:", ""]
+        lines += [f"- **{r['scenario']}**: {'; '.join(r['requirements'])}"
+                  for r in summary["refused"]] + [""]
     for rep in reports:
         sc = rep.scenario
         lines += [f"## {sc.name}: {sc.title} ({sc.figure})", "", sc.description, "",
