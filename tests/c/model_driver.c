@@ -139,7 +139,7 @@ static double* tool_theta(const irbf_model* m)
     double* q0 = check_fill(n, 0.0);
     double* F = check_fill((n + 1) * 16, 0.0);
     double* th = check_fill(13 * n + 15, 0.0);
-    check(m->fk_all(q0, F) == IRBF_OK, "fk_all at q = 0");
+    check(m->fk_all(m->theta0, q0, F) == IRBF_OK, "fk_all at q = 0");
     const double* A = F + 16 * (n - 1);
     const double* B = F + 16 * n;
     for (int i = 0; i < 3; ++i) {
@@ -195,7 +195,7 @@ static void inverse_kinematics(const irbf_model* m, unsigned* seed)
     check_called("ik_nearest_batch", rows);
     /* Every solution: count, then an exact-size buffer; each reproduces its pose. */
     T[16 * 30 + 7] = 0.0;
-    for (long i = 0; i < rows; ++i) check(m->fk(q + i * n, T + i * 16) == IRBF_OK, "fk");
+    for (long i = 0; i < rows; ++i) check(m->fk(th, q + i * n, T + i * 16) == IRBF_OK, "fk");
     int* counts = check_ints(rows, -7);
     check(FN(_ik_all_batch)(rows, TH, T, q, 0, NULL, counts) == 0, "all: count only");
     int kmax = 0;
@@ -205,7 +205,7 @@ static void inverse_kinematics(const irbf_model* m, unsigned* seed)
     for (long i = 0; i < rows; ++i) {
         check(counts[i] >= 1, "a solution per pose");
         for (int k = 0; k < counts[i]; ++k) {
-            m->fk(all + (i * kmax + k) * n, Tk);
+            m->fk(th, all + (i * kmax + k) * n, Tk);
             double d = 0.0;
             for (int j = 0; j < 16; ++j) d = fmax(d, fabs(Tk[j] - T[i * 16 + j]));
             check(d < 1e-9, "FK(every solution) == T");
