@@ -19,12 +19,12 @@
  * the tool is the last joint frame's inverse times the tool frame of fk_all at q = 0. */
 static double* TH;
 
-static double* tool_theta(int n, int (*fk_all)(const double*, double*))
+static double* tool_theta(int n, int (*fk_all)(const double*, const double*, double*))
 {
     double* q0 = check_fill(n, 0.0);
     double* F = check_fill((n + 1) * 16, 0.0);
     double* th = check_fill(13 * n + 15, 0.0);
-    check(fk_all(q0, F) == IRBF_OK, "fk_all at q = 0");
+    check(fk_all(irb140_theta0, q0, F) == IRBF_OK, "fk_all at q = 0");
     const double* A = F + 16 * (n - 1);
     const double* B = F + 16 * n;
     for (int i = 0; i < 3; ++i) {
@@ -252,7 +252,8 @@ static void every_solution(unsigned* seed)
                 check(isnan(x[0]) && isnan(x[N - 1]), "padding rows are NaN");
                 continue;
             }
-            check(irb140_fk(x, Tk) == IRBF_OK && pose_distance(Tk, T + 16 * i) < 1e-9,
+            check(irb140_fk(irb140_theta0, x, Tk) == IRBF_OK
+                  && pose_distance(Tk, T + 16 * i) < 1e-9,
                   "every solution reproduces the pose");
         }
     }
