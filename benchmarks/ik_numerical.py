@@ -49,7 +49,7 @@ def c_loop(robot: Robot, h: Harness, T: np.ndarray, seeds: np.ndarray) -> dict[s
     ffi, lib, prefix = robot.c_library
     fn = h.ffi.cast("void*", int(ffi.cast("uintptr_t", ffi.addressof(lib, "irbf_ikn_solve"))))
     model = h.ffi.cast("void*", robot.model_table)
-    theta = np.zeros(13 * robot.n + 15)  # this branch's kernels fold the model in
+    theta = np.ascontiguousarray(robot.theta)
     lim = np.ascontiguousarray(robot.joint_limits.T)
     ns = np.empty(len(T))
     status = np.empty(len(T), dtype=np.intc)

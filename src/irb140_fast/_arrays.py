@@ -108,20 +108,26 @@ def nonfinite_message(name: str, a: np.ndarray, tail: tuple[int, ...]) -> str | 
 
 
 class KernelCall:
-    """A generated kernel with its single and batch C entry points (through cffi).
+    """A generated kernel with its single and batch C entry points (through cffi), bound to
+    one model vector ``theta`` (a validated read-only float64 array, kept alive here and
+    passed first to C).
 
     ``general`` is the complete call: conversion, checks, the C call and the errors. The
     fast path (:func:`fast_kernel`) hands it every call it does not take itself.
     """
 
     def __init__(self, ffi: Any, lib: Any, symbol: str, in_names: Sequence[str],
-                 in_shape: tuple[int, ...], out_shape: tuple[int, ...], where: str = "",
-                 explain: Callable[[], str] | None = None) -> None:
+                 in_shape: tuple[int, ...], out_shape: tuple[int, ...], theta: np.ndarray,
+                 where: str = "", explain: Callable[[], str] | None = None) -> None:
         # where: who failed in the user's terms ("robot 'ur5' forward_dynamics"), never the
         # C symbol; explain(): why a finite input gave a non-finite result
         self.where, self.explain = where or symbol, explain
-        self.single: Callable = getattr(lib, symbol)
+        self.theta = theta
+        self.theta_buf = ffi.from_buffer("double[]", theta)
+        self.c_single: Callable = getattr(lib, symbol)  # (theta, inputs..., output)
+        self.single: Callable = partial(self.c_single, self.theta_buf)
         self.batch: Callable = getattr(lib, symbol + "_batch")
+        self._addresses: dict[tuple[str, int], int] = {}  # shared by with_theta copies
         self.symbol = symbol
         self.in_names = tuple(in_names)
         self.in_shape = in_shape
@@ -130,6 +136,15 @@ class KernelCall:
         self.buf = partial(ffi.from_buffer, "double[]")
         if len(self.in_names) not in (1, 2, 3):
             raise ValueError(f"{symbol}: kernels take 1 to 3 array inputs")
+
+    def with_theta(self, theta: np.ndarray) -> KernelCall:
+        """The same kernel bound to another model vector ``theta`` (validated, read-only);
+        no symbol lookup or signature check, so cheap."""
+        new = object.__new__(KernelCall)
+        new.__dict__.update(self.__dict__)
+        new.theta, new.theta_buf = theta, self.ffi.from_buffer("double[]", theta)
+        new.single = partial(self.c_single, new.theta_buf)
+        return new
 
     def general(self, *xs: object) -> np.ndarray:
         """Convert (or reject) the inputs, call C, raise on a non-finite input or result."""
@@ -153,7 +168,7 @@ class KernelCall:
         out = np.empty((n_rows,) + self.out_shape)
         if n_rows == 0:
             return out
-        failed = self.batch(n_rows, *[buf(a) for a in arrays], buf(out))
+        failed = self.batch(n_rows, self.theta_buf, *[buf(a) for a in arrays], buf(out))
         if failed:
             row = failed - 1
             status = self.single(*[buf(np.ascontiguousarray(a[row])) for a in arrays],
@@ -163,15 +178,19 @@ class KernelCall:
 
     def address(self, symbol: str, inputs: int) -> int:
         """The C address of ``symbol``, after checking its cffi type has the signature the
-        fast path will call it with (``inputs`` double pointers, then the output)."""
+        fast path will call it with (theta, ``inputs`` double pointers, then the output)."""
+        hit = self._addresses.get((symbol, inputs))
+        if hit is not None:
+            return hit
         fn = self.ffi.addressof(self.lib, symbol)
         args = self.ffi.typeof(fn).args
-        want = ["long"] * (symbol.endswith("_batch")) + ["double *"] * (inputs + 1)
+        want = ["long"] * (symbol.endswith("_batch")) + ["double *"] * (inputs + 2)
         got = [t.cname.replace("const ", "") for t in args]
         if got != want:
             raise TypeError(f"{symbol}: expected C arguments ({', '.join(want)}), "
                             f"got ({', '.join(got)})")
-        return int(self.ffi.cast("uintptr_t", fn))
+        self._addresses[symbol, inputs] = address = int(self.ffi.cast("uintptr_t", fn))
+        return address
 
     def _raise(self, status: int, arrays: list[np.ndarray], row: int | None) -> None:
         for name, a in zip(self.in_names, arrays):
@@ -196,4 +215,4 @@ def fast_kernel(call: KernelCall, name: str) -> Kernel:
     (n,) = call.in_shape
     nin = len(call.in_names)
     return Kernel(call.address(call.symbol, nin), call.address(call.symbol + "_batch", nin),
-                  call.in_names, n, call.out_shape, call.general, name)
+                  call.in_names, n, call.out_shape, call.general, name, call.theta)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:
     from .model import Chain
@@ -43,6 +43,15 @@ class RobotLike(Protocol):
     def c_library(self) -> CLibrary: ...
     @property
     def model_table(self) -> int: ...
+    @property
+    def theta(self) -> np.ndarray: ...
+    @property
+    def inertial_parameters(self) -> np.ndarray: ...
+
+    def with_parameters(self, inertial: np.ndarray | None = None,
+                        friction: np.ndarray | None = None) -> RobotLike: ...
+    def with_payload(self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
+                     inertia: ArrayLike | None = None) -> RobotLike: ...
 
     def random_configuration(self, count: int | None = None,
                              rng: np.random.Generator | None = None) -> np.ndarray: ...

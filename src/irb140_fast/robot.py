@@ -1,21 +1,28 @@
-"""The Robot API: a chain plus its compiled kernels.
+"""The Robot API: a chain plus its compiled kernels and its model vector theta.
 
 ``Robot`` is the constant model (Pinocchio's Model); results are returned as fresh arrays, so
 no call has hidden state. ``IRB140()`` uses the extension built by ``pip install``; robots
 from other descriptions are generated and compiled on first use (see ``_cache``).
+
+Geometry is compiled in; every physical number (inertias, friction, armature, gravity, the
+tool transform) is the run-time vector ``theta`` (layout: :mod:`irb140_fast.parameters`).
+``with_parameters``, ``with_payload`` and ``with_tool`` return a Robot sharing the compiled
+module with a new theta: no compiler runs.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from functools import partial
 from pathlib import Path
 from types import MethodType, ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from . import parameters as _params
 from ._arrays import KernelCall, as_integer, fast_kernel
 from ._cache import compiled_module
 from .codegen.spec import KERNELS, KernelSpec
@@ -57,10 +64,29 @@ class Robot:
                 "description (stale build): regenerate with `make generate` and reinstall")
         n = chain.n
         self.n: int = n
-        # One direct-call object per kernel of the spec. The documented methods below are
-        # shadowed per instance by these objects themselves: no Python frame between the
-        # caller and C (a frame is ~0.1 µs of a ~0.25 µs single-state call).
-        self._kernels = {spec.name: self._kernel(spec) for spec in KERNELS}
+        theta0 = self._ffi.buffer(getattr(self._lib, f"{prefix}_theta0"))
+        self._theta0 = np.frombuffer(theta0, dtype=np.float64).copy()
+        self._theta0.setflags(write=False)
+        self._theta = self._theta0
+        # Per-kernel cffi bindings (symbol lookups, signature checks) made once per module
+        # and shared by every Robot derived from this one.
+        self._calls = {spec.name: self._call(spec) for spec in KERNELS}
+        self._bind()
+
+    def _call(self, spec: KernelSpec) -> KernelCall:
+        # Errors say who failed in the user's terms (robot, method), never the C symbol.
+        return KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
+                          [a.name for a in spec.inputs], (self.n,),
+                          spec.outputs[0].dims(self.n), self._theta,
+                          f"robot {self.chain.name!r} {spec.methods[0]}",
+                          partial(_why_not_finite, self.chain))  # the chain: no cycle
+
+    def _bind(self) -> None:
+        """One direct-call object per kernel of the spec, bound to ``self._theta``. The
+        documented methods below are shadowed per instance by these objects themselves: no
+        Python frame between the caller and C (a frame is ~0.1 µs of a ~0.25 µs call)."""
+        self._kernels = {spec.name: fast_kernel(self._calls[spec.name].with_theta(self._theta),
+                                                spec.methods[0]) for spec in KERNELS}
         for spec in KERNELS:
             for method in spec.methods:
                 setattr(self, method, self._kernels[spec.name])
@@ -75,14 +101,22 @@ class Robot:
         fk.other = MethodType(Robot.fk, self)
         jacobian.other = MethodType(Robot.jacobian, self)
 
-    def _kernel(self, spec: KernelSpec) -> Callable[..., np.ndarray]:
-        # Errors say who failed in the user's terms (robot, method), never the C symbol.
-        call = KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
-                          [a.name for a in spec.inputs], (self.n,),
-                          spec.outputs[0].dims(self.n),
-                          f"robot {self.chain.name!r} {spec.methods[0]}",
-                          partial(_why_not_finite, self.chain))  # the chain: no cycle
-        return fast_kernel(call, spec.methods[0])
+    def _derived(self, theta: np.ndarray) -> Robot:
+        """A Robot on the same compiled module and chain with model vector ``theta``; its
+        kernels are bound on first use (``__getattr__``), so deriving costs microseconds."""
+        theta.setflags(write=False)
+        new = object.__new__(Robot)
+        new.chain, new.prefix, new.n = self.chain, self.prefix, self.n
+        new._ffi, new._lib, new._theta0 = self._ffi, self._lib, self._theta0
+        new._calls, new._theta = self._calls, theta
+        return new
+
+    def __getattr__(self, name: str) -> object:
+        # Only reached for attributes not set yet: a derived Robot's kernels.
+        if name == "_kernels" and "_calls" in self.__dict__:
+            self._bind()
+            return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # Constructors ---------------------------------------------------------------------------
 
@@ -141,7 +175,77 @@ class Robot:
     @property
     def gravity_vector(self) -> np.ndarray:
         """(3,) gravity acceleration in the base frame, m/s²."""
-        return np.array(self.chain.gravity)
+        return self._theta[_params.gravity_slice(self.n)].copy()
+
+    # Run-time parameters ---------------------------------------------------------------------
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The model vector every kernel runs on (read-only, (13n + 15,)): inertial (10n),
+        armature, viscous, Coulomb (n each), gravity (3), tool R row-major (9) and p (3);
+        layout in :mod:`irb140_fast.parameters`. ``chain`` keeps the description's values."""
+        return self._theta
+
+    @property
+    def inertial_parameters(self) -> np.ndarray:
+        """(n, 10) per link: m, m·cx, m·cy, m·cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz (kg, kg·m,
+        kg·m²), c and I in the joint frame, I about its origin (Pinocchio's
+        ``toDynamicParameters``)."""
+        return self._theta[:10 * self.n].reshape(self.n, 10).copy()
+
+    @property
+    def friction_parameters(self) -> np.ndarray:
+        """(n, 3) per joint: armature (kg·m² | kg), viscous (N·m·s/rad | N·s/m), Coulomb
+        (N·m | N)."""
+        n = self.n
+        return self._theta[10 * n:13 * n].reshape(3, n).T.copy()
+
+    @property
+    def tool_transform(self) -> np.ndarray:
+        """(4, 4) tool frame in the last joint's frame (m)."""
+        return _tool_matrix(self._theta, self.n)
+
+    def parameter_vector(self) -> np.ndarray:
+        """(13n,) inertial_parameters.ravel(), then armature, viscous, Coulomb (n each): the
+        vector the regressor is linear in (``regressor(q, qd, qdd) @ parameter_vector()``
+        is ``inverse_dynamics(q, qd, qdd)``)."""
+        return self._theta[:13 * self.n].copy()
+
+    def with_parameters(self, inertial: np.ndarray | None = None,
+                        friction: np.ndarray | None = None) -> Robot:
+        """This robot with other link inertias (n, 10) and/or friction (n, 3) (layouts of
+        ``inertial_parameters`` / ``friction_parameters``); None keeps the current ones.
+
+        Shares the compiled code (no compiler runs). Raises ValueError naming the joint for
+        a wrong shape, NaN or inf, a negative mass or friction coefficient, or a link whose
+        pseudo-inertia is not positive semi-definite (no mass distribution has it).
+        """
+        n, names = self.n, self.joint_names
+        theta = self._theta.copy()
+        if inertial is not None:
+            theta[:10 * n] = _params.check_inertial(inertial, names).ravel()
+        if friction is not None:
+            theta[10 * n:13 * n] = _params.check_friction(friction, names).T.ravel()
+        return self._derived(theta)
+
+    def with_payload(self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
+                     inertia: ArrayLike | None = None) -> Robot:
+        """This robot carrying a rigid payload fixed to the tool frame: ``mass`` kg, centre
+        of mass ``com`` (3,) m in tool axes, ``inertia`` (3, 3) kg·m² about that centre in
+        tool axes (None: a point mass). Lumped into the last link; no compiler runs."""
+        extra = _params.payload_parameters(mass, com, inertia, self.tool_transform)
+        inertial = self.inertial_parameters
+        inertial[-1] += extra
+        return self.with_parameters(inertial=inertial)
+
+    def with_tool(self, T: np.ndarray) -> Robot:
+        """This robot with tool frame ``T`` (4, 4, rigid) given in the last joint's frame;
+        fk, fk_all, jacobian, jdot_qdot and ik use it, dynamics do not change (a tool's
+        mass is a payload: ``with_payload``). No compiler runs."""
+        a = _params.rigid_transform(T, "T")
+        theta = self._theta.copy()
+        theta[_params.tool_slice(self.n)] = np.concatenate([a[:3, :3].ravel(), a[:3, 3]])
+        return self._derived(theta)
 
     @property
     def c_library(self) -> CLibrary:
@@ -251,6 +355,12 @@ class Robot:
     #: it is RNEA (for C q̇ + G + friction) + CRBA (M) + an LDLᵀ solve, O(n³), exact.
     aba = forward_dynamics
 
+    def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torque regressor Y (n, 13n), batch (N, n, 13n): Y @ parameter_vector() ==
+        inverse_dynamics(q, qd, qdd). Columns in parameter_vector()'s order (the first 10n
+        are Pinocchio's ``computeJointTorqueRegressor``)."""
+        return self._kernels["regressor"](q, qd, qdd)
+
     # Inverse kinematics and Jacobian tools (bodies in kinematics/) ----------------------
 
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None, all: bool = False,
@@ -316,6 +426,13 @@ def IRB140() -> Robot:
     """The ABB IRB 140 from the packaged URDF, on the prebuilt extension (ABB joint angles)."""
     module = importlib.import_module("irb140_fast._irb140")
     return Robot(load_urdf(DEFAULT_URDF, tool="tool0"), module, DEFAULT_PREFIX)
+
+
+def _tool_matrix(theta: np.ndarray, n: int) -> np.ndarray:
+    t = theta[_params.tool_slice(n)]
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = t[:9].reshape(3, 3), t[9:]
+    return out
 
 
 def _compiled(chain: Chain) -> Robot:

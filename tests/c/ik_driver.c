@@ -19,12 +19,12 @@
  * the tool is the last joint frame's inverse times the tool frame of fk_all at q = 0. */
 static double* TH;
 
-static double* tool_theta(int n, int (*fk_all)(const double*, double*))
+static double* tool_theta(int n, int (*fk_all)(const double*, const double*, double*))
 {
     double* q0 = check_fill(n, 0.0);
     double* F = check_fill((n + 1) * 16, 0.0);
     double* th = check_fill(13 * n + 15, 0.0);
-    check(fk_all(q0, F) == IRBF_OK, "fk_all at q = 0");
+    check(fk_all(irb140_theta0, q0, F) == IRBF_OK, "fk_all at q = 0");
     const double* A = F + 16 * (n - 1);
     const double* B = F + 16 * n;
     for (int i = 0; i < 3; ++i) {
@@ -61,7 +61,7 @@ static double* joint_rows(long count, unsigned* seed)
 static double* poses_of(const double* q, long count)
 {
     double* T = check_fill(count * 16, 0.0);
-    check(irb140_fk_batch(count, q, T) == 0, "fk of the sampled joints");
+    check(irb140_fk_batch(count, irb140_theta0, q, T) == 0, "fk of the sampled joints");
     check_called("irb140_fk_batch", count);
     return T;
 }
@@ -88,7 +88,7 @@ static void round_trips(unsigned* seed)
     for (long i = 0; i < POSES * S; ++i) {
         if ((status[i] & 3) != IRB140_IK_VALID) continue;
         ++valid;
-        check(irb140_fk(sols + i * N, Tk) == IRBF_OK, "fk of a solution");
+        check(irb140_fk(irb140_theta0, sols + i * N, Tk) == IRBF_OK, "fk of a solution");
         check(pose_distance(Tk, T + (i / S) * 16) < 1e-9, "FK(IK(T)) == T");
     }
     check(valid >= POSES, "at least one valid solution per pose");
@@ -108,7 +108,7 @@ static void round_trips(unsigned* seed)
     check(irb140_ik_track(POSES, TH, T, q, near, branch) == 0, "track");
     check_called("irb140_ik_track", POSES);
     for (long i = 0; i < POSES; ++i)
-        check(branch[i] >= 0 && irb140_fk(near + i * N, Tk) == IRBF_OK
+        check(branch[i] >= 0 && irb140_fk(irb140_theta0, near + i * N, Tk) == IRBF_OK
               && pose_distance(Tk, T + i * 16) < 1e-9, "track solutions reproduce poses");
     for (long i = 0; i < POSES; i += 37) {
         double excess = -1.0;
@@ -252,7 +252,8 @@ static void every_solution(unsigned* seed)
                 check(isnan(x[0]) && isnan(x[N - 1]), "padding rows are NaN");
                 continue;
             }
-            check(irb140_fk(x, Tk) == IRBF_OK && pose_distance(Tk, T + 16 * i) < 1e-9,
+            check(irb140_fk(irb140_theta0, x, Tk) == IRBF_OK
+                  && pose_distance(Tk, T + 16 * i) < 1e-9,
                   "every solution reproduces the pose");
         }
     }

@@ -89,7 +89,8 @@ int irbfi_derivative(const irbf_sim* s, double t, const double* x, const double*
         int rc = irbfi_control_torque(s, t, x, noise, ref, tau, e, flags);
         if (rc != IRBF_OK) return rc;
     }
-    int rc = s->plant->forward_dynamics(x, x + n, tau, xdot + n);
+    int rc = s->plant->forward_dynamics(irbfi_theta(s->plant, s->theta), x, x + n, tau,
+                                        xdot + n);
     if (rc != IRBF_OK) return rc;
     memcpy(xdot, x + n, (size_t)n * sizeof(double));
     memcpy(xdot + 2 * n, e, (size_t)n * sizeof(double));

@@ -9,10 +9,10 @@
 static double gain(const double* k, int j) { return k ? k[j] : 0.0; }
 
 /* tau -= G(q): the kernels return full dynamics; dropping G is the paper's "without gravity". */
-static int drop_gravity(const irbf_model* m, const double* q, double* tau)
+static int drop_gravity(const irbf_model* m, const double* th, const double* q, double* tau)
 {
     double g[IRBF_MAX_DOF];
-    int rc = m->gravity(q, g);
+    int rc = m->gravity(th, q, g);
     for (int j = 0; j < m->n; ++j) tau[j] -= g[j];
     return rc;
 }
@@ -22,6 +22,7 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
 {
     if (!c || !c->model || c->model->n < 1 || c->model->n > IRBF_MAX_DOF) return IRBF_ERR_INPUT;
     const irbf_model* m = c->model;
+    const double* th = irbfi_theta(m, c->theta);
     const int n = m->n;
     double v[IRBF_MAX_DOF];
     int rc = IRBF_OK;
@@ -30,10 +31,10 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
         for (int j = 0; j < n; ++j) tau[j] = 0.0;
         return IRBF_OK;
     case IRBF_CTRL_GRAVITY:
-        return m->gravity(q, tau);
+        return m->gravity(th, q, tau);
     case IRBF_CTRL_FEEDFORWARD:
-        rc = m->rnea(qr, qdr, qddr, tau);
-        if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, qr, tau);
+        rc = m->rnea(th, qr, qdr, qddr, tau);
+        if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, th, qr, tau);
         return rc;
     case IRBF_CTRL_FLAT:
         /* Exact linearisation: with the exact model the error obeys
@@ -41,12 +42,12 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
         for (int j = 0; j < n; ++j)
             v[j] = qddr[j] - gain(c->k1, j) * (qd[j] - qdr[j]) - gain(c->k0, j) * (q[j] - qr[j])
                  - gain(c->ki, j) * z[j];
-        rc = m->rnea(q, qd, v, tau);
-        if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, q, tau);
+        rc = m->rnea(th, q, qd, v, tau);
+        if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, th, q, tau);
         return rc;
     case IRBF_CTRL_PD:
         if (c->gravity) {
-            rc = m->gravity(q, tau);
+            rc = m->gravity(th, q, tau);
             if (rc != IRBF_OK) return rc;
         } else {
             for (int j = 0; j < n; ++j) tau[j] = 0.0;
@@ -99,12 +100,13 @@ int irbf_task_acceleration(const irbf_controller* c, double t, const double* q,
     if (!c || c->kind != IRBF_CTRL_TASK || !c->model || c->model->n != 6 || !q || !qd || !v)
         return IRBF_ERR_INPUT;
     const irbf_model* m = c->model;
+    const double* th = irbfi_theta(m, c->theta);
     double Td[16], xd[6], ad[6], T[16], J[36], lu[36], jdqd[6], err[6], rhs[6];
     int piv[6];
     int rc = irbf_task_path_eval(c->path, t, Td, xd, ad);
-    if (rc == IRBF_OK) rc = m->fk(q, T);
-    if (rc == IRBF_OK) rc = m->jacobian(q, J);
-    if (rc == IRBF_OK) rc = m->jdot_qdot(q, qd, jdqd);
+    if (rc == IRBF_OK) rc = m->fk(th, q, T);
+    if (rc == IRBF_OK) rc = m->jacobian(th, q, J);
+    if (rc == IRBF_OK) rc = m->jdot_qdot(th, q, qd, jdqd);
     if (rc != IRBF_OK) return rc;
     tool_error(T, Td, err);
     if (e) memcpy(e, err, sizeof err);
@@ -131,7 +133,8 @@ int irbf_task_control(const irbf_controller* c, double t, const double* q, const
     if (!tau) return IRBF_ERR_INPUT;
     int rc = irbf_task_acceleration(c, t, q, qd, z, v, e, NULL);
     if (rc != IRBF_OK) return rc;
-    rc = c->model->rnea(q, qd, v, tau);
-    if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(c->model, q, tau);
+    const double* th = irbfi_theta(c->model, c->theta);
+    rc = c->model->rnea(th, q, qd, v, tau);
+    if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(c->model, th, q, tau);
     return rc;
 }

@@ -10,24 +10,20 @@
 #define MU_START 1.0
 #define MU_MAX 1e10         /* a step this damped is no step: the attempt has stalled */
 
-/* The model's kernels. theta is passed on for the run-time model ABI (wave 2), where every
- * kernel takes it first; the kernels of this table have the description's model folded in. */
+/* The model's kernels, on the robot's run-time model vector theta (its tool slot matters here). */
 static int model_fk(const irbf_model* m, const double* theta, const double* q, double* T)
 {
-    (void)theta;
-    return m->fk(q, T);
+    return m->fk(theta, q, T);
 }
 
 static int model_fk_all(const irbf_model* m, const double* theta, const double* q, double* T)
 {
-    (void)theta;
-    return m->fk_all(q, T);
+    return m->fk_all(theta, q, T);
 }
 
 static int model_jacobian(const irbf_model* m, const double* theta, const double* q, double* J)
 {
-    (void)theta;
-    return m->jacobian(q, J);
+    return m->jacobian(theta, q, J);
 }
 
 typedef struct {

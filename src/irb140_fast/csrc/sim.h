@@ -109,6 +109,7 @@ typedef struct irbf_controller {
     int kind;                  /* IRBF_CTRL_* */
     int gravity;               /* 1: include the controller model's G */
     const irbf_model* model;   /* the controller's model of the robot (may differ from plant) */
+    const double* theta;       /* its model vector (model->n_theta), NULL: model->theta0 */
     const double* k0;          /* (n) or NULL (zero) */
     const double* k1;          /* (n) or NULL */
     const double* ki;          /* (n) or NULL */
@@ -180,6 +181,9 @@ enum irbf_bad_what {
  * mode it is the control period; in both modes it is the recording period. */
 typedef struct irbf_sim {
     const irbf_model* plant;         /* the simulated robot */
+    const double* theta;             /* the plant's model vector (plant->n_theta), or NULL:
+                                        plant->theta0; a payload or a mismatch between plant
+                                        and controller is a different vector, not a model */
     const irbf_controller* control;  /* NULL only for irbf_sim_step_torque */
     const irbf_traj* traj;           /* reference; NULL only for irbf_sim_step_torque */
     int integrator;                  /* IRBF_INT_* */

@@ -6,6 +6,12 @@
 
 #include "sim.h"
 
+/* The model vector a kernel call runs on: the setup's own, else the description's. */
+static inline const double* irbfi_theta(const irbf_model* m, const double* theta)
+{
+    return theta ? theta : m->theta0;
+}
+
 /* trajectory.c, task_path.c: 1 if the reference is well formed, else 0. */
 int irbfi_traj_valid(const irbf_traj* tr);
 int irbfi_task_path_valid(const irbf_task_path* p);

@@ -45,7 +45,7 @@ class CSim:
         self.ffi, self.lib, self.n = ffi, lib, plant.n
         self._keep: list[object] = [plant]
         s = ffi.new("irbf_sim*")
-        s.plant = self._model(plant)
+        s.plant, s.theta = self._model(plant), self._theta(plant)
         s.integrator, s.mode = INTEGRATORS[integrator], MODES[mode]
         s.dt, s.substeps, s.blowup = dt, substeps, blowup
         s.tau_limit = self._vector(tau_limit)
@@ -64,6 +64,12 @@ class CSim:
     def _model(self, robot: RobotLike) -> Any:
         self._keep.append(robot)
         return self.ffi.cast("const irbf_model*", robot.model_table)
+
+    def _theta(self, robot: RobotLike) -> Any:
+        """The robot's own model vector (its parameters, payload, tool), kept alive here."""
+        ptr = self.ffi.from_buffer("double[]", robot.theta)
+        self._keep += [robot.theta, ptr]
+        return ptr
 
     def _vector(self, a: np.ndarray | None) -> Any:
         if a is None:
@@ -84,6 +90,7 @@ class CSim:
         k0, k1, ki = c.gains(plant.n)
         cs = self.ffi.new("irbf_controller*")
         cs.kind, cs.gravity, cs.model = KINDS[c.kind], int(bool(c.gravity)), self._model(model)
+        cs.theta = self._theta(model)
         cs.k0, cs.k1, cs.ki = self._vector(k0), self._vector(k1), self._vector(ki)
         if c.kind == "task":
             if plant.n != 6:

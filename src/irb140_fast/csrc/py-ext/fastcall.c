@@ -13,9 +13,12 @@
  * exact float64 tau (n,) is copied into the Stepper's torque buffer and the period is run.
  *
  * Kernel signatures (see generated/<robot>/<robot>.h):
- *   int  f(const double* in1, ..., double* out)        0 ok, 1 input, 2 output not finite
- *   long f_batch(long count, const double* in1, ..., double* out)   0, or 1 + failed row
- * The caller (irb140_fast._arrays) checks the cffi types of the addresses before building. */
+ *   int  f(const double* theta, const double* in1, ..., double* out)   0 ok, 1 input, 2 output
+ *   long f_batch(long count, const double* theta, const double* in1, ..., double* out)
+ *                                                                    0, or 1 + failed row
+ * theta is the Robot's model vector: a Kernel holds a reference to that (read-only) ndarray
+ * and passes its data to every call. The caller (irb140_fast._arrays) checks the cffi types
+ * of the addresses and theta's length before building. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <structmember.h>
@@ -28,12 +31,13 @@
 #define MAX_IN 3
 #define MAX_OUT_ND 3
 
-typedef int (*single1)(const double*, double*);
-typedef int (*single2)(const double*, const double*, double*);
-typedef int (*single3)(const double*, const double*, const double*, double*);
-typedef long (*batch1)(long, const double*, double*);
-typedef long (*batch2)(long, const double*, const double*, double*);
-typedef long (*batch3)(long, const double*, const double*, const double*, double*);
+typedef int (*single1)(const double*, const double*, double*);
+typedef int (*single2)(const double*, const double*, const double*, double*);
+typedef int (*single3)(const double*, const double*, const double*, const double*, double*);
+typedef long (*batch1)(long, const double*, const double*, double*);
+typedef long (*batch2)(long, const double*, const double*, const double*, double*);
+typedef long (*batch3)(long, const double*, const double*, const double*, const double*,
+                       double*);
 typedef int (*step_fn)(const void*, void*, const double*);
 
 /* Single states shorter than this many rows run with the GIL held: releasing and taking it
@@ -87,6 +91,8 @@ typedef struct {
     PyObject* name;      /* str, for messages and repr */
     PyObject* other;     /* callable taking calls with more arguments than the inputs (a
                           * Robot method's options, e.g. frame=), or NULL */
+    PyObject* theta;     /* the model vector (1-D float64 ndarray), owned */
+    const double* th;    /* its data */
 } Kernel;
 
 /* Positional and keyword arguments in the order of k->names, or -1 with TypeError. */
@@ -149,15 +155,15 @@ static long run_kernel(const Kernel* k, npy_intp rows, const double* const* x, d
 {
     if (rows < 0) {
         switch (k->nin) {
-        case 1: return k->single.f1(x[0], out);
-        case 2: return k->single.f2(x[0], x[1], out);
-        default: return k->single.f3(x[0], x[1], x[2], out);
+        case 1: return k->single.f1(k->th, x[0], out);
+        case 2: return k->single.f2(k->th, x[0], x[1], out);
+        default: return k->single.f3(k->th, x[0], x[1], x[2], out);
         }
     }
     switch (k->nin) {
-    case 1: return k->batch.f1((long)rows, x[0], out);
-    case 2: return k->batch.f2((long)rows, x[0], x[1], out);
-    default: return k->batch.f3((long)rows, x[0], x[1], x[2], out);
+    case 1: return k->batch.f1((long)rows, k->th, x[0], out);
+    case 2: return k->batch.f2((long)rows, k->th, x[0], x[1], out);
+    default: return k->batch.f3((long)rows, k->th, x[0], x[1], x[2], out);
     }
 }
 
@@ -250,12 +256,19 @@ static int parse_dims(PyObject* shape, Kernel* k)
 static PyObject* kernel_new(PyTypeObject* type, PyObject* args, PyObject* kwds)
 {
     static char* kwlist[] = {"single", "batch", "names", "n", "out_shape", "fallback", "name",
-                             NULL};
-    PyObject *single, *batch, *names, *shape, *fallback, *name;
+                             "theta", NULL};
+    PyObject *single, *batch, *names, *shape, *fallback, *name, *theta;
     Py_ssize_t n;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOO!nOOU:Kernel", kwlist, &single, &batch,
-                                     &PyTuple_Type, &names, &n, &shape, &fallback, &name))
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOO!nOOUO:Kernel", kwlist, &single, &batch,
+                                     &PyTuple_Type, &names, &n, &shape, &fallback, &name,
+                                     &theta))
         return NULL;
+    if (!plain_f64(theta) || PyArray_NDIM((PyArrayObject*)theta) != 1
+            || PyArray_DIM((PyArrayObject*)theta, 0) < 1) {
+        PyErr_SetString(PyExc_TypeError, "theta: expected a non-empty 1-D float64 ndarray "
+                                         "(aligned, C-contiguous, native byte order)");
+        return NULL;
+    }
     Py_ssize_t nin = PyTuple_GET_SIZE(names);
     if (nin < 1 || nin > MAX_IN) {
         PyErr_Format(PyExc_ValueError, "names: kernels take 1 to %d inputs, got %zd", MAX_IN,
@@ -301,6 +314,9 @@ static PyObject* kernel_new(PyTypeObject* type, PyObject* args, PyObject* kwds)
     k->names = names;
     Py_INCREF(name);
     k->name = name;
+    Py_INCREF(theta);
+    k->theta = theta;
+    k->th = (const double*)PyArray_DATA((PyArrayObject*)theta);
     return (PyObject*)k;
 }
 
@@ -328,6 +344,7 @@ static void kernel_dealloc(PyObject* self)
     Py_CLEAR(k->names);
     Py_CLEAR(k->name);
     Py_CLEAR(k->other);
+    Py_CLEAR(k->theta);
     Py_TYPE(self)->tp_free(self);
 }
 
@@ -364,6 +381,7 @@ static PyMemberDef kernel_members[] = {
     {"other", T_OBJECT, offsetof(Kernel, other), 0,
      "callable given the calls with more arguments than the inputs, or None (TypeError)"},
     {"n", T_PYSSIZET, offsetof(Kernel, n), READONLY, "length of each input row"},
+    {"theta", T_OBJECT, offsetof(Kernel, theta), READONLY, "the model vector it runs on"},
     {NULL, 0, 0, 0, NULL},
 };
 
@@ -376,7 +394,7 @@ static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0)
     .tp_name = "irb140_fast._fastcall.Kernel",
     .tp_doc = PyDoc_STR(
-        "Kernel(single, batch, names, n, out_shape, fallback, name): a generated kernel\n"
+        "Kernel(single, batch, names, n, out_shape, fallback, name, theta): a generated kernel\n"
         "called with float64 arrays of shape (n,) or (N, n), one per name; returns\n"
         "out_shape or (N,) + out_shape. single/batch are C function addresses."),
     .tp_basicsize = sizeof(Kernel),

@@ -209,8 +209,8 @@ def tracking_model_mismatch(robot: RobotLike | None = None, payload_kg: float = 
                             goal: ArrayLike | None = None) -> Scenario:
     """Tracking with an unmodelled payload: the plant carries it, the controllers do not.
 
-    Compiles the payload variant on first use (a few seconds; cached after), so it is not
-    part of the default study (``PAPER_STUDY``).
+    The plant is the same compiled robot with the payload in its model vector
+    (``with_payload``): nothing is compiled.
     """
     nominal = default_robot(robot)
     unmet: list[str] = []
