@@ -17,6 +17,7 @@ from irb140_fast.model import Chain
 from . import spec
 from .coriolis import coriolis
 from .crba import crba
+from .derivatives import forward_partials, rnea_partials
 from .kinematics import (
     Local,
     forward_kinematics,
@@ -127,10 +128,21 @@ def _regressor(p: Program, c: Chain, s: Symbols) -> list[list]:
     return [sum(regressor(p, c, s, _loc(p, c, s), s.qd, s.qdd), [])]
 
 
+def _rnea_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
+    dq, dqd = rnea_partials(p, c, s, _loc(p, c, s), s.qdd)
+    return [sum(dq, []) + sum(dqd, [])]
+
+
+def _forward_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
+    dq, dqd, minv = forward_partials(p, c, s, _loc(p, c, s))
+    return [sum(dq, []) + sum(dqd, []) + sum(minv, [])]
+
+
 BUILDERS: dict[str, Build] = {
     "fk": _fk, "fk_all": _fk_all, "jacobian": _jacobian, "jdot_qdot": _jdot_qdot,
     "rnea": _rnea, "mass_matrix": _mass, "coriolis": _coriolis, "gravity": _gravity,
     "nle": _nle, "forward_dynamics": _forward, "regressor": _regressor,
+    "rnea_derivatives": _rnea_derivatives, "forward_dynamics_derivatives": _forward_derivatives,
 }
 
 

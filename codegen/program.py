@@ -41,18 +41,29 @@ class Program:
         self._memo[e] = sym
         return sym
 
+    def fresh(self, expr: object) -> sp.Symbol:
+        """A new temporary equal to ``expr``, never shared with an existing one (a value that
+        a tangent pass must be able to hold constant: see ``frozen``)."""
+        sym = sp.Symbol(f"{self.prefix}{len(self.assigns)}", real=True)
+        self.assigns.append((sym, sp.sympify(expr)))
+        return sym
+
     def vec(self, items: Iterable[object]) -> list[Expr]:
         """``let`` each component of a vector."""
         return [self.let(x) for x in items]
 
-    def tangent(self, outputs: Sequence[Expr], seeds: dict[sp.Symbol, Expr]) -> list[Expr]:
+    def tangent(self, outputs: Sequence[Expr], seeds: dict[sp.Symbol, Expr],
+                frozen: frozenset = frozenset()) -> list[Expr]:
         """Directional derivative of ``outputs`` along ``seeds`` (input symbol → direction).
 
         Forward mode over the assignments in order; zero tangents are never stored, so a
         direction that touches one joint only costs the part of the program downstream of it.
+        Temporaries in ``frozen`` are held constant (a partial derivative, not the total).
         """
         dot: dict[sp.Symbol, Expr] = {s: sp.sympify(v) for s, v in seeds.items() if v != 0}
         for sym, e in live_assignments(self, outputs):
+            if sym in frozen:
+                continue
             d = self._d(e, dot)
             if d != 0:
                 dot[sym] = self.let(d)

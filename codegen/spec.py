@@ -116,6 +116,21 @@ KERNELS: tuple[KernelSpec, ...] = (
                (Q, QD, QDD), (Arg("Y", ("n", "13n"),
                                   "n x 13n row-major; columns in theta's order"),),
                ("regressor",)),
+    KernelSpec("rnea_derivatives",
+               "Partial derivatives of inverse dynamics (tangent passes over the RNEA): "
+               "dtau/dq, dtau/dqd (viscous friction included; Coulomb's sign contributes 0 "
+               "away from qd = 0; dtau/dqdd = M is the mass_matrix kernel).",
+               (Q, QD, QDD), (Arg("D", (2, "n", "n"),
+                                  "D[0] = dtau/dq, D[1] = dtau/dqd, each n x n row-major, "
+                                  "[i][j] = d tau_i / d x_j"),),
+               ("rnea_derivatives_stacked",)),
+    KernelSpec("forward_dynamics_derivatives",
+               "Partial derivatives of forward dynamics at qdd = FD(q, qd, tau): "
+               "dqdd/dx = -M^-1 dtau/dx, and M^-1 = dqdd/dtau (from the LDL^T factors).",
+               (Q, QD, TAU), (Arg("D", (3, "n", "n"),
+                                  "D[0] = dqdd/dq, D[1] = dqdd/dqd, D[2] = M^-1, each n x n "
+                                  "row-major, [i][j] = d qdd_i / d x_j"),),
+               ("forward_dynamics_derivatives_stacked",)),
 )
 
 # Every kernel takes theta first (ABI.md), kinematic ones included, for uniformity.

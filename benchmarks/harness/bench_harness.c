@@ -18,14 +18,16 @@
  * and checks that every kernel of codegen/spec.py has one. */
 enum {
     K_FK, K_FK_ALL, K_JACOBIAN, K_JDOT_QDOT, K_RNEA, K_MASS, K_CORIOLIS, K_GRAVITY, K_NLE,
-    K_FD, K_REGRESSOR, K_TERMS, K_COUNT
+    K_FD, K_REGRESSOR, K_RNEA_DERIV, K_FD_DERIV, K_TERMS, K_COUNT
 };
 
 static const char* const NAMES[K_COUNT] = {
     [K_FK] = "fk", [K_FK_ALL] = "fk_all", [K_JACOBIAN] = "jacobian",
     [K_JDOT_QDOT] = "jdot_qdot", [K_RNEA] = "rnea", [K_MASS] = "mass_matrix",
     [K_CORIOLIS] = "coriolis", [K_GRAVITY] = "gravity", [K_NLE] = "nle",
-    [K_FD] = "forward_dynamics", [K_REGRESSOR] = "regressor", [K_TERMS] = "terms",
+    [K_FD] = "forward_dynamics", [K_REGRESSOR] = "regressor",
+    [K_RNEA_DERIV] = "rnea_derivatives", [K_FD_DERIV] = "forward_dynamics_derivatives",
+    [K_TERMS] = "terms",
 };
 
 int irbf_bench_kernel_count(void) { return K_COUNT; }
@@ -62,6 +64,8 @@ static int call_kernel(const irbf_model* m, int k, const double* s, double* out)
     case K_NLE: return m->nle(th, q, qd, out);
     case K_FD: return m->forward_dynamics(th, q, qd, x, out);
     case K_REGRESSOR: return m->regressor(th, q, qd, x, out);
+    case K_RNEA_DERIV: return m->rnea_derivatives(th, q, qd, x, out);
+    case K_FD_DERIV: return m->forward_dynamics_derivatives(th, q, qd, x, out);
     case K_TERMS: /* what the naive path evaluates: M, C qd + G, and G */
         return m->mass_matrix(th, q, out) | m->nle(th, q, qd, out + n * n)
                | m->gravity(th, q, out + n * n + n);

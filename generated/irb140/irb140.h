@@ -154,6 +154,32 @@ int irb140_regressor(const double* theta, const double* q, const double* qd, con
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_regressor_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
 
+/* irb140_rnea_derivatives: Partial derivatives of inverse dynamics (tangent passes over the RNEA): dtau/dq, dtau/dqd (viscous friction included; Coulomb's sign contributes 0 away from qd = 0; dtau/dqdd = M is the mass_matrix kernel).
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
+ *   D     [out] (72) D[0] = dtau/dq, D[1] = dtau/dqd, each n x n row-major, [i][j] = d tau_i / d x_j
+ * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
+ * not finite). 4975 floating-point operations. */
+int irb140_rnea_derivatives(const double* theta, const double* q, const double* qd, const double* qdd, double* D);
+/* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
+ * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
+long irb140_rnea_derivatives_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* D);
+
+/* irb140_forward_dynamics_derivatives: Partial derivatives of forward dynamics at qdd = FD(q, qd, tau): dqdd/dx = -M^-1 dtau/dx, and M^-1 = dqdd/dtau (from the LDL^T factors).
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   tau   [in]  (6) joint forces (N m | N)
+ *   D     [out] (108) D[0] = dqdd/dq, D[1] = dqdd/dqd, D[2] = M^-1, each n x n row-major, [i][j] = d qdd_i / d x_j
+ * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
+ * not finite). 6991 floating-point operations. */
+int irb140_forward_dynamics_derivatives(const double* theta, const double* q, const double* qd, const double* tau, double* D);
+/* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
+ * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
+long irb140_forward_dynamics_derivatives_batch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* D);
+
 /* SHA-256 of the robot chain this code was generated from (hex, 64 characters). */
 const char* irb140_chain_sha256(void);
 

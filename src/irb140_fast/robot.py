@@ -313,6 +313,63 @@ class Robot:
         are Pinocchio's ``computeJointTorqueRegressor``)."""
         return self._kernels["regressor"](q, qd, qdd)
 
+    # Derivatives of the dynamics -------------------------------------------------------------
+
+    def rnea_derivatives(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """Partial derivatives of ``inverse_dynamics``: (∂τ/∂q, ∂τ/∂q̇), each (n, n), batch
+        (N, n, n); element [i, j] is ∂τ_i/∂x_j (Pinocchio's ``dtau_dq``, ``dtau_dv``).
+        N·m/rad and N·m·s/rad (N/m, N·s/m for prismatic joints).
+
+        Viscous friction is included (its coefficient on the diagonal of ∂τ/∂q̇); Coulomb
+        friction c·sign(q̇) has zero derivative away from q̇ = 0, where it is not
+        differentiable, and contributes nothing. ∂τ/∂q̈ is ``mass_matrix(q)`` (armature
+        included). Views of one (2, n, n) array (``rnea_derivatives_stacked``)."""
+        d = self._kernels["rnea_derivatives"](q, qd, qdd)
+        return d[..., 0, :, :], d[..., 1, :, :]
+
+    def rnea_derivatives_stacked(self, q: np.ndarray, qd: np.ndarray,
+                                 qdd: np.ndarray) -> np.ndarray:
+        """``rnea_derivatives`` as one array (2, n, n), batch (N, 2, n, n): [0] ∂τ/∂q,
+        [1] ∂τ/∂q̇ (one C call, no tuple)."""
+        return self._kernels["rnea_derivatives"](q, qd, qdd)
+
+    def forward_dynamics_derivatives(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray
+                                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Partial derivatives of ``forward_dynamics``: (∂q̈/∂q, ∂q̈/∂q̇, M⁻¹ = ∂q̈/∂τ), each
+        (n, n), batch (N, n, n); element [i, j] is ∂q̈_i/∂x_j (Pinocchio's ``ddq_dq``,
+        ``ddq_dv``, ``Minv``). 1/s², 1/s, 1/(kg·m²).
+
+        ∂q̈/∂x = −M⁻¹ ∂τ/∂x at q̈ = FD(q, q̇, τ), in one C kernel (M⁻¹ from the LDLᵀ factors
+        of M). Viscous friction and armature are included; Coulomb friction's sign has zero
+        derivative away from q̇ = 0 (see ``rnea_derivatives``). Views of one (3, n, n)
+        array (``forward_dynamics_derivatives_stacked``)."""
+        d = self._kernels["forward_dynamics_derivatives"](q, qd, tau)
+        return d[..., 0, :, :], d[..., 1, :, :], d[..., 2, :, :]
+
+    def forward_dynamics_derivatives_stacked(self, q: np.ndarray, qd: np.ndarray,
+                                             tau: np.ndarray) -> np.ndarray:
+        """``forward_dynamics_derivatives`` as one array (3, n, n), batch (N, 3, n, n):
+        [0] ∂q̈/∂q, [1] ∂q̈/∂q̇, [2] M⁻¹ (one C call, no tuple)."""
+        return self._kernels["forward_dynamics_derivatives"](q, qd, tau)
+
+    def linearize(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """Linearisation of ẋ = f(x, τ), x = (q, q̇), at (q, q̇, τ): ẋ ≈ f + A δx + B δτ with
+        A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]] (2n, 2n) and B = [[0], [M⁻¹]] (2n, n); batch
+        (N, 2n, 2n), (N, 2n, n). From ``forward_dynamics_derivatives`` (same friction
+        rules: Coulomb's sign contributes nothing)."""
+        d = self._kernels["forward_dynamics_derivatives"](q, qd, tau)
+        n = self.n
+        lead = d.shape[:-3]
+        A = np.zeros(lead + (2 * n, 2 * n))
+        B = np.zeros(lead + (2 * n, n))
+        A[..., :n, n:] = np.eye(n)
+        A[..., n:, :n] = d[..., 0, :, :]
+        A[..., n:, n:] = d[..., 1, :, :]
+        B[..., n:, :] = d[..., 2, :, :]
+        return A, B
+
     # Inverse kinematics and Jacobian tools (bodies in kinematics/) ----------------------
 
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None,

@@ -52,6 +52,11 @@ static const kernel KERNELS[] = {
      irb140_forward_dynamics_batch, 1},
     {"regressor", 3, N * 13 * N, NULL, NULL, irb140_regressor, NULL, NULL,
      irb140_regressor_batch, 1},
+    {"rnea_derivatives", 3, 2 * N * N, NULL, NULL, irb140_rnea_derivatives, NULL, NULL,
+     irb140_rnea_derivatives_batch, 1},
+    {"forward_dynamics_derivatives", 3, 3 * N * N, NULL, NULL,
+     irb140_forward_dynamics_derivatives, NULL, NULL, irb140_forward_dynamics_derivatives_batch,
+     1},
 };
 
 static int single(const kernel* k, double* const* in, double* out)

@@ -40,6 +40,11 @@ typedef struct irbf_model {
                             const double* tau, double* qdd);            /* -> qdd (n) */
     int (*regressor)(const double* theta, const double* q, const double* qd,
                      const double* qdd, double* Y);                     /* -> Y (n*13n) */
+    int (*rnea_derivatives)(const double* theta, const double* q, const double* qd,
+                            const double* qdd, double* D);  /* -> dtau/dq, dtau/dqd (2*n*n) */
+    int (*forward_dynamics_derivatives)(const double* theta, const double* q,
+                                        const double* qd, const double* tau,
+                                        double* D);  /* -> dqdd/dq, dqdd/dqd, M^-1 (3*n*n) */
 } irbf_model;
 
 #endif

@@ -1,0 +1,65 @@
+"""Partial derivatives of inverse and forward dynamics by tangent passes over the RNEA program.
+
+∂τ/∂q_k and ∂τ/∂q̇_k are forward-mode tangents (:meth:`~.program.Program.tangent`) of the
+rigid-body RNEA program seeded at one input each: 2n passes, each touching only the part of
+the program downstream of its seed (a q_k seed enters at joint k's sin/cos, a q̇_k seed skips
+gravity and q̈), with the partials of shared temporaries value-numbered once for all passes.
+Viscous friction adds its coefficient to ∂τ_i/∂q̇_i; armature multiplies q̈ only (no q or q̇
+dependence); Coulomb friction c·sign(q̇) has zero derivative away from q̇ = 0 and is left out.
+
+Forward dynamics: at q̈ = FD(q, q̇, τ), ∂q̈/∂x = −M⁻¹ ∂τ/∂x|_{q̈ fixed}, with M⁻¹ from the
+LDLᵀ factors that solved for q̈ (the q̈ temporaries are frozen for the tangent passes so that
+they count as the RNEA's independent acceleration input).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from irb140_fast.model import Chain
+
+from .crba import crba
+from .kinematics import Local
+from .ldlt import ldlt_factor, ldlt_inverse, ldlt_solve_factored
+from .program import Program
+from .rnea import friction, rnea
+from .symbols import Symbols
+
+Matrix = list[list[sp.Expr]]
+
+
+def rnea_partials(p: Program, chain: Chain, s: Symbols, loc: list[Local], qdd: list,
+                  frozen: frozenset = frozenset()) -> tuple[Matrix, Matrix]:
+    """(∂τ/∂q, ∂τ/∂q̇), each n x n with [i][j] = ∂τ_i/∂x_j, at (s.q, s.qd, qdd); viscous
+    friction included, Coulomb friction's (zero) derivative and armature's (none) omitted."""
+    n = chain.n
+    tau = rnea(p, chain, s, loc, s.qd, qdd)
+    cols_q = [p.tangent(tau, {s.q[j]: sp.Integer(1)}, frozen) for j in range(n)]
+    cols_qd = [p.tangent(tau, {s.qd[j]: sp.Integer(1)}, frozen) for j in range(n)]
+    dq = [[cols_q[j][i] for j in range(n)] for i in range(n)]
+    dqd = [[cols_qd[j][i] for j in range(n)] for i in range(n)]
+    for i in range(n):
+        dqd[i][i] = p.let(dqd[i][i] + s.viscous(i))
+    return dq, dqd
+
+
+def forward_partials(p: Program, chain: Chain, s: Symbols, loc: list[Local]
+                     ) -> tuple[Matrix, Matrix, Matrix]:
+    """(∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) at q̈ = FD(q, q̇, τ), each n x n."""
+    n = chain.n
+    zero = [sp.Integer(0)] * n
+    bias = rnea(p, chain, s, loc, s.qd, zero)
+    fr = friction(p, s, s.qd)
+    rhs = [p.let(t - b - f) for t, b, f in zip(s.tau, bias, fr)]
+    factors = ldlt_factor(p, crba(p, chain, s, loc))
+    qdd = [p.fresh(x) for x in ldlt_solve_factored(p, factors, rhs)]
+    dq, dqd = rnea_partials(p, chain, s, loc, qdd, frozenset(qdd))
+    minv = ldlt_inverse(p, factors)
+    return _neg_product(p, minv, dq), _neg_product(p, minv, dqd), minv
+
+
+def _neg_product(p: Program, a: Matrix, b: Matrix) -> Matrix:
+    """−a b (n x n)."""
+    n = len(a)
+    return [[p.let(-sum((a[i][k] * b[k][j] for k in range(n)), sp.Integer(0)))
+             for j in range(n)] for i in range(n)]
