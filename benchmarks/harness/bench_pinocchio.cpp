@@ -10,11 +10,13 @@
 // and, for the tracking loop (1 rnea + 4 aba per RK4 step, the scenario of bench_harness.c),
 //   run tracking <ns per whole run> <q and v after the run>
 // Pinocchio algorithms allocate nothing after Data is built, so this times the algorithms.
+#include <pinocchio/algorithm/aba-derivatives.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 
@@ -179,6 +181,14 @@ int main(int argc, char** argv)
         {"forward_dynamics", [&](long i) {
             const State& s = states[i % count];
             sink += pin::aba(model, data, s.q, s.v, s.a)[0]; }},
+        {"rnea_derivatives", [&](long i) {  // dtau/dq, dtau/dv (and M, which it also fills)
+            const State& s = states[i % count];
+            pin::computeRNEADerivatives(model, data, s.q, s.v, s.a);
+            sink += data.dtau_dq(0, 0) + data.dtau_dv(0, 0); }},
+        {"forward_dynamics_derivatives", [&](long i) {  // ddq/dq, ddq/dv, Minv (a is tau)
+            const State& s = states[i % count];
+            pin::computeABADerivatives(model, data, s.q, s.v, s.a);
+            sink += data.ddq_dq(0, 0) + data.ddq_dv(0, 0) + data.Minv(0, 0); }},
         {"terms", [&](long i) {  // M, C qd + G and G, as the naive path evaluates them
             const State& s = states[i % count];
             sink += pin::crba(model, data, s.q)(0, 0);
