@@ -77,6 +77,9 @@ def python_ops(pin: object, model: object, data: object, tool: str) -> dict[str,
         "gravity": lambda q, qd, x: pin.computeGeneralizedGravity(model, data, q),
         "nle": lambda q, qd, x: pin.nonLinearEffects(model, data, q, qd),
         "forward_dynamics": lambda q, qd, x: pin.aba(model, data, q, qd, x),
+        "rnea_derivatives": lambda q, qd, x: pin.computeRNEADerivatives(model, data, q, qd, x),
+        "forward_dynamics_derivatives":
+            lambda q, qd, x: pin.computeABADerivatives(model, data, q, qd, x),
         "terms": terms,
     }
 

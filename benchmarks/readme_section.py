@@ -16,7 +16,7 @@ from pathlib import Path
 
 # The README's kernel rows: the spec kernels Pinocchio also has (not fk_all, jdot_qdot), and ik.
 README_KERNELS = ("fk", "jacobian", "rnea", "mass_matrix", "coriolis", "gravity", "nle",
-           "forward_dynamics", "ik")
+           "forward_dynamics", "rnea_derivatives", "forward_dynamics_derivatives", "ik")
 # One row per path: M, C·qd, G at one state (op "terms") beside the whole scenario.
 ROWS = (
     ("c", "generated C, C loop (bench harness)"),
