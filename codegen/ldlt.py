@@ -36,7 +36,7 @@ def ldlt_factor(p: Program, M: list[list]) -> Factors:
 def ldlt_solve_factored(p: Program, f: Factors, b: list) -> list[sp.Expr]:
     """x (n,) with L D Lᵀ x = b."""
     n, L = len(b), f.L
-    y = []
+    y: list[sp.Expr] = []
     for i in range(n):
         y.append(p.let(b[i] - sum(L[i][k] * y[k] for k in range(i))))
     z = [p.let(y[i] * f.inv_d[i]) for i in range(n)]

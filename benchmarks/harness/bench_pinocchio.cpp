@@ -16,6 +16,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
@@ -181,6 +182,9 @@ int main(int argc, char** argv)
         {"forward_dynamics", [&](long i) {
             const State& s = states[i % count];
             sink += pin::aba(model, data, s.q, s.v, s.a)[0]; }},
+        {"regressor", [&](long i) {  // the 10 inertial columns per joint (ours: 13)
+            const State& s = states[i % count];
+            sink += pin::computeJointTorqueRegressor(model, data, s.q, s.v, s.a)(0, 0); }},
         {"rnea_derivatives", [&](long i) {  // dtau/dq, dtau/dv (and M, which it also fills)
             const State& s = states[i % count];
             pin::computeRNEADerivatives(model, data, s.q, s.v, s.a);

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -115,15 +116,18 @@ class KernelCall:
     fast path (:func:`fast_kernel`) hands it every call it does not take itself.
     """
 
-    def __init__(self, ffi: object, lib: object, symbol: str, in_names: Sequence[str],
-                 in_shape: tuple[int, ...], out_shape: tuple[int, ...],
-                 theta: np.ndarray) -> None:
+    def __init__(self, ffi: Any, lib: Any, symbol: str, in_names: Sequence[str],
+                 in_shape: tuple[int, ...], out_shape: tuple[int, ...], theta: np.ndarray,
+                 where: str = "", explain: Callable[[], str] | None = None) -> None:
+        # where: who failed in the user's terms ("robot 'ur5' forward_dynamics"), never the
+        # C symbol; explain(): why a finite input gave a non-finite result
+        self.where, self.explain = where or symbol, explain
         self.theta = theta
         self.theta_buf = ffi.from_buffer("double[]", theta)
         self.c_single: Callable = getattr(lib, symbol)  # (theta, inputs..., output)
         self.single: Callable = partial(self.c_single, self.theta_buf)
         self.batch: Callable = getattr(lib, symbol + "_batch")
-        self._addresses: dict[str, int] = {}  # shared by with_theta copies
+        self._addresses: dict[tuple[str, int], int] = {}  # shared by with_theta copies
         self.symbol = symbol
         self.in_names = tuple(in_names)
         self.in_shape = in_shape
@@ -175,7 +179,7 @@ class KernelCall:
     def address(self, symbol: str, inputs: int) -> int:
         """The C address of ``symbol``, after checking its cffi type has the signature the
         fast path will call it with (theta, ``inputs`` double pointers, then the output)."""
-        hit = self._addresses.get(symbol)
+        hit = self._addresses.get((symbol, inputs))
         if hit is not None:
             return hit
         fn = self.ffi.addressof(self.lib, symbol)
@@ -185,7 +189,7 @@ class KernelCall:
         if got != want:
             raise TypeError(f"{symbol}: expected C arguments ({', '.join(want)}), "
                             f"got ({', '.join(got)})")
-        self._addresses[symbol] = address = int(self.ffi.cast("uintptr_t", fn))
+        self._addresses[symbol, inputs] = address = int(self.ffi.cast("uintptr_t", fn))
         return address
 
     def _raise(self, status: int, arrays: list[np.ndarray], row: int | None) -> None:
@@ -195,9 +199,10 @@ class KernelCall:
                 at = "" if row is None else f" (batch row {row})"
                 raise ValueError(msg + at)
         at = "" if row is None else f" at batch row {row}"
-        raise FloatingPointError(
-            f"{self.symbol}: result is not finite{at} (status {status}); the state overflows "
-            "or the mass matrix is singular")
+        why = self.explain() if self.explain else ("the state overflows or the mass matrix "
+                                                    "is singular")
+        raise FloatingPointError(f"{self.where}: result is not finite{at} (status {status}); "
+                                 f"{why}")
 
 
 def fast_kernel(call: KernelCall, name: str) -> Kernel:

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Mapping
+from functools import partial
 from pathlib import Path
 from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import parameters as _params
 from ._arrays import KernelCall, as_integer, fast_kernel
@@ -27,7 +29,7 @@ from .codegen.spec import KERNELS, KernelSpec
 from .description import load_dh, load_urdf
 from .description.default import DATA, DEFAULT_PREFIX, DEFAULT_URDF  # noqa: F401 (DATA re-exported)
 from .kinematics import differential, ik
-from .model import Chain, validate_chain
+from .model import Chain, immobile_joints, validate_chain
 
 
 class CLibrary(NamedTuple):
@@ -70,9 +72,12 @@ class Robot:
         self._bind()
 
     def _call(self, spec: KernelSpec) -> KernelCall:
+        # Errors say who failed in the user's terms (robot, method), never the C symbol.
         return KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
                           [a.name for a in spec.inputs], (self.n,),
-                          spec.outputs[0].dims(self.n), self._theta)
+                          spec.outputs[0].dims(self.n), self._theta,
+                          f"robot {self.chain.name!r} {spec.methods[0]}",
+                          partial(_why_not_finite, self.chain))  # the chain: no cycle
 
     def _bind(self) -> None:
         """One direct-call object per kernel of the spec, bound to ``self._theta``. The
@@ -211,8 +216,8 @@ class Robot:
             theta[10 * n:13 * n] = _params.check_friction(friction, names).T.ravel()
         return self._derived(theta)
 
-    def with_payload(self, mass: float, com: np.ndarray = (0.0, 0.0, 0.0),
-                     inertia: np.ndarray | None = None) -> Robot:
+    def with_payload(self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
+                     inertia: ArrayLike | None = None) -> Robot:
         """This robot carrying a rigid payload fixed to the tool frame: ``mass`` kg, centre
         of mass ``com`` (3,) m in tool axes, ``inertia`` (3, 3) kg·m² about that centre in
         tool axes (None: a point mass). Lumped into the last link; no compiler runs."""
@@ -373,32 +378,18 @@ class Robot:
     # Inverse kinematics and Jacobian tools (bodies in kinematics/) ----------------------
 
     def ik(self, T: np.ndarray, seed: np.ndarray | None = None,
-           all: bool = False) -> np.ndarray | list:
+           all: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Closed-form IK: the valid solution nearest ``seed`` (default 0), rad.
 
         T (4, 4) → (n,); (N, 4, 4) → (N, n). With ``all=True``: every valid solution (k, n),
         nearest the seed first, including the extra whole turns of joints with a range over
-        2π (a list of those for a batch). Raises :class:`irb140_fast.ik.IKError` for a pose
-        out of reach (saying by how much) or outside the joint limits, and
+        2π; for a batch ``(q, counts)``: q (N, k_max, n) NaN-padded, counts (N,). Raises
+        :class:`irb140_fast.ik.IKError` for a pose out of reach (saying by how much) or
+        outside the joint limits, and
         :class:`irb140_fast.ik.IKUnavailableError` for a robot outside the closed-form class.
         Rules (branches, wrist singularity): :mod:`irb140_fast.ik`.
         """
-        return ik.ik(self, self._description_tool_pose(T), seed=seed, all=all)
-
-    def _description_tool_pose(self, T: object) -> object:
-        """The closed-form IK is compiled for the description's tool: the pose that tool has
-        when this robot's tool is at T (T itself when the tool is unchanged or T is not an
-        array of poses, which the IK then reports)."""
-        sl = _params.tool_slice(self.n)
-        if np.array_equal(self._theta[sl], self._theta0[sl]):
-            return T
-        try:
-            a = np.asarray(T, dtype=float)
-        except (TypeError, ValueError):
-            return T
-        if a.shape[-2:] != (4, 4):
-            return T
-        return a @ (np.linalg.inv(self.tool_transform) @ _tool_matrix(self._theta0, self.n))
+        return ik.ik(self, T, seed=seed, all=all)
 
     def manipulability(self, q: np.ndarray) -> np.ndarray | float:
         """Yoshikawa's sqrt(det(J Jᵀ)): q (n,) → float, (N, n) → (N,); 0 at a singularity."""
@@ -417,6 +408,17 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n}, prefix={self.prefix!r})"
+
+
+def _why_not_finite(chain: Chain) -> str:
+    """Why a kernel gave a non-finite result for a finite state (for its error)."""
+    idle = immobile_joints(chain)
+    if not idle:
+        return "the state overflows (or the mass matrix is singular at this state)"
+    joints = [chain.joints[k] for k in idle]
+    return (f"the mass matrix is singular: links {', '.join(j.link for j in joints)} "
+            f"(moved by joints {', '.join(j.name for j in joints)}) have no mass or "
+            "inertia; add <inertial> masses to the description")
 
 
 def IRB140() -> Robot:

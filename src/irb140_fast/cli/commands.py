@@ -11,11 +11,18 @@ import json
 import shlex
 import sys
 import time
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..sim.scenarios import PAPER_STUDY, SCENARIOS, build, run_cases
+from ..study.animation import animate_result
 from ..study.run import run_study
-from . import choice, outputs, terminal
+from . import choice, outputs, robots, terminal
 from .codes import OK, RUN_FAILED, USAGE, CommandError
+
+if TYPE_CHECKING:
+    from .._typing import RobotLike
+    from ..sim.result import SimResult
 
 #: simulate's flags that are ``simulate`` options, by their option names.
 SIM_FLAGS = ("duration", "dt", "control", "control_rate", "integrator", "max_steps")
@@ -28,10 +35,16 @@ def simulate(args: argparse.Namespace) -> int:
     if args.plot is not None:
         plot_path = outputs.writable_file("--plot", args.plot, suffix=".png")
         outputs.need("matplotlib", "--plot")
+    gif_path = None
+    if args.animate is not None:
+        gif_path = outputs.writable_file("--animate", args.animate, suffix=".gif")
+        outputs.need("matplotlib", "--animate")
+        outputs.need("PIL", "--animate")
     outputs.dpi(args.dpi)
-    outputs.distinct({"--json": json_path, "--plot": plot_path})
+    outputs.distinct({"--json": json_path, "--plot": plot_path, "--animate": gif_path})
     options = {k: getattr(args, k) for k in SIM_FLAGS if getattr(args, k) is not None}
-    scenario, sim_opts = build(args.scenario, **options)
+    robot = robots.load(args)
+    scenario, sim_opts = build(args.scenario, robot, **options)
     setup = {k: v for k, v in sim_opts.items() if k in choice.SETUP}
     case = choice.choose(scenario, args.controller, args.case, setup)
     choice.check_times(case, sim_opts)
@@ -45,7 +58,18 @@ def simulate(args: argparse.Namespace) -> int:
     if plot_path is not None:
         for path in report.plot(str(plot_path), dpi=args.dpi):
             terminal.out(f"figure: {path}")
+    if gif_path is not None:
+        _animate(case.robot, result, gif_path, args.dpi)
     return OK if result.ok else RUN_FAILED
+
+
+def _animate(robot: RobotLike, result: SimResult, path: str | Path, dpi: int) -> None:
+    """The run's GIF; a run without valid numbers has nothing to draw, and says so."""
+    if not result.ok:
+        print(f"irb140-fast: --animate {path}: not written, the run gave no valid numbers",
+              file=sys.stderr)
+        return
+    terminal.out(f"animation: {animate_result(robot, result, path, dpi=dpi)}")
 
 
 def paper(args: argparse.Namespace) -> int:
@@ -61,8 +85,9 @@ def paper(args: argparse.Namespace) -> int:
     outputs.dpi(args.dpi)
     out = outputs.writable_dir("--out", args.out)
     outputs.need("matplotlib", "paper")
+    robot = robots.load(args)
     start = time.perf_counter()
-    summary = run_study(out, names=names, progress=not args.quiet, dpi=args.dpi,
+    summary = run_study(out, robot=robot, names=names, progress=not args.quiet, dpi=args.dpi,
                         stream=terminal.ProgressStream(sys.stderr))
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
     columns = terminal.width()
@@ -74,6 +99,13 @@ def paper(args: argparse.Namespace) -> int:
                      "to fail; see summary.md):")
     for r in failed:
         terminal.out(terminal.wrapped("-", f"{r['scenario']} / {r['case']}: {r['message']}",
+                                      columns, field=2))
+    refused = summary["refused"]
+    if refused:
+        terminal.out(f"{len(refused)} scenarios refused robot {summary['robot']!r} (listed in "
+                     "summary.md):")
+    for r in refused:
+        terminal.out(terminal.wrapped("-", f"{r['scenario']}: {'; '.join(r['requirements'])}",
                                       columns, field=2))
     return OK
 

@@ -20,10 +20,12 @@ than the 5 s trajectory. ``gains_from_poles`` and ``gains_from_bandwidth`` give 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
 from .._cconst import CONTROLLER_KINDS as KINDS
+from .._typing import RobotLike
 from .task import TaskReference
 
 PAPER_K0 = 40.0   # 1/s² for the flat controller; N·m/rad for PD
@@ -45,7 +47,8 @@ class Controller:
             linear, then angular); units in the module docstring.
         model: the controller's Robot (its model of the plant); None means the plant itself.
         name: label used in tables and JSON.
-        task: "task" only: the tool reference, a :class:`irb140_fast.sim.task.TaskReference`.
+        task: "task" only: the tool reference, a :class:`irb140_fast.sim.task.TaskReference`,
+            or None: the Cartesian path given to ``simulate`` instead of a trajectory.
         max_condition: "task" only: a Jacobian whose 1-norm condition number exceeds this
             counts as singular (the run stops with status "singular").
     """
@@ -55,18 +58,18 @@ class Controller:
     k0: float | np.ndarray = 0.0
     k1: float | np.ndarray = 0.0
     ki: float | np.ndarray = 0.0
-    model: object = field(default=None, compare=False)
+    model: RobotLike | None = field(default=None, compare=False)
     name: str = ""
-    task: object = field(default=None, compare=False)
+    task: TaskReference | None = field(default=None, compare=False)
     max_condition: float = DEFAULT_MAX_CONDITION
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"kind: expected one of {sorted(KINDS)}, got {self.kind!r}")
         if self.kind == "task":
-            if not isinstance(self.task, TaskReference):
-                raise TypeError(f"task: expected a TaskReference (the tool path), got "
-                                f"{type(self.task).__name__}")
+            if self.task is not None and not isinstance(self.task, TaskReference):
+                raise TypeError(f"task: expected a TaskReference (the tool path) or None "
+                                f"(the path given to simulate), got {type(self.task).__name__}")
             if not (np.isfinite(self.max_condition) and self.max_condition > 1):
                 raise ValueError(f"max_condition: expected a finite number > 1, got "
                                  f"{self.max_condition!r}")
@@ -84,7 +87,7 @@ class Controller:
             if not np.all(np.isfinite(g)):
                 raise ValueError(f"{label}: contains NaN or inf: {g.tolist()}")
             out.append(g)
-        return tuple(out)
+        return cast("tuple[np.ndarray, np.ndarray, np.ndarray]", tuple(out))
 
 
 def zero_torque() -> Controller:
@@ -92,12 +95,12 @@ def zero_torque() -> Controller:
     return Controller("zero", gravity=False, name="zero-torque")
 
 
-def gravity_compensation(model: object = None) -> Controller:
+def gravity_compensation(model: RobotLike | None = None) -> Controller:
     """τ = G(q) at the measured q."""
     return Controller("gravity", model=model, name="gravity-comp")
 
 
-def flat_feedforward(gravity: bool = True, model: object = None) -> Controller:
+def flat_feedforward(gravity: bool = True, model: RobotLike | None = None) -> Controller:
     """Open-loop flat control τ* = M(q*) q̈* + C(q*, q̇*) q̇* [+ G(q*)]."""
     return Controller("feedforward", gravity=gravity, model=model,
                       name="flat-feedforward" + ("" if gravity else "-no-gravity"))
@@ -105,7 +108,7 @@ def flat_feedforward(gravity: bool = True, model: object = None) -> Controller:
 
 def flat_feedback(k0: float | np.ndarray = PAPER_K0, k1: float | np.ndarray = PAPER_K1,
                   ki: float | np.ndarray = 0.0, gravity: bool = True,
-                  model: object = None, name: str = "") -> Controller:
+                  model: RobotLike | None = None, name: str = "") -> Controller:
     """Flat (exact-linearisation) feedback; gains of ë + k1 ė + k0 e (+ ki ∫e) = 0."""
     default = "flat" + ("" if gravity else "-no-gravity")
     return Controller("flat", gravity=gravity, k0=k0, k1=k1, ki=ki, model=model,
@@ -113,7 +116,7 @@ def flat_feedback(k0: float | np.ndarray = PAPER_K0, k1: float | np.ndarray = PA
 
 
 def pd(kp: float | np.ndarray = PAPER_K0, kd: float | np.ndarray = PAPER_K1,
-       ki: float | np.ndarray = 0.0, gravity: bool = False, model: object = None,
+       ki: float | np.ndarray = 0.0, gravity: bool = False, model: RobotLike | None = None,
        name: str = "") -> Controller:
     """PD (ki = 0) or PID, optionally with gravity compensation G(q); N·m/rad, N·m·s/rad."""
     default = ("pid" if np.any(np.asarray(ki) != 0) else "pd") + ("-gravity" if gravity else "")
@@ -121,14 +124,15 @@ def pd(kp: float | np.ndarray = PAPER_K0, kd: float | np.ndarray = PAPER_K1,
                       name=name or default)
 
 
-def task_flat_feedback(task: object, kp: float | np.ndarray = 400.0,
+def task_flat_feedback(task: TaskReference | None = None, kp: float | np.ndarray = 400.0,
                        kd: float | np.ndarray = 40.0, ki: float | np.ndarray = 0.0,
-                       gravity: bool = True, model: object = None,
+                       gravity: bool = True, model: RobotLike | None = None,
                        max_condition: float = DEFAULT_MAX_CONDITION,
                        name: str = "") -> Controller:
     """Task-space flat feedback: v = J⁻¹ (ẍ* − kd ė − kp e [− ki ∫e] − J̇ q̇), τ = M v + C q̇ + G.
 
-    ``task`` is the tool reference (:class:`irb140_fast.sim.task.TaskReference`); gains of
+    ``task`` is the tool reference (:class:`irb140_fast.sim.task.TaskReference`), or None
+    when the path is given to ``simulate(robot, path, controller)`` itself; gains of
     ë + kd ė + kp e (+ ki ∫e) = 0 per task axis (1/s², 1/s, 1/s³); the default 400, 40 is
     critically damped at 20 rad/s. Needs a 6-joint robot (square Jacobian).
     """
@@ -171,8 +175,8 @@ def error_poles(k0: float, k1: float) -> np.ndarray:
 def by_name(name: str, **gains: float) -> Controller:
     """A controller from its label: zero, gravity, feedforward[-no-gravity], flat[-no-gravity],
     pd, pd-gravity, pid (PD + gravity + integral). Gains: k0, k1, ki (flat) or kp, kd, ki."""
-    flat_g = {k: gains[k] for k in ("k0", "k1", "ki") if k in gains}
-    pd_g = {k: gains[k] for k in ("kp", "kd", "ki") if k in gains}
+    flat_g: dict[str, Any] = {k: gains[k] for k in ("k0", "k1", "ki") if k in gains}
+    pd_g: dict[str, Any] = {k: gains[k] for k in ("kp", "kd", "ki") if k in gains}
     table = {
         "zero": zero_torque, "zero-torque": zero_torque,
         "gravity": gravity_compensation, "gravity-comp": gravity_compensation,
