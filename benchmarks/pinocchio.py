@@ -87,6 +87,9 @@ def python_ops(pin: ModuleType, model: Any, data: Any, tool: str) -> dict[str, C
         "gravity": lambda q, qd, x: pin.computeGeneralizedGravity(model, data, q),
         "nle": lambda q, qd, x: pin.nonLinearEffects(model, data, q, qd),
         "forward_dynamics": lambda q, qd, x: pin.aba(model, data, q, qd, x),
+        "rnea_derivatives": lambda q, qd, x: pin.computeRNEADerivatives(model, data, q, qd, x),
+        "forward_dynamics_derivatives":
+            lambda q, qd, x: pin.computeABADerivatives(model, data, q, qd, x),
         "terms": terms,
     }
 
