@@ -33,11 +33,12 @@ import irb140_fast as irb
 from irb140_fast.kinematics.ik import ik_theta
 from irb140_fast.robot import IRB140, Robot
 
-from . import c_loop, naive_stage, pinocchio, report, scenario
+from . import c_loop, load, naive_stage, pinocchio, report, scenario
 from .timing import Progress, Result, Skip, summarise, time_interleaved, time_once
 
 KERNEL_NAMES = tuple(k.name for k in KERNELS)
 STANDALONE_KERNELS = ("fk", "rnea", "mass_matrix", "forward_dynamics")  # a subset, for speed
+LOAD_PROCESSES = 10  # fresh processes timed by stage_load (issue 10: median of 10)
 RESULTS_DIR = Path("benchmarks") / "results"  # relative to the working directory (a checkout)
 
 
@@ -317,6 +318,13 @@ def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | Non
         run.add(summarise("tracking", path, label, loop_samples[path], scn.steps, per="run"))
 
 
+def stage_load(run: Run) -> None:
+    run.progress.step(f"load: the cached robot in {LOAD_PROCESSES} fresh processes")
+    rep = load.measure(run.robot, LOAD_PROCESSES)
+    run.add(rep.results)
+    run.checks.update(rep.checks)
+
+
 def stage_naive(run: Run) -> None:
     rep = naive_stage.run(run.robot, run.scenario, run.cfg.naive, run.progress)
     run.add(rep.results)
@@ -353,7 +361,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--generated", type=Path, metavar="DIR",
                     help="generated C of the robot (default: ./generated/irb140 if present)")
     ap.add_argument("--skip", default="", help="comma-separated stages to leave out: "
-                    "codegen,pinocchio,c,python,scenario,naive")
+                    "codegen,pinocchio,c,python,scenario,load,naive")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     ap.add_argument("--robot", type=Path, metavar="FILE",
                     help="the robot under test: a URDF (.urdf) or a DH table (TOML); "
@@ -396,7 +404,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = Config.make(args.quick)
     skip = {s for s in args.skip.split(",") if s}
     baselines = [b for b in args.baseline.split(",") if b]
-    stages = {"codegen": 3, "pinocchio": 1, "c": 1, "python": 1, "scenario": 2,
+    stages = {"codegen": 3, "pinocchio": 1, "c": 1, "python": 1, "scenario": 2, "load": 1,
               "naive": 5 if cfg.quick else 9}
     progress = Progress(sum(v for k, v in stages.items() if k not in skip),
                         enabled=not args.no_progress)
@@ -425,6 +433,8 @@ def main(argv: list[str] | None = None) -> int:
             stage_python(run, loaded)
         if "scenario" not in skip:
             stage_scenario(run, harness, loaded)
+        if "load" not in skip:
+            stage_load(run)
         if "naive" not in skip:
             stage_naive(run)
     finally:

@@ -138,3 +138,14 @@ def test_operation_counts_reported(doc: dict) -> None:
         c = doc["ops"][k]
         assert c["add"] > 0 and c["mul"] > 0
     assert doc["published_ops"] == {"rnea": 340, "fk": 69, "jacobian": 71}
+
+
+def test_cached_load_in_fresh_processes_recorded(doc: dict) -> None:
+    # issue 10 item 6: the row exists (10 fresh processes, wall and CPU time of from_urdf on
+    # the packaged URDF, i.e. through the user-robot cache) and no process imported sympy
+    ids = _ids(doc)
+    for path in ("fresh-process", "fresh-process-cpu"):
+        r = ids[f"load/{path}"]
+        assert r["repeats"] == 10 and r["units"] == 1, r
+        assert "Robot.from_urdf(irb140.urdf, tool='tool0')" in r["label"], r["label"]
+    assert doc["checks"]["cached_load_processes_with_sympy_imported"] == "0/10"
