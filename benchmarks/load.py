@@ -80,9 +80,9 @@ def measure(robot: Robot, processes: int) -> LoadReport:
                           {})
     with_sympy = sum(bool(s["sympy"]) for s in samples)
     results: list[Result | Skip] = [
-        summarise("load", "fresh-process", f"{call}, cached, in a fresh process (wall)",
+        summarise("load", "fresh-process", f"{call} in a fresh process, cached: wall",
                   [s["wall"] for s in samples], 1, per="call"),
-        summarise("load", "fresh-process-cpu", f"{call}, cached, in a fresh process (CPU "
-                  "time)", [s["cpu"] for s in samples], 1, per="call")]
+        summarise("load", "fresh-process-cpu", f"{call} in a fresh process, cached: CPU",
+                  [s["cpu"] for s in samples], 1, per="call")]
     checks = {"cached_load_processes_with_sympy_imported": f"{with_sympy}/{processes}"}
     return LoadReport(results, checks)
