@@ -12,10 +12,12 @@ Geometry (joint placements, axes, types) is not in theta: it is folded into the 
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
 
+from .errors import ModelWarning
 from .model import Chain
 
 # Index pairs (row, col) of the 6 inertia entries, in the order of a link's 10 parameters.
@@ -93,28 +95,38 @@ def theta_from_chain(chain: Chain) -> np.ndarray:
     return theta
 
 
-def check_inertial(inertial: object, names: Sequence[str]) -> np.ndarray:
+def check_inertial(inertial: object, names: Sequence[str], strict: bool = True) -> np.ndarray:
     """``inertial`` as a (n, 10) float64 array of physically consistent links, or ValueError
-    naming the joint: wrong shape, NaN/inf, negative mass, pseudo-inertia not PSD."""
+    naming the joint: wrong shape, NaN/inf, negative mass, pseudo-inertia not PSD. With
+    ``strict=False`` (an identified, unconstrained estimate) the last two only warn
+    (:class:`ModelWarning` naming every such joint); shape and finiteness still raise."""
     n = len(names)
     p = _finite_array(inertial, "inertial", (n, 10), "(m, m·c, I about the joint origin)")
-    if (p[:, 0] < 0).any():
-        i = int(np.argmax(p[:, 0] < 0))
-        raise ValueError(f"inertial: joint {names[i]!r}: negative mass {p[i, 0]!r} kg")
+    problems = [f"joint {names[i]!r}: negative mass {p[i, 0]!r} kg"
+                for i in np.flatnonzero(p[:, 0] < 0)]
+    if problems and strict:
+        raise ValueError(f"inertial: {problems[0]}")
     J = pseudo_inertias(p)
     doubtful = np.flatnonzero(~_positive_definite(J))
-    if doubtful.size == 0:
-        return p
-    eig = np.linalg.eigvalsh(J[doubtful])
-    # relative to the link's largest eigenvalue: round-off of a valid rank-deficient link
-    bad = eig[:, 0] < -1e-12 * np.maximum(eig[:, 3], 1e-300)
-    if bad.any():
-        k = int(np.argmax(bad))
-        i = doubtful[k]
-        raise ValueError(
-            f"inertial: joint {names[i]!r}: pseudo-inertia is not positive semi-definite "
-            f"(eigenvalues {eig[k].tolist()}): no mass distribution has these parameters")
+    if doubtful.size:
+        eig = np.linalg.eigvalsh(J[doubtful])
+        # relative to the link's largest eigenvalue: round-off of a valid rank-deficient link
+        bad = eig[:, 0] < -1e-12 * np.maximum(np.abs(eig[:, 3]), 1e-300)
+        problems += [f"joint {names[doubtful[k]]!r}: pseudo-inertia is not positive "
+                     f"semi-definite (eigenvalues {eig[k].tolist()}): no mass distribution "
+                     "has these parameters" for k in np.flatnonzero(bad)]
+    _refuse("inertial", problems, strict)
     return p
+
+
+def _refuse(name: str, problems: list[str], strict: bool) -> None:
+    """ValueError on the first problem, or (not ``strict``) one ModelWarning naming all."""
+    if not problems:
+        return
+    if strict:
+        raise ValueError(f"{name}: {problems[0]}")
+    warnings.warn(f"{name}: accepted unvalidated (validate=False): " + "; ".join(problems),
+                  ModelWarning, stacklevel=4)
 
 
 def _positive_definite(J: np.ndarray) -> np.ndarray:
@@ -125,14 +137,12 @@ def _positive_definite(J: np.ndarray) -> np.ndarray:
             & (np.linalg.det(J) > 0))
 
 
-def check_friction(friction: object, names: Sequence[str]) -> np.ndarray:
+def check_friction(friction: object, names: Sequence[str], strict: bool = True) -> np.ndarray:
     """``friction`` as a (n, 3) array (armature, viscous, Coulomb) of non-negative finite
-    values, or ValueError naming the joint."""
+    values, or ValueError naming the joint (``strict=False``: negative values only warn)."""
     f = _finite_array(friction, "friction", (len(names), 3), "(armature, viscous, coulomb)")
-    if (f < 0).any():
-        i, k = np.argwhere(f < 0)[0]
-        raise ValueError(f"friction: joint {names[i]!r}: {FRICTION_NAMES[k]} = {f[i, k]!r} "
-                         "is negative")
+    _refuse("friction", [f"joint {names[i]!r}: {FRICTION_NAMES[k]} = {f[i, k]!r} is negative"
+                         for i, k in np.argwhere(f < 0)], strict)
     return f
 
 

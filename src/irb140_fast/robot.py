@@ -195,20 +195,22 @@ class Robot:
         return self._theta[:13 * self.n].copy()
 
     def with_parameters(self, inertial: np.ndarray | None = None,
-                        friction: np.ndarray | None = None) -> Robot:
+                        friction: np.ndarray | None = None, validate: bool = True) -> Robot:
         """This robot with other link inertias (n, 10) and/or friction (n, 3) (layouts of
         ``inertial_parameters`` / ``friction_parameters``); None keeps the current ones.
 
         Shares the compiled code (no compiler runs). Raises ValueError naming the joint for
         a wrong shape, NaN or inf, a negative mass or friction coefficient, or a link whose
-        pseudo-inertia is not positive semi-definite (no mass distribution has it).
+        pseudo-inertia is not positive semi-definite (no mass distribution has it). With
+        ``validate=False`` (an unconstrained identified model, used for inverse dynamics)
+        the physical checks only warn (:class:`ModelWarning` naming the joints).
         """
         n, names = self.n, self.joint_names
         theta = self._theta.copy()
         if inertial is not None:
-            theta[:10 * n] = _params.check_inertial(inertial, names).ravel()
+            theta[:10 * n] = _params.check_inertial(inertial, names, validate).ravel()
         if friction is not None:
-            theta[10 * n:13 * n] = _params.check_friction(friction, names).T.ravel()
+            theta[10 * n:13 * n] = _params.check_friction(friction, names, validate).T.ravel()
         return self._derived(theta)
 
     def with_payload(self, mass: float, com: np.ndarray = (0.0, 0.0, 0.0),

@@ -26,18 +26,23 @@ ROBOTS = ["irb140", "puma560_standard", "scara_modified", "free_space_modified",
 def chain_of(name: str):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)
-        if name == "irb140":
-            return load_urdf(DEFAULT_URDF)
-        if name.startswith("random_"):
-            n = int(name.split("_")[1])
-            doc = random_dh_doc(np.random.default_rng(n), n, "modified", name=name)
-            return load_dh(to_toml(doc))
-        return load_dh(DATA / f"{name}.toml")
+        return load_urdf(DEFAULT_URDF) if name == "irb140" else load_dh(DATA / f"{name}.toml")
+
+
+def compiled(name: str, irb140, robots):
+    """The compiled robot ``name``: the packaged IRB 140, a DH file, or a random DH robot."""
+    if name == "irb140":
+        return irb140
+    if name.startswith("random_"):
+        n = int(name.split("_")[1])
+        doc = random_dh_doc(np.random.default_rng(n), n, "modified", name=name)
+        return robots.dh_text(to_toml(doc), name)
+    return robots.dh_file(DATA / f"{name}.toml")
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
-def case(request):
-    robot = PinRegressorRobot(chain_of(request.param))
+def case(request, irb140, robots):
+    robot = compiled(request.param, irb140, robots)
     return request.param, robot, base_parameters(robot)
 
 
@@ -56,15 +61,16 @@ def test_count_equals_rank_of_stacked_pinocchio_regressors(case):
     name, robot, base = case
     states = random_states(robot, 150, np.random.default_rng(99))  # not base's states
     offsets = np.array([j.offset for j in robot.chain.joints])
-    assert base.count == stacked_pinocchio_rank(robot.model, offsets, states)
+    model = PinRegressorRobot(robot.chain).model
+    assert base.count == stacked_pinocchio_rank(model, offsets, states)
 
 
-def test_irb140_counts_against_pinocchio_urdf_model():
+def test_irb140_counts_against_pinocchio_urdf_model(irb140):
     """36 inertial base parameters of 60, 52 of 78 with armature and friction, measured on
     Pinocchio's own URDF model (not the adapter's)."""
     model = pin.buildModelFromUrdf(str(DEFAULT_URDF))
     data = model.createData()
-    robot = PinRegressorRobot(chain_of("irb140"))
+    robot = irb140
     q, qd, qdd = random_states(robot, 150, np.random.default_rng(5))
     w = np.vstack([pin.computeJointTorqueRegressor(model, data, *s)
                    for s in zip(q, qd, qdd, strict=True)])
@@ -85,12 +91,13 @@ def test_adapter_matches_pinocchio_urdf_regressor():
                                    atol=1e-10 * np.abs(ref).max())
 
 
-def test_adapter_matches_compiled_robot(irb140):
-    robot = PinRegressorRobot(irb140.chain)
+def test_compiled_regressor_matches_the_pinocchio_adapter(case):
+    """The compiled regressor (every column, friction included) against Pinocchio's."""
+    _, robot, _ = case
     q, qd, qdd = random_states(robot, 10, np.random.default_rng(3))
-    want = irb140.inverse_dynamics(q, qd, qdd)
-    got = np.einsum("kij,j->ki", robot.regressor(q, qd, qdd), robot.parameter_vector())
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.abs(want).max())
+    want = PinRegressorRobot(robot.chain).regressor(q, qd, qdd)
+    np.testing.assert_allclose(robot.regressor(q, qd, qdd), want, rtol=0,
+                               atol=1e-10 * np.abs(want).max())
 
 
 def test_base_regressor_identity_for_random_parameters(case):
@@ -134,8 +141,8 @@ def test_printed_names_evaluate_to_the_base_parameters(case):
         assert total == pytest.approx(base(pi)[k], rel=1e-5, abs=1e-6 * np.abs(pi).max())
 
 
-def test_bad_arguments():
-    robot = PinRegressorRobot(chain_of("scara_modified"))
+def test_bad_arguments(robots):
+    robot = robots.dh_file(DATA / "scara_modified.toml")
     with pytest.raises(ValueError, match="samples"):
         base_parameters(robot, samples=3)
     with pytest.raises(ValueError, match="tol"):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from support.pin_regressor import PinRegressorRobot
 
 import irb140_fast as irb
 from irb140_fast.identify import excitation
@@ -38,22 +39,23 @@ def test_starts_and_ends_at_rest(exciting):
         np.testing.assert_allclose(q, exciting.series.q0, atol=1e-12)
 
 
-def test_within_limits_on_a_dense_grid(exciting, pin_irb140):
+def test_within_limits_on_a_dense_grid(exciting, irb140):
+    pin_irb140 = PinRegressorRobot(irb140.chain)
     q, qd, qdd = exciting.series.evaluate(np.linspace(0, exciting.duration, 2001))
-    lim = pin_irb140.joint_limits
+    lim = irb140.joint_limits
     assert np.all(q >= lim[:, 0]) and np.all(q <= lim[:, 1])
-    assert np.all(np.abs(qd) <= pin_irb140.velocity_limits)
+    assert np.all(np.abs(qd) <= irb140.velocity_limits)
     assert np.all(np.abs(qdd) <= irb.identify.parameters.DEFAULT_ACCELERATION)
     tau = pin_irb140.inverse_dynamics(q, qd, qdd)  # Pinocchio's RNEA, not the regressor
-    assert np.all(np.abs(tau) <= pin_irb140.effort_limits)
+    assert np.all(np.abs(tau) <= irb140.effort_limits)
 
 
-def test_condition_number_is_reported_and_improved(exciting, pin_irb140):
+def test_condition_number_is_reported_and_improved(exciting, irb140):
     """The reported number is the SVD condition number of the column-normalised stacked
-    regressor's independent columns on the optimisation grid."""
+    regressor's independent columns on the optimisation grid (Pinocchio's regressor)."""
     t = np.linspace(0, exciting.duration, 60, endpoint=False)
-    y = np.vstack(pin_irb140.regressor(*exciting.series.evaluate(t)))
-    base = irb.identify.base_parameters(pin_irb140)
+    y = np.vstack(PinRegressorRobot(irb140.chain).regressor(*exciting.series.evaluate(t)))
+    base = irb.identify.base_parameters(irb140)
     y = y[:, base.independent]
     assert exciting.condition_number == pytest.approx(np.linalg.cond(y / np.linalg.norm(y, axis=0)),
                                                       rel=1e-6)
@@ -65,10 +67,10 @@ def test_simulate_runs_it(exciting, irb140):
     assert np.abs(res.q - exciting(res.t)).max() < 1e-3
 
 
-def test_bad_arguments(pin_irb140, pin_irb140_base):
+def test_bad_arguments(irb140, irb140_base):
     with pytest.raises(ValueError, match="whole number of periods"):
-        excitation(pin_irb140, duration=7.0, base_frequency=0.2, base=pin_irb140_base)
+        excitation(irb140, duration=7.0, base_frequency=0.2, base=irb140_base)
     with pytest.raises(ValueError, match="harmonics"):
-        excitation(pin_irb140, harmonics=1, base=pin_irb140_base)
+        excitation(irb140, harmonics=1, base=irb140_base)
     with pytest.raises(ValueError, match="base_frequency"):
-        excitation(pin_irb140, base_frequency=-1.0, base=pin_irb140_base)
+        excitation(irb140, base_frequency=-1.0, base=irb140_base)

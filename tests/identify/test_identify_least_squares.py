@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from support.pin_regressor import PinRegressorRobot
-from support.random_robots import random_body
+from support.random_robots import random_body, random_dh_doc, to_toml
 
-from irb140_fast import ModelWarning
-from irb140_fast.description import load_urdf
+from irb140_fast import ModelWarning, Robot
 from irb140_fast.identify import (
     base_parameters,
     inconsistent_links,
@@ -22,30 +23,34 @@ from irb140_fast.identify.consistency import (
     params_to_log_cholesky,
 )
 from irb140_fast.identify.parameters import random_states
-from irb140_fast.robot import DEFAULT_URDF
 
 SIGMA_TAU, SIGMA_Q = 0.5, 1e-5
 
 
 @pytest.fixture(scope="module")
-def nominal():
-    return PinRegressorRobot(load_urdf(DEFAULT_URDF))
+def nominal(irb140):
+    return irb140
 
 
 @pytest.fixture(scope="module")
-def base(nominal):
-    return base_parameters(nominal)
+def base(irb140_base):
+    return irb140_base
 
 
 @pytest.fixture(scope="module")
 def truth(nominal):
-    """Each link's 10 parameters scaled by 0.9–1.1 (stays consistent), plus friction."""
+    """The compiled robot, each link's 10 parameters scaled by 0.9–1.1 (stays consistent),
+    plus friction: ``with_parameters``, so it runs the same C with another theta."""
     rng = np.random.default_rng(4)
-    pi = nominal.parameter_vector()
-    pi[:60] *= np.repeat(rng.uniform(0.9, 1.1, 6), 10)
-    pi[60:] = np.concatenate([rng.uniform(0.01, 0.1, 6), rng.uniform(0.5, 2, 6),
-                              rng.uniform(0.2, 1, 6)])
-    return PinRegressorRobot(nominal.chain, pi)
+    inertial = nominal.inertial_parameters * rng.uniform(0.9, 1.1, 6)[:, None]
+    friction = np.column_stack([rng.uniform(0.01, 0.1, 6), rng.uniform(0.5, 2, 6),
+                                rng.uniform(0.2, 1, 6)])
+    return nominal.with_parameters(inertial=inertial, friction=friction)
+
+
+def pin_torques(robot, q, qd, qdd) -> np.ndarray:
+    """Pinocchio's RNEA (plus friction) on ``robot``'s parameters: the independent side."""
+    return PinRegressorRobot(robot.chain, robot.parameter_vector()).inverse_dynamics(q, qd, qdd)
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +63,7 @@ def data(truth):
 @pytest.fixture(scope="module")
 def validation(truth):
     q, qd, qdd = random_states(truth, 100, np.random.default_rng(9))
-    return q, qd, qdd, truth.inverse_dynamics(q, qd, qdd)
+    return q, qd, qdd, pin_torques(truth, q, qd, qdd)
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +74,12 @@ def noisy(data):
             tau + rng.normal(0, SIGMA_TAU, tau.shape))
 
 
+def test_truth_matches_pinocchio(truth, validation):
+    q, qd, qdd, tau = validation
+    np.testing.assert_allclose(truth.inverse_dynamics(q, qd, qdd), tau, rtol=0,
+                               atol=1e-9 * np.abs(tau).max())
+
+
 @pytest.mark.parametrize("weighted", [True, False])
 def test_noise_free_reproduces_unseen_torques(nominal, base, data, validation, weighted):
     with pytest.warns(ModelWarning, match="not physically consistent"):
@@ -76,10 +87,59 @@ def test_noise_free_reproduces_unseen_torques(nominal, base, data, validation, w
     q, qd, qdd, tau = validation
     scale = np.abs(tau).max()
     assert np.abs(res.predict(q, qd, qdd) - tau).max() < 1e-8 * scale
-    # the full parameter vector behind the estimate, through an independent RNEA
     np.testing.assert_allclose(base(res.parameters), res.base, rtol=0,
                                atol=1e-10 * np.abs(res.base).max())
+    # the estimate as a compiled Robot (same code, its own theta), and the full parameter
+    # vector behind it through an independent RNEA
+    assert isinstance(res.robot, Robot) and res.robot.c_library.lib is nominal.c_library.lib
+    np.testing.assert_array_equal(res.robot.parameter_vector(), res.parameters)
     assert np.abs(res.robot.inverse_dynamics(q, qd, qdd) - tau).max() < 1e-8 * scale
+    assert np.abs(pin_torques(res.robot, q, qd, qdd) - tau).max() < 1e-8 * scale
+
+
+def test_noise_free_on_a_random_dh_robot(robots):
+    """The same on a compiled random robot (revolute and prismatic joints)."""
+    robot = robots.dh_text(to_toml(random_dh_doc(np.random.default_rng(21), 4, "standard",
+                                                 name="ls_random_4")), "ls_random_4")
+    rng = np.random.default_rng(22)
+    inertial = robot.inertial_parameters * rng.uniform(0.8, 1.2, robot.n)[:, None]
+    truth = robot.with_parameters(inertial=inertial,
+                                  friction=rng.uniform(0.01, 1.0, (robot.n, 3)))
+    q, qd, qdd = random_states(truth, 200, rng)
+    vq, vqd, vqdd = random_states(truth, 50, rng)
+    want = pin_torques(truth, vq, vqd, vqdd)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ModelWarning)
+        res = least_squares(robot, q, qd, qdd, truth.inverse_dynamics(q, qd, qdd))
+    scale = np.abs(want).max()
+    assert np.abs(res.predict(vq, vqd, vqdd) - want).max() < 1e-8 * scale
+    assert np.abs(res.robot.inverse_dynamics(vq, vqd, vqdd) - want).max() < 1e-8 * scale
+
+
+def test_relaxed_with_parameters_warns_naming_the_links(nominal):
+    """An unphysical estimate: refused by default, accepted with validate=False and a
+    ModelWarning naming every offending joint."""
+    inertial = nominal.inertial_parameters
+    inertial[1, 9] = -5.0  # Izz < 0 on link 2
+    inertial[4, 0] = -1.0  # negative mass on link 5
+    friction = nominal.friction_parameters
+    friction[2, 1] = -0.3
+    with pytest.raises(ValueError, match="joint_2|joint_5"):
+        nominal.with_parameters(inertial=inertial)
+    with pytest.warns(ModelWarning) as record:
+        relaxed = nominal.with_parameters(inertial=inertial, friction=friction,
+                                          validate=False)
+    text = " ".join(str(w.message) for w in record)
+    for name in ("joint_2", "joint_5", "joint_3"):
+        assert repr(name) in text, text
+    np.testing.assert_array_equal(relaxed.inertial_parameters, inertial)
+    q, qd, qdd = random_states(nominal, 5, np.random.default_rng(1))
+    # Pinocchio's regressor is linear in any parameters, physical or not
+    want = PinRegressorRobot(nominal.chain).regressor(q, qd, qdd) @ relaxed.parameter_vector()
+    np.testing.assert_allclose(relaxed.inverse_dynamics(q, qd, qdd), want, rtol=0,
+                               atol=1e-9 * np.abs(want).max())
+    with pytest.raises(ValueError, match="NaN"):
+        nominal.with_parameters(inertial=np.full((6, 10), np.nan), validate=False)
 
 
 def test_noisy_validation_error_within_20_percent_of_the_noise(nominal, base, noisy,
@@ -111,6 +171,7 @@ def test_consistent_estimate_is_physical_and_fits(nominal, base, noisy, validati
         assert np.linalg.eigvalsh(pseudo_inertia(p))[0] > 0
     assert np.all(res.parameters[60:] >= 0)
     q, qd, qdd, tau = validation
+    assert isinstance(res.robot, Robot)
     rms = np.sqrt(np.mean((res.robot.inverse_dynamics(q, qd, qdd) - tau) ** 2, axis=0))
     # against the true torques: measured ones would be off by sqrt(σ² + rms²) <= 1.2 σ
     assert np.all(np.hypot(SIGMA_TAU, rms) < 1.2 * SIGMA_TAU), rms

@@ -83,8 +83,8 @@ class PinRegressorRobot:
     def parameter_vector(self) -> np.ndarray:
         return self._pi.copy()
 
-    def with_parameters(self, inertial=None, friction=None) -> PinRegressorRobot:
-        """Same chain, other parameters: inertial (n, 10), friction (n, 3)."""
+    def with_parameters(self, inertial=None, friction=None, validate=True) -> PinRegressorRobot:
+        """Same chain, other parameters: inertial (n, 10), friction (n, 3); never validated."""
         n = self.n
         pi = self._pi.copy()
         if inertial is not None:

@@ -46,8 +46,9 @@ class Identification:
             ones; physically consistent when ``consistent``).
         noise_std: (n,) per-joint noise standard deviation estimated from the residuals.
         base_parameters: the :class:`BaseParameters` used.
-        robot: ``robot.with_parameters(...)`` carrying ``parameters``; ``None`` when the
-            robot has no ``with_parameters`` yet (pending issue 11's run-time parameters).
+        robot: ``robot.with_parameters(..., validate=False)`` carrying ``parameters`` (a
+            compiled Robot sharing the nominal one's code); ``None`` for a robot-like
+            object without ``with_parameters``.
         consistent: whether ``parameters`` were constrained to be physically consistent.
     """
 
@@ -198,15 +199,20 @@ def _parameter_scales(nominal: np.ndarray) -> np.ndarray:
 
 
 def _robot_with(robot: RegressorRobot, pi: np.ndarray) -> object:
-    """``robot.with_parameters`` on π, warning about inconsistent links; None if unavailable."""
+    """``robot.with_parameters`` on π, validation relaxed (an unconstrained estimate need not
+    be physical), with one ModelWarning naming the inconsistent links; None if unavailable."""
     make = getattr(robot, "with_parameters", None)
     if make is None:
         return None
     n = robot.n
     bad = inconsistent_links(pi[:10 * n])
-    if bad:
-        warnings.warn(f"identified parameters are not physically consistent for links "
-                      f"{[i + 1 for i in bad]} (pseudo-inertia not positive definite); "
-                      "use consistent=True for a physical model", ModelWarning, stacklevel=3)
-    return make(inertial=pi[:10 * n].reshape(n, 10), friction=pi[10 * n:].reshape(3, n).T)
-
+    negative = sorted({int(i) % n + 1 for i in np.flatnonzero(pi[10 * n:] < 0)})
+    if bad or negative:
+        warnings.warn(f"identified parameters are not physically consistent: links "
+                      f"{[i + 1 for i in bad]} (pseudo-inertia not positive definite), "
+                      f"negative friction or armature on joints {negative}; use "
+                      "consistent=True for a physical model", ModelWarning, stacklevel=3)
+    with warnings.catch_warnings():  # said above, once, in the identification's words
+        warnings.simplefilter("ignore", ModelWarning)
+        return make(inertial=pi[:10 * n].reshape(n, 10), friction=pi[10 * n:].reshape(3, n).T,
+                    validate=False)
