@@ -11,7 +11,6 @@ from support.random_robots import random_body, random_dh_doc, to_toml
 
 from irb140_fast import ModelWarning, Robot
 from irb140_fast.identify import (
-    base_parameters,
     inconsistent_links,
     is_physically_consistent,
     least_squares,
