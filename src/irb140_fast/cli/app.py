@@ -7,7 +7,7 @@ import re
 import sys
 
 from .. import __version__
-from . import codes, commands, terminal
+from . import codes, commands, identify, terminal
 from .codes import CommandError
 
 #: Library parameter names that errors quote and that a flag of the same name sets.
@@ -20,6 +20,7 @@ EXAMPLES = """examples:
   irb140-fast simulate --scenario setpoint-pd-vs-flat --case 'PD + G, paper gains, RK4 1 ms'
   irb140-fast simulate --scenario task-arc --controller task-flat --animate arm.gif
   irb140-fast paper --out paper-study
+  irb140-fast identify --out identification
 """
 
 
@@ -32,7 +33,7 @@ def parser() -> argparse.ArgumentParser:
                     "paper's study, or the whole study.",
         epilog=EXAMPLES + "\n" + codes.HELP)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,identify,list}")
     s = sub.add_parser("simulate", help="run one case of a named scenario", epilog=codes.HELP,
                        formatter_class=raw,
                        description="Run one case of a scenario and print its summary. "
@@ -73,6 +74,7 @@ def parser() -> argparse.ArgumentParser:
                    help="every registered scenario, also those that compile a model variant")
     a.add_argument("--dpi", type=int, default=80, help="figure resolution (default 80)")
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    identify.add_parser(sub, codes.HELP)
     sub.add_parser("list", help="list scenarios, their controllers and cases",
                    epilog=codes.HELP, formatter_class=raw)
     return p
@@ -93,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)  # usage errors exit 2, --help and --version 0
-    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing}
+    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing,
+           "identify": identify.identify}
     try:
         return run[args.command](args)
     except CommandError as exc:

@@ -23,6 +23,8 @@ from .base import BaseParameters, base_parameters
 from .measurements import condition_number
 from .parameters import DEFAULT_ACCELERATION, DEFAULT_SPEED, RegressorRobot, finite_or
 
+#: Weight of the joints' mean log RMS speed in the objective (see ``_Problem.objective``).
+AMPLITUDE_WEIGHT = 1.0
 #: Trajectory knots per period of the highest harmonic (quintic segments between them).
 KNOTS_PER_PERIOD = 40
 
@@ -109,9 +111,11 @@ def excitation(robot: RegressorRobot, duration: float | None = None, harmonics: 
     sol = scipy.optimize.minimize(problem.objective, x0, method="SLSQP",
                                   constraints=[{"type": "ineq", "fun": problem.constraints}],
                                   options={"maxiter": int(maxiter)})
-    x = sol.x if np.all(problem.constraints(sol.x) >= -1e-9) else x0
-    return Excitation(problem.series(x), duration, float(np.exp(problem.objective(x))),
-                      float(np.exp(problem.objective(x0))))
+    # SLSQP ends on active limits within its tolerance: 1e-6 (rad, rad/s, N·m) is far
+    # inside the margin kept from every limit
+    x = sol.x if np.all(problem.constraints(sol.x) >= -1e-6) else x0
+    return Excitation(problem.series(x), duration, problem.condition(x),
+                      problem.condition(x0))
 
 
 class _Problem:
@@ -155,12 +159,22 @@ class _Problem:
                                 (self.vmax - np.abs(qd)).ravel(),
                                 (self.amax - np.abs(qdd)).ravel(),
                                 (self.tmax - np.abs(tau))[:, np.isfinite(self.tmax)].ravel()])
-            self._cache[key] = (np.log(min(cond, 1e300)), g)
+            speed = np.sqrt(np.mean(qd ** 2, axis=0)) / self.vmax
+            self._cache[key] = (np.log(min(cond, 1e300)), g,
+                                float(np.mean(np.log(np.maximum(speed, 1e-12)))))
         return self._cache[key]
 
     def objective(self, x: np.ndarray) -> float:
-        """log of the condition number (smoother than the number itself)."""
-        return self._evaluate(x)[0]
+        """log of the condition number (smoother than the number itself), minus
+        AMPLITUDE_WEIGHT times the mean log RMS speed per joint (relative to its limit): the
+        column-normalised condition number is blind to a joint's amplitude, and a joint
+        that barely moves has its parameters buried in the torque noise."""
+        log_cond, _, log_speed = self._evaluate(x)
+        return log_cond - AMPLITUDE_WEIGHT * log_speed
+
+    def condition(self, x: np.ndarray) -> float:
+        """The condition number of the column-normalised stacked base regressor at x."""
+        return float(np.exp(self._evaluate(x)[0]))
 
     def constraints(self, x: np.ndarray) -> np.ndarray:
         """Every limit as g(x) >= 0 on the grid."""

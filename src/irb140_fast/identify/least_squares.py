@@ -180,8 +180,9 @@ def _consistent_fit(base: BaseParameters, yw: np.ndarray, tw: np.ndarray,
     def jacobian(theta: np.ndarray) -> np.ndarray:
         return fit @ full(theta)[1]
 
-    sol = scipy.optimize.least_squares(residual, chart(start), jac=jacobian, method="lm",
-                                       x_scale="jac", max_nfev=MAX_EVALUATIONS)
+    with np.errstate(over="ignore", invalid="ignore"):  # LM's rejected trial steps
+        sol = scipy.optimize.least_squares(residual, chart(start), jac=jacobian, method="lm",
+                                           x_scale="jac", max_nfev=MAX_EVALUATIONS)
     return full(sol.x)[0]
 
 

@@ -1,0 +1,173 @@
+"""The whole identification loop on simulated data, from excitation to a controller's model.
+
+1. design an excitation (:func:`.excitation.excitation`) for the nominal robot;
+2. run it on a "true" robot that differs from the nominal one (link parameters scaled by
+   ±``mass_spread``, a payload at the tool, viscous and Coulomb friction the nominal model
+   lacks) with ``irb.simulate``: flat feedback on the nominal model with a stiff bandwidth
+   (EXPERIMENT_BANDWIDTH) tracks the excitation, sampled at ``rate`` Hz; noise on the
+   measured q (σ_q rad) and τ (σ_τ N·m);
+3. identify with :func:`.measurements.from_measurements`, physically consistent (the model
+   goes into a controller, whose M must be positive definite);
+4. validate on a second excitation (another seed): predicted torques at the simulated states
+   against the noisy measured ones (and against the noise-free ones);
+5. track the paper's trajectory on the true plant with the paper's flat control, its model
+   the nominal, the identified and the true one (the simulator's controller theta), sampled
+   at ``rate`` Hz through a zero-order hold with the same σ_q on the measured q.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ModelWarning
+from ..sim.controllers import flat_feedback, gains_from_bandwidth
+from ..sim.simulate import simulate
+from ..sim.trajectory import paper_trajectory
+from .base import BaseParameters, base_parameters
+from .excitation import Excitation, excitation
+from .least_squares import Identification
+from .measurements import from_measurements
+
+#: rad/s: the experiment's tracking bandwidth (the paper's gains are too soft to drag a
+#: wrist with unmodelled friction along the excitation).
+EXPERIMENT_BANDWIDTH = 30.0
+#: Armature the nominal and the true robot share (kg·m², a catalogue value), per joint of
+#: a 6-joint arm; other robots get 1 % of their largest nominal link inertia.
+ARMATURE_6 = (0.05, 0.05, 0.02, 0.005, 0.005, 0.002)
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Sizes and noise of the loop (defaults: the CLI's run)."""
+
+    harmonics: int = 4
+    base_frequency: float = 0.1  # Hz: one 10 s period
+    periods: int = 1
+    maxiter: int = 10  # SLSQP iterations of each excitation
+    rate: float = 1000.0  # Hz, sampling and control
+    sigma_q: float = 1e-5  # rad
+    sigma_tau: float = 0.5  # N·m
+    mass_spread: float = 0.1  # each link's parameters scaled within 1 ± this
+    payload_kg: float = 3.0
+    payload_com: tuple = (0.0, 0.0, 0.05)  # m, tool axes
+    friction_fraction: float = 0.005  # viscous (per rad/s) and Coulomb, of the effort limit
+    seed: int = 0
+
+
+@dataclass
+class Experiment:
+    """One simulated measurement: the run and the noisy samples."""
+
+    excitation: Excitation
+    t: np.ndarray
+    q: np.ndarray  # (N, n) simulated (true) positions
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray  # (N, n) applied torques (noise-free)
+    q_measured: np.ndarray
+    tau_measured: np.ndarray
+
+
+@dataclass
+class LoopResult:
+    """Everything the report draws and summarises."""
+
+    config: LoopConfig
+    nominal: object
+    true: object
+    base: BaseParameters
+    identification: Identification
+    train: Experiment
+    validation: Experiment
+    predicted: np.ndarray  # (N, n) identified torques at the validation states
+    nominal_predicted: np.ndarray
+    tracking: dict = field(default_factory=dict)  # model name -> SimResult
+    timings_s: dict = field(default_factory=dict)
+
+    def validation_rms(self, against: str = "measured") -> np.ndarray:
+        """(n,) RMS of identified − measured (or − "true", noise-free) validation torques."""
+        ref = self.validation.tau_measured if against == "measured" else self.validation.tau
+        return np.sqrt(np.mean((self.predicted - ref) ** 2, axis=0))
+
+    def true_base(self) -> np.ndarray:
+        return self.base(self.true.parameter_vector())
+
+
+def nominal_model(robot: object) -> object:
+    """The nominal model: ``robot`` with the catalogue armature, no friction."""
+    n = robot.n
+    arm = np.asarray(ARMATURE_6) if n == 6 else np.full(
+        n, 0.01 * max(float(np.abs(robot.inertial_parameters[:, 4:]).max()), 1e-6))
+    return robot.with_parameters(friction=np.column_stack([arm, np.zeros(n), np.zeros(n)]))
+
+
+def true_robot(nominal: object, config: LoopConfig) -> object:
+    """The "true" robot: links scaled within 1 ± mass_spread (a uniform scale keeps a link
+    physically consistent), friction the nominal lacks, and the payload."""
+    rng = np.random.default_rng(config.seed)
+    n = nominal.n
+    scale = rng.uniform(1 - config.mass_spread, 1 + config.mass_spread, n)
+    limit = np.where(np.isfinite(nominal.effort_limits), nominal.effort_limits, 100.0)
+    friction = nominal.friction_parameters
+    friction[:, 1] = config.friction_fraction * limit * rng.uniform(0.5, 1.5, n)
+    friction[:, 2] = config.friction_fraction * limit * rng.uniform(0.5, 1.5, n)
+    robot = nominal.with_parameters(inertial=nominal.inertial_parameters * scale[:, None],
+                                    friction=friction)
+    return robot.with_payload(config.payload_kg, com=config.payload_com)
+
+
+def run_loop(robot: object, config: LoopConfig | None = None) -> LoopResult:
+    """Run the whole loop for ``robot`` (its description's parameters, made the nominal
+    model by :func:`nominal_model`)."""
+    config = LoopConfig() if config is None else config
+    clock = {}
+    start = time.perf_counter()
+    nominal = nominal_model(robot)
+    true = true_robot(nominal, config)
+    base = base_parameters(nominal)
+    clock["base_parameters"] = time.perf_counter() - start
+    train = _experiment(nominal, true, base, config, config.seed + 1, clock, "train")
+    mark = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ModelWarning)
+        ident = from_measurements(nominal, train.t, train.q_measured, train.tau_measured,
+                                  base=base, consistent=True)
+    clock["identify"] = time.perf_counter() - mark
+    val = _experiment(nominal, true, base, config, config.seed + 2, clock, "validation")
+    result = LoopResult(config, nominal, true, base, ident, train, val,
+                        ident.robot.inverse_dynamics(val.q, val.qd, val.qdd),
+                        nominal.inverse_dynamics(val.q, val.qd, val.qdd), timings_s=clock)
+    mark = time.perf_counter()
+    reference = paper_trajectory() if robot.n == 6 else None
+    if reference is not None:
+        for name, model in (("nominal", nominal), ("identified", ident.robot), ("true", true)):
+            result.tracking[name] = simulate(true, reference, flat_feedback(model=model),
+                                             control="zoh", control_rate=config.rate,
+                                             noise_q=config.sigma_q, seed=config.seed)
+    clock["tracking"] = time.perf_counter() - mark
+    clock["total"] = time.perf_counter() - start
+    return result
+
+
+def _experiment(nominal: object, true: object, base: BaseParameters, config: LoopConfig,
+                seed: int, clock: dict, label: str) -> Experiment:
+    mark = time.perf_counter()
+    exc = excitation(nominal, duration=config.periods / config.base_frequency,
+                     harmonics=config.harmonics, base_frequency=config.base_frequency,
+                     samples=60, maxiter=config.maxiter, seed=seed, base=base)
+    clock[f"{label}_excitation"] = time.perf_counter() - mark
+    mark = time.perf_counter()
+    k0, k1 = gains_from_bandwidth(EXPERIMENT_BANDWIDTH)
+    run = simulate(true, exc, flat_feedback(k0=k0, k1=k1, model=nominal),
+                   control_rate=config.rate)
+    if not run.ok:
+        raise RuntimeError(f"{label} experiment: the simulation ended {run.status}")
+    rng = np.random.default_rng(seed + 1000)
+    clock[f"{label}_simulation"] = time.perf_counter() - mark
+    return Experiment(exc, run.t, run.q, run.qd, run.qdd, run.tau,
+                      run.q + rng.normal(0.0, config.sigma_q, run.q.shape),
+                      run.tau + rng.normal(0.0, config.sigma_tau, run.tau.shape))
