@@ -71,7 +71,8 @@ def parser() -> argparse.ArgumentParser:
     a.add_argument("--scenario", action="append", metavar="NAME",
                    help="run only this scenario (repeatable; default: the paper's study)")
     a.add_argument("--all", action="store_true",
-                   help="every registered scenario, also those that compile a model variant")
+                   help="every registered scenario, also those that compile a model variant, "
+                   "and the identification loop (`identify`) into DIR/identification")
     a.add_argument("--dpi", type=int, default=80, help="figure resolution (default 80)")
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
     identify.add_parser(sub, codes.HELP)

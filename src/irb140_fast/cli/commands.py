@@ -80,7 +80,7 @@ def paper(args: argparse.Namespace) -> int:
     outputs.need("matplotlib", "paper")
     start = time.perf_counter()
     summary = run_study(out, names=names, progress=not args.quiet, dpi=args.dpi,
-                        stream=terminal.ProgressStream(sys.stderr))
+                        stream=terminal.ProgressStream(sys.stderr), identification=args.all)
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
     columns = terminal.width()
     terminal.out(f"{len(runs)} runs, {summary['simulation_time_s']:.2f} s simulating, "

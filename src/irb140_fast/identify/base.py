@@ -52,7 +52,10 @@ class BaseParameters:
     def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Base regressor (n, b), or (N, n, b) for (N, n) inputs: Y_b β = Y π.
 
-        The standard regressor's independent columns (a generated kernel comes later)."""
+        One batch call of the generated C ``regressor`` kernel (run-time theta, all 13n
+        columns), then the b independent columns selected in one numpy take: no dedicated
+        ``regressor_base`` kernel is generated (the base set depends on the pivoting at
+        random states, which the compiler does not compute)."""
         return np.asarray(self.robot.regressor(q, qd, qdd))[..., self.independent]
 
     def stacked(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:

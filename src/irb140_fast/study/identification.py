@@ -133,7 +133,7 @@ def _figures(out: Path, result: LoopResult, dpi: int) -> list[str]:
         fig, ax = plt.subplots(figsize=(10, 4.5))
         for name, r in result.tracking.items():
             err = np.linalg.norm(r.q - r.q_ref, axis=1)
-            ax.semilogy(r.t, np.maximum(err, 1e-12), label=f"{name} model")
+            ax.semilogy(r.t[1:], err[1:], label=f"{name} model")  # t = 0 starts on it
         ax.set_xlabel("t (s)")
         ax.set_ylabel("‖q − q_ref‖ (rad)")
         ax.set_title("Paper's trajectory on the true plant: flat control per controller model")

@@ -12,10 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..identify.loop import run_loop
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 from .animation import animate_report
+from .identification import write_report
 from .plots import warm_up
 from .tables import scenario_table
 
@@ -57,8 +59,9 @@ def study_notes(robot: object) -> dict:
 
 def run_study(out: str | Path, robot: object = None, names: list[str] | None = None,
               progress: bool = True, dpi: int = 80,
-              stream: object = None) -> dict:
-    """Run every scenario, write figures, summary.md and summary.json into ``out``."""
+              stream: object = None, identification: bool = False) -> dict:
+    """Run every scenario, write figures, summary.md and summary.json into ``out``; with
+    ``identification`` also the identification loop into ``out/identification``."""
     start = time.perf_counter()
     warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
     warming.start()
@@ -84,10 +87,30 @@ def run_study(out: str | Path, robot: object = None, names: list[str] | None = N
                        "runs": [res.summary() for _, res in rep.runs]} for rep in reports],
         "simulation_time_s": sim_time,
     }
+    extra = ""
+    if identification:
+        ident = write_report(out / "identification", run_loop(robot), dpi=dpi)
+        summary["identification"] = ident
+        extra = _identification_markdown(ident)
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
-    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes))
+    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes) + extra)
     return summary
+
+
+def _identification_markdown(ident: dict) -> str:
+    rows = [f"| {name} | {t['rms_error_rad']:.3g} | {t['max_abs_error_rad']:.3g} |"
+            for name, t in ident["tracking"].items()]
+    rms = ", ".join(f"{v:.3g}" for v in ident["validation_rms_vs_measured_nm"])
+    return "\n".join([
+        "", "## identification: the model from measured motion",
+        "", f"{ident['base_parameter_count']} base parameters identified from simulated "
+        f"1 kHz data of a true robot unlike the nominal; validation torque RMS (identified − "
+        f"measured, σ_τ = {ident['config']['sigma_tau']:g} N·m): {rms} N·m. Flat control "
+        "of the paper's trajectory on the true plant, per controller model:", "",
+        "| model | RMS error (rad) | max error (rad) |", "|---|---|---|", *rows, "",
+        *[f"![{f}](identification/{f})" for f in ident["figures"]],
+        "", "Details: [identification/summary.md](identification/summary.md)", ""])
 
 
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
