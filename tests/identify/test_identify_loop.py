@@ -9,6 +9,7 @@ import pytest
 from support.pin_regressor import PinRegressorRobot
 
 from irb140_fast.identify.loop import LoopConfig, run_loop
+from irb140_fast.study import run as study_run
 
 CONFIG = LoopConfig()
 
@@ -66,3 +67,20 @@ def test_tracking_with_the_identified_model(loop):
     assert err["true"] < err["identified"] < 0.25 * err["nominal"], err
     print(f"tracking RMS error, rad: {err}; identified/true = "
           f"{err['identified'] / err['true']:.3g}")
+
+
+def test_paper_all_writes_the_loop(loop, tmp_path, monkeypatch):
+    """run_study(identification=True), as `paper --all` calls it, writes the loop's report
+    and links it from summary.md (the loop itself: this module's run)."""
+    monkeypatch.setattr(study_run, "run_loop", lambda robot: loop)
+    summary = study_run.run_study(tmp_path, names=["open-loop-gravity-comp"], progress=False)
+    assert "identification" not in summary and not (tmp_path / "identification").exists()
+    summary = study_run.run_study(tmp_path, names=["open-loop-gravity-comp"], progress=False,
+                                  identification=True)
+    files = {p.name for p in (tmp_path / "identification").iterdir()}
+    assert {"summary.md", "summary.json", "torques.png", "parameters.png",
+            "tracking.png"} <= files
+    md = (tmp_path / "summary.md").read_text()
+    assert "## identification" in md and "identification/tracking.png" in md
+    assert summary["identification"]["tracking"]["identified"]["rms_error_rad"] == \
+        pytest.approx(loop.tracking["identified"].rms_error_rad)
