@@ -104,14 +104,15 @@ def test_cli_list(capsys: object) -> None:
 
 @pytest.fixture(scope="module")
 def heavy() -> irb.Robot:
-    """The IRB 140 with an unmodelled 1 kg payload (compiled once, cached)."""
+    """The IRB 140 with an unmodelled 1 kg payload (a run-time parameter change)."""
     return with_payload(irb.IRB140(), 1.0)
 
 
 def test_payload_variant_is_physical(heavy: irb.Robot) -> None:
     nominal = irb.IRB140()
     q = nominal.random_configuration(rng=np.random.default_rng(0))
-    assert heavy.chain.joints[-1].mass == pytest.approx(nominal.chain.joints[-1].mass + 1.0)
+    assert heavy.inertial_parameters[-1, 0] == pytest.approx(
+        nominal.inertial_parameters[-1, 0] + 1.0)
     assert np.all(np.linalg.eigvalsh(heavy.mass_matrix(q) - nominal.mass_matrix(q)) > -1e-12)
     # 1 kg more at the flange: about 9.81 N·m more per metre of lever on joint 2
     assert abs(heavy.gravity(q)[1]) != pytest.approx(abs(nominal.gravity(q)[1]))
