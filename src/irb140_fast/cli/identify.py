@@ -10,7 +10,7 @@ from ..identify.loop import LoopConfig, run_loop
 from ..robot import IRB140, Robot
 from ..study.identification import write_report
 from . import outputs, terminal
-from .codes import OK, CommandError
+from .codes import OK, RUN_FAILED, CommandError
 
 DESCRIPTION = ("Design an excitation, run it on a simulated 'true' robot (payload, ±10 % "
                "link parameters, friction) measured at 1 kHz with noise on q and τ, identify "
@@ -41,7 +41,11 @@ def identify(args: argparse.Namespace) -> int:
     outputs.need("matplotlib", "identify")
     robot = _robot(args.robot)
     start = time.perf_counter()
-    data = write_report(out, run_loop(robot, LoopConfig(seed=args.seed)), dpi=args.dpi)
+    try:
+        result = run_loop(robot, LoopConfig(seed=args.seed))
+    except RuntimeError as exc:  # an experiment's simulation diverged
+        raise CommandError(str(exc), RUN_FAILED) from None
+    data = write_report(out, result, dpi=args.dpi)
     rms = ", ".join(f"{v:.3g}" for v in data["validation_rms_vs_measured_nm"])
     terminal.out(f"{data['base_parameter_count']} base parameters; validation torque RMS "
                  f"(identified − measured) {rms} N·m")

@@ -88,6 +88,8 @@ def markdown(data: dict) -> str:
         lines += [f"| {name} | {t['status']} | {t['rms_error_rad']:.3g} | "
                   f"{t['max_abs_error_rad']:.3g} |" for name, t in data["tracking"].items()]
         lines.append("")
+    else:
+        lines += ["No tracking comparison: the paper's trajectory has 6 joints.", ""]
     lines += [f"![{name}]({name})" for name in data["figures"]] + [""]
     return "\n".join(lines)
 
