@@ -10,7 +10,7 @@
    goes into a controller, whose M must be positive definite);
 4. validate on a second excitation (another seed): predicted torques at the simulated states
    against the noisy measured ones (and against the noise-free ones);
-5. track the paper's trajectory on the true plant with the paper's flat control, its model
+5. (the IRB 140 only) track the paper's trajectory on the true plant with the paper's flat control, its model
    the nominal, the identified and the true one (the simulator's controller theta), sampled
    at ``rate`` Hz through a zero-order hold with the same σ_q on the measured q.
 """
@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import ModelWarning
 from ..sim.controllers import flat_feedback, gains_from_bandwidth
+from ..sim.scenarios.requirements import is_irb140
 from ..sim.simulate import simulate
 from ..sim.trajectory import paper_trajectory
 from .base import BaseParameters, base_parameters
@@ -142,7 +143,7 @@ def run_loop(robot: object, config: LoopConfig | None = None) -> LoopResult:
                         ident.robot.inverse_dynamics(val.q, val.qd, val.qdd),
                         nominal.inverse_dynamics(val.q, val.qd, val.qdd), timings_s=clock)
     mark = time.perf_counter()
-    reference = paper_trajectory() if robot.n == 6 else None
+    reference = paper_trajectory() if is_irb140(robot) else None  # planned for it
     if reference is not None:
         for name, model in (("nominal", nominal), ("identified", ident.robot), ("true", true)):
             result.tracking[name] = simulate(true, reference, flat_feedback(model=model),

@@ -10,8 +10,15 @@ about three times as long, which ``irb140-fast paper`` would pay three times."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .._typing import RobotLike
+    from ..sim.result import SimResult
+    from ..sim.scenarios.base import ScenarioReport
+
 
 FRAMES = 40  # a GIF of 40 frames is ~0.15 MB and ~1 s to draw at the default size
 SIZE_IN = (4.8, 4.4)
@@ -27,7 +34,7 @@ def frame_indices(n_samples: int, frames: int = FRAMES) -> np.ndarray:
     return np.unique(np.linspace(0, n_samples - 1, frames).round().astype(int))
 
 
-def chain_points(robot: object, q: np.ndarray) -> np.ndarray:
+def chain_points(robot: RobotLike, q: np.ndarray) -> np.ndarray:
     """(N, n+2, 3) points of the drawn arm: the base origin, every joint frame's origin,
     then the tool frame's origin (m, base frame)."""
     frames = robot.fk_all(np.ascontiguousarray(q, dtype=float))
@@ -46,7 +53,7 @@ def _bounds(points: np.ndarray) -> tuple[np.ndarray, float]:
     return (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 0.05) * 1.08
 
 
-def animate(robot: object, t: np.ndarray, q: np.ndarray, path: str | Path,
+def animate(robot: RobotLike, t: np.ndarray, q: np.ndarray, path: str | Path,
             q_ref: np.ndarray | None = None, title: str = "", dpi: int = 80,
             frames: int = FRAMES) -> Path:
     """Write a GIF of the arm moving through ``q`` and return its path.
@@ -120,7 +127,7 @@ def animate(robot: object, t: np.ndarray, q: np.ndarray, path: str | Path,
     return path
 
 
-def _pose(links: object, trace: object, axes: list, arm: np.ndarray, tool: np.ndarray,
+def _pose(links: Any, trace: Any, axes: list, arm: np.ndarray, tool: np.ndarray,
           length: float) -> None:
     """Move the arm's artists to one frame: its chain points (k, 3), the tool poses so far
     (f, 4, 4), the last one's axes ``length`` m long."""
@@ -133,7 +140,7 @@ def _pose(links: object, trace: object, axes: list, arm: np.ndarray, tool: np.nd
         line.set_data_3d([origin[0], end[0]], [origin[1], end[1]], [origin[2], end[2]])
 
 
-def _image(canvas: object) -> object:
+def _image(canvas: Any) -> Any:
     from PIL import Image
 
     width, height = canvas.get_width_height()
@@ -152,7 +159,7 @@ def _write_gif(images: list, path: Path, frame_ms: float) -> None:
                    duration=round(frame_ms), loop=0, optimize=False)
 
 
-def _axes(ax: object, centre: np.ndarray, half: float) -> float:
+def _axes(ax: Any, centre: np.ndarray, half: float) -> float:
     """Equal scales, no tick labels (3-D tick text is most of a frame's drawing): a floor
     grid at z = 0 and the scale in the corner say where and how big. Returns the grid
     spacing, m."""
@@ -186,7 +193,7 @@ def _fps(t: np.ndarray, idx: np.ndarray) -> float:
     return float(np.clip((idx.size - 1) / duration, 5.0, 25.0)) if duration > 0 else 10.0
 
 
-def animate_result(robot: object, result: object, path: str | Path, dpi: int = 80,
+def animate_result(robot: RobotLike, result: SimResult, path: str | Path, dpi: int = 80,
                    frames: int = FRAMES, title: str | None = None) -> Path:
     """The GIF of a SimResult (its t, q and q_ref) on ``robot``, the plant it ran on."""
     if not result.ok:
@@ -196,7 +203,7 @@ def animate_result(robot: object, result: object, path: str | Path, dpi: int = 8
                    dpi=dpi, frames=frames)
 
 
-def animate_report(report: object, path: str | Path, dpi: int = 80,
+def animate_report(report: ScenarioReport, path: str | Path, dpi: int = 80,
                    frames: int = FRAMES) -> Path | None:
     """The GIF of a scenario's first valid run; None if no run is valid."""
     for case, result in report.runs:

@@ -89,7 +89,7 @@ def markdown(data: dict) -> str:
                   f"{t['max_abs_error_rad']:.3g} |" for name, t in data["tracking"].items()]
         lines.append("")
     else:
-        lines += ["No tracking comparison: the paper's trajectory has 6 joints.", ""]
+        lines += ["No tracking comparison: the paper's trajectory is planned for the IRB 140.", ""]
     lines += [f"![{name}]({name})" for name in data["figures"]] + [""]
     return "\n".join(lines)
 

@@ -4,6 +4,7 @@ actual, and the tool errors against time in mm and mrad (Agg backend, no pyplot)
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,15 +22,19 @@ from .plots import (
 )
 from .tables import status_cell
 
+if TYPE_CHECKING:
+    from ..sim.scenarios.base import ScenarioReport
+
+
 PANELS = ["position errors", "orientation errors"]  # as the legend names them
 
 
-def _errors(report: object, task: TaskReference) -> list[tuple[int, object, ToolErrors]]:
+def _errors(report: ScenarioReport, task: TaskReference) -> list[tuple[int, Any, ToolErrors]]:
     return [(k, case, tool_errors(case.robot, task, res.t, res.q))
             for k, (case, res) in enumerate(report.runs) if res.ok and res.t.size]
 
 
-def _figure() -> tuple[object, object, object, object]:
+def _figure() -> tuple[Any, Any, Any, Any]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -43,13 +48,14 @@ def _figure() -> tuple[object, object, object, object]:
     return fig, ax3, ax_p, ax_o
 
 
-def plot_task(report: object, path: str | Path, dpi: int = 80,
+def plot_task(report: ScenarioReport, path: str | Path, dpi: int = 80,
               task: TaskReference | None = None) -> list[Path]:
     """Write :func:`task_figure` to ``path`` (PNG); returns [path]."""
+    assert task is not None  # bound by the task scenario (functools.partial)
     return [save(task_figure(report, task), path, dpi)]
 
 
-def task_figure(report: object, task: TaskReference) -> object:
+def task_figure(report: ScenarioReport, task: TaskReference) -> Any:
     """One figure: the desired path and each valid run's tool path in 3-D (m), and the
     position (mm) and orientation (mrad) errors against time on log scales (exact zeros
     on an "exact 0" band; coinciding curves named in the legend)."""
@@ -69,7 +75,7 @@ def task_figure(report: object, task: TaskReference) -> object:
         t, pos, ang = thin(err.t, err.position, err.orientation)
         ts.append(t)
         logs.append((log_curve(pos, 1e3), log_curve(ang, 1e3)))  # m → mm, rad → mrad
-    bands = [zero_band([c[j] for c in logs]) for j in range(2)]
+    bands: list[Any] = [zero_band([c[j] for c in logs]) for j in range(2)]
     drawn = [[c[j].drawn(bands[j]) if bands[j] is not None else c[j].log for j in range(2)]
              for c in logs]
     same = coincidences(ts, drawn)
@@ -100,7 +106,7 @@ def task_figure(report: object, task: TaskReference) -> object:
     return fig
 
 
-def _equal_axes(ax3: object, points: np.ndarray) -> None:
+def _equal_axes(ax3: Any, points: np.ndarray) -> None:
     """Same scale on x, y and z around the path (a flat arc must look flat)."""
     lo, hi = points.min(axis=0), points.max(axis=0)
     centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-3) * 1.05
@@ -118,7 +124,7 @@ def _cell(value: float | None) -> str:
     return "—" if value is None or not np.isfinite(value) else f"{value:.3g}"
 
 
-def task_table(report: object) -> str:
+def task_table(report: ScenarioReport) -> str:
     """Markdown table: tool position error (mm) and orientation error (mrad), max / RMS and
     final, the largest joint error against the IK reference, peak torque, steps."""
     head = ["case", "controller", "integration", "status", "position max / RMS (mm)",

@@ -7,9 +7,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from ..._typing import RobotLike
+from ...errors import ScenarioRefusedError
 from ...robot import IRB140
 from ...study.plots import plot_report
 from ...study.tables import scenario_table
@@ -17,6 +21,7 @@ from ..controllers import Controller, by_name
 from ..result import SimResult
 from ..simulate import simulate
 from ..trajectory import Trajectory
+from .requirements import limit_problems
 
 #: Keyword options that go to ``simulate`` (the rest configure the scenario).
 SIM_OPTIONS = {"duration", "dt", "control", "control_rate", "integrator", "saturate", "noise_q",
@@ -30,12 +35,12 @@ class Case:
     label: str
     controller: Controller
     trajectory: Trajectory
-    robot: object
+    robot: RobotLike
     defaults: dict = field(default_factory=dict)
     note: str = ""
     finish: Callable[[SimResult], None] | None = None  # adds figures to the result's notes
 
-    def run(self, **overrides: object) -> SimResult:
+    def run(self, **overrides: Any) -> SimResult:
         options = {**self.defaults, **overrides}
         result = simulate(self.robot, self.trajectory, self.controller, **options)
         if self.finish is not None:
@@ -57,9 +62,30 @@ class Scenario:
     display: Callable[[np.ndarray], np.ndarray] | None = None
     plot: Callable | None = None  # custom figure: plot(report, path) -> list of paths
     table: Callable | None = None  # custom markdown table: table(report) -> str
+    unmet: list[str] = field(default_factory=list)  # found while building (postures, paths)
+
+    def requirements(self, robot: RobotLike | None = None) -> list[str]:
+        """The requirements this scenario's cases do not meet on ``robot`` (default: each
+        case's own plant), as messages; empty when every case can run.
+
+        Every case must start inside the joint limits and its reference stay inside them;
+        the builder adds what it found while placing the postures or the path."""
+        problems = list(self.unmet)
+        for c in self.cases:
+            plant = c.robot if robot is None else robot
+            problems += limit_problems(plant, c.label, c.trajectory, c.defaults.get("q0"))
+        return problems
+
+    def check(self) -> Scenario:
+        """This scenario, or ScenarioRefusedError naming every unmet requirement."""
+        unmet = self.requirements()
+        if unmet:
+            raise ScenarioRefusedError(self.name, self.cases[0].robot.name if self.cases else "?",
+                                  unmet)
+        return self
 
 
-def default_robot(robot: object) -> object:
+def default_robot(robot: RobotLike | None) -> RobotLike:
     """``robot``, or the IRB 140 when it is None."""
     return IRB140() if robot is None else robot
 
@@ -104,7 +130,7 @@ class ScenarioReport:
     def table(self) -> str:
         return scenario_table(self)
 
-    def plot(self, path: str, dpi: int = 80) -> list[str]:
+    def plot(self, path: str | Path, dpi: int = 80) -> list[Path]:
         return plot_report(self, path, dpi=dpi)
 
 
