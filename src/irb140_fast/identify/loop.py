@@ -10,9 +10,10 @@
    goes into a controller, whose M must be positive definite);
 4. validate on a second excitation (another seed): predicted torques at the simulated states
    against the noisy measured ones (and against the noise-free ones);
-5. (the IRB 140 only) track the paper's trajectory on the true plant with the paper's flat control, its model
-   the nominal, the identified and the true one (the simulator's controller theta), sampled
-   at ``rate`` Hz through a zero-order hold with the same σ_q on the measured q.
+5. (the IRB 140 only) track the paper's trajectory on the true plant with the paper's flat
+   control, its model the nominal, the identified and the true one (the simulator's
+   controller theta), sampled at ``rate`` Hz through a zero-order hold with the same σ_q
+   on the measured q.
 """
 
 from __future__ import annotations
