@@ -9,6 +9,9 @@ from support.pin_regressor import PinRegressorRobot
 import irb140_fast as irb
 from irb140_fast.identify import excitation
 
+#: the shared session fixtures (irb140_base, exciting), from tests/support (not a conftest)
+pytest_plugins = ["support.identify_fixtures"]
+
 
 def test_is_a_trajectory_following_the_series(exciting):
     assert isinstance(exciting, irb.Trajectory)

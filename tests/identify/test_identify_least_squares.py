@@ -23,6 +23,9 @@ from irb140_fast.identify.consistency import (
 )
 from irb140_fast.identify.parameters import random_states
 
+#: the shared session fixtures (irb140_base, exciting), from tests/support (not a conftest)
+pytest_plugins = ["support.identify_fixtures"]
+
 SIGMA_TAU, SIGMA_Q = 0.5, 1e-5
 
 

@@ -10,6 +10,9 @@ from irb140_fast import ModelWarning
 from irb140_fast.identify import from_measurements
 from irb140_fast.identify.parameters import random_states
 
+#: the shared session fixtures (irb140_base, exciting), from tests/support (not a conftest)
+pytest_plugins = ["support.identify_fixtures"]
+
 SIGMA_TAU, SIGMA_Q, RATE = 0.5, 1e-5, 1000.0
 
 

@@ -1,5 +1,6 @@
-"""Shared, costly fixtures of the identification tests: the compiled IRB 140, its base
-parameters and one optimised excitation."""
+"""Shared, costly fixtures of the identification tests: the compiled IRB 140's base
+parameters and one optimised excitation. Imported by the test modules that use them, not a
+conftest.py: tests/cli's `from conftest import ...` must find tests/conftest.py."""
 
 from __future__ import annotations
 
