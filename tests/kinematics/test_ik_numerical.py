@@ -218,7 +218,8 @@ def test_task_scenario_path_without_a_closed_form() -> None:
     with an offset wrist): numerical IK along the path, each sample seeded by the last."""
     robot = irb.Robot.from_chain(offset_wrist_chain())
     assert not ikm.has_closed_form(robot)
-    sc = irb.sim.scenarios.task.task_line(robot, rate=100.0)
+    line = irb.sim.scenarios.task.IRB140_LINE  # the IRB 140's own line, not a workspace path
+    sc = irb.sim.scenarios.task.task_line(robot, rate=100.0, start=line[0], end=line[1])
     ref = sc.reference
     assert np.abs(robot.fk(ref.q) - ref.path.poses).max() < 1e-9
     # the IRB 140's closed-form branch along the whole path, moved a little by the 1 cm

@@ -88,7 +88,7 @@ def paper(args: argparse.Namespace) -> int:
     robot = robots.load(args)
     start = time.perf_counter()
     summary = run_study(out, robot=robot, names=names, progress=not args.quiet, dpi=args.dpi,
-                        stream=terminal.ProgressStream(sys.stderr))
+                        stream=terminal.ProgressStream(sys.stderr), identification=args.all)
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
     columns = terminal.width()
     terminal.out(f"{len(runs)} runs, {summary['simulation_time_s']:.2f} s simulating, "

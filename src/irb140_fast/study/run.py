@@ -9,19 +9,24 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from .._typing import RobotLike, TextSink
 from ..errors import ScenarioRefusedError
+from ..identify.loop import run_loop
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 from ..sim.scenarios.requirements import is_irb140
 from .animation import animate_report
+from .identification import write_report
 from .plots import warm_up
 from .tables import scenario_table
+
+if TYPE_CHECKING:
+    from ..robot import Robot
 
 #: Scenarios whose first valid run is also drawn as a GIF of the arm.
 ANIMATED = ("tracking-pid-vs-flat", "task-line", "task-arc")
@@ -61,8 +66,9 @@ def study_notes(robot: RobotLike) -> dict:
 
 def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] | None = None,
               progress: bool = True, dpi: int = 80,
-              stream: TextSink | None = None) -> dict:
-    """Run every scenario, write figures, summary.md and summary.json into ``out``."""
+              stream: TextSink | None = None, identification: bool = False) -> dict:
+    """Run every scenario, write figures, summary.md and summary.json into ``out``; with
+    ``identification`` also the identification loop into ``out/identification``."""
     start = time.perf_counter()
     warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
     warming.start()
@@ -94,10 +100,30 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
         "refused": refused,
         "simulation_time_s": sim_time,
     }
+    extra = ""
+    if identification:
+        ident = write_report(out / "identification", run_loop(cast("Robot", robot)), dpi=dpi)
+        summary["identification"] = ident
+        extra = _identification_markdown(ident)
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
-    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes, robot))
+    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes, robot) + extra)
     return summary
+
+
+def _identification_markdown(ident: dict) -> str:
+    rows = [f"| {name} | {t['rms_error_rad']:.3g} | {t['max_abs_error_rad']:.3g} |"
+            for name, t in ident["tracking"].items()]
+    rms = ", ".join(f"{v:.3g}" for v in ident["validation_rms_vs_measured_nm"])
+    return "\n".join([
+        "", "## identification: the model from measured motion",
+        "", f"{ident['base_parameter_count']} base parameters identified from simulated "
+        f"1 kHz data of a true robot unlike the nominal; validation torque RMS (identified − "
+        f"measured, σ_τ = {ident['config']['sigma_tau']:g} N·m): {rms} N·m. Flat control "
+        "of the paper's trajectory on the true plant, per controller model:", "",
+        "| model | RMS error (rad) | max error (rad) |", "|---|---|---|", *rows, "",
+        *[f"![{f}](identification/{f})" for f in ident["figures"]],
+        "", "Details: [identification/summary.md](identification/summary.md)", ""])
 
 
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
