@@ -5,6 +5,8 @@
     tau = robot.inverse_dynamics(q, qd, qdd)
 """
 
+import importlib
+
 from .conventions import abb_to_paper, paper_to_abb
 from .model import Chain, Joint, ModelError, ModelWarning
 from .robot import IRB140, Robot
@@ -22,6 +24,14 @@ from .sim.scenarios import SCENARIOS, run_scenario, scenario_report
 from .sim.stepper import SimulationDivergedError, SimulationNotConvergedError, Stepper
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> object:
+    # irb.sweep on first use: `import irb140_fast` needs neither pandas nor dask.
+    if name == "sweep":
+        return importlib.import_module(".sweep", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["IRB140", "Robot", "Chain", "Joint", "ModelError", "ModelWarning",
            "paper_to_abb", "abb_to_paper", "__version__",

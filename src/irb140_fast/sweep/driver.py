@@ -1,0 +1,122 @@
+"""``run``: check a sweep, cut it into chunks, run them on an executor, collect the table.
+
+Every column but ``wall_time_s`` is a function of the sweep alone: the same whichever
+executor, worker count or chunking produced it, and whether or not it was resumed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .checkpoint import Checkpoint
+from .executors import check_executor, execute, worker_count
+from .parameters import Setup, joint_of
+from .plan import Plan
+from .runner import COLUMNS, PER_JOINT, build_setup, run_one
+from .spec import Sweep
+
+#: What a task should cost (s): Dask's guidance is 0.1–1 s against ~1 ms overhead per task.
+TASK_SECONDS = 0.3
+#: At least this many chunks per worker, so work balances and results stream.
+CHUNKS_PER_WORKER = 4
+
+
+def check(sweep: Sweep) -> Setup:
+    """Build the nominal set-up in this process (scenario, case, options, robot) and check
+    what needs it: per-joint parameters within the robot, ``case`` values among the labels."""
+    if not isinstance(sweep, Sweep):
+        raise TypeError(f"sweep: expected an irb.sweep.Sweep, got {type(sweep).__name__}")
+    setup = build_setup(sweep)
+    n = setup.robot.n
+    for name in sweep.vary:
+        joint = joint_of(name)
+        if joint is not None and joint > n:
+            raise ValueError(f"vary.{name}: the robot has {n} joints")
+    if "case" in sweep.vary:
+        unknown = [v for v in sweep.vary["case"].values if v not in setup.cases]
+        if unknown:
+            raise ValueError(f"vary.case: unknown case labels {unknown}; expected some of "
+                             f"{list(setup.cases)}")
+    return setup
+
+
+def chunk_size(sweep: Sweep, seconds_per_run: float, runs: int, workers: int) -> int:
+    """Runs per task: about TASK_SECONDS of simulation, but at least CHUNKS_PER_WORKER
+    chunks per worker."""
+    if sweep.chunk_size is not None:
+        return sweep.chunk_size
+    by_cost = max(1, round(TASK_SECONDS / max(seconds_per_run, 1e-6)))
+    by_balance = max(1, math.ceil(runs / (workers * CHUNKS_PER_WORKER)))
+    return min(by_cost, by_balance)
+
+
+def columns(sweep: Sweep, n: int) -> list[str]:
+    per_joint = [f"{k}_j{j + 1}" for k in PER_JOINT for j in range(n)]
+    return ["run", *sweep.vary, *COLUMNS, *per_joint, "message", "wall_time_s"]
+
+
+def run(sweep: Sweep, executor: object = "threads", workers: int | None = None,
+        out: str | Path | None = None, resume: bool = False,
+        progress: Callable[[int, int], None] | None = None) -> pd.DataFrame:
+    """Run ``sweep``; one row per run, sorted by run index.
+
+    Args:
+        executor: "threads", "processes", or a ``dask.distributed.Client``.
+        workers: threads or processes (default: every core); ignored for a Client.
+        out: checkpoint directory (see ``checkpoint``); the table is also written to
+            ``out/runs.parquet``.
+        resume: run only the runs not yet checkpointed under ``out``.
+        progress: called as progress(runs done, runs in all) after every chunk.
+
+    Returns:
+        A DataFrame (columns: ``columns(sweep, n)``); kept time series in
+        ``table.attrs["traces"]`` {run index: {t, q, qd, tau, q_ref}}.
+    """
+    check_executor(executor)
+    count = worker_count(executor, workers)
+    setup = check(sweep)
+    if resume and out is None:
+        raise ValueError("resume: needs out (the checkpoint directory)")
+    ckpt = None if out is None else Checkpoint(out, sweep, resume=resume)
+    plan = Plan(sweep)
+    done = ckpt.done() if ckpt is not None else set()
+    todo = np.array([i for i in range(sweep.runs) if i not in done], dtype=np.int64)
+    pilot = time.perf_counter()
+    run_one(setup, plan.run_values(int(todo[0]) if todo.size else 0))  # cost per run
+    size = chunk_size(sweep, time.perf_counter() - pilot, max(1, todo.size), count)
+    chunks = [(idx, plan.values(idx)) for idx in np.array_split(
+        todo, max(1, math.ceil(todo.size / size))) if idx.size]
+    order = columns(sweep, setup.robot.n)
+    frames, traces, finished = [], {}, len(done)
+    if progress:
+        progress(finished, sweep.runs)
+    for _, result in execute(sweep, chunks, executor, workers):
+        frame = pd.DataFrame(result["columns"])[order]
+        if ckpt is not None:
+            ckpt.write(frame, result["traces"])
+        frames.append(frame)
+        traces.update(result["traces"])
+        finished += len(frame)
+        if progress:
+            progress(finished, sweep.runs)
+    table = _table(frames, ckpt, order)
+    if ckpt is not None:
+        traces = {**ckpt.load_traces(sorted(done)), **traces}
+        table.to_parquet(ckpt.out / "runs.parquet", index=False)
+    table.attrs["traces"] = traces
+    return table
+
+
+def _table(frames: list[pd.DataFrame], ckpt: Checkpoint | None, order: list[str]) -> pd.DataFrame:
+    if ckpt is not None:  # every checkpointed chunk, the ones just run included
+        table = ckpt.load()
+    else:
+        table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=order)
+        table = table.sort_values("run", kind="stable").reset_index(drop=True)
+    return table[order] if len(table) else table

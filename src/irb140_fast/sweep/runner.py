@@ -1,0 +1,146 @@
+"""One chunk of runs → rows: what every executor (thread, process, Dask worker) calls.
+
+A worker rebuilds the nominal set-up from the (picklable) Sweep once per process and keeps
+it; a run that diverges, is unstable, or is refused for its values (a step that does not
+divide the sample period, a negative mass drawn from a normal) is a row with its status and
+message, never an exception that stops the sweep.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+
+from ..sim import Controller, SimResult, Trajectory, by_name, simulate
+from ..sim.scenarios import build, select
+from .parameters import Setup, apply
+from .spec import RobotSpec, Sweep
+
+#: Row columns after the run index and the varied values; "_j<k>" columns follow per joint.
+COLUMNS = ("case", "controller", "status", "max_error_rad", "rms_error_rad", "final_error_rad",
+           "peak_torque_nm", "saturation_time_s", "steps", "diverged_at_s")
+PER_JOINT = ("max_error_rad", "rms_error_rad")
+#: Arrays of a kept trace.
+TRACE = ("t", "q", "qd", "tau", "q_ref")
+#: What a run may be refused for by its values (a row with status "error"); anything else is
+#: a bug and propagates.
+RUN_ERRORS = (ValueError, ArithmeticError)
+
+_SETUPS: dict[str, Setup] = {}
+_LOCK = threading.Lock()
+
+
+def _fresh(traj: Trajectory) -> Trajectory:
+    return Trajectory(traj.breaks, traj.coefficients)
+
+
+def _model(ctrl: Controller) -> Controller:
+    if isinstance(ctrl.model, RobotSpec):
+        return dataclasses.replace(ctrl, model=ctrl.model.build())
+    return ctrl
+
+
+def build_setup(sweep: Sweep) -> Setup:
+    """The nominal set-up of ``sweep`` (built here, not taken from the caller's objects)."""
+    robot = None if sweep.robot is None else sweep.robot.build()
+    if sweep.scenario is not None:
+        scenario, sim_opts = build(sweep.scenario, robot, **sweep.options)
+        chosen = select(scenario, sweep.controller, sweep.case)[0]
+        cases = {c.label: Setup(c.robot, c.trajectory, c.controller,
+                                {**c.defaults, **sim_opts}, c.label) for c in scenario.cases}
+        setup = Setup(chosen.robot, chosen.trajectory, chosen.controller,
+                      {**chosen.defaults, **sim_opts}, chosen.label, cases)
+    else:
+        ctrl = sweep.controller if sweep.controller is not None else "flat"
+        ctrl = by_name(ctrl) if isinstance(ctrl, str) else _model(ctrl)
+        setup = Setup(robot if robot is not None else RobotSpec().build(),
+                      _fresh(sweep.trajectory), ctrl, dict(sweep.options), ctrl.name)
+    for s in [setup, *setup.cases.values()]:  # the C structs once, before threads share them
+        s.trajectory.c_struct(s.robot.c_library.ffi)
+    return setup
+
+
+def setup_of(sweep: Sweep) -> Setup:
+    """The set-up of ``sweep`` in this process, built once."""
+    token = sweep.token
+    with _LOCK:
+        if token not in _SETUPS:
+            _SETUPS[token] = build_setup(sweep)
+        return _SETUPS[token]
+
+
+def _summary(res: SimResult, n: int) -> dict:
+    ok = res.ok
+    row = {"controller": res.controller, "status": res.status,
+           "max_error_rad": res.max_abs_error_rad, "rms_error_rad": res.rms_error_rad,
+           "final_error_rad": float(np.max(res.final_error_rad_per_joint)),
+           "peak_torque_nm": res.max_abs_torque_nm,
+           "saturation_time_s": float(np.max(res.saturation_time_s)) if ok else np.nan,
+           "steps": int(res.steps),
+           "diverged_at_s": np.nan if res.diverged_at_s is None else float(res.diverged_at_s),
+           "message": "" if ok else res.message}
+    for key, values in (("max_error_rad", res.max_abs_error_rad_per_joint),
+                        ("rms_error_rad", res.rms_error_rad_per_joint)):
+        for j in range(n):
+            row[f"{key}_j{j + 1}"] = float(values[j])
+    return row
+
+
+def _failed(ctrl: Controller, n: int, exc: Exception) -> dict:
+    row = {"controller": ctrl.name, "status": "error", "steps": 0,
+           "message": f"{type(exc).__name__}: {exc}"}
+    for key in ("max_error_rad", "rms_error_rad", "final_error_rad", "peak_torque_nm",
+                "saturation_time_s", "diverged_at_s"):
+        row[key] = np.nan
+    for key in PER_JOINT:
+        for j in range(n):
+            row[f"{key}_j{j + 1}"] = np.nan
+    return row
+
+
+def run_one(setup: Setup, values: dict) -> tuple[dict, SimResult | None]:
+    """(row without the run index, the SimResult or None if refused) of one run."""
+    start = time.perf_counter()
+    n = setup.robot.n
+    case = values.get("case", setup.label)
+    ctrl = setup.controller
+    try:
+        plant, traj, ctrl, options = apply(setup, values)
+        res = simulate(plant, traj, ctrl, **options)
+        row = _summary(res, n)
+    except RUN_ERRORS as exc:
+        res, row = None, _failed(ctrl, n, exc)
+    row["case"] = case
+    row["wall_time_s"] = time.perf_counter() - start
+    return row, res
+
+
+def _keep(sweep: Sweep, index: int, row: dict) -> bool:
+    if sweep.keep is None:
+        return False
+    if callable(sweep.keep):
+        return bool(sweep.keep(row))
+    return index < sweep.keep
+
+
+def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) -> dict:
+    """Run ``indices`` with their varied ``values`` (columns from ``Plan.values``).
+
+    Returns {"columns": {name: list}, "traces": {run index: {t, q, qd, tau, q_ref}}}: one
+    entry per run in ``indices`` order, the run index in column "run".
+    """
+    setup = setup_of(sweep)
+    rows, traces = [], {}
+    for pos, index in enumerate(np.asarray(indices, dtype=np.int64)):
+        run_values = {k: v[pos].item() if isinstance(v[pos], np.generic) else v[pos]
+                      for k, v in values.items()}
+        row, res = run_one(setup, run_values)
+        full = {"run": int(index), **{k: values[k][pos] for k in values}, **row}
+        if res is not None and _keep(sweep, int(index), full):
+            traces[int(index)] = {k: getattr(res, k) for k in TRACE}
+        rows.append(full)
+    names = list(rows[0]) if rows else []
+    return {"columns": {k: [r[k] for r in rows] for k in names}, "traces": traces}
