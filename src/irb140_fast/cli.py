@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+from .sweep import cli as sweep_cli
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="irb140-fast", description=__doc__.splitlines()[0])
@@ -35,6 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--all", action="store_true",
                    help="every registered scenario, also those that compile a model variant")
     sub.add_parser("list", help="list scenarios and their cases")
+    sweep_cli.add_parser(sub)
     return p
 
 
@@ -97,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
             return _simulate(args)
         if args.command == "paper":
             return _paper(args)
+        if args.command == "sweep":
+            return sweep_cli.main(args)
         return _list()
     except (ValueError, TypeError) as exc:
         print(f"irb140-fast: error: {exc}", file=sys.stderr)

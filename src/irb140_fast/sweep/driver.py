@@ -58,7 +58,8 @@ def chunk_size(sweep: Sweep, seconds_per_run: float, runs: int, workers: int) ->
 
 def columns(sweep: Sweep, n: int) -> list[str]:
     per_joint = [f"{k}_j{j + 1}" for k in PER_JOINT for j in range(n)]
-    return ["run", *sweep.vary, *COLUMNS, *per_joint, "message", "wall_time_s"]
+    own = [c for c in COLUMNS if c not in sweep.vary]  # "case", "controller" may be varied
+    return ["run", *sweep.vary, *own, *per_joint, "message", "wall_time_s"]
 
 
 def run(sweep: Sweep, executor: object = "threads", workers: int | None = None,

@@ -138,7 +138,8 @@ def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) 
         run_values = {k: v[pos].item() if isinstance(v[pos], np.generic) else v[pos]
                       for k, v in values.items()}
         row, res = run_one(setup, run_values)
-        full = {"run": int(index), **{k: values[k][pos] for k in values}, **row}
+        # A varied "case" or "controller" keeps its declared value (the name it was given).
+        full = {"run": int(index), **row, **{k: values[k][pos] for k in values}}
         if res is not None and _keep(sweep, int(index), full):
             traces[int(index)] = {k: getattr(res, k) for k in TRACE}
         rows.append(full)
