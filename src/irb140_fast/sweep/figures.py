@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .distributions import LogUniform
 from .spec import Sweep
 
 ERROR = "max_error_rad"
@@ -74,11 +75,14 @@ def parameter_figure(table: pd.DataFrame, sweep: Sweep, path: Path, dpi: int = 8
         if not numeric:
             ax.set_xticks(range(len(labels)), [str(v) for v in labels], rotation=20,
                           fontsize=7)
+        dist = sweep.vary[name]
+        if isinstance(dist, LogUniform) or getattr(dist, "log", False):
+            ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(name)
         ax.set_ylabel("max |e| (rad)")
         ax.grid(True, which="both", alpha=0.3)
-    if names:
+    if names and len(ok):
         axes[0].legend(fontsize=8, markerscale=2)
     fig.suptitle("Tracking error against each varied parameter (ok runs)")
     fig.tight_layout()

@@ -41,9 +41,12 @@ def status_table(table: pd.DataFrame) -> str:
     """Per status: count, share, and the quantiles of each error figure."""
     rows = []
     for status, group in table.groupby("status", sort=True):
+        share = [str(status), str(len(group)), f"{len(group) / len(table):.1%}"]
+        if status != "ok":  # no error figures from a failed run: when it stopped instead
+            rows.append([*share, "stopped at t (s)", *_quantile_cells(group["diverged_at_s"])])
+            continue
         for column, label in FIGURES:
-            rows.append([str(status), str(len(group)), f"{len(group) / len(table):.1%}", label,
-                         *_quantile_cells(group[column])])
+            rows.append([*share, label, *_quantile_cells(group[column])])
     return _table(["status", "runs", "share", "figure", *_qhead()], rows)
 
 
