@@ -12,6 +12,7 @@ timed on a prefix and marked extrapolated, with its basis. ``--quick`` (CI) runs
                                        # ./benchmarks/results/ when run from a checkout
     irb140-bench --quick --json out.json
     irb140-bench --baseline pin-cpp    # ratios to Pinocchio C++ instead of the generated C
+    irb140-bench --sweep [--runs N]    # the sweep benchmark instead (benchmarks/sweep.py)
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import irb140_fast as irb
 from irb140_fast.robot import IRB140, Robot
 
 from . import c_loop, naive_stage, pinocchio, report, scenario
+from . import sweep as sweep_bench
 from .timing import Progress, Result, Skip, summarise, time_interleaved, time_once
 
 KERNEL_NAMES = tuple(k.name for k in KERNELS)
@@ -346,6 +348,9 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if "--sweep" in argv:  # the sweep benchmark, with its own options (benchmarks/sweep.py)
+        return sweep_bench.main([a for a in argv if a != "--sweep"])
     args = parse(argv)
     started = time.perf_counter()
     cfg = Config.make(args.quick)
