@@ -256,7 +256,7 @@ def _count(x: object, name: str, low: int, high: int) -> int:
 
 
 def _robot_config(section: object, base: Path | None) -> RobotSpec | None:
-    if section is None:
+    if section is None or section == {}:  # an empty [robot] table: the default
         return None
     if not isinstance(section, Mapping):
         raise ValueError(f"robot: expected a table (urdf = PATH, tool = NAME | dh = PATH), got "
