@@ -110,17 +110,17 @@ def measure(runs: int, subset: int, progress: bool) -> dict:
     # CPU time is what other processes on a shared machine disturb least
     out["plain_loop_cpu_s"], out["subset_1_thread_cpu_s"] = loop_cpu, one_cpu
     out["overhead_beyond_simulations_cpu"] = one_cpu / loop_cpu - 1.0
-    say(f"sweep, 2-worker LocalCluster, {subset} runs")
-    out["local_cluster"] = local_cluster(subset)
-    if "wall_s" in out["local_cluster"]:
-        out["cluster_over_threads"] = out["local_cluster"]["wall_s"] / two
     say(f"sweep, threads on every core, {runs} runs")
     wall, table, _ = timed_sweep(make_sweep(runs))
     out["full_threads_s"], out["full_runs_per_s"] = wall, runs / wall
     out["full_statuses"] = table["status"].value_counts().to_dict()
     out["full_simulation_s"] = float(table["wall_time_s"].sum())
     out["rss_mb"] = {"before": rss0, f"after_{subset}": rss_subset,
-                     f"after_{runs}": rss_mb()}
+                     f"after_{runs}": rss_mb()}  # before the cluster stage imports dask
+    say(f"sweep, 2-worker LocalCluster, {subset} runs")
+    out["local_cluster"] = local_cluster(subset)
+    if "wall_s" in out["local_cluster"]:
+        out["cluster_over_threads"] = out["local_cluster"]["wall_s"] / two
     out["load_average_at_end"] = load()
     return out
 

@@ -121,3 +121,21 @@ def test_killed_worker_loses_and_duplicates_nothing(reference, client, tmp_path)
     assert sorted(on_disk["run"].tolist()) == list(range(RUNS))  # no chunk written twice
     client.wait_for_workers(2, timeout=60)
     assert pids[0] not in client.run(os.getpid).values()
+
+
+def test_row_figures_equal_simresult_properties(robot):
+    """The runner's one-pass figures are SimResult's, bit for bit (ok and failed runs)."""
+    from irb140_fast.sweep.runner import summarise
+
+    traj = irb.paper_trajectory()
+    for ctrl in ("flat", "pid"):
+        res = irb.simulate(robot, traj, ctrl, control="zoh", control_rate=1000.0, duration=0.5)
+        row = summarise(res, 6)
+        np.testing.assert_array_equal(row["max_error_rad"], res.max_abs_error_rad)
+        np.testing.assert_array_equal(row["rms_error_rad"], res.rms_error_rad)
+        np.testing.assert_array_equal(row["final_error_rad"],
+                                      np.max(res.final_error_rad_per_joint))
+        np.testing.assert_array_equal(row["peak_torque_nm"], res.max_abs_torque_nm)
+        np.testing.assert_array_equal([row[f"rms_error_rad_j{j}"] for j in range(1, 7)],
+                                      res.rms_error_rad_per_joint)
+        assert row["status"] == res.status

@@ -89,7 +89,8 @@ def run(sweep: Sweep, executor: object = "threads", workers: int | None = None,
     done = ckpt.done() if ckpt is not None else set()
     todo = np.array([i for i in range(sweep.runs) if i not in done], dtype=np.int64)
     pilot = time.perf_counter()
-    run_one(setup, plan.run_values(int(todo[0]) if todo.size else 0))  # cost per run
+    if todo.size:  # one run's cost sizes the chunks (and shows a failing set-up here)
+        run_one(setup, plan.run_values(int(todo[0])))
     size = chunk_size(sweep, time.perf_counter() - pilot, max(1, todo.size), count)
     chunks = [(idx, plan.values(idx)) for idx in np.array_split(
         todo, max(1, math.ceil(todo.size / size))) if idx.size]

@@ -72,18 +72,32 @@ def setup_of(sweep: Sweep) -> Setup:
         return _SETUPS[token]
 
 
-def _summary(res: SimResult, n: int) -> dict:
+def _figures(res: SimResult) -> dict:
+    """The SimResult error and torque figures (same formulas, so the same bits), each array
+    pass made once: the properties recompute q − q_ref for every figure (~0.3 ms a run)."""
+    n = res.q.shape[1]
+    if not res.ok or res.t.size == 0:
+        nan = np.full(n, np.nan)
+        return {"max": nan, "rms": nan, "final": nan, "torque": nan}
+    e = res.q - res.q_ref
+    return {"max": np.max(np.abs(e), axis=0), "rms": np.sqrt(np.mean(e ** 2, axis=0)),
+            "final": np.max(np.abs(e[-1:]), axis=0), "torque": np.max(np.abs(res.tau), axis=0)}
+
+
+def summarise(res: SimResult, n: int) -> dict:
+    """The row figures of one SimResult (n joints), without the run index and values."""
     ok = res.ok
+    f = _figures(res)
     row = {"controller": res.controller, "status": res.status,
-           "max_error_rad": res.max_abs_error_rad, "rms_error_rad": res.rms_error_rad,
-           "final_error_rad": float(np.max(res.final_error_rad_per_joint)),
-           "peak_torque_nm": res.max_abs_torque_nm,
+           "max_error_rad": float(np.max(f["max"])),
+           "rms_error_rad": float(np.sqrt(np.mean(f["rms"] ** 2))),
+           "final_error_rad": float(np.max(f["final"])),
+           "peak_torque_nm": float(np.max(f["torque"])),
            "saturation_time_s": float(np.max(res.saturation_time_s)) if ok else np.nan,
            "steps": int(res.steps),
            "diverged_at_s": np.nan if res.diverged_at_s is None else float(res.diverged_at_s),
            "message": "" if ok else res.message}
-    for key, values in (("max_error_rad", res.max_abs_error_rad_per_joint),
-                        ("rms_error_rad", res.rms_error_rad_per_joint)):
+    for key, values in (("max_error_rad", f["max"]), ("rms_error_rad", f["rms"])):
         for j in range(n):
             row[f"{key}_j{j + 1}"] = float(values[j])
     return row
@@ -110,7 +124,7 @@ def run_one(setup: Setup, values: dict) -> tuple[dict, SimResult | None]:
     try:
         plant, traj, ctrl, options = apply(setup, values)
         res = simulate(plant, traj, ctrl, **options)
-        row = _summary(res, n)
+        row = summarise(res, n)
     except RUN_ERRORS as exc:
         res, row = None, _failed(ctrl, n, exc)
     row["case"] = case
