@@ -5,6 +5,7 @@
     tau = robot.inverse_dynamics(q, qd, qdd)
 """
 
+import importlib
 import sys
 
 from . import errors
@@ -31,6 +32,15 @@ sys.modules[f"{__name__}.ik"] = ik
 sys.modules[f"{__name__}.cartesian"] = cartesian
 
 __version__ = "0.1.0"
+
+
+
+def __getattr__(name: str) -> object:
+    # irb.sweep on first use: `import irb140_fast` needs neither pandas nor dask.
+    if name == "sweep":
+        return importlib.import_module(".sweep", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["errors", "cartesian", "ik", "IRB140", "Robot", "Chain", "Joint", "ModelError",
            "ModelWarning", "paper_to_abb", "abb_to_paper", "__version__",

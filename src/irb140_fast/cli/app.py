@@ -7,6 +7,7 @@ import re
 import sys
 
 from .. import __version__
+from ..sweep import cli as sweep_cli
 from . import codes, commands, terminal
 from .codes import CommandError
 
@@ -19,6 +20,7 @@ EXAMPLES = """examples:
   irb140-fast simulate --scenario tracking-pid-vs-flat --controller flat --json run.json
   irb140-fast simulate --scenario setpoint-pd-vs-flat --case 'PD + G, paper gains, RK4 1 ms'
   irb140-fast paper --out paper-study
+  irb140-fast sweep sweep.toml --out sweep-out --workers 2
 """
 
 
@@ -31,7 +33,7 @@ def parser() -> argparse.ArgumentParser:
                     "paper's study, or the whole study.",
         epilog=EXAMPLES + "\n" + codes.HELP)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list,sweep}")
     s = sub.add_parser("simulate", help="run one case of a named scenario", epilog=codes.HELP,
                        formatter_class=raw,
                        description="Run one case of a scenario and print its summary. "
@@ -72,6 +74,7 @@ def parser() -> argparse.ArgumentParser:
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_parser("list", help="list scenarios, their controllers and cases",
                    epilog=codes.HELP, formatter_class=raw)
+    sweep_cli.add_parser(sub)
     return p
 
 
@@ -90,7 +93,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)  # usage errors exit 2, --help and --version 0
-    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing}
+    run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing,
+           "sweep": sweep_cli.main}
     try:
         return run[args.command](args)
     except CommandError as exc:
