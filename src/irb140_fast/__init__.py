@@ -34,11 +34,11 @@ sys.modules[f"{__name__}.cartesian"] = cartesian
 __version__ = "0.1.0"
 
 
-
 def __getattr__(name: str) -> object:
-    # irb.sweep on first use: `import irb140_fast` needs neither pandas nor dask.
-    if name == "sweep":
-        return importlib.import_module(".sweep", __name__)
+    """``irb.identify`` and ``irb.sweep`` on first use: they need optional dependencies
+    (scipy; pandas and dask), which ``import irb140_fast`` does not."""
+    if name in ("identify", "sweep"):
+        return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -221,7 +221,8 @@ def _parse_joint(el: ET.Element, links: dict) -> _Joint:
     for link in (p, c):
         if link not in links:
             raise ModelError(f"{what}: refers to unknown link {link!r}")
-    axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None,
+    axis = _floats(el.find("axis").get("xyz")  # type: ignore[union-attr]  # checked
+                   if el.find("axis") is not None else None,
                    3, f"{what} axis", (1.0, 0.0, 0.0))
     if jtype in MOVABLE:
         norm = np.linalg.norm(axis)
@@ -280,7 +281,7 @@ def _build_chain(name: str, links: dict, joints: list[_Joint], tool: str | None,
 
 
 def _by_child(joints: list[_Joint], origin: str) -> dict:
-    by_child = {}
+    by_child: dict[str, _Joint] = {}
     for j in joints:
         if j.child in by_child:
             raise ModelError(f"{origin}: link {j.child!r} has two parent joints "
@@ -291,7 +292,7 @@ def _by_child(joints: list[_Joint], origin: str) -> dict:
 
 def _tool_link(tool: object, links: dict, depth: dict, origin: str) -> str:
     if tool is None:
-        return max(links, key=depth.get)
+        return max(links, key=depth.get)  # type: ignore[arg-type]
     if isinstance(tool, str) and tool in links:
         return tool
     close = difflib.get_close_matches(str(tool), list(links), n=1)
