@@ -41,7 +41,7 @@ def check_rows(table, plant_of, model_of, robot):
         assert row.status == res.status
         got = [getattr(row, f"max_error_rad_j{j}") for j in range(1, 7)]
         np.testing.assert_array_equal(got, res.max_abs_error_rad_per_joint)
-        assert row.peak_torque_nm == res.max_abs_torque_nm
+        np.testing.assert_equal(row.peak_torque_nm, res.max_abs_torque_nm)  # NaN if diverged
 
 
 def test_payload_sweep_reproduces_with_payload(robot, no_compiling):
@@ -74,7 +74,11 @@ def test_model_mismatch_and_payload_together(robot, no_compiling):
 
 
 def test_friction_sweep(robot, no_compiling):
-    table = S.run(make_sweep({"viscous": S.uniform(0.0, 2.0)}), workers=2)
+    # Joint 6's inertia is 1e-5 kg m^2: viscous b makes an eigenvalue -b / 1e-5 1/s, and
+    # RK4 at 1 ms is stable only for b below about 0.028 N m s/rad, so this range gives
+    # rows of both kinds (the diverged ones are rows too, equal to simulate's status).
+    table = S.run(make_sweep({"viscous": S.uniform(0.0, 0.05)}), workers=2)
+    assert set(table["status"]) == {"ok", "diverged"}
 
     def plant(r):
         friction = np.array(robot.friction_parameters)
