@@ -3,16 +3,16 @@
     python -m irb140_fast.benchmarks.sweep [--runs 10000] [--subset 2000] [--json FILE]
     irb140-bench --sweep
 
-Measures, on this machine:
-- the whole sweep (``--runs``) on threads with every core: wall time, runs/s;
-- 1 versus 2 worker threads on ``--subset`` runs: the speed-up;
-- a 2-worker Dask ``LocalCluster`` (processes) against 2 threads on the subset (cluster
-  start-up timed apart);
-- the overhead beyond the simulations: a 1-thread sweep of the subset against a plain loop
-  of ``irb.simulate`` on the same set-ups (same values, same order);
+Measures, on this machine, wall time AND CPU time (the machine may be shared: CPU time is
+what other processes disturb least, wall time what a user waits):
+- ``--runs`` runs on 1 worker thread and on 2: wall, CPU, runs/s, the speed-up;
+- the overhead beyond the simulations: a plain loop of ``irb.simulate`` on ``--subset`` of
+  the same set-ups (same values, same order) against the 1-thread sweep, per run;
+- a 2-worker Dask ``LocalCluster`` (processes) against 2 threads on ``--subset`` runs
+  (cluster start-up timed apart; CPU time summed over the worker processes);
 - memory: the resident set after sweeps of ``--subset`` and ``--runs`` runs without traces
   (flat in the number of runs: only the rows are kept).
-The load average is recorded with every figure: the machine is shared.
+The load average is recorded with every stage.
 """
 
 from __future__ import annotations
@@ -24,17 +24,19 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import irb140_fast as irb
+from irb140_fast import sweep as sw
+from irb140_fast.sweep.executors import Where
 
 CASE = "flat, 1 kHz zero-order hold"
 
 
-def make_sweep(runs: int) -> object:
+def make_sweep(runs: int) -> sw.Sweep:
     """Gains and initial offsets vary (no plant change: nothing compiles)."""
-    S = irb.sweep
-    return S.Sweep(scenario="tracking-pid-vs-flat", case=CASE, runs=runs, seed=0,
-                   vary={"k1": S.log_uniform(100.0, 800.0), "q0_offset": S.normal(0.0, 1e-3)})
+    return sw.Sweep(scenario="tracking-pid-vs-flat", case=CASE, runs=runs, seed=0,
+                   vary={"k1": sw.log_uniform(100.0, 800.0), "q0_offset": sw.normal(0.0, 1e-3)})
 
 
 def rss_mb() -> float:
@@ -54,29 +56,37 @@ def load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
-def timed_sweep(sweep: object, **kw: object) -> tuple[float, object, float]:
-    """(wall s, table, CPU s of this process: every thread, not other processes)."""
+def timed_sweep(sweep: sw.Sweep, executor: Where = "threads",
+                workers: int | None = None) -> dict[str, Any]:
+    """Wall and CPU time (this process, every thread) of one sweep, with the table."""
+    load0 = load()
     cpu, start = time.process_time(), time.perf_counter()
-    table = irb.sweep.run(sweep, **kw)
-    return time.perf_counter() - start, table, time.process_time() - cpu
+    table = sw.run(sweep, executor=executor, workers=workers)
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return {"wall_s": wall, "cpu_s": cpu, "runs": len(table), "runs_per_s": len(table) / wall,
+            "statuses": table["status"].value_counts().to_dict(),
+            "simulation_s": float(table["wall_time_s"].sum()), "load": [load0, load()]}
 
 
-def plain_loop(runs: int) -> tuple[float, float]:
+def plain_loop(runs: int) -> dict[str, Any]:
     """The same runs as ``make_sweep(runs)`` by hand: irb.simulate in a Python loop."""
     robot, traj = irb.IRB140(), irb.paper_trajectory()
-    plan = irb.sweep.Plan(make_sweep(runs))
+    plan = sw.Plan(make_sweep(runs))
     values = [plan.run_values(i) for i in range(runs)]  # drawn before timing, as a user would
     base = irb.sim.flat_feedback()
     q_start = traj(traj.t_start)
+    load0 = load()
     cpu, start = time.process_time(), time.perf_counter()
     for v in values:
-        ctrl = dataclasses.replace(base, k1=v["k1"])
-        irb.simulate(robot, traj, ctrl, control="zoh", control_rate=1000.0,
-                     q0=q_start + v["q0_offset"])
-    return time.perf_counter() - start, time.process_time() - cpu
+        k1, offset = v["k1"], v["q0_offset"]
+        assert isinstance(k1, float) and isinstance(offset, float)
+        irb.simulate(robot, traj, dataclasses.replace(base, k1=k1), control="zoh",
+                     control_rate=1000.0, q0=q_start + offset)
+    return {"wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu,
+            "runs": runs, "load": [load0, load()]}
 
 
-def local_cluster(subset: int) -> dict:
+def local_cluster(subset: int) -> dict[str, Any]:
     try:
         from distributed import Client, LocalCluster
     except ImportError as exc:
@@ -86,61 +96,72 @@ def local_cluster(subset: int) -> dict:
                       dashboard_address=None) as cluster, Client(cluster) as client:
         client.wait_for_workers(2)
         startup = time.perf_counter() - start
-        irb.sweep.run(make_sweep(8), executor=client)  # workers import and build once
-        wall, table, _ = timed_sweep(make_sweep(subset), executor=client)
-    return {"startup_s": startup, "wall_s": wall, "runs": len(table), "load": load()}
+        sw.run(make_sweep(8), executor=client)  # workers import and build once
+        before = client.run(time.process_time)
+        out = timed_sweep(make_sweep(subset), executor=client)
+        after = client.run(time.process_time)
+    out["workers_cpu_s"] = sum(after[w] - before[w] for w in after)
+    out["startup_s"] = startup
+    return out
 
 
-def measure(runs: int, subset: int, progress: bool) -> dict:
+def measure(runs: int, subset: int, progress: bool) -> dict[str, Any]:
     say = (lambda m: print(m, file=sys.stderr, flush=True)) if progress else (lambda m: None)
-    out: dict = {"runs": runs, "subset": subset, "cores": os.cpu_count(),
-                 "case": f"tracking-pid-vs-flat / {CASE} (5 s, RK4, 1 ms)"}
-    irb.sweep.run(make_sweep(8), workers=1)  # imports (pandas, scipy) outside the timings
+    out: dict[str, Any] = {"runs": runs, "subset": subset, "cores": os.cpu_count(),
+                           "case": f"tracking-pid-vs-flat / {CASE} (5 s, RK4, 1 ms)",
+                           "load_at_start": load()}
+    sw.run(make_sweep(8), workers=1)  # imports (pandas, scipy) outside the timings
     rss0 = rss_mb()
     say(f"plain loop of irb.simulate, {subset} runs")
-    out["plain_loop_s"], loop_cpu = plain_loop(subset)
-    say(f"sweep, 1 thread, {subset} runs")
-    one, _, one_cpu = timed_sweep(make_sweep(subset), workers=1)
-    rss_subset = rss_mb()
+    out["plain_loop"] = plain_loop(subset)
     say(f"sweep, 2 threads, {subset} runs")
-    two, _, _ = timed_sweep(make_sweep(subset), workers=2)
-    out["subset_1_thread_s"], out["subset_2_threads_s"] = one, two
-    out["speedup_1_to_2"] = one / two
-    out["overhead_beyond_simulations"] = one / out["plain_loop_s"] - 1.0
-    # CPU time is what other processes on a shared machine disturb least
-    out["plain_loop_cpu_s"], out["subset_1_thread_cpu_s"] = loop_cpu, one_cpu
-    out["overhead_beyond_simulations_cpu"] = one_cpu / loop_cpu - 1.0
-    say(f"sweep, threads on every core, {runs} runs")
-    wall, table, _ = timed_sweep(make_sweep(runs))
-    out["full_threads_s"], out["full_runs_per_s"] = wall, runs / wall
-    out["full_statuses"] = table["status"].value_counts().to_dict()
-    out["full_simulation_s"] = float(table["wall_time_s"].sum())
+    out["subset_2_threads"] = timed_sweep(make_sweep(subset), workers=2)
+    rss_subset = rss_mb()
+    say(f"sweep, 1 thread, {runs} runs")
+    out["threads_1"] = one = timed_sweep(make_sweep(runs), workers=1)
+    say(f"sweep, 2 threads, {runs} runs")
+    out["threads_2"] = two = timed_sweep(make_sweep(runs), workers=2)
     out["rss_mb"] = {"before": rss0, f"after_{subset}": rss_subset,
                      f"after_{runs}": rss_mb()}  # before the cluster stage imports dask
+    out["speedup_1_to_2"] = one["wall_s"] / two["wall_s"]
+    # per run, CPU: what the sweep adds to each simulation (chunking, rows, the table)
+    loop = out["plain_loop"]
+    out["overhead_beyond_simulations_cpu"] = ((one["cpu_s"] / one["runs"])
+                                              / (loop["cpu_s"] / loop["runs"]) - 1.0)
+    out["overhead_beyond_simulations_wall"] = ((one["wall_s"] / one["runs"])
+                                               / (loop["wall_s"] / loop["runs"]) - 1.0)
     say(f"sweep, 2-worker LocalCluster, {subset} runs")
     out["local_cluster"] = local_cluster(subset)
     if "wall_s" in out["local_cluster"]:
-        out["cluster_over_threads"] = out["local_cluster"]["wall_s"] / two
+        out["cluster_over_threads"] = out["local_cluster"]["wall_s"] / out[
+            "subset_2_threads"]["wall_s"]
     out["load_average_at_end"] = load()
     return out
 
 
-def report(r: dict) -> str:
+def _stage(name: str, r: dict[str, Any]) -> str:
+    return (f"  {name}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU "
+            f"({r['runs']} runs, {r['runs'] / r['wall_s']:.0f} runs/s; load {r['load'][0]} → "
+            f"{r['load'][1]})")
+
+
+def report(r: dict[str, Any]) -> str:
     lc = r["local_cluster"]
-    lines = [
-        f"Sweep benchmark: {r['case']}, {r['cores']} cores",
-        f"  {r['runs']} runs, threads on every core: {r['full_threads_s']:.1f} s "
-        f"({r['full_runs_per_s']:.0f} runs/s; statuses {r['full_statuses']})",
-        f"  {r['subset']} runs: 1 thread {r['subset_1_thread_s']:.1f} s, 2 threads "
-        f"{r['subset_2_threads_s']:.1f} s: speed-up {r['speedup_1_to_2']:.2f}x",
-        f"  overhead beyond the simulations (1-thread sweep vs a loop of irb.simulate, "
-        f"{r['plain_loop_s']:.1f} s): {r['overhead_beyond_simulations']:+.1%} wall, "
-        f"{r['overhead_beyond_simulations_cpu']:+.1%} CPU time",
-    ]
+    lines = [f"Sweep benchmark: {r['case']}, {r['cores']} cores, load average at the start "
+             f"{r['load_at_start']}",
+             _stage("1 thread", r["threads_1"]), _stage("2 threads", r["threads_2"]),
+             f"  speed-up 1 → 2 threads: {r['speedup_1_to_2']:.2f}x (wall); statuses "
+             f"{r['threads_2']['statuses']}",
+             _stage("plain loop of irb.simulate", r["plain_loop"]),
+             f"  overhead beyond the simulations (1-thread sweep vs the plain loop, per run): "
+             f"{r['overhead_beyond_simulations_cpu']:+.1%} CPU, "
+             f"{r['overhead_beyond_simulations_wall']:+.1%} wall",
+             _stage("2 threads (cluster comparison)", r["subset_2_threads"])]
     if "wall_s" in lc:
-        lines.append(f"  2-worker LocalCluster: {lc['wall_s']:.1f} s "
-                     f"({r['cluster_over_threads']:.2f}x 2 threads; start-up "
-                     f"{lc['startup_s']:.1f} s apart)")
+        lines += [_stage("2-worker LocalCluster", lc)
+                  + f", {lc['workers_cpu_s']:.1f} s CPU in the workers",
+                  f"  LocalCluster / 2 threads: {r['cluster_over_threads']:.2f}x wall "
+                  f"(start-up {lc['startup_s']:.1f} s apart)"]
     else:
         lines.append(f"  LocalCluster: {lc['skipped']}")
     mem = ", ".join(f"{k} {v:.0f} MB" for k, v in r["rss_mb"].items())

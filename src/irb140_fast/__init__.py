@@ -7,6 +7,7 @@
 
 import importlib
 import sys
+from typing import TYPE_CHECKING
 
 from . import errors
 from .conventions import abb_to_paper, paper_to_abb
@@ -26,6 +27,10 @@ from .sim import (
 )
 from .sim.scenarios import SCENARIOS, run_scenario, scenario_report
 from .sim.stepper import Stepper
+
+if TYPE_CHECKING:  # served by __getattr__ on first use
+    from . import identify as identify
+    from . import sweep as sweep
 
 # `import irb140_fast.ik` / `.cartesian` keep working: the modules moved into kinematics/.
 sys.modules[f"{__name__}.ik"] = ik

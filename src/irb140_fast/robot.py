@@ -19,6 +19,7 @@ from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import parameters as _params
 from ._arrays import KernelCall, as_integer, fast_kernel
@@ -211,8 +212,8 @@ class Robot:
             theta[10 * n:13 * n] = _params.check_friction(friction, names).T.ravel()
         return self._derived(theta)
 
-    def with_payload(self, mass: float, com: np.ndarray = (0.0, 0.0, 0.0),
-                     inertia: np.ndarray | None = None) -> Robot:
+    def with_payload(self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0),
+                     inertia: ArrayLike | None = None) -> Robot:
         """This robot carrying a rigid payload fixed to the tool frame: ``mass`` kg, centre
         of mass ``com`` (3,) m in tool axes, ``inertia`` (3, 3) kg·m² about that centre in
         tool axes (None: a point mass). Lumped into the last link; no compiler runs."""
@@ -328,7 +329,7 @@ class Robot:
         """
         return ik.ik(self, self._description_tool_pose(T), seed=seed, all=all)
 
-    def _description_tool_pose(self, T: object) -> object:
+    def _description_tool_pose(self, T: np.ndarray) -> np.ndarray:
         """The closed-form IK is compiled for the description's tool: the pose that tool has
         when this robot's tool is at T (T itself when the tool is unchanged or T is not an
         array of poses, which the IK then reports)."""

@@ -11,11 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from .._typing import RobotLike
-from ..robot import Robot
 
 
 def with_payload(robot: RobotLike, mass_kg: float,
-                 offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Robot:
+                 offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> RobotLike:
     """The robot with a point mass ``mass_kg`` at the tool frame origin + ``offset_m``
     (tool axes, m), lumped into the last link (``robot.with_payload``)."""
     if not (np.isfinite(mass_kg) and mass_kg > 0):
@@ -23,7 +22,7 @@ def with_payload(robot: RobotLike, mass_kg: float,
     return robot.with_payload(mass_kg, com=offset_m)
 
 
-def scaled_inertia(robot: RobotLike, factor: float) -> Robot:
+def scaled_inertia(robot: RobotLike, factor: float) -> RobotLike:
     """The robot with every link mass, first moment and inertia multiplied by ``factor``
     (centres of mass unchanged; friction and armature kept)."""
     if not (np.isfinite(factor) and factor > 0):

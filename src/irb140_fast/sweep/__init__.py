@@ -14,6 +14,7 @@ Declaring a sweep (``Sweep``, the distributions) needs numpy only; running one n
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 from .distributions import (
     choice,
@@ -27,6 +28,14 @@ from .distributions import (
 )
 from .plan import Plan
 from .spec import RobotSpec, Sweep
+
+if TYPE_CHECKING:  # what __getattr__ serves, for the type checker
+    from .checkpoint import Checkpoint as Checkpoint
+    from .driver import check as check
+    from .driver import columns as columns
+    from .driver import run as run
+    from .figures import write_figures as write_figures
+    from .summary import write_summary as write_summary
 
 #: Names served by modules that import pandas (loaded on first use).
 _LAZY = {"run": "driver", "check": "driver", "columns": "driver", "Checkpoint": "checkpoint",

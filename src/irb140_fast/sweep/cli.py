@@ -12,8 +12,16 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 from .spec import Sweep
+
+if TYPE_CHECKING:
+    from .executors import Where
+
+
+class Closable(Protocol):
+    def close(self) -> object: ...
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -57,7 +65,7 @@ class _Bar:
             sys.stderr.write("\n")
 
 
-def _executor(args: argparse.Namespace) -> tuple[object, object]:
+def _executor(args: argparse.Namespace) -> tuple[Where, Closable | None]:
     """(executor, resource to close) from the command-line choice."""
     if args.scheduler or args.local_cluster:
         from distributed import Client, LocalCluster
@@ -77,7 +85,9 @@ def _executor(args: argparse.Namespace) -> tuple[object, object]:
 
 
 class _Closing:
-    def __init__(self, *things: object) -> None:
+    """Closes a client, then its cluster."""
+
+    def __init__(self, *things: Closable) -> None:
         self.things = things
 
     def close(self) -> None:

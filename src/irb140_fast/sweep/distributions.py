@@ -16,8 +16,9 @@ into a value:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import SupportsFloat
 
 import numpy as np
 
@@ -26,10 +27,9 @@ SEED_BOUND = 2 ** 63 - 1
 
 
 def _finite(x: object, what: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: expected a finite number, got {x!r}") from None
+    if isinstance(x, str | bytes) or not isinstance(x, SupportsFloat):
+        raise ValueError(f"{what}: expected a finite number, got {x!r}")
+    v = float(x)
     if not math.isfinite(v):
         raise ValueError(f"{what}: expected a finite number, got {x!r}")
     return v
@@ -46,6 +46,11 @@ class Distribution:
     """Base of every kind; ``mode`` is "independent", "grid" or "design"."""
 
     mode = "independent"
+
+    def draw(self, rng: np.random.Generator) -> object:
+        """One run's value from its own generator (independent kinds only)."""
+        raise TypeError(f"{type(self).__name__}: values are enumerated (grid) or designed "
+                        f"(QMC), not drawn per run")
 
     def describe(self) -> dict:
         """JSON-ready {kind: arguments} (the TOML schema), for sweep.json and summaries."""
@@ -241,8 +246,9 @@ def sobol(low: float, high: float, log: bool = False) -> Design:
 
 
 #: TOML/dict form {kind: arguments} → constructor (``from_config``).
-KINDS = {"uniform": uniform, "normal": normal, "log_uniform": log_uniform, "grid": grid,
-         "choice": choice, "seeds": seeds, "latin_hypercube": latin_hypercube, "sobol": sobol}
+KINDS: dict[str, Callable[..., Distribution]] = {
+    "uniform": uniform, "normal": normal, "log_uniform": log_uniform, "grid": grid,
+    "choice": choice, "seeds": seeds, "latin_hypercube": latin_hypercube, "sobol": sobol}
 
 
 def from_config(name: str, spec: object) -> Distribution:

@@ -15,7 +15,8 @@ import numpy as np
 import pandas as pd
 
 from .checkpoint import Checkpoint
-from .executors import check_executor, execute, worker_count
+from .distributions import Choice, Grid
+from .executors import Where, check_executor, execute, worker_count
 from .parameters import Setup, joint_of
 from .plan import Plan
 from .runner import COLUMNS, PER_JOINT, build_setup, run_one
@@ -38,8 +39,9 @@ def check(sweep: Sweep) -> Setup:
         joint = joint_of(name)
         if joint is not None and joint > n:
             raise ValueError(f"vary.{name}: the robot has {n} joints")
-    if "case" in sweep.vary:
-        unknown = [v for v in sweep.vary["case"].values if v not in setup.cases]
+    cases = sweep.vary.get("case")
+    if isinstance(cases, Grid | Choice):  # check(): "case" is a grid or choice of labels
+        unknown = [v for v in cases.values if v not in setup.cases]
         if unknown:
             raise ValueError(f"vary.case: unknown case labels {unknown}; expected some of "
                              f"{list(setup.cases)}")
@@ -62,7 +64,7 @@ def columns(sweep: Sweep, n: int) -> list[str]:
     return ["run", *sweep.vary, *own, *per_joint, "message", "wall_time_s"]
 
 
-def run(sweep: Sweep, executor: object = "threads", workers: int | None = None,
+def run(sweep: Sweep, executor: Where = "threads", workers: int | None = None,
         out: str | Path | None = None, resume: bool = False,
         progress: Callable[[int, int], None] | None = None) -> pd.DataFrame:
     """Run ``sweep``; one row per run, sorted by run index.

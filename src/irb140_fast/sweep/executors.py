@@ -12,8 +12,9 @@ from __future__ import annotations
 import multiprocessing
 import os
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from typing import Any, Protocol, TypeGuard
 
 import numpy as np
 
@@ -23,7 +24,19 @@ from .spec import Sweep
 Chunk = tuple[np.ndarray, dict[str, np.ndarray]]  # (run indices, their varied values)
 
 
-def worker_count(executor: object, workers: int | None) -> int:
+class DaskClient(Protocol):
+    """The part of ``dask.distributed.Client`` a sweep uses (dask is optional: no import)."""
+
+    def submit(self, func: Callable[..., Any], *args: Any, **kwargs: Any) -> Any: ...
+    def scheduler_info(self, *args: Any, **kwargs: Any) -> dict[str, Any]: ...
+    def cancel(self, futures: list[Any]) -> object: ...
+
+
+#: Where a sweep runs: "threads", "processes" or a Dask client.
+Where = str | DaskClient
+
+
+def worker_count(executor: Where, workers: int | None) -> int:
     """How many chunks run at once: ``workers`` or the cores (threads, processes), or the
     cluster's total threads (Dask)."""
     if _is_client(executor):
@@ -40,7 +53,7 @@ def worker_count(executor: object, workers: int | None) -> int:
     return workers
 
 
-def _is_client(executor: object) -> bool:
+def _is_client(executor: object) -> TypeGuard[DaskClient]:
     return type(executor).__name__ == "Client" and hasattr(executor, "submit") \
         and hasattr(executor, "scheduler_info")
 
@@ -53,7 +66,7 @@ def check_executor(executor: object) -> None:
                      f"Client, got {executor!r}")
 
 
-def execute(sweep: Sweep, chunks: list[Chunk], executor: object,
+def execute(sweep: Sweep, chunks: list[Chunk], executor: Where,
             workers: int | None) -> Iterator[tuple[Chunk, dict]]:
     """Run every chunk; yield (chunk, run_chunk's result) in completion order."""
     check_executor(executor)
@@ -78,7 +91,7 @@ def execute(sweep: Sweep, chunks: list[Chunk], executor: object,
                 fut.cancel()
 
 
-def _dask(sweep: Sweep, chunks: list[Chunk], client: object) -> Iterator[tuple[Chunk, dict]]:
+def _dask(sweep: Sweep, chunks: list[Chunk], client: DaskClient) -> Iterator[tuple[Chunk, dict]]:
     from distributed import as_completed as dask_completed
 
     # The sweep travels with each task (a few kB): no scattered data a dead worker could take

@@ -4,12 +4,16 @@ varied parameter (ok runs; the others are counted in the legend)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
 from .distributions import LogUniform
 from .spec import Sweep
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 ERROR = "max_error_rad"
 
@@ -19,19 +23,18 @@ def _ok(table: pd.DataFrame) -> pd.DataFrame:
     return ok[ok[ERROR] > 0]  # a log axis
 
 
-def _axes(plt: object, columns: int) -> tuple[object, np.ndarray]:
-    fig, axes = plt.subplots(1, columns, figsize=(5.0 * columns, 3.6), squeeze=False)
-    return fig, axes[0]
+def _axes(columns: int) -> tuple[Figure, np.ndarray]:
+    """A figure (no pyplot: no global state, safe beside other threads) and its row of
+    ``columns`` axes."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.0 * columns, 3.6))
+    return fig, fig.subplots(1, columns, squeeze=False)[0]
 
 
 def distribution_figure(table: pd.DataFrame, path: Path, dpi: int = 80) -> Path:
     """Empirical CDF of max |e| per controller (log axis)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax,) = _axes(plt, 1)
+    fig, (ax,) = _axes(1)
     ok = _ok(table)
     for name, group in table.groupby("controller", sort=True):
         values = np.sort(ok.loc[ok["controller"] == name, ERROR].to_numpy())
@@ -51,19 +54,13 @@ def distribution_figure(table: pd.DataFrame, path: Path, dpi: int = 80) -> Path:
     ax.set_title("Tracking error distribution per controller")
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
     return path
 
 
 def parameter_figure(table: pd.DataFrame, sweep: Sweep, path: Path, dpi: int = 80) -> Path:
     """max |e| against each varied parameter (numeric ones scattered, names as categories)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     names = [k for k in sweep.vary if k in table.columns]
-    fig, axes = _axes(plt, max(1, len(names)))
+    fig, axes = _axes(max(1, len(names)))
     ok = _ok(table)
     for ax, name in zip(axes, names):
         numeric = pd.api.types.is_numeric_dtype(table[name])
@@ -87,7 +84,6 @@ def parameter_figure(table: pd.DataFrame, sweep: Sweep, path: Path, dpi: int = 8
     fig.suptitle("Tracking error against each varied parameter (ok runs)")
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
     return path
 
 

@@ -27,9 +27,11 @@ from __future__ import annotations
 import dataclasses
 import re
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from .._typing import RobotLike
 from ..sim import Controller, Trajectory, by_name
 from .distributions import Choice, Design, Distribution, Grid, LogUniform, Normal, Seeds, Uniform
 
@@ -116,24 +118,26 @@ class Setup:
     """The nominal run: plant, reference, controller, simulate options, and (scenarios)
     the set-up of every case by label (for the ``case`` parameter)."""
 
-    robot: object
+    robot: RobotLike
     trajectory: Trajectory
     controller: Controller
-    options: dict
+    options: dict[str, Any]  # simulate's keyword arguments
     label: str = ""
-    cases: dict = field(default_factory=dict)
+    cases: dict[str, Setup] = field(default_factory=dict)
 
 
-def apply(setup: Setup, values: dict) -> tuple[object, Trajectory, Controller, dict]:
+def apply(setup: Setup, values: dict[str, object]
+          ) -> tuple[RobotLike, Trajectory, Controller, dict[str, Any]]:
     """(plant, trajectory, controller, simulate options) of one run with ``values``."""
     if "case" in values:
-        setup = setup.cases[values["case"]]
+        setup = setup.cases[str(values["case"])]
     ctrl = setup.controller
     if "controller" in values:
-        ctrl = by_name(values["controller"])
-    gains = {k: float(values[k]) for k in GAINS if k in values}
-    if gains:
-        ctrl = dataclasses.replace(ctrl, **gains)
+        ctrl = by_name(str(values["controller"]))
+    if any(k in values for k in GAINS):
+        ctrl = dataclasses.replace(ctrl, k0=_number(values, "k0", ctrl.k0),
+                                   k1=_number(values, "k1", ctrl.k1),
+                                   ki=_number(values, "ki", ctrl.ki))
     plant = _variant(setup.robot, values, "")
     model = ctrl.model if ctrl.model is not None else setup.robot
     varied_model = _variant(model, values, "model_")
@@ -142,7 +146,17 @@ def apply(setup: Setup, values: dict) -> tuple[object, Trajectory, Controller, d
     return plant, setup.trajectory, ctrl, _options(setup, values)
 
 
-def _variant(robot: object, values: dict, prefix: str) -> object:
+def _number(values: dict[str, object], key: str,
+            default: float | np.ndarray) -> float | np.ndarray:
+    """``values[key]`` as a float (checked numeric by ``check``), else ``default``."""
+    if key not in values:
+        return default
+    v = values[key]
+    assert isinstance(v, int | float | np.number)  # check() refused anything else
+    return float(v)
+
+
+def _variant(robot: RobotLike, values: dict[str, object], prefix: str) -> RobotLike:
     """``robot`` with the plant parameters named ``prefix`` + name; ``robot`` itself if none."""
     scale = values.get(prefix + "mass_scale")
     links = {j: values[f"{prefix}mass_scale_j{j}"] for j in range(1, robot.n + 1)
@@ -150,41 +164,44 @@ def _variant(robot: object, values: dict, prefix: str) -> object:
     friction = {k: values[prefix + k] for k in ("viscous", "coulomb") if prefix + k in values}
     out = robot
     if scale is not None or links or friction:
-        inertial = fric = None
+        inertial: np.ndarray | None = None
+        fric: np.ndarray | None = None
         if scale is not None or links:
-            inertial = np.array(robot.inertial_parameters, dtype=float)  # (n, 10)
+            inertial = np.array(robot.inertial_parameters, dtype=np.float64)  # (n, 10)
             if scale is not None:
-                inertial *= float(scale)
-            for j, s in links.items():
-                inertial[j - 1] *= float(s)
+                inertial *= _number(values, prefix + "mass_scale", 1.0)
+            for j in links:
+                inertial[j - 1] *= _number(values, f"{prefix}mass_scale_j{j}", 1.0)
         if friction:
-            fric = np.array(robot.friction_parameters, dtype=float)  # (n, 3): armature,
-            for col, key in ((1, "viscous"), (2, "coulomb")):       # viscous, Coulomb
+            fric = np.array(robot.friction_parameters, dtype=np.float64)  # (n, 3): armature,
+            for col, key in ((1, "viscous"), (2, "coulomb")):            # viscous, Coulomb
                 if key in friction:
-                    fric[:, col] = float(friction[key])
+                    fric[:, col] = _number(values, prefix + key, 0.0)
         out = out.with_parameters(inertial=inertial, friction=fric)
-    mass = values.get(prefix + "payload_mass")
-    if mass is not None and float(mass) != 0.0:  # 0 kg is the robot itself
+    mass = _number(values, prefix + "payload_mass", 0.0)
+    if mass != 0.0:  # 0 kg is the robot itself
         out = out.with_payload(float(mass))
     return out
 
 
-def _options(setup: Setup, values: dict) -> dict:
+def _options(setup: Setup, values: dict[str, object]) -> dict[str, Any]:
     opts = dict(setup.options)
     for key in SIM:
         if key in values:
-            opts[key] = float(values[key])
+            opts[key] = float(_number(values, key, 0.0))
     for key in ("integrator", "control"):
         if key in values:
             opts[key] = values[key]
     if "noise_seed" in values:
-        opts["seed"] = int(values["noise_seed"])
+        seed = values["noise_seed"]
+        assert isinstance(seed, int | np.integer)  # check(): seeds, or a list of integers
+        opts["seed"] = int(seed)
     n = setup.robot.n
     for state in ("q0", "qd0"):
         offset = np.zeros(n)
-        offset += float(values.get(f"{state}_offset", 0.0))
+        offset += _number(values, f"{state}_offset", 0.0)
         for j in range(1, n + 1):
-            offset[j - 1] += float(values.get(f"{state}_offset_j{j}", 0.0))
+            offset[j - 1] += _number(values, f"{state}_offset_j{j}", 0.0)
         if np.any(offset):
             start = opts.get(state)
             if start is None:

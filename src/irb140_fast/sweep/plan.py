@@ -56,7 +56,7 @@ class Plan:
         """Each design parameter's values for every run (one joint design per method)."""
         from scipy.stats import qmc
 
-        out = {}
+        out: dict[str, np.ndarray] = {}
         for method in ("latin_hypercube", "sobol"):
             names = [k for k, d in self.sweep.vary.items()
                      if isinstance(d, Design) and d.method == method]
@@ -75,8 +75,13 @@ class Plan:
             else:  # a power-of-two Sobol' sequence keeps its balance; the first runs taken
                 u = sampler.random_base2(max(0, int(np.ceil(np.log2(runs)))))[:runs]
             for col, name in enumerate(names):
-                out[name] = self.sweep.vary[name].from_unit(u[:, col])
+                out[name] = self._design(name).from_unit(u[:, col])
         return out
+
+    def _design(self, name: str) -> Design:
+        dist = self.sweep.vary[name]
+        assert isinstance(dist, Design)  # names were selected by kind
+        return dist
 
     def cell(self, index: int) -> tuple[int, ...]:
         """The grid cell (one index per grid parameter) of run ``index``."""
@@ -84,15 +89,15 @@ class Plan:
             return ()
         return tuple(int(c) for c in np.unravel_index(index % self.cells, self.shape))
 
-    def run_values(self, index: int) -> dict:
+    def run_values(self, index: int) -> dict[str, object]:
         """{name: value} of run ``index`` (0 <= index < runs)."""
         if not 0 <= index < self.sweep.runs:
             raise IndexError(f"run index {index} outside [0, {self.sweep.runs})")
         cell = dict(zip(self.grids, self.cell(index)))
-        out = {}
+        out: dict[str, object] = {}
         for name, dist in self.sweep.vary.items():
             if name in cell:
-                out[name] = dist.values[cell[name]]
+                out[name] = self.grids[name].values[cell[name]]
             elif isinstance(dist, Design):
                 out[name] = float(self._designs[name][index])
             else:

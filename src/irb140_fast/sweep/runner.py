@@ -33,19 +33,20 @@ _SETUPS: dict[str, Setup] = {}
 _LOCK = threading.Lock()
 
 
-def _fresh(traj: Trajectory) -> Trajectory:
+def _fresh(traj: Trajectory | None) -> Trajectory:
+    if traj is None:
+        raise ValueError("expected a scenario or a trajectory")  # refused by Sweep already
     return Trajectory(traj.breaks, traj.coefficients)
 
 
-def _model(ctrl: Controller) -> Controller:
-    if isinstance(ctrl.model, RobotSpec):
-        return dataclasses.replace(ctrl, model=ctrl.model.build())
-    return ctrl
+def _with_model(ctrl: Controller, model: RobotSpec | None) -> Controller:
+    return ctrl if model is None else dataclasses.replace(ctrl, model=model.build())
 
 
 def build_setup(sweep: Sweep) -> Setup:
     """The nominal set-up of ``sweep`` (built here, not taken from the caller's objects)."""
-    robot = None if sweep.robot is None else sweep.robot.build()
+    spec = sweep.robot_spec
+    robot = None if spec is None else spec.build()
     if sweep.scenario is not None:
         scenario, sim_opts = build(sweep.scenario, robot, **sweep.options)
         chosen = select(scenario, sweep.controller, sweep.case)[0]
@@ -55,7 +56,8 @@ def build_setup(sweep: Sweep) -> Setup:
                       {**chosen.defaults, **sim_opts}, chosen.label, cases)
     else:
         ctrl = sweep.controller if sweep.controller is not None else "flat"
-        ctrl = by_name(ctrl) if isinstance(ctrl, str) else _model(ctrl)
+        ctrl = by_name(ctrl) if isinstance(ctrl, str) else _with_model(ctrl,
+                                                                        sweep.controller_model)
         setup = Setup(robot if robot is not None else RobotSpec().build(),
                       _fresh(sweep.trajectory), ctrl, dict(sweep.options), ctrl.name)
     for s in [setup, *setup.cases.values()]:  # the C structs once, before threads share them

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model import Chain
 from ..robot import IRB140, Robot
 from ..sim import Controller, Trajectory
 from ..sim.scenarios import SCENARIOS, SIM_OPTIONS
@@ -36,13 +37,15 @@ class RobotSpec:
     """A picklable description of a robot: ``kind`` "default" (the packaged IRB 140),
     "urdf" (``source`` a path or the XML text, ``tool``), "dh" (``source`` a TOML path) or
     "chain" (``source`` an irb140_fast Chain). ``inertial`` (n, 10) and ``friction`` (n, 3),
-    when set, are applied with ``Robot.with_parameters`` after loading."""
+    when set, are applied with ``Robot.with_parameters`` after loading, and ``tool_pose``
+    (4, 4) with ``Robot.with_tool`` (a payload sits at the tool frame)."""
 
     kind: str = "default"
-    source: object = None
+    source: str | Path | Chain | None = None
     tool: str = "tool0"
     inertial: tuple | None = None
     friction: tuple | None = None
+    tool_pose: tuple | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ("default", "urdf", "dh", "chain"):
@@ -50,25 +53,34 @@ class RobotSpec:
                              f"{self.kind!r}")
         if self.kind != "default" and self.source is None:
             raise ValueError(f"robot: kind {self.kind!r} needs a source (path, text or chain)")
+        if (self.kind == "chain") != isinstance(self.source, Chain):
+            raise ValueError(f"robot: kind {self.kind!r} with a source of type "
+                             f"{type(self.source).__name__}; a Chain goes with kind 'chain' "
+                             f"only")
 
     def build(self) -> Robot:
         """The Robot (compiled on first use for a non-default description, then cached)."""
+        source = self.source
         if self.kind == "default":
             robot = IRB140()
+        elif isinstance(source, Chain):
+            robot = Robot.from_chain(source)
+        elif source is None:  # refused in __post_init__
+            raise ValueError(f"robot: kind {self.kind!r} needs a source")
         elif self.kind == "urdf":
-            robot = Robot.from_urdf(self.source, tool=self.tool)
-        elif self.kind == "dh":
-            robot = Robot.from_dh(self.source)
+            robot = Robot.from_urdf(source, tool=self.tool)
         else:
-            robot = Robot.from_chain(self.source)
+            robot = Robot.from_dh(source)
         if self.inertial is not None or self.friction is not None:
             robot = robot.with_parameters(
                 inertial=None if self.inertial is None else np.array(self.inertial),
                 friction=None if self.friction is None else np.array(self.friction))
+        if self.tool_pose is not None:
+            robot = robot.with_tool(np.array(self.tool_pose))
         return robot
 
     @classmethod
-    def of(cls, robot: object) -> RobotSpec:
+    def of(cls, robot: RobotSpec | Robot | str | Path) -> RobotSpec:
         """The description of a live ``robot`` (its chain; its run-time parameters if they
         differ from the description's)."""
         if isinstance(robot, RobotSpec):
@@ -83,17 +95,16 @@ class RobotSpec:
         same = robot.chain.content_hash() == default.chain.content_hash()
         spec = cls("default") if same else cls("chain", robot.chain)
         base = spec.build() if not same else default
-        inertial = _changed(robot, base, "inertial_parameters")
-        friction = _changed(robot, base, "friction_parameters")
-        if inertial is None and friction is None:
+        inertial = _changed(robot.inertial_parameters, base.inertial_parameters)
+        friction = _changed(robot.friction_parameters, base.friction_parameters)
+        tool_pose = _changed(robot.tool_transform, base.tool_transform)
+        if inertial is None and friction is None and tool_pose is None:
             return spec
-        return cls(spec.kind, spec.source, spec.tool, inertial, friction)
+        return cls(spec.kind, spec.source, spec.tool, inertial, friction, tool_pose)
 
 
-def _changed(robot: object, base: object, name: str) -> tuple | None:
-    if not hasattr(robot, name):
-        return None
-    mine, theirs = np.asarray(getattr(robot, name)), np.asarray(getattr(base, name))
+def _changed(mine: np.ndarray, theirs: np.ndarray) -> tuple | None:
+    """``mine`` as nested tuples (hashable, picklable) if it differs from ``theirs``."""
     return None if np.array_equal(mine, theirs) else tuple(map(tuple, mine.tolist()))
 
 
@@ -125,12 +136,15 @@ class Sweep:
     seed: int = 0
     scenario: str | None = None
     case: str | None = None
-    robot: object = None
+    robot: RobotSpec | Robot | str | Path | None = None
     trajectory: Trajectory | None = None
     controller: Controller | str | None = None
     options: Mapping[str, object] = field(default_factory=dict)
     keep: int | Callable[[dict], bool] | None = None
     chunk_size: int | None = None
+    #: The controller's own model, as a RobotSpec (set from ``controller.model``, which is
+    #: stored as None: a Controller holds a live robot, which does not pickle).
+    controller_model: RobotSpec | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -156,8 +170,8 @@ class Sweep:
             set_(self, "trajectory", Trajectory(self.trajectory.breaks,
                                                 self.trajectory.coefficients))
         if isinstance(self.controller, Controller) and self.controller.model is not None:
-            set_(self, "controller", dataclasses.replace(
-                self.controller, model=RobotSpec.of(self.controller.model)))
+            set_(self, "controller_model", RobotSpec.of(_live(self.controller.model)))
+            set_(self, "controller", dataclasses.replace(self.controller, model=None))
         cells = math.prod(len(d.values) for d in vary.values() if isinstance(d, Grid))
         if cells > self.runs:
             raise ValueError(f"runs: {self.runs} is fewer than the {cells} grid cells; every "
@@ -194,6 +208,12 @@ class Sweep:
         return hashlib.sha256(pickle.dumps(self.describe(), protocol=4)).hexdigest()[:16]
 
     @property
+    def robot_spec(self) -> RobotSpec | None:
+        """The plant's description (None: the scenario's or the default robot)."""
+        assert self.robot is None or isinstance(self.robot, RobotSpec)  # __post_init__
+        return self.robot
+
+    @property
     def grid_names(self) -> list[str]:
         return [k for k, d in self.vary.items() if isinstance(d, Grid)]
 
@@ -205,7 +225,9 @@ class Sweep:
                 "case": self.case,
                 "controller": self.controller if isinstance(self.controller, str | None)
                 else repr(self.controller),
-                "robot": None if self.robot is None else _describe_robot(self.robot),
+                "robot": None if self.robot_spec is None else _describe_robot(self.robot_spec),
+                "controller_model": None if self.controller_model is None
+                else _describe_robot(self.controller_model),
                 "trajectory": None if self.trajectory is None else
                 _array_digest((self.trajectory.breaks, self.trajectory.coefficients)),
                 "options": {k: _plain(v) for k, v in self.options.items()},
@@ -276,12 +298,21 @@ def _robot_config(section: object, base: Path | None) -> RobotSpec | None:
 
 def _describe_robot(spec: RobotSpec) -> dict:
     source = spec.source
-    if spec.kind == "chain":
+    if isinstance(source, Chain):
         source = source.content_hash()
-    out = {"kind": spec.kind, "source": source, "tool": spec.tool}
-    if spec.inertial is not None or spec.friction is not None:
-        out["parameters"] = _array_digest((spec.inertial, spec.friction))
+    elif isinstance(source, Path):
+        source = str(source)
+    out: dict[str, object] = {"kind": spec.kind, "source": source, "tool": spec.tool}
+    if spec.inertial is not None or spec.friction is not None or spec.tool_pose is not None:
+        out["parameters"] = _array_digest((spec.inertial, spec.friction, spec.tool_pose))
     return out
+
+
+def _live(model: object) -> Robot:
+    """A controller's model as a Robot (its annotation is the RobotLike protocol)."""
+    if not isinstance(model, Robot):
+        raise TypeError(f"controller.model: expected a Robot, got {type(model).__name__}")
+    return model
 
 
 def _array_digest(obj: object) -> str:
