@@ -106,35 +106,41 @@ def local_cluster(subset: int) -> dict[str, Any]:
 
 
 def measure(runs: int, subset: int, progress: bool) -> dict[str, Any]:
-    say = (lambda m: print(m, file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    """Every stage, the 1- and 2-thread sweeps of ``runs`` first; each stage's figures go
+    to stderr as it ends (with ``progress``), so a stopped run still reports them."""
+    def say(message: str) -> None:
+        if progress:
+            print(message, file=sys.stderr, flush=True)
+
+    def stage(key: str, result: dict[str, Any]) -> dict[str, Any]:
+        result["rss_mb_after"] = rss_mb()  # flat in the number of runs: rows only kept
+        out[key] = result
+        say(json.dumps({key: result}, default=float))
+        return result
+
     out: dict[str, Any] = {"runs": runs, "subset": subset, "cores": os.cpu_count(),
                            "case": f"tracking-pid-vs-flat / {CASE} (5 s, RK4, 1 ms)",
                            "load_at_start": load()}
     sw.run(make_sweep(8), workers=1)  # imports (pandas, scipy) outside the timings
-    rss0 = rss_mb()
-    say(f"plain loop of irb.simulate, {subset} runs")
-    out["plain_loop"] = plain_loop(subset)
-    say(f"sweep, 2 threads, {subset} runs")
-    out["subset_2_threads"] = timed_sweep(make_sweep(subset), workers=2)
-    rss_subset = rss_mb()
+    out["rss_mb_before"] = rss_mb()
     say(f"sweep, 1 thread, {runs} runs")
-    out["threads_1"] = one = timed_sweep(make_sweep(runs), workers=1)
+    one = stage("threads_1", timed_sweep(make_sweep(runs), workers=1))
     say(f"sweep, 2 threads, {runs} runs")
-    out["threads_2"] = two = timed_sweep(make_sweep(runs), workers=2)
-    out["rss_mb"] = {"before": rss0, f"after_{subset}": rss_subset,
-                     f"after_{runs}": rss_mb()}  # before the cluster stage imports dask
+    two = stage("threads_2", timed_sweep(make_sweep(runs), workers=2))
     out["speedup_1_to_2"] = one["wall_s"] / two["wall_s"]
-    # per run, CPU: what the sweep adds to each simulation (chunking, rows, the table)
-    loop = out["plain_loop"]
+    say(f"plain loop of irb.simulate, {subset} runs")
+    loop = stage("plain_loop", plain_loop(subset))
+    say(f"sweep, 2 threads, {subset} runs")
+    sub = stage("subset_2_threads", timed_sweep(make_sweep(subset), workers=2))
+    # per run: what the sweep adds to each simulation (chunking, rows, the table)
     out["overhead_beyond_simulations_cpu"] = ((one["cpu_s"] / one["runs"])
                                               / (loop["cpu_s"] / loop["runs"]) - 1.0)
     out["overhead_beyond_simulations_wall"] = ((one["wall_s"] / one["runs"])
                                                / (loop["wall_s"] / loop["runs"]) - 1.0)
     say(f"sweep, 2-worker LocalCluster, {subset} runs")
-    out["local_cluster"] = local_cluster(subset)
-    if "wall_s" in out["local_cluster"]:
-        out["cluster_over_threads"] = out["local_cluster"]["wall_s"] / out[
-            "subset_2_threads"]["wall_s"]
+    lc = stage("local_cluster", local_cluster(subset))
+    if "wall_s" in lc:
+        out["cluster_over_threads"] = lc["wall_s"] / sub["wall_s"]
     out["load_average_at_end"] = load()
     return out
 
@@ -164,7 +170,9 @@ def report(r: dict[str, Any]) -> str:
                   f"(start-up {lc['startup_s']:.1f} s apart)"]
     else:
         lines.append(f"  LocalCluster: {lc['skipped']}")
-    mem = ", ".join(f"{k} {v:.0f} MB" for k, v in r["rss_mb"].items())
+    mem = ", ".join([f"before {r['rss_mb_before']:.0f} MB"] + [
+        f"after {k} {r[k]['rss_mb_after']:.0f} MB" for k in
+        ("threads_1", "threads_2", "plain_loop", "subset_2_threads")])
     lines += [f"  resident memory: {mem}", f"  load average at the end: {r['load_average_at_end']}"]
     return "\n".join(lines)
 

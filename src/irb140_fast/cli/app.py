@@ -72,7 +72,9 @@ def parser() -> argparse.ArgumentParser:
     a.add_argument("--scenario", action="append", metavar="NAME",
                    help="run only this scenario (repeatable; default: the paper's study)")
     a.add_argument("--all", action="store_true",
-                   help="every registered scenario, also those that compile a model variant")
+                   help="every registered scenario, and the robustness sweep (1,000 runs: "
+                   "flat vs PID + G over payload 0-6 kg and +-10 %% mass errors; needs the "
+                   "sweep extra)")
     a.add_argument("--dpi", type=int, default=80, help="figure resolution (default 80)")
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_parser("list", help="list scenarios, their controllers and cases",

@@ -84,13 +84,19 @@ def paper(args: argparse.Namespace) -> int:
     outputs.dpi(args.dpi)
     out = outputs.writable_dir("--out", args.out)
     outputs.need("matplotlib", "paper")
+    if args.all:
+        outputs.need("pandas", "paper --all (its robustness sweep)", extra="sweep")
     start = time.perf_counter()
     summary = run_study(out, names=names, progress=not args.quiet, dpi=args.dpi,
-                        stream=terminal.ProgressStream(sys.stderr))
+                        stream=terminal.ProgressStream(sys.stderr), robustness=args.all)
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
     columns = terminal.width()
     terminal.out(f"{len(runs)} runs, {summary['simulation_time_s']:.2f} s simulating, "
                  f"{time.perf_counter() - start:.2f} s in all; see {out / 'summary.md'}")
+    if "robustness" in summary:
+        rb = summary["robustness"]
+        terminal.out(f"robustness study: {rb['runs']} runs in {rb['sweep_wall_time_s']:.2f} s "
+                     f"on threads ({rb['statuses']}); see {out / 'summary.md'}")
     failed = [r for r in runs if r["status"] != "ok"]
     if failed:
         terminal.out(f"{len(failed)} of the runs gave no numbers (the study expects some "

@@ -73,10 +73,10 @@ def dpi(value: int) -> int:
     return value
 
 
-def need(module: str, why: str) -> None:
+def need(module: str, why: str, extra: str = "study") -> None:
     """The optional dependency ``module`` is installed, else a line saying how to get it."""
     if importlib.util.find_spec(module) is None:
-        raise CommandError(f"{why} needs {module}: pip install 'irb140-fast[study]'")
+        raise CommandError(f"{why} needs {module}: pip install 'irb140-fast[{extra}]'")
 
 
 def _writable_directory(flag: str, text: str, directory: Path) -> None:

@@ -59,8 +59,10 @@ def study_notes(robot: RobotLike) -> dict:
 
 def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] | None = None,
               progress: bool = True, dpi: int = 80,
-              stream: TextSink | None = None) -> dict:
-    """Run every scenario, write figures, summary.md and summary.json into ``out``."""
+              stream: TextSink | None = None, robustness: bool = False) -> dict:
+    """Run every scenario, write figures, summary.md and summary.json into ``out``; with
+    ``robustness``, also the payload / mass-error sweep (``study.robustness``: 1,000 runs,
+    needs pandas) after the scenarios."""
     start = time.perf_counter()
     warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
     warming.start()
@@ -76,6 +78,7 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     warming.join()
     figures = _draw_all(dict(zip(names, reports, strict=True)), out, dpi)
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
+    extra = _robustness(out, dpi, stream if progress else None) if robustness else None
     notes = study_notes(robot)
     summary = {
         "robot": robot.name,
@@ -86,10 +89,24 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
                        "runs": [res.summary() for _, res in rep.runs]} for rep in reports],
         "simulation_time_s": sim_time,
     }
+    if extra is not None:
+        summary["robustness"] = {k: v for k, v in extra.items() if k != "markdown"}
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
-    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes))
+    text = _markdown(summary, reports, figures, notes)
+    (out / "summary.md").write_text(text if extra is None else text + "\n" + extra["markdown"])
     return summary
+
+
+def _robustness(out: Path, dpi: int, stream: TextSink | None) -> dict[str, Any]:
+    """The robustness sweep (pandas imported here: ``paper`` alone does not need it). Runs
+    after the drawing fork, so no thread of it is alive when the study forks."""
+    from .robustness import RUNS, run_robustness
+
+    if stream is not None:
+        stream.write(f"robustness study: {RUNS} runs (payload, mass errors) on threads\n")
+        stream.flush()
+    return run_robustness(out, dpi=dpi)
 
 
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:

@@ -1,0 +1,74 @@
+"""The robustness study of ``paper --all`` (study/robustness.py): its sweep is flat vs PID + G
+on an unknown payload and a mis-scaled model, its rows are those ``irb.simulate`` gives on
+``robot.with_payload`` / ``with_parameters``, its tables count every run once."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+import irb140_fast as irb
+
+pytest.importorskip("pandas")
+pytest.importorskip("matplotlib")
+from irb140_fast.study import robustness  # noqa: E402  (after the skips: needs pandas)
+
+RUNS = 8
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("robustness")
+    return out, robustness.run_robustness(out, runs=RUNS, workers=2)
+
+
+def test_sweep_declares_payload_mass_error_and_both_controllers():
+    sweep = robustness.robustness_sweep()
+    assert sweep.runs == 1000
+    assert sweep.vary["payload_mass"].describe() == {"uniform": [0.0, 6.0]}
+    assert sweep.vary["model_mass_scale"].describe() == {"uniform": [0.9, 1.1]}
+    assert sweep.vary["case"].describe() == {"grid": list(robustness.CASES)}
+
+
+def test_rows_are_simulate_on_the_payload_and_scaled_model(robot):
+    table = irb.sweep.run(robustness.robustness_sweep(runs=4), workers=2)
+    cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO)[0].cases}
+    assert list(table["case"]) == [robustness.CASES[i % 2] for i in range(4)]
+    for row in table.itertuples():
+        case = cases[row.case]
+        model = robot.with_parameters(inertial=robot.inertial_parameters
+                                      * row.model_mass_scale)
+        ctrl = dataclasses.replace(case.controller, model=model)
+        res = irb.simulate(robot.with_payload(row.payload_mass), case.trajectory, ctrl,
+                           **case.defaults)
+        assert row.status == res.status == "ok"
+        assert row.max_error_rad == res.max_abs_error_rad
+        assert row.peak_torque_nm == res.max_abs_torque_nm
+
+
+def test_writes_figures_and_tables_counting_every_run(study):
+    out, entry = study
+    assert entry["runs"] == RUNS and sum(entry["statuses"].values()) == RUNS
+    for name in entry["figures"]:
+        assert (out / name).stat().st_size > 1000
+    md = entry["markdown"]
+    for label in ("payload (kg)", "model mass ×"):
+        head = md.index(f"| {label} |")
+        rows = [line for line in md[head:].split("\n\n")[0].splitlines()[2:]]
+        assert sum(int(r.split("|")[3]) for r in rows) == RUNS
+        assert {r.split("|")[1].strip() for r in rows} <= set(robustness.CASES)
+    assert re.search(r"\| 0–2 \|", md) or re.search(r"\| 2–4 \|", md) or "| 4–6 |" in md
+    per = entry["per_controller"]
+    assert {k: v["runs"] for k, v in per.items()} == {c: RUNS // 2 for c in robustness.CASES}
+
+
+def test_default_paper_study_has_no_robustness_sweep(tmp_path):
+    from irb140_fast.study.run import run_study
+
+    summary = run_study(tmp_path, names=["open-loop-gravity-comp"], progress=False)
+    assert "robustness" not in summary
+    assert "robustness" not in (tmp_path / "summary.md").read_text()
+    assert not np.any([p.name.startswith("robustness") for p in tmp_path.iterdir()])
