@@ -8,7 +8,7 @@ import sys
 
 from .. import __version__
 from ..sweep import cli as sweep_cli
-from . import codes, commands, terminal
+from . import codes, commands, robots, terminal
 from .codes import CommandError
 
 #: Library parameter names that errors quote and that a flag of the same name sets.
@@ -21,6 +21,8 @@ EXAMPLES = """examples:
   irb140-fast simulate --scenario setpoint-pd-vs-flat --case 'PD + G, paper gains, RK4 1 ms'
   irb140-fast simulate --scenario task-arc --controller task-flat --animate arm.gif
   irb140-fast paper --out paper-study
+  irb140-fast simulate --robot ur5.urdf --tool tool0 --scenario task-line
+  irb140-fast paper --robot panda.urdf --tool panda_hand --out panda-study
   irb140-fast sweep sweep.toml --out sweep-out --workers 2
 """
 
@@ -30,8 +32,9 @@ def parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(
         prog="irb140-fast", formatter_class=raw,
-        description="Flatness-based control of the ABB IRB 140: run one scenario of the "
-                    "paper's study, or the whole study.",
+        description="Flatness-based control of the ABB IRB 140 (or your arm: --robot "
+                    "FILE): run one scenario of the paper's study, or the whole study. A "
+                    "scenario that cannot run on the arm is refused, naming what it needs.",
         epilog=EXAMPLES + "\n" + codes.HELP)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="{simulate,paper,list,sweep}")
@@ -55,6 +58,7 @@ def parser() -> argparse.ArgumentParser:
                    "radau, bdf, ...)")
     s.add_argument("--max-steps", type=int, help="refuse runs needing more integrator "
                    "steps (scipy methods: right-hand-side evaluations) than this")
+    robots.add_flags(s)
     s.add_argument("--json", metavar="FILE", help="write the run's summary as JSON here")
     s.add_argument("--plot", metavar="FILE.png", help="write the run's figure here (more "
                    "figures of the scenario go next to it as FILE-<kind>.png)")
@@ -75,6 +79,7 @@ def parser() -> argparse.ArgumentParser:
                    help="every registered scenario, and the robustness sweep (1,000 runs: "
                    "flat vs PID + G over payload 0-6 kg and +-10 %% mass errors; needs the "
                    "sweep extra)")
+    robots.add_flags(a)
     a.add_argument("--dpi", type=int, default=80, help="figure resolution (default 80)")
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_parser("list", help="list scenarios, their controllers and cases",

@@ -36,15 +36,31 @@ LEGEND_PT, FOOTER_PT = 7.0, 6.0
 ZERO_COLOR = "#666666"
 
 
-def _figure() -> tuple[Any, np.ndarray]:
+def _joints(report: Any) -> int:
+    """The robot's joint count (6 for the IRB 140), from the first run's samples."""
+    runs = report.runs
+    return int(np.shape(runs[0][1].q)[1]) if runs else 6
+
+
+def _panels_in(n: int) -> float:
+    """Height of the panel rows for n joints, three panels a row (inches)."""
+    return PANELS_IN * max(1, math.ceil(n / 3)) / 2
+
+
+def _figure(n: int = 6) -> tuple[Any, np.ndarray]:
+    """A figure with one panel per joint, three per row (the IRB 140: two rows)."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
+    rows = max(1, math.ceil(n / 3))
     fig = Figure(figsize=(WIDTH_IN, 5.2))  # fixed margins: constrained layout doubles the cost
-    axes = fig.subplots(2, 3, sharex=True).ravel()
+    grid = fig.subplots(rows, 3, sharex=True).ravel()
+    for ax in grid[n:]:  # 7 joints: the last row has one panel
+        ax.remove()
+    axes = grid[:n]
     for ax in axes:
         ax.yaxis.set_major_locator(MaxNLocator(5))
     return fig, axes
@@ -59,8 +75,9 @@ def _label(axes: np.ndarray, ylabel: str) -> None:
         ax.tick_params(labelsize=7)
     for ax in axes[::3]:
         ax.set_ylabel(ylabel, fontsize=7)
-    for ax in axes[3:]:
+    for ax in axes[max(0, len(axes) - 3):]:  # the lowest panel of each column
         ax.set_xlabel("t (s)", fontsize=7)
+        ax.xaxis.set_tick_params(labelbottom=True)
 
 
 def thin(t: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -133,7 +150,8 @@ def angles_figure(report: ScenarioReport) -> Any:
     top, in the legend with the runs it belongs to when there are several)."""
     sc, runs = report.scenario, report.runs
     show = sc.display or (lambda q: q)
-    fig, axes = _figure()
+    n_joints = _joints(report)
+    fig, axes = _figure(n_joints)
     # (k, case, t, q, q*) per valid run
     valid: list[Any] = [(k, case, *thin(res.t, show(res.q), show(res.q_ref)))
              for k, (case, res) in enumerate(runs) if res.ok]
@@ -171,7 +189,8 @@ def angles_figure(report: ScenarioReport) -> Any:
         handles.append(line)
         labels.append(ref_names[r] + coincidence_note(on_ref[r], names))
     _label(axes, "rad" + (" (paper angles)" if sc.display else ""))
-    finish(fig, f"{sc.title} ({sc.figure} of the paper): joint angles", handles, labels, runs)
+    finish(fig, f"{sc.title} ({sc.figure} of the paper): joint angles", handles, labels, runs,
+           panels_in=_panels_in(n_joints))
     return fig
 
 
@@ -237,7 +256,8 @@ ZERO_LABEL = "on the 'exact 0' band: error exactly 0 (no log)"
 def errors_figure(report: ScenarioReport) -> Any:
     """One panel per joint: |q − q*| on a log scale for every valid run."""
     sc, runs = report.scenario, report.runs
-    fig, axes = _figure()
+    n_joints = _joints(report)
+    fig, axes = _figure(n_joints)
     valid: list[Any] = [(k, case, *thin(res.t, res.error)) for k, (case, res) in enumerate(runs)
              if res.ok]
     logs = [log_curve(e) for *_, e in valid]
@@ -259,7 +279,7 @@ def errors_figure(report: ScenarioReport) -> Any:
         labels.append(ZERO_LABEL)
     _label(axes, "log10 |e| (rad)")
     finish(fig, f"{sc.title} ({sc.figure} of the paper): |q − q*|, deviation from the "
-           "reference", handles, labels, runs)
+           "reference", handles, labels, runs, panels_in=_panels_in(n_joints))
     return fig
 
 

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .._typing import RobotLike
+from ..robot import Robot
 from ..sweep import Sweep, grid, uniform
 from ..sweep.driver import run
 from ..sweep.figures import distribution_figure, parameter_figure
@@ -35,18 +37,22 @@ PAYLOAD_BINS = (0.0, 2.0, 4.0, 6.0)
 MASS_BINS = (0.9, 0.95, 1.0, 1.05, 1.1)
 
 
-def robustness_sweep(runs: int = RUNS, seed: int = 0) -> Sweep:
-    """The declared sweep: ``runs`` runs, the cases alternating (a grid)."""
-    return Sweep(scenario=SCENARIO, case=CASES[0], runs=runs, seed=seed,
+def robustness_sweep(runs: int = RUNS, seed: int = 0, robot: Robot | None = None) -> Sweep:
+    """The declared sweep: ``runs`` runs, the cases alternating (a grid), on ``robot``
+    (default the IRB 140)."""
+    return Sweep(scenario=SCENARIO, case=CASES[0], runs=runs, seed=seed, robot=robot,
                  vary={"case": grid(list(CASES)), "payload_mass": uniform(*PAYLOAD_KG),
                        "model_mass_scale": uniform(*MASS_ERROR)})
 
 
 def run_robustness(out: Path, runs: int = RUNS, workers: int | None = None,
-                   dpi: int = 80) -> dict[str, Any]:
+                   dpi: int = 80, robot: RobotLike | None = None) -> dict[str, Any]:
     """Run the sweep on threads, write its two figures into ``out``; returns the summary
     entry (runs, times, figure names, per-controller figures, and the markdown section)."""
-    sweep = robustness_sweep(runs)
+    if robot is not None and not isinstance(robot, Robot):
+        raise TypeError(f"robot: expected a Robot (a sweep rebuilds it from its description), "
+                        f"got {type(robot).__name__}")
+    sweep = robustness_sweep(runs, robot=robot)
     start = time.perf_counter()
     table = run(sweep, executor="threads", workers=workers)
     sweep_s = time.perf_counter() - start

@@ -12,6 +12,7 @@ from typing import Any
 
 from ..._arrays import as_scalar
 from ..._typing import RobotLike
+from ...errors import ScenarioRefusedError
 from ..controllers import Controller
 from ..result import SimResult
 from ..simulate import check_robot
@@ -26,7 +27,8 @@ from .paper import (
 )
 from .task import task_arc_scenario, task_line_scenario
 
-__all__ = ["SCENARIOS", "PAPER_STUDY", "build", "run_scenario", "scenario_report"]
+__all__ = ["SCENARIOS", "PAPER_STUDY", "build", "requirements", "run_scenario",
+           "scenario_report"]
 
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "open-loop-zero-torque": open_loop_zero_torque,
@@ -64,7 +66,18 @@ def build(name: str, robot: RobotLike | None = None, **options: Any) -> tuple[Sc
     except TypeError as exc:
         raise TypeError(f"scenario {name!r}: {exc} (simulation options: "
                         f"{sorted(SIM_OPTIONS)})") from None
-    return scenario, sim_opts
+    return scenario.check(), sim_opts
+
+
+def requirements(name: str, robot: RobotLike | None = None,
+                 **options: object) -> list[str]:
+    """The requirements scenario ``name`` does not meet on ``robot`` (default the IRB 140),
+    as messages; empty when it can run (see ``Scenario.requirements``)."""
+    try:
+        build(name, robot, **options)
+    except ScenarioRefusedError as exc:
+        return exc.unmet
+    return []
 
 
 def run_scenario(name: str, controller: Controller | str | None = None,
@@ -78,6 +91,11 @@ def run_scenario(name: str, controller: Controller | str | None = None,
             the scenario has no case for runs on its default set-up. Default: the first case.
         case: pick the case by its label instead.
         robot: the plant (default the IRB 140).
+
+    Raises:
+        ScenarioRefusedError: the scenario cannot run on ``robot`` (a posture outside its joint
+            limits, no reachable path, a joint count the controller cannot take); the
+            message names each unmet requirement.
         options: ``simulate`` options (duration, dt, control, control_rate, integrator, …)
             override the case's; other keywords go to the scenario builder.
     """
