@@ -12,6 +12,7 @@ timed on a prefix and marked extrapolated, with its basis. ``--quick`` (CI) runs
                                        # ./benchmarks/results/ when run from a checkout
     irb140-bench --quick --json out.json
     irb140-bench --baseline pin-cpp    # ratios to Pinocchio C++ instead of the generated C
+    irb140-bench --sweep [--runs N]    # the sweep benchmark instead (benchmarks/sweep.py)
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from irb140_fast.kinematics.ik import ik_theta
 from irb140_fast.robot import IRB140, Robot
 
 from . import c_loop, load, naive_stage, pinocchio, report, scenario
+from . import sweep as sweep_bench
 from .timing import Progress, Result, Skip, summarise, time_interleaved, time_once
 
 KERNEL_NAMES = tuple(k.name for k in KERNELS)
@@ -399,6 +401,9 @@ def load_robot(args: argparse.Namespace) -> Robot:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if "--sweep" in argv:  # the sweep benchmark, with its own options (benchmarks/sweep.py)
+        return sweep_bench.main([a for a in argv if a != "--sweep"])
     args = parse(argv)
     started = time.perf_counter()
     cfg = Config.make(args.quick)

@@ -5,7 +5,9 @@
     tau = robot.inverse_dynamics(q, qd, qdd)
 """
 
+import importlib
 import sys
+from typing import TYPE_CHECKING
 
 from . import errors
 from .conventions import abb_to_paper, paper_to_abb
@@ -26,6 +28,10 @@ from .sim import (
 from .sim.scenarios import SCENARIOS, run_scenario, scenario_report
 from .sim.stepper import Stepper
 
+if TYPE_CHECKING:  # served by __getattr__ on first use
+    from . import identify as identify
+    from . import sweep as sweep
+
 # `import irb140_fast.ik` / `.cartesian` keep working: the modules moved into kinematics/.
 sys.modules[f"{__name__}.ik"] = ik
 sys.modules[f"{__name__}.cartesian"] = cartesian
@@ -34,11 +40,10 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str) -> object:
-    """``irb.identify`` on first use: it needs scipy, an optional dependency."""
-    if name == "identify":
-        import importlib
-
-        return importlib.import_module(".identify", __name__)
+    """``irb.identify`` and ``irb.sweep`` on first use: they need optional dependencies
+    (scipy; pandas and dask), which ``import irb140_fast`` does not."""
+    if name in ("identify", "sweep"):
+        return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -7,6 +7,7 @@ import re
 import sys
 
 from .. import __version__
+from ..sweep import cli as sweep_cli
 from . import codes, commands, generate, identify, robots, terminal
 from .codes import CommandError
 
@@ -24,6 +25,7 @@ EXAMPLES = """examples:
   irb140-fast paper --robot panda.urdf --tool panda_hand --out panda-study
   irb140-fast generate robot.urdf --tool tool0 --out robot_c
   irb140-fast identify --out identification
+  irb140-fast sweep sweep.toml --out sweep-out --workers 2
 """
 
 
@@ -38,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
         epilog=EXAMPLES + "\n" + codes.HELP)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True,
-                           metavar="{simulate,paper,identify,list,generate}")
+                           metavar="{simulate,paper,identify,sweep,list,generate}")
     s = sub.add_parser("simulate", help="run one case of a named scenario", epilog=codes.HELP,
                        formatter_class=raw,
                        description="Run one case of a scenario and print its summary. "
@@ -78,7 +80,9 @@ def parser() -> argparse.ArgumentParser:
                    help="run only this scenario (repeatable; default: the paper's study)")
     a.add_argument("--all", action="store_true",
                    help="every registered scenario, also those that compile a model variant, "
-                   "and the identification loop (`identify`) into DIR/identification")
+                   "the identification loop (`identify`) into DIR/identification, and the "
+                   "robustness sweep (1,000 runs: flat vs PID + G over payload 0-6 kg and "
+                   "+-10 %% mass errors; needs the sweep extra)")
     robots.add_flags(a)
     a.add_argument("--dpi", type=int, default=80, help="figure resolution (default 80)")
     a.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -86,6 +90,7 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="list scenarios, their controllers and cases",
                    epilog=codes.HELP, formatter_class=raw)
     generate.add_parser(sub, codes.HELP)
+    sweep_cli.add_parser(sub)
     return p
 
 
@@ -105,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
 def _run(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)  # usage errors exit 2, --help and --version 0
     run = {"simulate": commands.simulate, "paper": commands.paper, "list": commands.listing,
-           "generate": generate.generate, "identify": identify.identify}
+           "generate": generate.generate, "identify": identify.identify,
+           "sweep": sweep_cli.main}
     try:
         return run[args.command](args)
     except CommandError as exc:

@@ -86,13 +86,20 @@ def paper(args: argparse.Namespace) -> int:
     out = outputs.writable_dir("--out", args.out)
     outputs.need("matplotlib", "paper")
     robot = robots.load(args)
+    if args.all:
+        outputs.need("pandas", "paper --all (its robustness sweep)", extra="sweep")
     start = time.perf_counter()
     summary = run_study(out, robot=robot, names=names, progress=not args.quiet, dpi=args.dpi,
-                        stream=terminal.ProgressStream(sys.stderr), identification=args.all)
+                        stream=terminal.ProgressStream(sys.stderr), identification=args.all,
+                        robustness=args.all)
     runs = [r for s in summary["scenarios"] for r in s["runs"]]
     columns = terminal.width()
     terminal.out(f"{len(runs)} runs, {summary['simulation_time_s']:.2f} s simulating, "
                  f"{time.perf_counter() - start:.2f} s in all; see {out / 'summary.md'}")
+    if "robustness" in summary:
+        rb = summary["robustness"]
+        terminal.out(f"robustness study: {rb['runs']} runs in {rb['sweep_wall_time_s']:.2f} s "
+                     f"on threads ({rb['statuses']}); see {out / 'summary.md'}")
     failed = [r for r in runs if r["status"] != "ok"]
     if failed:
         terminal.out(f"{len(failed)} of the runs gave no numbers (the study expects some "

@@ -66,9 +66,12 @@ def study_notes(robot: RobotLike) -> dict:
 
 def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] | None = None,
               progress: bool = True, dpi: int = 80,
-              stream: TextSink | None = None, identification: bool = False) -> dict:
+              stream: TextSink | None = None, identification: bool = False,
+              robustness: bool = False) -> dict:
     """Run every scenario, write figures, summary.md and summary.json into ``out``; with
-    ``identification`` also the identification loop into ``out/identification``."""
+    ``identification`` also the identification loop into ``out/identification``; with
+    ``robustness``, also the payload / mass-error sweep (``study.robustness``: 1,000 runs,
+    needs pandas) after the scenarios."""
     start = time.perf_counter()
     warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
     warming.start()
@@ -89,6 +92,9 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     warming.join()
     figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
+    tracked = any(rep.scenario.name == "tracking-pid-vs-flat" for rep in reports)
+    extra = (_robustness(out, robot, dpi, stream if progress else None)
+             if robustness and tracked else None)  # its scenario refused: not run either
     notes = study_notes(robot)
     summary = {
         "robot": robot.name,
@@ -100,14 +106,18 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
         "refused": refused,
         "simulation_time_s": sim_time,
     }
-    extra = ""
+    if extra is not None:
+        summary["robustness"] = {k: v for k, v in extra.items() if k != "markdown"}
+    ident_md = ""
     if identification:
         ident = write_report(out / "identification", run_loop(cast("Robot", robot)), dpi=dpi)
         summary["identification"] = ident
-        extra = _identification_markdown(ident)
+        ident_md = _identification_markdown(ident)
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
-    (out / "summary.md").write_text(_markdown(summary, reports, figures, notes, robot) + extra)
+    text = _markdown(summary, reports, figures, notes, robot)
+    text = text if extra is None else text + "\n" + extra["markdown"]
+    (out / "summary.md").write_text(text + ident_md)
     return summary
 
 
@@ -124,6 +134,18 @@ def _identification_markdown(ident: dict) -> str:
         "| model | RMS error (rad) | max error (rad) |", "|---|---|---|", *rows, "",
         *[f"![{f}](identification/{f})" for f in ident["figures"]],
         "", "Details: [identification/summary.md](identification/summary.md)", ""])
+
+
+def _robustness(out: Path, robot: RobotLike, dpi: int,
+                stream: TextSink | None) -> dict[str, Any]:
+    """The robustness sweep (pandas imported here: ``paper`` alone does not need it). Runs
+    after the drawing fork, so no thread of it is alive when the study forks."""
+    from .robustness import RUNS, run_robustness
+
+    if stream is not None:
+        stream.write(f"robustness study: {RUNS} runs (payload, mass errors) on threads\n")
+        stream.flush()
+    return run_robustness(out, robot=robot, dpi=dpi)
 
 
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
