@@ -33,8 +33,9 @@ def test_the_split_sources_are_all_compiled(tmp_path: Path) -> None:
     """Every csrc/*.c reaches the extension; only the public headers reach the cdef."""
     assert len(SOURCES) >= 8
     assert _cffi_build.sources(tmp_path) == SOURCES  # tmp_path: a robot without C files
-    assert [h.name for h in _cffi_build.headers(tmp_path)] == ["irbf_model.h", "sim.h"]
-    assert {h.name for h in CSRC.glob("*.h")} - {"irbf_model.h", "sim.h"}, "private headers"
+    public = ["irbf_model.h", "sim.h", "ik_numerical.h"]
+    assert [h.name for h in _cffi_build.headers(tmp_path)] == public
+    assert {h.name for h in CSRC.glob("*.h")} - set(public), "private headers"
     assert hasattr(lib, "irbf_sim_run") and not hasattr(lib, "irbfi_derivative")
 
 
