@@ -37,7 +37,7 @@ static double* joint_rows(long count, unsigned* seed)
 static double* poses_of(const double* q, long count)
 {
     double* T = check_fill(count * 16, 0.0);
-    for (long i = 0; i < count; ++i) check(irb140_fk(q + N * i, T + 16 * i) == IRBF_OK, "fk");
+    for (long i = 0; i < count; ++i) check(irb140_fk(TH, q + N * i, T + 16 * i) == IRBF_OK, "fk");
     return T;
 }
 
@@ -55,7 +55,7 @@ static void check_answers(const double* T, const double* q, const int* status,
     for (long i = 0; i < count; ++i) {
         if (status[i] != IRBF_IKN_CONVERGED) continue;
         *solved += 1.0;
-        check(irb140_fk(q + N * i, F) == IRBF_OK, "fk of the answer");
+        check(irb140_fk(TH, q + N * i, F) == IRBF_OK, "fk of the answer");
         check(pose_distance(F, T + 16 * i) < 1e-9, "a converged answer reproduces the pose");
         check(residual[2 * i] <= 1e-10 && residual[2 * i + 1] <= 1e-10, "residual in tol");
         for (int j = 0; j < N; ++j)
@@ -198,7 +198,8 @@ int main(void)
 {
     unsigned seed = 1414u;
     M = irb140_model();
-    TH = check_fill(13 * N + 15, 0.0);  /* the kernels of this table fold the model in */
+    TH = check_fill(IRB140_NTHETA, 0.0);  /* exact size: the robot's own model vector */
+    for (int k = 0; k < IRB140_NTHETA; ++k) TH[k] = irb140_theta0[k];
     LO = check_fill(N, 0.0);
     HI = check_fill(N, 0.0);
     for (int j = 0; j < N; ++j) {
