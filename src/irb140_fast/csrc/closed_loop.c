@@ -98,6 +98,80 @@ int irbfi_derivative(const irbf_sim* s, double t, const double* x, const double*
     return IRBF_OK;
 }
 
+/* The controller's torque (saturated) and its Jacobian dtau (n x 3n) and de (n x 3n) at x
+ * seen with noise; a clipped joint's row of dtau is zero (its torque is the limit). */
+static int control_jacobian(const irbf_sim* s, double t, const double* x, const double* noise,
+                            double* tau, double* dtau, double* de)
+{
+    const int n = s->plant->n;
+    double ref[3 * IRBF_MAX_DOF], xm[2 * IRBF_MAX_DOF];
+    int flags[IRBF_MAX_DOF];
+    int rc = irbf_traj_eval(s->traj, t, ref, ref + n, ref + 2 * n, NULL);
+    if (rc != IRBF_OK) return rc;
+    memcpy(xm, x, 2 * (size_t)n * sizeof(double));
+    if (noise && (s->noise_q || s->noise_qd))
+        for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
+    rc = irbfi_control_jacobian(s->control, t, xm, xm + n, x + 2 * n, ref, ref + n, ref + 2 * n,
+                                tau, dtau, de);
+    if (rc != IRBF_OK) return rc;
+    for (int j = 0; j < n; ++j)
+        if (!isfinite(tau[j])) return IRBF_ERR_OUTPUT;
+    irbfi_saturate(s, tau, flags);
+    for (int j = 0; j < n; ++j)
+        if (flags[j]) memset(dtau + j * 3 * n, 0, 3 * (size_t)n * sizeof(double));
+    return IRBF_OK;
+}
+
+int irbfi_derivative_jacobian(const irbf_sim* s, double t, const double* x, const double* noise,
+                              const double* tau_held, double* jac)
+{
+    const int n = s->plant->n, w = 3 * n;
+    double tau[IRBF_MAX_DOF], D[3 * IRBF_MAX_DOF * IRBF_MAX_DOF];
+    double dtau[3 * IRBF_MAX_DOF * IRBF_MAX_DOF], de[3 * IRBF_MAX_DOF * IRBF_MAX_DOF];
+    int rc = IRBF_OK;
+    if (tau_held) {  /* held torque, frozen integrator: only the plant depends on x */
+        memcpy(tau, tau_held, (size_t)n * sizeof(double));
+        memset(dtau, 0, (size_t)(n * w) * sizeof(double));
+        memset(de, 0, (size_t)(n * w) * sizeof(double));
+    } else {
+        rc = control_jacobian(s, t, x, noise, tau, dtau, de);
+        if (rc != IRBF_OK) return rc;
+    }
+    rc = s->plant->forward_dynamics_derivatives(irbfi_theta(s->plant, s->theta), x, x + n, tau,
+                                                D);
+    if (rc != IRBF_OK) return rc;
+    const double *dq = D, *dqd = D + n * n, *minv = D + 2 * n * n;
+    memset(jac, 0, (size_t)(n * w) * sizeof(double));  /* q' = qd */
+    for (int i = 0; i < n; ++i) jac[i * w + n + i] = 1.0;
+    for (int i = 0; i < n; ++i)  /* qdd = FD(q, qd, tau(x)) */
+        for (int j = 0; j < w; ++j) {
+            double acc = j < n ? dq[i * n + j] : j < 2 * n ? dqd[i * n + j - n] : 0.0;
+            for (int k = 0; k < n; ++k) acc += minv[i * n + k] * dtau[k * w + j];
+            jac[(n + i) * w + j] = acc;
+        }
+    memcpy(jac + 2 * n * w, de, (size_t)(n * w) * sizeof(double));  /* z' = e */
+    return IRBF_OK;
+}
+
+int irbfi_derivative_jacobian_fd(const irbf_sim* s, double t, const double* x,
+                                 const double* noise, const double* tau_held, double* jac)
+{
+    const int m = 3 * s->plant->n;
+    double f0[3 * IRBF_MAX_DOF], f1[3 * IRBF_MAX_DOF], xp[3 * IRBF_MAX_DOF];
+    int rc = irbfi_derivative(s, t, x, noise, tau_held, f0, NULL, NULL, NULL);
+    if (rc != IRBF_OK) return rc;
+    memcpy(xp, x, (size_t)m * sizeof(double));
+    for (int j = 0; j < m; ++j) {
+        double delta = 1.4901161193847656e-08 * (fabs(x[j]) > 1.0 ? fabs(x[j]) : 1.0);
+        xp[j] = x[j] + delta;
+        rc = irbfi_derivative(s, t, xp, noise, tau_held, f1, NULL, NULL, NULL);
+        xp[j] = x[j];
+        if (rc != IRBF_OK) return rc;
+        for (int i = 0; i < m; ++i) jac[i * m + j] = (f1[i] - f0[i]) / delta;
+    }
+    return IRBF_OK;
+}
+
 /* The joint with the largest |q| or |qd| in x (non-finite counts as infinite), and which. */
 static int worst_joint(const irbf_sim* s, const double* x, int* what)
 {

@@ -8,7 +8,7 @@
 
 /* ---- SDIRK3: Alexander's 3-stage, L-stable, stiffly accurate, order 3 --------------------
  * Stage i solves Y = base_i + h gamma f(t + c_i h, Y) by simplified Newton with the matrix
- * I - h gamma J, J = df/dx by forward differences, kept while Newton converges in a few
+ * I - h gamma J, J = df/dx (analytic: irbfi_derivative_jacobian), kept while Newton converges in a few
  * iterations. L-stability damps the unresolved poles (PD on a light wrist) instead of
  * amplifying them as an explicit step does.
  * Torque saturation makes f only piecewise smooth: where a joint's clip switches inside the
@@ -34,28 +34,20 @@ static const double SDIRK_A[3][2] = {
     {1.20849664917601007033, -0.64436317068446906975},
 };
 
-/* Factor I - hg J at (t, x) for the step gamma h = hg, J by forward differences of the
- * closed-loop derivative. Returns IRBF_OK, the derivative's status, or IRBF_ERR_OUTPUT for a
- * singular matrix. */
+/* Factor I - hg J at (t, x) for the step gamma h = hg, J the closed-loop Jacobian: analytic
+ * (irbfi_derivative_jacobian), or by forward differences when s->fd_jacobian is set.
+ * Returns IRBF_OK, the evaluation's status, or IRBF_ERR_OUTPUT for a singular matrix. */
 static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
                           double t, const double* x, double hg)
 {
     const int m = 3 * s->plant->n;
-    double f0[3 * IRBF_MAX_DOF], f1[3 * IRBF_MAX_DOF], xp[3 * IRBF_MAX_DOF];
     double* a = st->jac_lu;
     st->jac_valid = 0;
-    int rc = irbfi_derivative(s, t, x, st->noise, tau_held, f0, NULL, NULL, NULL);
+    int rc = s->fd_jacobian ? irbfi_derivative_jacobian_fd(s, t, x, st->noise, tau_held, a)
+                            : irbfi_derivative_jacobian(s, t, x, st->noise, tau_held, a);
     if (rc != IRBF_OK) return rc;
-    memcpy(xp, x, (size_t)m * sizeof(double));
-    for (int j = 0; j < m; ++j) {
-        double delta = 1.4901161193847656e-08 * (fabs(x[j]) > 1.0 ? fabs(x[j]) : 1.0);
-        xp[j] = x[j] + delta;
-        rc = irbfi_derivative(s, t, xp, st->noise, tau_held, f1, NULL, NULL, NULL);
-        xp[j] = x[j];
-        if (rc != IRBF_OK) return rc;
-        for (int i = 0; i < m; ++i)
-            a[i * m + j] = (i == j ? 1.0 : 0.0) - hg * (f1[i] - f0[i]) / delta;
-    }
+    for (int i = 0; i < m * m; ++i) a[i] *= -hg;
+    for (int i = 0; i < m; ++i) a[i * m + i] += 1.0;
     st->jacobians += 1;
     st->jac_valid = irbfi_lu_factor(a, st->jac_piv, m);
     st->jac_hg = hg;

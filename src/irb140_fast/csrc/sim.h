@@ -196,6 +196,9 @@ typedef struct irbf_sim {
     const double* noise_q;           /* (n) std of measurement noise on q, rad, or NULL */
     const double* noise_qd;          /* (n) std on qd, rad/s, or NULL */
     double blowup;                   /* |q_j| or |qd_j| above this means divergence */
+    int fd_jacobian;                 /* SDIRK3's Newton Jacobian and irbf_sim_rhs_jacobian:
+                                        0 analytic (default), 1 forward differences of the
+                                        right-hand side (3n + 1 evaluations; the reference) */
 } irbf_sim;
 
 /* Everything that changes during a run. Set t0, steps = 0 and x, then call irbf_sim_seed. */
@@ -215,7 +218,7 @@ typedef struct irbf_sim_state {
     double first_limit_time;         /* first joint-limit violation, s (or -1) */
     int first_limit_joint;           /* its joint, or -1 */
     unsigned long long rng[4];       /* xoshiro256** state for the noise */
-    /* SDIRK3 only: LU factors of I - h gamma J (J = df/dx by finite differences, reused
+    /* SDIRK3 only: LU factors of I - h gamma J (J = df/dx, see fd_jacobian; reused
      * while the simplified Newton iteration converges fast), and counters. */
     double jac_lu[9 * IRBF_MAX_DOF * IRBF_MAX_DOF];
     int jac_piv[3 * IRBF_MAX_DOF];
@@ -253,5 +256,15 @@ int irbf_sim_rhs(const irbf_sim* s, double t, const double* x, const double* tau
  * NULL. tau_held: one torque (n) for every row, or NULL. Returns 0 or 1 + the failed row. */
 long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const double* x,
                         const double* tau_held, double* xdot, double* tau);
+
+/* Jacobian of irbf_sim_rhs at the same arguments: jac [out] (3n x 3n) row-major, element
+ * [i, j] = d xdot_i / d x_j. Analytic unless s->fd_jacobian: the plant's
+ * forward_dynamics_derivatives (its theta) chained with the controller's torque Jacobian
+ * through the controller model's rnea_derivatives (its theta); the task-space controller's
+ * joint acceleration and tool error by forward differences, its RNEA analytic. A saturated
+ * joint's torque, and a held torque (tau_held != NULL), do not depend on x; Coulomb friction's
+ * sign has zero derivative. Returns IRBF_OK or an error status. */
+int irbf_sim_rhs_jacobian(const irbf_sim* s, double t, const double* x, const double* tau_held,
+                          double* jac);
 
 #endif

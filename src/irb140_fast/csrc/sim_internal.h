@@ -37,6 +37,18 @@ int irbfi_control_torque(const irbf_sim* s, double t, const double* x, const dou
 int irbfi_derivative(const irbf_sim* s, double t, const double* x, const double* noise,
                      const double* tau_held, double* xdot, double* tau_out, int* flags,
                      const double* ref);
+/* The Jacobian of irbfi_derivative with respect to x (3n), jac [out] (3n x 3n) row-major,
+ * element [i, j] = d xdot_i / d x_j, at the same arguments (noise: the controller sees
+ * x + noise; tau_held != NULL: the torque is constant). Analytic: the plant's
+ * forward_dynamics_derivatives (its theta) chained with the controller's torque Jacobian
+ * (irbfi_control_jacobian, the controller model's theta); a saturated joint's torque does not
+ * depend on x. Returns IRBF_OK or the failing evaluation's status. */
+int irbfi_derivative_jacobian(const irbf_sim* s, double t, const double* x, const double* noise,
+                              const double* tau_held, double* jac);
+/* The same Jacobian by forward differences of irbfi_derivative (3n + 1 evaluations, step
+ * sqrt(eps) max(1, |x_j|)): the reference of s->fd_jacobian. */
+int irbfi_derivative_jacobian_fd(const irbf_sim* s, double t, const double* x,
+                                 const double* noise, const double* tau_held, double* jac);
 /* Is the candidate state x usable? 0 on NaN/inf or |q|, |qd| beyond s->blowup. */
 int irbfi_state_ok(const irbf_sim* s, const double* x);
 /* Record a divergence at x and time t (what: IRBF_BAD_*, or -1 to find the worst of q, qd);
@@ -48,6 +60,17 @@ int irbfi_mark_diverged(const irbf_sim* s, irbf_sim_state* st, const double* x, 
 int irbfi_mark_failed(const irbf_sim* s, irbf_sim_state* st, const double* x, int rc, double t);
 /* Add one step dt to the time outside the joint limits of st->x. */
 void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
+
+/* controller_jacobian.c: the controller torque tau [out] (n, before saturation) of
+ * irbf_control (or, for TASK, irbf_task_control at time t) and its Jacobians with respect to
+ * the measured state x = (q, qd, z): dtau [out] (n x 3n) and de [out] (n x 3n), that of the
+ * measured error (the derivative of z; for TASK the tool error). Joint-space laws: analytic
+ * (the controller model's rnea_derivatives and mass matrix); TASK: its acceleration and tool
+ * error by forward differences, the RNEA analytic. Returns IRBF_OK or the failing status. */
+int irbfi_control_jacobian(const irbf_controller* c, double t, const double* q,
+                           const double* qd, const double* z, const double* qr,
+                           const double* qdr, const double* qddr, double* tau, double* dtau,
+                           double* de);
 
 /* explicit.c, sdirk3.c: one step dt from x (3n) at the current time; k1 (3n): the derivative
  * at the step start; candidate xn (3n); xs receives the last stage state (where a failed

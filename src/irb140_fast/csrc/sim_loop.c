@@ -149,6 +149,14 @@ int irbf_sim_rhs(const irbf_sim* s, double t, const double* x, const double* tau
     return irbfi_derivative(s, t, x, NULL, tau_held, xdot, tau, NULL, NULL);
 }
 
+int irbf_sim_rhs_jacobian(const irbf_sim* s, double t, const double* x, const double* tau_held,
+                          double* jac)
+{
+    if (!irbfi_setup_valid(s, tau_held == NULL) || !x || !jac) return IRBF_ERR_INPUT;
+    return s->fd_jacobian ? irbfi_derivative_jacobian_fd(s, t, x, NULL, tau_held, jac)
+                          : irbfi_derivative_jacobian(s, t, x, NULL, tau_held, jac);
+}
+
 long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const double* x,
                         const double* tau_held, double* xdot, double* tau)
 {

@@ -35,12 +35,14 @@ class CSim:
         integrator, mode: keys of INTEGRATORS and MODES.
         dt: integrator step, s; substeps: integrator steps per sample period.
         tau_limit: (n,) saturation or None; noise_q, noise_qd: (n,) std or None.
+        fd_jacobian: SDIRK3's Newton Jacobian (and ``rhs_jacobian``) by forward differences
+            of the right-hand side instead of analytically (the reference to compare with).
     """
 
     def __init__(self, plant: RobotLike, controller: Controller | None,
                  trajectory: Trajectory | None, *, integrator: str, mode: str, dt: float,
                  substeps: int, tau_limit: np.ndarray | None, noise_q: np.ndarray | None,
-                 noise_qd: np.ndarray | None, blowup: float) -> None:
+                 noise_qd: np.ndarray | None, blowup: float, fd_jacobian: bool = False) -> None:
         ffi, lib, _ = plant.c_library
         self.ffi, self.lib, self.n = ffi, lib, plant.n
         self._keep: list[object] = [plant]
@@ -48,6 +50,7 @@ class CSim:
         s.plant, s.theta = self._model(plant), self._theta(plant)
         s.integrator, s.mode = INTEGRATORS[integrator], MODES[mode]
         s.dt, s.substeps, s.blowup = dt, substeps, blowup
+        s.fd_jacobian = int(bool(fd_jacobian))
         s.tau_limit = self._vector(tau_limit)
         lim = plant.joint_limits
         s.q_lower, s.q_upper = self._vector(lim[:, 0]), self._vector(lim[:, 1])
@@ -112,6 +115,39 @@ class CSim:
         self.x[:n], self.x[n:2 * n] = q0, qd0
         self.state.t0 = t0
         self.lib.irbf_sim_seed(self.state, seed & 0xFFFFFFFFFFFFFFFF)
+
+    # The closed loop's right-hand side and its Jacobian (noise-free) ------------------------
+
+    def rhs(self, t: float, x: np.ndarray,
+            tau_held: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(x' (3n,), applied torque (n,) N·m) at time t (s) and x = (q, qd, z) (3n,);
+        tau_held (n,): that torque applied (zero-order hold: z' = 0), None: the controller
+        evaluated (and saturated)."""
+        out, tau = np.empty(3 * self.n), np.empty(self.n)
+        self._call("irbf_sim_rhs", t, x, tau_held, out, tau)
+        return out, tau
+
+    def rhs_jacobian(self, t: float, x: np.ndarray,
+                     tau_held: np.ndarray | None = None) -> np.ndarray:
+        """(3n, 3n) d x'_i / d x_j of ``rhs`` at the same arguments: analytic, or by forward
+        differences if the setup was made with fd_jacobian (see irbf_sim_rhs_jacobian)."""
+        out = np.empty((3 * self.n, 3 * self.n))
+        self._call("irbf_sim_rhs_jacobian", t, x, tau_held, out)
+        return out
+
+    def _call(self, name: str, t: float, x: np.ndarray, tau_held: np.ndarray | None,
+              *outputs: Any) -> None:
+        xs = np.ascontiguousarray(x, dtype=np.float64)
+        if xs.shape != (3 * self.n,):
+            raise ValueError(f"x: expected ({3 * self.n},) (q, qd, z), got shape {xs.shape}")
+        held = self.ffi.NULL if tau_held is None else self._vector(tau_held)
+        buf = self.ffi.from_buffer
+        ptrs = [buf("double[]", o) for o in outputs]
+        rc = getattr(self.lib, name)(self.sim, float(t), buf("double[]", xs), held, *ptrs)
+        if rc != 0:
+            raise ArithmeticError(f"{name} failed at t = {t:g} s (status {rc}): the loop "
+                                  "cannot be evaluated there (non-finite state, torque or "
+                                  "singular task Jacobian)")
 
     # Results ------------------------------------------------------------------------------
 

@@ -54,7 +54,7 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
              noise_qd: ArrayLike | None = None, seed: int = 0,
              blowup: float = DEFAULT_BLOWUP,
              max_steps: int | None = None, rtol: float = 1e-10,
-             atol: float = 1e-12) -> SimResult:
+             atol: float = 1e-12, jacobian: str = "analytic") -> SimResult:
     """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
 
     Args:
@@ -86,6 +86,10 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
             right-hand-side evaluations (default 1,000,000: an explicit method on a stiff
             loop would otherwise run for hours).
         rtol, atol: tolerances of the scipy integrators.
+        jacobian: sdirk3's Newton matrix: "analytic" (the derivative kernels of plant and
+            controller model, chained through the control law; the task-space controller's
+            acceleration by finite differences) or "fd" (forward differences of the whole
+            right-hand side, 3n + 1 evaluations: the former method, for comparison).
 
     Returns:
         A SimResult: arrays, error summaries, status ("ok", "diverged", "unstable",
@@ -119,9 +123,11 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     limits = tau_limits(robot, saturate)
     nq, nqd = _noise(noise_q, "noise_q", n), _noise(noise_qd, "noise_qd", n)
     blowup = positive(blowup, "blowup")
+    if jacobian not in ("analytic", "fd"):
+        raise ValueError(f"jacobian: expected 'analytic' or 'fd', got {jacobian!r}")
     csim = CSim(robot, ctrl, traj, integrator=integrator if integrator in INTEGRATORS else "rk4",
                 mode=control, dt=grid.dt, substeps=grid.substeps, tau_limit=limits,
-                noise_q=nq, noise_qd=nqd, blowup=blowup)
+                noise_q=nq, noise_qd=nqd, blowup=blowup, fd_jacobian=jacobian == "fd")
     csim.reset(q0, qd0, grid.t0, int(seed))
     start = time.perf_counter()
     if integrator in SCIPY_METHODS:

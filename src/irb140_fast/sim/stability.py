@@ -5,8 +5,12 @@ near −4e7 1/s: explicit RK4 at 1 ms is then unstable by a factor ~1e17 per ste
 digital PD sampled at 1 kHz is unstable as a sampled-data loop. With torque saturation the
 state may stay bounded while being meaningless (a limit cycle at the torque limits), so a
 blow-up check alone cannot catch it. This module computes the spectral radius of the one-step
-map of the loop linearised about the reference (error dynamics; gravity, Coriolis and
-saturation neglected): above 1 the run's numbers are not a solution of the model.
+map of the closed loop x = (q, q̇, z) linearised about the reference states (q*(t), q̇*(t), 0):
+the analytic Jacobian of the C right-hand side (``irbf_sim_rhs_jacobian``: the plant's
+``forward_dynamics_derivatives`` chained through the controller model's derivatives, gravity
+and Coriolis included; saturation and noise left out). Above 1 the run's numbers are not a
+solution of the model. ``jacobian="fd"`` uses forward differences of the right-hand side
+instead (the former, reference method).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .._typing import RobotLike
+from ._cbind import CSim
 from .controllers import Controller
 from .trajectory import Trajectory
 
@@ -23,61 +28,59 @@ from .trajectory import Trajectory
 UNSTABLE = 1.0 + 1e-9
 #: Growth per step beyond the exact flow's exp(h max Re λ) that marks a step artefact.
 EXCESS = 1e-7
+#: Controllers whose loop is checked (the others are open loop: nothing to resolve).
+CLOSED_LOOP = ("flat", "pd", "task")
 
 
-def loop_blocks(plant: RobotLike, ctrl: Controller, q: np.ndarray) -> np.ndarray | None:
-    """The (3n, 3n) error-dynamics matrix A of (e, ė, z) at q, or None for open loop.
+def loop_jacobians(csim: CSim, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The linearised loop at (t, x): (A, A_held), each (3n, 3n).
 
-    For the task-space controller e is the tool error (task coordinates, n = 6)."""
-    n = plant.n
-    if ctrl.kind not in ("flat", "pd", "task"):
-        return None
-    k0, k1, ki = ctrl.gains(n)
-    if ctrl.kind in ("flat", "task") and _exact_model(plant, ctrl):
-        b = np.eye(n)  # exact linearisation: the plant sees v itself
-    elif ctrl.kind == "flat":  # tau = Mc v: the plant sees M^-1 Mc v
-        assert ctrl.model is not None  # _exact_model: None is the plant itself
-        b = np.linalg.solve(plant.mass_matrix(q), ctrl.model.mass_matrix(q))
-    elif ctrl.kind == "task":  # the tool sees J M^-1 Mc J^-1 of the commanded acceleration
-        assert ctrl.model is not None
-        J = plant.jacobian(q)
-        b = J @ np.linalg.solve(plant.mass_matrix(q), ctrl.model.mass_matrix(q)) \
-            @ np.linalg.inv(J)
-    else:
-        b = np.linalg.inv(plant.mass_matrix(q))
-    a = np.zeros((3 * n, 3 * n))
-    a[:n, n:2 * n] = np.eye(n)
-    a[n:2 * n, :n], a[n:2 * n, n:2 * n], a[n:2 * n, 2 * n:] = -b * k0, -b * k1, -b * ki
-    a[2 * n:, :n] = np.eye(n)
-    return a
-
-
-def _exact_model(plant: RobotLike, ctrl: Controller) -> bool:
-    return ctrl.model is None or ctrl.model is plant
+    A is d x'/d x with the controller evaluated (continuous control); A_held the same with
+    the controller's torque at x held constant (zero-order hold: only the plant varies)."""
+    a = csim.rhs_jacobian(t, x)
+    _, tau = csim.rhs(t, x)
+    return a, csim.rhs_jacobian(t, x, tau_held=tau)
 
 
 def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
-             period: float) -> np.ndarray:
-    """One-step (continuous control) or one-period (zoh) map of ẋ = A x."""
-    if control == "zoh":  # exact double integrator with the acceleration held over the period
-        acc = a[n:2 * n]
-        s = np.eye(3 * n)
-        s[:n] += period * np.eye(3 * n)[n:2 * n] + 0.5 * period ** 2 * acc
-        s[n:2 * n] += period * acc
-        s[2 * n:, :n] += period * np.eye(n)
-        return s
+             period: float, a_held: np.ndarray | None = None) -> np.ndarray:
+    """One-step (continuous control) or one-period (zoh) map of ẋ = A x, x = (q, q̇, z).
+
+    zoh: the plant A_held (default: the double integrator q̈ = 0) driven over the period by
+    the acceleration the controller commanded at the sample, (A − A_held) x_k, held; the
+    integral z gains period · ż(x_k). Exact (matrix exponential) for the linearised loop."""
+    m = 3 * n
+    eye = np.eye(m)
+    if control == "zoh":
+        return _zoh_map(a, n, period, a_held)
     if integrator == "euler":  # semi-implicit: v first, then x with the new v
-        acc = a[n:2 * n]
-        s = np.eye(3 * n)
-        s[n:2 * n] += h * acc
+        s = eye.copy()
+        s[n:2 * n] += h * a[n:2 * n]
         s[:n] += h * s[n:2 * n]
-        s[2 * n:, :n] += h * np.eye(n)
+        s[2 * n:] += h * a[2 * n:]
         return s
     if integrator == "sdirk3":  # stage by stage on x' = A x: (I - γZ) K_i = Z (x + Σ a_ij K_j)
         return _sdirk3_map(h * a)
     z = h * a  # RK4: the stability polynomial of the matrix
     z2 = z @ z
-    return np.eye(3 * n) + z + z2 / 2 + z2 @ z / 6 + z2 @ z2 / 24
+    return eye + z + z2 / 2 + z2 @ z / 6 + z2 @ z2 / 24
+
+
+def _zoh_map(a: np.ndarray, n: int, period: float, a_held: np.ndarray | None) -> np.ndarray:
+    from scipy.linalg import expm
+
+    m = 3 * n
+    if a_held is None:
+        a_held = np.zeros((m, m))
+        a_held[:n, n:2 * n] = np.eye(n)
+    aug = np.zeros((m + n, m + n))  # (x, held acceleration u): x' = A_held x + E u, u' = 0
+    aug[:m, :m] = a_held
+    aug[n:2 * n, m:] = np.eye(n)
+    aug[2 * n:m, :] = 0.0  # the integral is updated once per period, below
+    flow = expm(period * aug)
+    s = flow[:m, :m] + flow[:m, m:] @ (a - a_held)[n:2 * n]
+    s[2 * n:] = np.eye(m)[2 * n:] + period * a[2 * n:]
+    return s
 
 
 _GAMMA = 0.43586652150845899942
@@ -96,8 +99,13 @@ def _sdirk3_map(z: np.ndarray) -> np.ndarray:
 
 
 def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator: str, control: str,
-               h: float, period: float, samples: int = 3) -> dict | None:
+               h: float, period: float, samples: int = 3,
+               jacobian: str = "analytic") -> dict | None:
     """Worst spectral radius of the linearised loop's step map along the reference.
+
+    The loop is linearised at ``samples`` reference states (q*(t), q̇*(t), 0) spread over the
+    trajectory (the task-space controller: at the path's start only, where its joint state
+    is on the tool path), without saturation or noise. ``jacobian``: "analytic" or "fd".
 
     Returns None for open-loop controllers, else a dict: ``spectral_radius``,
     ``exact_growth`` (exp(h max Re λ), the model's own growth per step),
@@ -105,18 +113,27 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
     runaway mode; None when stable), ``stable`` (False when the step map grows faster than
     the model: the run is an artefact), ``continuous_loop_stable`` and ``basis``.
     """
+    if ctrl.kind not in CLOSED_LOOP:
+        return None
+    n = plant.n
+    csim = CSim(plant, ctrl, traj, integrator="rk4", mode="continuous", dt=h, substeps=1,
+                tau_limit=None, noise_q=None, noise_qd=None, blowup=np.inf,
+                fd_jacobian=jacobian == "fd")
     worst: dict[str, Any] | None = None
     h_eff = period if control == "zoh" else h
-    if ctrl.kind in ("flat", "task") and _exact_model(plant, ctrl):
-        samples = 1  # A does not depend on q
-    for t in np.linspace(traj.t_start, traj.t_end, samples):
+    times = [traj.t_start] if ctrl.kind == "task" else np.linspace(traj.t_start, traj.t_end,
+                                                                    samples)
+    for t in times:
+        x = np.concatenate([traj(t), traj.evaluate(t)[1], np.zeros(n)])
         with np.errstate(over="ignore", invalid="ignore"):  # huge gains: checked below
-            a = loop_blocks(plant, ctrl, traj(t))
-            if a is None:
-                return None
-            s = step_map(a, plant.n, integrator, control, h, period)
+            try:
+                a, a_held = loop_jacobians(csim, t, x)
+            except ArithmeticError:  # the loop cannot even be evaluated on its reference
+                return _overflowing(np.full((3 * n, 3 * n), np.inf), n, integrator, control)
+            s = step_map(a, n, integrator, control, h, period, a_held) \
+                if np.isfinite(a).all() and np.isfinite(a_held).all() else a
         if not (np.isfinite(a).all() and np.isfinite(s).all()):
-            return _overflowing(a, plant.n, integrator, control)
+            return _overflowing(a, n, integrator, control)
         lam = np.linalg.eigvals(a)
         rho = float(np.max(np.abs(np.linalg.eigvals(s))))
         # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
@@ -131,12 +148,13 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
     s = worst.pop("_s")
     if not worst["stable"]:  # name the joint that dominates the runaway mode
         mu, vec = np.linalg.eig(s)
-        mode = np.abs(vec[:, int(np.argmax(np.abs(mu)))]).reshape(3, plant.n)[:2].max(axis=0)
+        mode = np.abs(vec[:, int(np.argmax(np.abs(mu)))]).reshape(3, n)[:2].max(axis=0)
         worst["joint"] = int(np.argmax(mode))
-    worst["basis"] = (("tool " if ctrl.kind == "task" else "")
-                      + "error dynamics linearised along the reference; gravity, Coriolis and "
-                      "saturation neglected; " + ("per control period (zoh)" if control == "zoh"
-                                                  else f"per {integrator} step"))
+    worst["basis"] = ("closed loop linearised at the reference states ("
+                      + ("analytic" if jacobian == "analytic" else "finite-difference")
+                      + " Jacobian; saturation and noise left out); "
+                      + ("per control period (zoh)" if control == "zoh"
+                         else f"per {integrator} step"))
     return worst
 
 
