@@ -2,7 +2,7 @@
  * controller's part of the closed-loop Jacobian. The joint-space laws are differentiated
  * analytically through the controller model's own derivative kernels (its theta, not the
  * plant's). The task-space law's joint acceleration v(q, qd, z) and tool error are
- * differentiated by forward differences (their chain through fk, the Jacobian, Jdot qd, the
+ * differentiated by central differences (their chain through fk, the Jacobian, Jdot qd, the
  * SO(3) logarithm and J^-1 is not generated); the RNEA that turns v into a torque is
  * chained analytically. */
 #include <math.h>
@@ -66,32 +66,37 @@ static int flat_jacobian(const irbf_controller* c, const double* th, const doubl
     return c->gravity ? IRBF_OK : add_gravity_jacobian(m, th, q, -1.0, dtau);
 }
 
-/* TASK: v and the tool error by forward differences over x = (q, qd, z) (the step of the
- * simulator's former finite-difference Jacobian), the RNEA chained analytically. */
+/* TASK: v and the tool error by central differences over (q, qd) (step eps^(1/3) max(1, |x|):
+ * ~1e-10 relative), forward differences over z (v is affine in z, the error independent of
+ * it), the RNEA chained analytically. */
 static int task_jacobian(const irbf_controller* c, double t, const double* q,
                          const double* qd, const double* z, double* tau, double* dtau,
                          double* de)
 {
     const int n = 6, w = 18;
     const double* th = irbfi_theta(c->model, c->theta);
-    double v[6], e[6], vp[6], ep[6], x[18], dv[6 * 18], D[72], M[36];
+    double v[6], e[6], vp[6], ep[6], vm[6], em[6], x[18], dv[6 * 18], D[72], M[36];
     int rc = irbf_task_acceleration(c, t, q, qd, z, v, e, NULL);
     if (rc != IRBF_OK) return rc;
     memcpy(x, q, sizeof v);
     memcpy(x + n, qd, sizeof v);
     memcpy(x + 2 * n, z, sizeof v);
-    for (int j = 0; j < w; ++j) {
-        const double xj = x[j];
-        const double delta = 1.4901161193847656e-08 * (fabs(xj) > 1.0 ? fabs(xj) : 1.0);
+    for (int j = 0; j < w && rc == IRBF_OK; ++j) {
+        const double xj = x[j], central = j < 2 * n;
+        const double delta = (central ? 6.0554544523933395e-06 : 1.4901161193847656e-08)
+                           * (fabs(xj) > 1.0 ? fabs(xj) : 1.0);
         x[j] = xj + delta;
         rc = irbf_task_acceleration(c, t, x, x + n, x + 2 * n, vp, ep, NULL);
+        x[j] = xj - delta;
+        if (rc == IRBF_OK && central)
+            rc = irbf_task_acceleration(c, t, x, x + n, x + 2 * n, vm, em, NULL);
         x[j] = xj;
-        if (rc != IRBF_OK) return rc;
         for (int i = 0; i < n; ++i) {
-            dv[i * w + j] = (vp[i] - v[i]) / delta;
-            de[i * w + j] = (ep[i] - e[i]) / delta;
+            dv[i * w + j] = central ? (vp[i] - vm[i]) / (2.0 * delta) : (vp[i] - v[i]) / delta;
+            de[i * w + j] = central ? (ep[i] - em[i]) / (2.0 * delta) : 0.0;
         }
     }
+    if (rc != IRBF_OK) return rc;
     rc = c->model->rnea(th, q, qd, v, tau);
     if (rc == IRBF_OK) rc = c->model->rnea_derivatives(th, q, qd, v, D);
     if (rc == IRBF_OK) rc = c->model->mass_matrix(th, q, M);

@@ -261,7 +261,7 @@ long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const do
  * [i, j] = d xdot_i / d x_j. Analytic unless s->fd_jacobian: the plant's
  * forward_dynamics_derivatives (its theta) chained with the controller's torque Jacobian
  * through the controller model's rnea_derivatives (its theta); the task-space controller's
- * joint acceleration and tool error by forward differences, its RNEA analytic. A saturated
+ * joint acceleration and tool error by central differences, its RNEA analytic. A saturated
  * joint's torque, and a held torque (tau_held != NULL), do not depend on x; Coulomb friction's
  * sign has zero derivative. Returns IRBF_OK or an error status. */
 int irbf_sim_rhs_jacobian(const irbf_sim* s, double t, const double* x, const double* tau_held,

@@ -66,7 +66,7 @@ void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
  * the measured state x = (q, qd, z): dtau [out] (n x 3n) and de [out] (n x 3n), that of the
  * measured error (the derivative of z; for TASK the tool error). Joint-space laws: analytic
  * (the controller model's rnea_derivatives and mass matrix); TASK: its acceleration and tool
- * error by forward differences, the RNEA analytic. Returns IRBF_OK or the failing status. */
+ * error by central differences, the RNEA analytic. Returns IRBF_OK or the failing status. */
 int irbfi_control_jacobian(const irbf_controller* c, double t, const double* q,
                            const double* qd, const double* z, const double* qr,
                            const double* qdr, const double* qddr, double* tau, double* dtau,

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from .._typing import RobotLike
-from ._cbind import CSim
+from .closed_loop import ClosedLoop
 from .controllers import Controller
 from .trajectory import Trajectory
 
@@ -32,14 +32,14 @@ EXCESS = 1e-7
 CLOSED_LOOP = ("flat", "pd", "task")
 
 
-def loop_jacobians(csim: CSim, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def loop_jacobians(loop: ClosedLoop, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The linearised loop at (t, x): (A, A_held), each (3n, 3n).
 
     A is d x'/d x with the controller evaluated (continuous control); A_held the same with
     the controller's torque at x held constant (zero-order hold: only the plant varies)."""
-    a = csim.rhs_jacobian(t, x)
-    _, tau = csim.rhs(t, x)
-    return a, csim.rhs_jacobian(t, x, tau_held=tau)
+    a = loop.jacobian(t, x)
+    _, tau = loop.rhs(t, x)
+    return a, loop.jacobian(t, x, tau_held=tau)
 
 
 def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
@@ -116,9 +116,7 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
     if ctrl.kind not in CLOSED_LOOP:
         return None
     n = plant.n
-    csim = CSim(plant, ctrl, traj, integrator="rk4", mode="continuous", dt=h, substeps=1,
-                tau_limit=None, noise_q=None, noise_qd=None, blowup=np.inf,
-                fd_jacobian=jacobian == "fd")
+    loop = ClosedLoop(plant, ctrl, traj, fd_jacobian=jacobian == "fd")
     worst: dict[str, Any] | None = None
     h_eff = period if control == "zoh" else h
     times = [traj.t_start] if ctrl.kind == "task" else np.linspace(traj.t_start, traj.t_end,
@@ -127,7 +125,7 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
         x = np.concatenate([traj(t), traj.evaluate(t)[1], np.zeros(n)])
         with np.errstate(over="ignore", invalid="ignore"):  # huge gains: checked below
             try:
-                a, a_held = loop_jacobians(csim, t, x)
+                a, a_held = loop_jacobians(loop, t, x)
             except ArithmeticError:  # the loop cannot even be evaluated on its reference
                 return _overflowing(np.full((3 * n, 3 * n), np.inf), n, integrator, control)
             s = step_map(a, n, integrator, control, h, period, a_held) \
