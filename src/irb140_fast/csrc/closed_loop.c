@@ -4,6 +4,7 @@
 #include <stddef.h>
 #include <string.h>
 
+#include "linalg.h"
 #include "sim_internal.h"
 
 double irbfi_now(const irbf_sim* s, const irbf_sim_state* st, long extra_steps)
@@ -122,33 +123,38 @@ static int control_jacobian(const irbf_sim* s, double t, const double* x, const 
     return IRBF_OK;
 }
 
+/* The plant's part: with qdd = FD(q, qd, tau), rnea(q, qd, qdd) = tau, so
+ *   d qdd / dx = M^-1 (dtau/dx - [drnea/dq, drnea/dqd, 0])
+ * at that qdd: one rnea_derivatives and one Cholesky solve with 3n right-hand sides, cheaper
+ * in generated code than the unrolled forward_dynamics_derivatives. */
 int irbfi_derivative_jacobian(const irbf_sim* s, double t, const double* x, const double* noise,
                               const double* tau_held, double* jac)
 {
     const int n = s->plant->n, w = 3 * n;
-    double tau[IRBF_MAX_DOF], D[3 * IRBF_MAX_DOF * IRBF_MAX_DOF];
-    double dtau[3 * IRBF_MAX_DOF * IRBF_MAX_DOF], de[3 * IRBF_MAX_DOF * IRBF_MAX_DOF];
+    const double* th = irbfi_theta(s->plant, s->theta);
+    double tau[IRBF_MAX_DOF], qdd[IRBF_MAX_DOF], D[2 * IRBF_MAX_DOF * IRBF_MAX_DOF];
+    double M[IRBF_MAX_DOF * IRBF_MAX_DOF], de[3 * IRBF_MAX_DOF * IRBF_MAX_DOF];
+    double* dqdd = jac + n * w;  /* rows n..2n of jac: first dtau/dx, then solved in place */
     int rc = IRBF_OK;
     if (tau_held) {  /* held torque, frozen integrator: only the plant depends on x */
         memcpy(tau, tau_held, (size_t)n * sizeof(double));
-        memset(dtau, 0, (size_t)(n * w) * sizeof(double));
+        memset(dqdd, 0, (size_t)(n * w) * sizeof(double));
         memset(de, 0, (size_t)(n * w) * sizeof(double));
     } else {
-        rc = control_jacobian(s, t, x, noise, tau, dtau, de);
+        rc = control_jacobian(s, t, x, noise, tau, dqdd, de);
         if (rc != IRBF_OK) return rc;
     }
-    rc = s->plant->forward_dynamics_derivatives(irbfi_theta(s->plant, s->theta), x, x + n, tau,
-                                                D);
+    rc = s->plant->forward_dynamics(th, x, x + n, tau, qdd);
+    if (rc == IRBF_OK) rc = s->plant->rnea_derivatives(th, x, x + n, qdd, D);
+    if (rc == IRBF_OK) rc = s->plant->mass_matrix(th, x, M);
     if (rc != IRBF_OK) return rc;
-    const double *dq = D, *dqd = D + n * n, *minv = D + 2 * n * n;
+    if (!irbfi_cholesky_factor(M, n)) return IRBF_ERR_OUTPUT;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < 2 * n; ++j)
+            dqdd[i * w + j] -= j < n ? D[i * n + j] : D[n * n + i * n + j - n];
+    irbfi_cholesky_solve(M, n, dqdd, w);
     memset(jac, 0, (size_t)(n * w) * sizeof(double));  /* q' = qd */
     for (int i = 0; i < n; ++i) jac[i * w + n + i] = 1.0;
-    for (int i = 0; i < n; ++i)  /* qdd = FD(q, qd, tau(x)) */
-        for (int j = 0; j < w; ++j) {
-            double acc = j < n ? dq[i * n + j] : j < 2 * n ? dqd[i * n + j - n] : 0.0;
-            for (int k = 0; k < n; ++k) acc += minv[i * n + k] * dtau[k * w + j];
-            jac[(n + i) * w + j] = acc;
-        }
     memcpy(jac + 2 * n * w, de, (size_t)(n * w) * sizeof(double));  /* z' = e */
     return IRBF_OK;
 }

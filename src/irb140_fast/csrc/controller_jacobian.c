@@ -68,7 +68,8 @@ static int flat_jacobian(const irbf_controller* c, const double* th, const doubl
 
 /* TASK: v and the tool error by central differences over (q, qd) (step eps^(1/3) max(1, |x|):
  * ~1e-10 relative), forward differences over z (v is affine in z, the error independent of
- * it), the RNEA chained analytically. */
+ * it; none without integral gains), the RNEA chained analytically. The perturbed points skip
+ * the condition estimate: the point itself passed it. */
 static int task_jacobian(const irbf_controller* c, double t, const double* q,
                          const double* qd, const double* z, double* tau, double* dtau,
                          double* de)
@@ -81,22 +82,26 @@ static int task_jacobian(const irbf_controller* c, double t, const double* q,
     memcpy(x, q, sizeof v);
     memcpy(x + n, qd, sizeof v);
     memcpy(x + 2 * n, z, sizeof v);
-    for (int j = 0; j < w && rc == IRBF_OK; ++j) {
-        const double xj = x[j], central = j < 2 * n;
+    int integral = 0;  /* v depends on z only through ki */
+    for (int i = 0; i < n; ++i) integral |= gain(c->ki, i) != 0.0;
+    memset(dv, 0, sizeof dv);  /* de: zeroed by the caller */
+    for (int j = 0; j < (integral ? w : 2 * n); ++j) {
+        const int central = j < 2 * n;
+        const double xj = x[j];
         const double delta = (central ? 6.0554544523933395e-06 : 1.4901161193847656e-08)
                            * (fabs(xj) > 1.0 ? fabs(xj) : 1.0);
         x[j] = xj + delta;
-        rc = irbf_task_acceleration(c, t, x, x + n, x + 2 * n, vp, ep, NULL);
+        rc = irbfi_task_acceleration_unchecked(c, t, x, x + n, x + 2 * n, vp, ep);
         x[j] = xj - delta;
         if (rc == IRBF_OK && central)
-            rc = irbf_task_acceleration(c, t, x, x + n, x + 2 * n, vm, em, NULL);
+            rc = irbfi_task_acceleration_unchecked(c, t, x, x + n, x + 2 * n, vm, em);
         x[j] = xj;
+        if (rc != IRBF_OK) return rc;
         for (int i = 0; i < n; ++i) {
             dv[i * w + j] = central ? (vp[i] - vm[i]) / (2.0 * delta) : (vp[i] - v[i]) / delta;
             de[i * w + j] = central ? (ep[i] - em[i]) / (2.0 * delta) : 0.0;
         }
     }
-    if (rc != IRBF_OK) return rc;
     rc = c->model->rnea(th, q, qd, v, tau);
     if (rc == IRBF_OK) rc = c->model->rnea_derivatives(th, q, qd, v, D);
     if (rc == IRBF_OK) rc = c->model->mass_matrix(th, q, M);

@@ -93,9 +93,10 @@ static double condition_1(const double* A, const double* lu, const int* piv)
 
 #define TASK_MAX_CONDITION 1e8
 
-int irbf_task_acceleration(const irbf_controller* c, double t, const double* q,
-                           const double* qd, const double* z, double* v, double* e,
-                           double* condition)
+/* The task acceleration; check: estimate cond_1(J) and refuse it above the limit. */
+static int task_acceleration(const irbf_controller* c, double t, const double* q,
+                             const double* qd, const double* z, double* v, double* e,
+                             double* condition, int check)
 {
     if (!c || c->kind != IRBF_CTRL_TASK || !c->model || c->model->n != 6 || !q || !qd || !v)
         return IRBF_ERR_INPUT;
@@ -117,13 +118,31 @@ int irbf_task_acceleration(const irbf_controller* c, double t, const double* q,
                - (z ? gain(c->ki, i) * z[i] : 0.0) - jdqd[i];
     }
     memcpy(lu, J, sizeof J);
-    double cond = irbfi_lu_factor(lu, piv, 6) ? condition_1(J, lu, piv) : INFINITY;
-    if (condition) *condition = cond;
-    double limit = c->max_condition > 0.0 ? c->max_condition : TASK_MAX_CONDITION;
-    if (!(cond <= limit)) return IRBF_TASK_SINGULAR;
+    int factored = irbfi_lu_factor(lu, piv, 6);
+    if (check) {
+        double cond = factored ? condition_1(J, lu, piv) : INFINITY;
+        if (condition) *condition = cond;
+        double limit = c->max_condition > 0.0 ? c->max_condition : TASK_MAX_CONDITION;
+        if (!(cond <= limit)) return IRBF_TASK_SINGULAR;
+    } else if (!factored) {
+        return IRBF_TASK_SINGULAR;
+    }
     irbfi_lu_solve(lu, piv, 6, rhs);
     memcpy(v, rhs, sizeof rhs);
     return IRBF_OK;
+}
+
+int irbf_task_acceleration(const irbf_controller* c, double t, const double* q,
+                           const double* qd, const double* z, double* v, double* e,
+                           double* condition)
+{
+    return task_acceleration(c, t, q, qd, z, v, e, condition, 1);
+}
+
+int irbfi_task_acceleration_unchecked(const irbf_controller* c, double t, const double* q,
+                                      const double* qd, const double* z, double* v, double* e)
+{
+    return task_acceleration(c, t, q, qd, z, v, e, NULL, 0);
 }
 
 int irbf_task_control(const irbf_controller* c, double t, const double* q, const double* qd,

@@ -39,6 +39,45 @@ void irbfi_lu_solve(const double* a, const int* piv, int m, double* b)
     }
 }
 
+int irbfi_cholesky_factor(double* a, int m)
+{
+    for (int j = 0; j < m; ++j) {
+        double d = a[j * m + j];
+        for (int k = 0; k < j; ++k) d -= a[j * m + k] * a[j * m + k];
+        if (!(d > 0.0) || !isfinite(d)) return 0;
+        d = sqrt(d);
+        a[j * m + j] = d;
+        for (int i = j + 1; i < m; ++i) {
+            double v = a[i * m + j];
+            for (int k = 0; k < j; ++k) v -= a[i * m + k] * a[j * m + k];
+            a[i * m + j] = v / d;
+        }
+    }
+    return 1;
+}
+
+/* Forward substitution with L, then back substitution with L^T, all columns of B at once
+ * (row operations on the row-major B). */
+void irbfi_cholesky_solve(const double* l, int m, double* b, int cols)
+{
+    for (int i = 0; i < m; ++i) {
+        double* bi = b + i * cols;
+        for (int k = 0; k < i; ++k) {
+            const double lik = l[i * m + k], *bk = b + k * cols;
+            for (int c = 0; c < cols; ++c) bi[c] -= lik * bk[c];
+        }
+        for (int c = 0; c < cols; ++c) bi[c] /= l[i * m + i];
+    }
+    for (int i = m - 1; i >= 0; --i) {
+        double* bi = b + i * cols;
+        for (int k = i + 1; k < m; ++k) {
+            const double lki = l[k * m + i], *bk = b + k * cols;
+            for (int c = 0; c < cols; ++c) bi[c] -= lki * bk[c];
+        }
+        for (int c = 0; c < cols; ++c) bi[c] /= l[i * m + i];
+    }
+}
+
 /* Rotation vector (|w| <= pi) of the row-major rotation R, as cartesian.log_so3. */
 void irbfi_log_so3(const double* R, double* w)
 {

@@ -8,6 +8,12 @@
 int irbfi_lu_factor(double* a, int* piv, int m);
 /* Solve a x = b in place (b (m) becomes x) with the factors of irbfi_lu_factor. */
 void irbfi_lu_solve(const double* a, const int* piv, int m, double* b);
+/* Cholesky factor L (lower, in place; the strict upper triangle is left as is) of the
+ * symmetric positive definite m x m row-major a. Returns 1, or 0 if a is not (numerically)
+ * positive definite or not finite. */
+int irbfi_cholesky_factor(double* a, int m);
+/* Solve L L^T X = B in place for B (m x cols, row-major), L from irbfi_cholesky_factor. */
+void irbfi_cholesky_solve(const double* l, int m, double* b, int cols);
 /* Rotation vector w (3) (|w| <= pi) of the row-major rotation matrix R (9). */
 void irbfi_log_so3(const double* R, double* w);
 

@@ -258,9 +258,10 @@ long irbf_sim_rhs_batch(const irbf_sim* s, long count, const double* t, const do
                         const double* tau_held, double* xdot, double* tau);
 
 /* Jacobian of irbf_sim_rhs at the same arguments: jac [out] (3n x 3n) row-major, element
- * [i, j] = d xdot_i / d x_j. Analytic unless s->fd_jacobian: the plant's
- * forward_dynamics_derivatives (its theta) chained with the controller's torque Jacobian
- * through the controller model's rnea_derivatives (its theta); the task-space controller's
+ * [i, j] = d xdot_i / d x_j. Analytic unless s->fd_jacobian: the plant's acceleration
+ * derivative M^-1 (dtau/dx - drnea/dx) at its forward-dynamics qdd (its theta: rnea_derivatives
+ * and mass_matrix) with the controller's torque Jacobian dtau/dx through the controller
+ * model's rnea_derivatives and mass matrix (its theta); the task-space controller's
  * joint acceleration and tool error by central differences, its RNEA analytic. A saturated
  * joint's torque, and a held torque (tau_held != NULL), do not depend on x; Coulomb friction's
  * sign has zero derivative. Returns IRBF_OK or an error status. */

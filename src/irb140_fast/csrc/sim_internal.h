@@ -40,9 +40,10 @@ int irbfi_derivative(const irbf_sim* s, double t, const double* x, const double*
 /* The Jacobian of irbfi_derivative with respect to x (3n), jac [out] (3n x 3n) row-major,
  * element [i, j] = d xdot_i / d x_j, at the same arguments (noise: the controller sees
  * x + noise; tau_held != NULL: the torque is constant). Analytic: the plant's
- * forward_dynamics_derivatives (its theta) chained with the controller's torque Jacobian
- * (irbfi_control_jacobian, the controller model's theta); a saturated joint's torque does not
- * depend on x. Returns IRBF_OK or the failing evaluation's status. */
+ * M^-1 (dtau/dx - drnea/dx) at its qdd (rnea_derivatives, mass_matrix, its theta) with the
+ * controller's torque Jacobian (irbfi_control_jacobian, the controller model's theta); a
+ * saturated joint's torque does not depend on x. Returns IRBF_OK or the failing evaluation's
+ * status. */
 int irbfi_derivative_jacobian(const irbf_sim* s, double t, const double* x, const double* noise,
                               const double* tau_held, double* jac);
 /* The same Jacobian by forward differences of irbfi_derivative (3n + 1 evaluations, step
@@ -60,6 +61,12 @@ int irbfi_mark_diverged(const irbf_sim* s, irbf_sim_state* st, const double* x, 
 int irbfi_mark_failed(const irbf_sim* s, irbf_sim_state* st, const double* x, int rc, double t);
 /* Add one step dt to the time outside the joint limits of st->x. */
 void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
+
+/* controllers.c: irbf_task_acceleration without its condition estimate (6 more solves): J is
+ * only refused when exactly singular. For the finite differences of the task Jacobian, at
+ * points next to one the full check accepted. */
+int irbfi_task_acceleration_unchecked(const irbf_controller* c, double t, const double* q,
+                                      const double* qd, const double* z, double* v, double* e);
 
 /* controller_jacobian.c: the controller torque tau [out] (n, before saturation) of
  * irbf_control (or, for TASK, irbf_task_control at time t) and its Jacobians with respect to
