@@ -8,7 +8,9 @@
  * torque stepping (NaN torques refused, state kept) and the right-hand side (single, batch,
  * empty, NaN rows), and the task-space controller: Cartesian path evaluation (line, arc,
  * malformed paths), the task acceleration and torque (regular, wrist-singular, NaN), and
- * runs under it (tracking a reachable line; a singular path reported as such). */
+ * runs under it (tracking a reachable line; a singular path reported as such); the
+ * closed-loop Jacobian (every controller kind, analytic against finite differences, held
+ * torque, rejected inputs) and SDIRK3 on the task loop with either Newton matrix. */
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -705,6 +707,91 @@ static void task_runs(unsigned* seed)
     free_setup(&s);
 }
 
+/* ---- Closed-loop Jacobian ------------------------------------------------------------------ */
+
+/* Largest |a - b| over the row's largest |b|, all rows of the m x m matrices. */
+static double row_relative_gap(const double* a, const double* b, int m)
+{
+    double worst = 0.0;
+    for (int i = 0; i < m; ++i) {
+        double scale = 0.0, gap = 0.0;
+        for (int j = 0; j < m; ++j) {
+            scale = fmax(scale, fabs(b[i * m + j]));
+            gap = fmax(gap, fabs(a[i * m + j] - b[i * m + j]));
+        }
+        worst = fmax(worst, scale > 0.0 ? gap / scale : gap);
+    }
+    return worst;
+}
+
+/* irbf_sim_rhs_jacobian for every controller kind (the task one at a regular posture), with
+ * the controller evaluated and with a held torque: analytic and forward differences agree
+ * (to the differences' own error); the rejected inputs; an SDIRK3 run on the task loop. */
+static void jacobians(unsigned* seed)
+{
+    static const int KINDS[] = {IRBF_CTRL_ZERO, IRBF_CTRL_GRAVITY, IRBF_CTRL_FEEDFORWARD,
+                                IRBF_CTRL_FLAT, IRBF_CTRL_PD, IRBF_CTRL_TASK};
+    const int m = 3 * N;
+    double* jac = check_fill(m * m, -7.0);
+    double* fd = check_fill(m * m, -7.0);
+    double* held = check_fill(N, 1.0);
+    irbf_task_path* p = new_path(TASK_Q0, IRBF_PATH_LINE);
+    for (int k = 0; k < 6; ++k) {
+        setup s;
+        make_setup(&s, seed, KINDS[k] == IRBF_CTRL_TASK ? IRBF_CTRL_FLAT : KINDS[k],
+                   IRBF_INT_SDIRK3, IRBF_CONTROL_CONTINUOUS);
+        irbf_controller c = KINDS[k] == IRBF_CTRL_TASK ? task_controller(p, &s) : s.ctrl;
+        s.sim.control = &c;
+        double* x = check_doubles(m, 0.05, seed);
+        for (int j = 0; j < N; ++j) x[j] += TASK_Q0[j];
+        for (int h = 0; h < 2; ++h) {
+            const double* tau_held = h ? held : NULL;
+            s.sim.fd_jacobian = 0;
+            check(irbf_sim_rhs_jacobian(&s.sim, 0.02, x, tau_held, jac) == IRBF_OK
+                  && all_finite(jac, m * m), "analytic Jacobian");
+            s.sim.fd_jacobian = 1;
+            check(irbf_sim_rhs_jacobian(&s.sim, 0.02, x, tau_held, fd) == IRBF_OK
+                  && all_finite(fd, m * m), "finite-difference Jacobian");
+            check(row_relative_gap(jac, fd, m) < 1e-4, "analytic = finite differences");
+            check_called("irbf_sim_rhs_jacobian", 1);
+            check_called("irbf_sim_rhs_jacobian", 1);
+        }
+        s.sim.fd_jacobian = 0;
+        check(irbf_sim_rhs_jacobian(&s.sim, 0.02, NULL, NULL, jac) == IRBF_ERR_INPUT, "NULL x");
+        check(irbf_sim_rhs_jacobian(&s.sim, 0.02, x, NULL, NULL) == IRBF_ERR_INPUT, "NULL jac");
+        check(irbf_sim_rhs_jacobian(&s.sim, NAN, x, NULL, jac) != IRBF_OK, "NaN time");
+        x[N + 2] = NAN;
+        check(irbf_sim_rhs_jacobian(&s.sim, 0.02, x, NULL, jac) != IRBF_OK, "NaN state");
+        for (int i = 0; i < 4; ++i) check_called("irbf_sim_rhs_jacobian", 1);
+        irbf_sim loose = s.sim;  /* torque only: no controller or trajectory needed */
+        loose.control = NULL;
+        loose.traj = NULL;
+        x[N + 2] = 0.0;
+        check(irbf_sim_rhs_jacobian(&loose, 0.0, x, held, jac) == IRBF_OK, "held, no control");
+        check(irbf_sim_rhs_jacobian(&loose, 0.0, x, NULL, jac) == IRBF_ERR_INPUT, "no control");
+        check_called("irbf_sim_rhs_jacobian", 1);
+        check_called("irbf_sim_rhs_jacobian", 1);
+        if (KINDS[k] == IRBF_CTRL_TASK) {  /* SDIRK3 on the task loop, both Newton matrices */
+            s.sim.noise_q = s.sim.noise_qd = NULL;
+            for (int f = 0; f < 2; ++f) {
+                s.sim.fd_jacobian = f;
+                irbf_sim_state* st = new_state(TASK_Q0, 0.0);
+                samples r = new_samples(21);
+                check(run(&s.sim, st, 20, &r) == 21 && st->status == IRBF_SIM_OK
+                      && st->jacobians >= 1 && all_finite(r.q, r.count * N), "task SDIRK3 run");
+                free_samples(&r);
+                free(st);
+            }
+        }
+        free(x);
+        free_setup(&s);
+    }
+    free(p);
+    free(jac);
+    free(fd);
+    free(held);
+}
+
 int main(void)
 {
     unsigned seed = 777u;
@@ -730,5 +817,7 @@ int main(void)
     task_control(&seed);
     check_context("task runs");
     task_runs(&seed);
+    check_context("closed-loop Jacobian");
+    jacobians(&seed);
     return check_report("sim_driver");
 }
