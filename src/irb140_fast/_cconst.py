@@ -21,7 +21,8 @@ SDIRK_SPLITS = lib.IRBF_SDIRK_SPLITS
 # Simulator (sim.h): the Python names of its kinds, and its statuses.
 CONTROLLER_KINDS = {"zero": lib.IRBF_CTRL_ZERO, "gravity": lib.IRBF_CTRL_GRAVITY,
                     "feedforward": lib.IRBF_CTRL_FEEDFORWARD, "flat": lib.IRBF_CTRL_FLAT,
-                    "pd": lib.IRBF_CTRL_PD, "task": lib.IRBF_CTRL_TASK}
+                    "pd": lib.IRBF_CTRL_PD, "task": lib.IRBF_CTRL_TASK,
+                    "lqr": lib.IRBF_CTRL_LQR}
 INTEGRATORS = {"rk4": lib.IRBF_INT_RK4, "euler": lib.IRBF_INT_EULER,
                "sdirk3": lib.IRBF_INT_SDIRK3}
 CONTROL_MODES = {"continuous": lib.IRBF_CONTROL_CONTINUOUS, "zoh": lib.IRBF_CONTROL_ZOH}

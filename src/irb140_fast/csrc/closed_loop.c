@@ -27,6 +27,7 @@ int irbfi_setup_valid(const irbf_sim* s, int need_loop)
     if (s->control->kind == IRBF_CTRL_EXTERNAL) return 0;
     if (s->control->kind == IRBF_CTRL_TASK && (n != 6 || !irbfi_task_path_valid(s->control->path)))
         return 0;
+    if (s->control->kind == IRBF_CTRL_LQR && !irbfi_lqr_valid(s->control)) return 0;
     return irbfi_traj_valid(s->traj) && s->traj->n == n;
 }
 
@@ -64,6 +65,9 @@ int irbfi_control_torque(const irbf_sim* s, double t, const double* x, const dou
         for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
     if (s->control->kind == IRBF_CTRL_TASK) {
         rc = irbf_task_control(s->control, t, xm, xm + n, x + 2 * n, tau, e_meas);
+    } else if (s->control->kind == IRBF_CTRL_LQR) {
+        for (int j = 0; j < n; ++j) e_meas[j] = xm[j] - qr[j];
+        rc = irbf_lqr_control(s->control, t, xm, xm + n, qr, qdr, qddr, tau);
     } else {
         for (int j = 0; j < n; ++j) e_meas[j] = xm[j] - qr[j];
         rc = irbf_control(s->control, xm, xm + n, x + 2 * n, qr, qdr, qddr, tau);

@@ -127,6 +127,14 @@ int irbfi_control_jacobian(const irbf_controller* c, double t, const double* q,
     memset(de, 0, (size_t)(n * w) * sizeof(double));
     if (c->kind == IRBF_CTRL_TASK) return task_jacobian(c, t, q, qd, z, tau, dtau, de);
     for (int j = 0; j < n; ++j) de[j * w + j] = 1.0;  /* e = q - q* */
+    if (c->kind == IRBF_CTRL_LQR) {  /* tau = tau* - K_k dx */
+        int rc = irbf_lqr_control(c, t, q, qd, qr, qdr, qddr, tau);
+        if (rc != IRBF_OK) return rc;
+        const double* K = irbfi_lqr_gain(c, t);
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < 2 * n; ++j) dtau[i * w + j] = -K[i * 2 * n + j];
+        return IRBF_OK;
+    }
     int rc = irbf_control(c, q, qd, z, qr, qdr, qddr, tau);
     if (rc != IRBF_OK) return rc;
     switch (c->kind) {

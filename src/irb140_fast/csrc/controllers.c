@@ -61,6 +61,42 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
     }
 }
 
+int irbfi_lqr_valid(const irbf_controller* c)
+{
+    return c && c->kind == IRBF_CTRL_LQR && c->model && c->gains && c->gain_count >= 1
+        && c->gain_period > 0.0 && isfinite(c->gain_period) && isfinite(c->gain_t0);
+}
+
+const double* irbfi_lqr_gain(const irbf_controller* c, double t)
+{
+    const int n = c->model->n;
+    double k = floor((t - c->gain_t0) / c->gain_period + 1e-6);  /* sample times round off */
+    long row = k < 0.0 ? 0 : k >= (double)c->gain_count ? c->gain_count - 1 : (long)k;
+    return c->gains + (size_t)row * (size_t)(2 * n * n);
+}
+
+int irbf_lqr_control(const irbf_controller* c, double t, const double* q, const double* qd,
+                     const double* qr, const double* qdr, const double* qddr, double* tau)
+{
+    if (!irbfi_lqr_valid(c) || c->model->n < 1 || c->model->n > IRBF_MAX_DOF || !isfinite(t)
+        || !q || !qd || !qr || !qdr || !qddr || !tau)
+        return IRBF_ERR_INPUT;
+    const irbf_model* m = c->model;
+    const double* th = irbfi_theta(m, c->theta);
+    const int n = m->n;
+    int rc = m->rnea(th, qr, qdr, qddr, tau);
+    if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, th, qr, tau);
+    if (rc != IRBF_OK) return rc;
+    const double* K = irbfi_lqr_gain(c, t);
+    for (int i = 0; i < n; ++i) {
+        double u = 0.0;
+        for (int j = 0; j < n; ++j)
+            u += K[i * 2 * n + j] * (q[j] - qr[j]) + K[i * 2 * n + n + j] * (qd[j] - qdr[j]);
+        tau[i] -= u;
+    }
+    return IRBF_OK;
+}
+
 /* Tool error e = x - x* (6) from the measured pose T and the reference pose Td (row-major). */
 static void tool_error(const double* T, const double* Td, double* e)
 {

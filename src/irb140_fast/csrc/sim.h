@@ -85,7 +85,8 @@ enum irbf_controller_kind {
                                   * v = qdd* - k1 e' - k0 e - ki z */
     IRBF_CTRL_PD = 104,          /* tau = -k0 e - k1 e' - ki z [+ G(q)] */
     IRBF_CTRL_EXTERNAL = 105,    /* the caller supplies tau (irbf_sim_step_torque) */
-    IRBF_CTRL_TASK = 106         /* tau = M(q) v + C(q, qd) qd [+ G(q)], v from the tool error */
+    IRBF_CTRL_TASK = 106,        /* tau = M(q) v + C(q, qd) qd [+ G(q)], v from the tool error */
+    IRBF_CTRL_LQR = 107          /* tau = tau*(t) - K_k (q - q*, qd - qd*), a gain table */
 };
 
 enum irbf_task_status {
@@ -115,6 +116,10 @@ typedef struct irbf_controller {
     const double* ki;          /* (n) or NULL */
     const irbf_task_path* path;  /* TASK: the tool reference; NULL otherwise */
     double max_condition;      /* TASK: singularity threshold on cond_1(J), see above */
+    const double* gains;       /* LQR: gain table (gain_count x n x 2n), row-major K_k */
+    long gain_count;           /* LQR: gains in the table, >= 1 */
+    double gain_t0;            /* LQR: time of K_0, s */
+    double gain_period;        /* LQR: K_k holds on [t0 + k period, t0 + (k+1) period), s */
 } irbf_controller;
 
 /* Controller torque from the measured state and the reference.
@@ -125,6 +130,17 @@ typedef struct irbf_controller {
  * model kernel's status. */
 int irbf_control(const irbf_controller* c, const double* q, const double* qd, const double* z,
                  const double* qr, const double* qdr, const double* qddr, double* tau);
+
+/* The LQR controller's torque at time t: tau = tau* - K_k dx, with the feedforward
+ * tau* = M(q*) qdd* + C(q*, qd*) qd* + G(q*) of the controller model (its theta; without G
+ * when c->gravity is 0), dx = (q - q*, qd - qd*) (2n) and k = floor((t - gain_t0) /
+ * gain_period) clipped to the table (its first gain before it, its last after it: the
+ * reference holds at rest there). irbf_control refuses LQR (it has no time).
+ *   q, qd, qr, qdr, qddr [in] (n); tau [out] (n) N m.
+ * Returns IRBF_OK, IRBF_ERR_INPUT (not an LQR controller, malformed table, NaN t) or the
+ * model kernel's status. */
+int irbf_lqr_control(const irbf_controller* c, double t, const double* q, const double* qd,
+                     const double* qr, const double* qdr, const double* qddr, double* tau);
 
 /* The TASK controller's joint acceleration at time t (its reference is c->path).
  *   q, qd [in] (6) measured state; z [in] (6) integral of the tool error, or NULL (zero)

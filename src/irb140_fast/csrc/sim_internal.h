@@ -62,6 +62,10 @@ int irbfi_mark_failed(const irbf_sim* s, irbf_sim_state* st, const double* x, in
 /* Add one step dt to the time outside the joint limits of st->x. */
 void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
 
+/* controllers.c: 1 if c is an LQR controller with a well-formed gain table, else 0. */
+int irbfi_lqr_valid(const irbf_controller* c);
+/* The gain K_k (n x 2n) of the LQR table in force at time t (c valid). */
+const double* irbfi_lqr_gain(const irbf_controller* c, double t);
 /* controllers.c: irbf_task_acceleration without its condition estimate (6 more solves): J is
  * only refused when exactly singular. For the finite differences of the task Jacobian, at
  * points next to one the full check accepted. */

@@ -20,6 +20,8 @@ from .controllers import (
     task_flat_feedback,
     zero_torque,
 )
+from .closed_loop import ClosedLoop
+from .lqr import lqr_feedback
 from .result import SimResult
 from .simulate import simulate
 from .task import TaskReference, tool_errors
@@ -41,5 +43,5 @@ __all__ = [
     "gravity_compensation", "hermite_coefficients", "hold", "paper_trajectory", "pd",
     "quintic", "rest_to_rest", "scaled_inertia", "simulate", "via_points", "with_payload",
     "zero_torque", "TaskReference", "task_flat_feedback", "tool_errors",
-    "task_acceleration", "task_space_acceleration",
+    "task_acceleration", "task_space_acceleration", "lqr_feedback", "ClosedLoop",
 ]

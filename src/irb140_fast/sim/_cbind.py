@@ -18,6 +18,7 @@ from .._cconst import (  # noqa: F401 - for simulate, stepper
 from .._cconst import CONTROL_MODES as MODES
 from .._typing import RobotLike
 from .controllers import KINDS, Controller
+from .lqr import gain_table, weight_matrices
 from .trajectory import Trajectory
 
 # How a C run ended, as SimResult.status names it (no entry: ok or a bad setup).
@@ -57,6 +58,8 @@ class CSim:
         s.noise_q, s.noise_qd = self._vector(noise_q), self._vector(noise_qd)
         if controller is not None:
             s.control = self._controller(controller, plant)
+            if controller.kind == "lqr":
+                self._lqr_gains(s.control, controller, plant, trajectory, dt * substeps)
         if trajectory is not None:
             s.traj = trajectory.c_struct(ffi)
             self._keep.append(trajectory)
@@ -107,6 +110,19 @@ class CSim:
             self._keep.append(c.task)
         self._keep.append(cs)
         return cs
+
+    def _lqr_gains(self, cs: Any, c: Controller, plant: RobotLike,
+                   trajectory: Trajectory | None, period: float) -> None:
+        """The LQR gain table along the reference at the control period, kept alive here."""
+        if trajectory is None:
+            raise ValueError(f"controller {c.name!r}: LQR gains are computed along a "
+                             "reference trajectory; none was given")
+        model = c.model if c.model is not None else plant
+        Q, R = weight_matrices(c, plant.n)
+        t0, K = gain_table(model, trajectory, Q, R, period)
+        cs.gains, cs.gain_count = self._vector(K.reshape(-1)), K.shape[0]
+        cs.gain_t0, cs.gain_period = t0, period
+        self.lqr_gains = K
 
     def reset(self, q0: np.ndarray, qd0: np.ndarray, t0: float, seed: int) -> None:
         """Initial state (q0, qd0, zero error integral) at time t0; counters and noise reset."""

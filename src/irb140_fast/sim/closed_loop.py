@@ -27,12 +27,15 @@ class ClosedLoop:
         controller: a Controller (the task-space one with its ``task`` set).
         trajectory: the joint reference (for the task-space controller only recorded).
         tau_limit: (n,) torque limits N·m (|τ_j| clipped there), or None (no saturation).
+        control_period: the control period, s: where the controller's gains depend on it
+            (the LQR's gain table), else unused.
         fd_jacobian: ``jacobian`` by forward differences of ``rhs`` (3n + 1 evaluations, the
             simulator's former method) instead of analytically.
     """
 
     def __init__(self, robot: RobotLike, controller: Controller, trajectory: Trajectory, *,
-                 tau_limit: np.ndarray | None = None, fd_jacobian: bool = False) -> None:
+                 tau_limit: np.ndarray | None = None, control_period: float = 1e-3,
+                 fd_jacobian: bool = False) -> None:
         if not all(hasattr(robot, a) for a in ("c_library", "model_table", "n")):
             raise TypeError(f"robot: expected an irb140_fast Robot, got {type(robot).__name__}")
         if not isinstance(controller, Controller):
@@ -48,7 +51,7 @@ class ClosedLoop:
                 raise ValueError(f"tau_limit: expected ({robot.n},) positive limits (N·m), "
                                  f"got {tau_limit!r}")
         self._csim = CSim(robot, controller, trajectory, integrator="rk4", mode="continuous",
-                          dt=1e-3, substeps=1, tau_limit=tau_limit,
+                          dt=control_period, substeps=1, tau_limit=tau_limit,
                           noise_q=None, noise_qd=None, blowup=np.inf, fd_jacobian=fd_jacobian)
 
     def rhs(self, t: float, x: np.ndarray,

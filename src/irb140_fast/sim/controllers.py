@@ -8,6 +8,8 @@ With e = q − q*, ė = q̇ − q̇* and z = ∫e dt:
 - ``flat_feedback`` (exact linearisation): τ = M(q) v + C(q, q̇) q̇ [+ G(q)] with
   v = q̈* − k1 ė − k0 e [− ki z]; on the exact model ë + k1 ė + k0 e = 0.
 - ``pd``: τ = −k0 e − k1 ė [− ki z] [+ G(q)], the paper's comparison, same gains.
+- ``lqr_feedback`` (module ``lqr``): τ = τ*(t) − K_k (q − q*, q̇ − q̇*), time-varying LQR
+  gains from a backward Riccati pass on the model linearised along the reference.
 - ``task_flat_feedback`` (6 joints): the same τ = M(q) v + C(q, q̇) q̇ [+ G(q)] with v closing
   the loop on the tool's Cartesian error through J⁻¹ (``sim.task_control``): on the exact model the
   tool error obeys ë + k1 ė + k0 e [+ ki z] = 0 in base axes (m; rad).
@@ -41,7 +43,7 @@ class Controller:
     """A controller specification; the simulator evaluates it in C.
 
     Attributes:
-        kind: "zero", "gravity", "feedforward", "flat", "pd" or "task".
+        kind: "zero", "gravity", "feedforward", "flat", "pd", "task" or "lqr".
         gravity: include the model's G(q) term (feedforward, flat, pd, task).
         k0, k1, ki: per-joint gains (scalar or (n,)); for "task" per task axis (x, y, z
             linear, then angular); units in the module docstring.
@@ -51,6 +53,8 @@ class Controller:
             or None: the Cartesian path given to ``simulate`` instead of a trajectory.
         max_condition: "task" only: a Jacobian whose 1-norm condition number exceeds this
             counts as singular (the run stops with status "singular").
+        weights: "lqr" only: the cost weights (Q (2n, 2n), R (n, n)) of ``sim.lqr``; the
+            gains are computed along the reference when the run is set up.
     """
 
     kind: str
@@ -62,6 +66,7 @@ class Controller:
     name: str = ""
     task: TaskReference | None = field(default=None, compare=False)
     max_condition: float = DEFAULT_MAX_CONDITION
+    weights: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -73,6 +78,9 @@ class Controller:
             if not (np.isfinite(self.max_condition) and self.max_condition > 1):
                 raise ValueError(f"max_condition: expected a finite number > 1, got "
                                  f"{self.max_condition!r}")
+        if self.kind == "lqr" and self.weights is None:
+            raise ValueError("weights: an 'lqr' controller needs its (Q, R); use "
+                             "irb.sim.lqr_feedback(Q, R)")
         if not self.name:
             object.__setattr__(self, "name", self.kind)
 

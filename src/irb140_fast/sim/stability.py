@@ -22,6 +22,7 @@ import numpy as np
 from .._typing import RobotLike
 from .closed_loop import ClosedLoop
 from .controllers import Controller
+from .lqr import expm_batch
 from .trajectory import Trajectory
 
 #: Spectral radius above which a one-step map is unstable (round-off margin).
@@ -29,7 +30,7 @@ UNSTABLE = 1.0 + 1e-9
 #: Growth per step beyond the exact flow's exp(h max Re λ) that marks a step artefact.
 EXCESS = 1e-7
 #: Controllers whose loop is checked (the others are open loop: nothing to resolve).
-CLOSED_LOOP = ("flat", "pd", "task")
+CLOSED_LOOP = ("flat", "pd", "task", "lqr")
 
 
 def loop_jacobians(loop: ClosedLoop, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,8 +68,6 @@ def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
 
 
 def _zoh_map(a: np.ndarray, n: int, period: float, a_held: np.ndarray | None) -> np.ndarray:
-    from scipy.linalg import expm
-
     m = 3 * n
     if a_held is None:
         a_held = np.zeros((m, m))
@@ -77,7 +76,7 @@ def _zoh_map(a: np.ndarray, n: int, period: float, a_held: np.ndarray | None) ->
     aug[:m, :m] = a_held
     aug[n:2 * n, m:] = np.eye(n)
     aug[2 * n:m, :] = 0.0  # the integral is updated once per period, below
-    flow = expm(period * aug)
+    flow = expm_batch(period * aug)
     s = flow[:m, :m] + flow[:m, m:] @ (a - a_held)[n:2 * n]
     s[2 * n:] = np.eye(m)[2 * n:] + period * a[2 * n:]
     return s
@@ -116,7 +115,7 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
     if ctrl.kind not in CLOSED_LOOP:
         return None
     n = plant.n
-    loop = ClosedLoop(plant, ctrl, traj, fd_jacobian=jacobian == "fd")
+    loop = ClosedLoop(plant, ctrl, traj, control_period=period, fd_jacobian=jacobian == "fd")
     worst: dict[str, Any] | None = None
     h_eff = period if control == "zoh" else h
     times = [traj.t_start] if ctrl.kind == "task" else np.linspace(traj.t_start, traj.t_end,
