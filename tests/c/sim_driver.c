@@ -10,7 +10,8 @@
  * malformed paths), the task acceleration and torque (regular, wrist-singular, NaN), and
  * runs under it (tracking a reachable line; a singular path reported as such); the
  * closed-loop Jacobian (every controller kind, analytic against finite differences, held
- * torque, rejected inputs) and SDIRK3 on the task loop with either Newton matrix. */
+ * torque, rejected inputs), the LQR controller (its table, a malformed one) and SDIRK3 on
+ * the task and LQR loops with either Newton matrix. */
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -724,23 +725,67 @@ static double row_relative_gap(const double* a, const double* b, int m)
     return worst;
 }
 
+/* The LQR controller: its torque before, inside and after its table (runs over 0.2 s, the
+ * table covers 0.1 s), refused by irbf_control (no time) and with a malformed table. */
+static void lqr_checks(setup* s, irbf_controller* c, unsigned* seed)
+{
+    double* x = check_doubles(3 * N, 0.1, seed);
+    double* tau = check_fill(N, -7.0);
+    for (int i = 0; i < 4; ++i) {
+        double t = -0.05 + 0.07 * i;
+        check(irbf_lqr_control(c, t, x, x + N, x, x + N, x + 2 * N, tau) == IRBF_OK
+              && all_finite(tau, N), "lqr torque");
+        check_called("irbf_lqr_control", 1);
+    }
+    check(irbf_lqr_control(c, NAN, x, x + N, x, x + N, x + 2 * N, tau) == IRBF_ERR_INPUT,
+          "NaN time");
+    check(irbf_lqr_control(c, 0.0, x, x + N, x, x + N, x + 2 * N, NULL) == IRBF_ERR_INPUT,
+          "NULL tau");
+    check(irbf_control(c, x, x + N, x, x, x + N, x + 2 * N, tau) == IRBF_ERR_INPUT,
+          "irbf_control has no time for LQR");
+    for (int i = 0; i < 2; ++i) check_called("irbf_lqr_control", 1);
+    check_called("irbf_control", 1);
+    irbf_controller bad = *c;
+    s->sim.control = &bad;
+    bad.gain_count = 0;
+    rejected(&s->sim, "empty LQR table");
+    bad = *c;
+    bad.gains = NULL;
+    rejected(&s->sim, "no LQR table");
+    bad = *c;
+    bad.gain_period = 0.0;
+    rejected(&s->sim, "LQR period 0");
+    s->sim.control = c;
+    free(x);
+    free(tau);
+}
+
 /* irbf_sim_rhs_jacobian for every controller kind (the task one at a regular posture), with
  * the controller evaluated and with a held torque: analytic and forward differences agree
  * (to the differences' own error); the rejected inputs; an SDIRK3 run on the task loop. */
 static void jacobians(unsigned* seed)
 {
     static const int KINDS[] = {IRBF_CTRL_ZERO, IRBF_CTRL_GRAVITY, IRBF_CTRL_FEEDFORWARD,
-                                IRBF_CTRL_FLAT, IRBF_CTRL_PD, IRBF_CTRL_TASK};
+                                IRBF_CTRL_FLAT, IRBF_CTRL_PD, IRBF_CTRL_TASK, IRBF_CTRL_LQR};
     const int m = 3 * N;
+    const long gain_count = 5;  /* an LQR table: small gains, 20 ms each */
+    double* gains = check_doubles(gain_count * N * 2 * N, 2.0, seed);
     double* jac = check_fill(m * m, -7.0);
     double* fd = check_fill(m * m, -7.0);
     double* held = check_fill(N, 1.0);
     irbf_task_path* p = new_path(TASK_Q0, IRBF_PATH_LINE);
-    for (int k = 0; k < 6; ++k) {
+    for (int k = 0; k < 7; ++k) {
         setup s;
-        make_setup(&s, seed, KINDS[k] == IRBF_CTRL_TASK ? IRBF_CTRL_FLAT : KINDS[k],
-                   IRBF_INT_SDIRK3, IRBF_CONTROL_CONTINUOUS);
+        const int special = KINDS[k] == IRBF_CTRL_TASK || KINDS[k] == IRBF_CTRL_LQR;
+        make_setup(&s, seed, special ? IRBF_CTRL_FLAT : KINDS[k], IRBF_INT_SDIRK3,
+                   IRBF_CONTROL_CONTINUOUS);
         irbf_controller c = KINDS[k] == IRBF_CTRL_TASK ? task_controller(p, &s) : s.ctrl;
+        if (KINDS[k] == IRBF_CTRL_LQR) {
+            c.kind = IRBF_CTRL_LQR;
+            c.gains = gains;
+            c.gain_count = gain_count;
+            c.gain_period = 0.02;
+        }
         s.sim.control = &c;
         double* x = check_doubles(m, 0.05, seed);
         for (int j = 0; j < N; ++j) x[j] += TASK_Q0[j];
@@ -771,14 +816,15 @@ static void jacobians(unsigned* seed)
         check(irbf_sim_rhs_jacobian(&loose, 0.0, x, NULL, jac) == IRBF_ERR_INPUT, "no control");
         check_called("irbf_sim_rhs_jacobian", 1);
         check_called("irbf_sim_rhs_jacobian", 1);
-        if (KINDS[k] == IRBF_CTRL_TASK) {  /* SDIRK3 on the task loop, both Newton matrices */
+        if (KINDS[k] == IRBF_CTRL_LQR) lqr_checks(&s, &c, seed);
+        if (special) {  /* SDIRK3 on the task and LQR loops, both Newton matrices */
             s.sim.noise_q = s.sim.noise_qd = NULL;
             for (int f = 0; f < 2; ++f) {
                 s.sim.fd_jacobian = f;
                 irbf_sim_state* st = new_state(TASK_Q0, 0.0);
                 samples r = new_samples(21);
                 check(run(&s.sim, st, 20, &r) == 21 && st->status == IRBF_SIM_OK
-                      && st->jacobians >= 1 && all_finite(r.q, r.count * N), "task SDIRK3 run");
+                      && st->jacobians >= 1 && all_finite(r.q, r.count * N), "SDIRK3 run");
                 free_samples(&r);
                 free(st);
             }
@@ -790,6 +836,7 @@ static void jacobians(unsigned* seed)
     free(jac);
     free(fd);
     free(held);
+    free(gains);
 }
 
 int main(void)
