@@ -34,13 +34,16 @@ def main() -> None:
           "| wall analytic s | Jacobians | Newton its | max |Δq| rad |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for scen, case in cases:
-        best = {"fd": [np.inf, np.inf, None], "analytic": [np.inf, np.inf, None]}
+        cpu_best = {"fd": np.inf, "analytic": np.inf}
+        wall_best = dict(cpu_best)
+        runs: dict[str, irb.SimResult] = {}
         for _ in range(args.repeat):
             for jac in ("fd", "analytic"):
-                cpu, wall, res = _timed(case, jac)
-                b = best[jac]
-                b[0], b[1], b[2] = min(b[0], cpu), min(b[1], wall), res
-        fd, an = best["fd"][2], best["analytic"][2]
+                cpu, wall, runs[jac] = _timed(case, jac)
+                cpu_best[jac] = min(cpu_best[jac], cpu)
+                wall_best[jac] = min(wall_best[jac], wall)
+        fd, an = runs["fd"], runs["analytic"]
+        best = {k: (cpu_best[k], wall_best[k]) for k in cpu_best}
         dq = float(np.max(np.abs(fd.q - an.q))) if fd.q.shape == an.q.shape else float("nan")
         print(f"| {scen} | {case.label} | {an.status} (fd: {fd.status}) | {best['fd'][0]:.3f} "
               f"| {best['analytic'][0]:.3f} | {best['analytic'][0] / best['fd'][0]:.2f} "

@@ -109,3 +109,24 @@ def test_lqr_bad_weights_are_refused(robot: irb.Robot, paper: irb.Trajectory) ->
         irb.sim.lqr_feedback(Q_DIAG * np.nan, 1.0)
     with pytest.raises(ValueError, match="weights"):
         irb.sim.Controller("lqr")
+
+
+def test_lqr_vs_flat_study_at_1khz_zoh(robot: irb.Robot) -> None:
+    from irb140_fast.sim.scenarios.base import run_cases
+    from irb140_fast.sim.scenarios.lqr import tracking_lqr_vs_flat
+
+    sc = tracking_lqr_vs_flat(robot)
+    report = run_cases(sc, sc.cases)
+    worst = {case.label: float(res.max_abs_error_rad_per_joint.max())
+             for case, res in report.runs}
+    assert all(res.ok for _, res in report.runs), [r.message for _, r in report.runs]
+    assert all(res.control == "zoh" and res.sample_period_s == 1e-3 for _, res in report.runs)
+    # the LQR weights are tighter than the paper's flat gains: smaller error on the exact
+    # model and, by more, with the unmodelled payload (flat's slow pole lets it drift)
+    exact = worst["LQR, exact model"]
+    assert exact < 1e-5 and exact < worst["flat, exact model"]
+    assert worst["LQR, unmodelled 2 kg payload"] < 0.1 * worst["flat, unmodelled 2 kg payload"]
+    # and it pays for them with noise: its error grows with the noise, flat's barely moves
+    noisy = worst["LQR, noise σ = 0.0001 rad"]
+    assert worst["LQR, exact model"] < noisy < 1e-3
+    assert "| LQR, exact model | lqr |" in report.table()

@@ -5,6 +5,7 @@ controllers, the integrators and the whole loop run in C (csrc/, sim.h). See ``s
 ``run_scenario``, ``Stepper`` and the ``irb140-fast`` command.
 """
 
+from .closed_loop import ClosedLoop
 from .controllers import (
     PAPER_K0,
     PAPER_K1,
@@ -20,7 +21,6 @@ from .controllers import (
     task_flat_feedback,
     zero_torque,
 )
-from .closed_loop import ClosedLoop
 from .lqr import lqr_feedback
 from .result import SimResult
 from .simulate import simulate
