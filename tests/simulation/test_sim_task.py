@@ -24,6 +24,7 @@ from irb140_fast.sim.scenarios import SCENARIOS, scenario_report
 from irb140_fast.sim.scenarios.task import task_arc, task_line
 from irb140_fast.sim.task import TaskReference, tool_errors
 from irb140_fast.sim.task_control import task_acceleration, task_space_acceleration
+from irb140_fast.study import render
 
 BUILDERS = {"task-line": task_line, "task-arc": task_arc}
 DONE_WHEN_MM = 0.01  # issue 4: line and arc errors <= 0.01 mm, continuous control, exact model
@@ -229,10 +230,10 @@ def test_task_scenarios_report_tool_errors_in_mm_and_mrad(name: str, tmp_path: o
             assert tool["max_position_error_mm"] <= DONE_WHEN_MM
         if "off" in case.label:
             assert tool["max_position_error_mm"] > 1.0 and tool["final_position_error_mm"] < 1e-6
-    table = rep.table()
+    table = render.table(rep)
     assert "position max / RMS (mm)" in table and "orientation max / RMS (mrad)" in table
     assert table.count("\n") == len(rep.runs) + 1
-    paths = rep.plot(tmp_path / f"{name}.png")
+    paths = render.plot(rep, tmp_path / f"{name}.png")
     assert len(paths) == 1 and paths[0].stat().st_size > 20_000
 
 

@@ -41,7 +41,7 @@ def _report() -> SimpleNamespace:
     runs = [_run("A", q, ref, t), _run("B", q.copy(), ref, t),
             _run("C", other_ref + 0.3 * (t[:, None] + 0.1), other_ref, t),
             _run("D", q, ref, t, ok=False)]
-    scenario = SimpleNamespace(title="Synthetic", figure="Fig. 0", display=None, plot=None,
+    scenario = SimpleNamespace(title="Synthetic", figure="Fig. 0", display=None, kind="joint",
                                plots=("angles", "errors"))
     return SimpleNamespace(scenario=scenario, runs=runs)
 

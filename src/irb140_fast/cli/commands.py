@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..sim.scenarios import PAPER_STUDY, SCENARIOS, build, run_cases
+from ..study import render
 from ..study.animation import animate_result
 from ..study.run import run_study
 from . import choice, outputs, robots, terminal
@@ -56,7 +57,7 @@ def simulate(args: argparse.Namespace) -> int:
         json_path.write_text(json.dumps(summary, indent=1))
         terminal.out(f"summary: {json_path}")
     if plot_path is not None:
-        for path in report.plot(str(plot_path), dpi=args.dpi):
+        for path in render.plot(report, str(plot_path), dpi=args.dpi):
             terminal.out(f"figure: {path}")
     if gif_path is not None:
         _animate(case.robot, result, gif_path, args.dpi)

@@ -299,12 +299,8 @@ def warm_up() -> None:
 
 
 def plot_report(report: ScenarioReport, path: str | Path, dpi: int = 80) -> list[Path]:
-    """Every figure of a scenario: ``path`` itself for the first, ``<stem>-<kind>.png`` after.
-
-    A scenario with its own ``plot`` function draws itself.
-    """
-    if report.scenario.plot is not None:
-        return list(report.scenario.plot(report, path, dpi=dpi))
+    """Every joint-space figure of a scenario (``scenario.plots``): ``path`` itself for the
+    first, ``<stem>-<kind>.png`` after."""
     path = Path(path)
     out = []
     for i, kind in enumerate(report.scenario.plots):

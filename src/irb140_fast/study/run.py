@@ -22,8 +22,8 @@ from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 from ..sim.scenarios.requirements import is_irb140
 from .animation import animate_report
 from .identification import write_report
+from . import render
 from .plots import warm_up
-from .tables import scenario_table
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -191,7 +191,7 @@ def _draw(report: ScenarioReport, kind: str, stem: Path, dpi: int) -> list[str]:
     if kind == "gif":
         gif = animate_report(report, stem.with_suffix(".gif"), dpi=dpi)
         return [] if gif is None else [gif.name]
-    return [p.name for p in report.plot(stem.with_suffix(".png"), dpi=dpi)]
+    return [p.name for p in render.plot(report, stem.with_suffix(".png"), dpi=dpi)]
 
 
 def _by_scenario(reports: dict, done: list[list]) -> dict[str, list]:
@@ -250,6 +250,6 @@ def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes
     for rep in reports:
         sc = rep.scenario
         lines += [f"## {sc.name}: {sc.title} ({sc.figure})", "", sc.description, "",
-                  scenario_table(rep), ""]
+                  render.table(rep), ""]
         lines += [f"![{sc.name}]({f})" for f in figures[sc.name]] + [""]
     return "\n".join(lines)

@@ -51,10 +51,8 @@ def _limit_cell(res: SimResult) -> str:
 
 
 def scenario_table(report: ScenarioReport) -> str:
-    """Markdown table: per joint max / RMS error (rad), peak torque, saturation, steps
-    (or the scenario's own table)."""
-    if report.scenario.table is not None:
-        return report.scenario.table(report)
+    """Markdown table of a joint-space scenario: per joint max / RMS error (rad), peak
+    torque, saturation, steps."""
     n = len(report.runs[0][1].joint_names) if report.runs else 6
     head = (["case", "controller", "integration", "status"]
             + [f"j{j + 1} max / RMS (rad)" for j in range(n)]

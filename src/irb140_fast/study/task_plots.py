@@ -48,11 +48,10 @@ def _figure() -> tuple[Any, Any, Any, Any]:
     return fig, ax3, ax_p, ax_o
 
 
-def plot_task(report: ScenarioReport, path: str | Path, dpi: int = 80,
-              task: TaskReference | None = None) -> list[Path]:
-    """Write :func:`task_figure` to ``path`` (PNG); returns [path]."""
-    assert task is not None  # bound by the task scenario (functools.partial)
-    return [save(task_figure(report, task), path, dpi)]
+def plot_task(report: ScenarioReport, path: str | Path, dpi: int = 80) -> list[Path]:
+    """Write :func:`task_figure` of the scenario's path (``scenario.data["task"]``, a
+    TaskReference) to ``path`` (PNG); returns [path]."""
+    return [save(task_figure(report, report.scenario.data["task"]), path, dpi)]
 
 
 def task_figure(report: ScenarioReport, task: TaskReference) -> Any:

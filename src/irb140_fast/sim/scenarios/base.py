@@ -1,13 +1,13 @@
 """The scenario data model: a :class:`Scenario` is a named list of :class:`Case` runs (a
 controller on a trajectory with simulation defaults); running them gives a
-:class:`ScenarioReport` (its table and figures come from :mod:`irb140_fast.study`).
+:class:`ScenarioReport`. A scenario is data: its ``kind`` tells the study
+(:mod:`irb140_fast.study.render`) which table and figures draw it; nothing here draws.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,8 +15,6 @@ import numpy as np
 from ..._typing import RobotLike
 from ...errors import ScenarioRefusedError
 from ...robot import IRB140
-from ...study.plots import plot_report
-from ...study.tables import scenario_table
 from ..controllers import Controller, by_name
 from ..result import SimResult
 from ..simulate import simulate
@@ -50,7 +48,8 @@ class Case:
 
 @dataclass
 class Scenario:
-    """A named study: its cases, what it reproduces, and how to draw it."""
+    """A named study: its cases, what it reproduces, and what the study needs to draw it
+    (``kind`` picks the table and figures; ``data`` holds what they need beyond the runs)."""
 
     name: str
     title: str
@@ -60,8 +59,8 @@ class Scenario:
     make_case: Callable[[Controller], Case]
     plots: tuple[str, ...] = ("angles",)
     display: Callable[[np.ndarray], np.ndarray] | None = None
-    plot: Callable | None = None  # custom figure: plot(report, path) -> list of paths
-    table: Callable | None = None  # custom markdown table: table(report) -> str
+    kind: str = "joint"  # "joint" (per-joint table, joint figures) or "task" (tool errors)
+    data: dict[str, Any] = field(default_factory=dict)  # e.g. "task": the TaskReference
     unmet: list[str] = field(default_factory=list)  # found while building (postures, paths)
 
     def requirements(self, robot: RobotLike | None = None) -> list[str]:
@@ -122,16 +121,10 @@ def tag(result: SimResult, scenario: Scenario, case: Case) -> SimResult:
 
 @dataclass
 class ScenarioReport:
-    """Every run of one scenario, with its table and figures."""
+    """Every run of one scenario (its table and figures: :mod:`irb140_fast.study.render`)."""
 
     scenario: Scenario
     runs: list[tuple[Case, SimResult]]
-
-    def table(self) -> str:
-        return scenario_table(self)
-
-    def plot(self, path: str | Path, dpi: int = 80) -> list[Path]:
-        return plot_report(self, path, dpi=dpi)
 
 
 def run_cases(scenario: Scenario, cases: list[Case], sim_opts: dict | None = None,

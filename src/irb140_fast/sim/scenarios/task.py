@@ -34,7 +34,6 @@ from ...errors import ScenarioRefusedError
 from ...kinematics.ik import IKError
 from ...kinematics.joint_paths import JointTrajectory, joint_trajectory
 from ...kinematics.paths import CartesianPath
-from ...study.task_plots import plot_task, task_table
 from ..controllers import (
     DEFAULT_MAX_CONDITION,
     Controller,
@@ -280,7 +279,7 @@ def task_scenario(kind: str, robot: RobotLike | None = None, duration: float | N
 
     title = "Task space: tracking " + ("a straight line" if kind == "line" else "an arc")
     return Scenario(sc.name, title, _PAPER_FIGURE[kind], description, cases, make_case,
-                    plot=partial(plot_task, task=task), table=task_table)
+                    kind="task", data={"task": task})
 
 
 def task_line_scenario(robot: RobotLike | None = None, **options: Any) -> Scenario:
