@@ -20,10 +20,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -274,7 +276,7 @@ def _python_ik(run: Run) -> None:
 
 def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | None) -> None:
     scn, robot = run.scenario, run.robot
-    run.progress.step("tracking: C loop (harness), simulate, Stepper")
+    run.progress.step("tracking: C loop (harness), simulate")
     reps = max(3, run.cfg.loop_repeats * 2)
     if harness is not None:
         args = (robot.model_table, scn.q0, scn.dq, scn.duration, scn.steps, scenario.K1,
@@ -285,39 +287,84 @@ def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | Non
                           "harness, the work simulate does)", [s for s, _ in out], scn.steps,
                           per="run"))
         run.extra.setdefault("tracking_final_state", {})["c"] = out[-1][1]
-    for path, entry, label in (
-            ("simulate", scenario.simulate_entry(irb, robot, scn),
-             "irb.simulate (whole loop in C)"),
-            ("stepper", scenario.stepper_entry(irb, robot, scn),
-             "irb.Stepper from a Python loop")):
-        if isinstance(entry, str):
-            run.add(Skip("tracking", path, label, entry))
-            continue
+    entry = scenario.simulate_entry(irb, robot, scn)
+    label = "irb.simulate (whole loop in C)"
+    if isinstance(entry, str):
+        run.add(Skip("tracking", "simulate", label, entry))
+    else:
         try:
-            samples = time_once(entry, reps if path == "simulate" else run.cfg.loop_repeats)
+            samples = time_once(entry, reps)
         except Exception as exc:  # noqa: BLE001 - an API mismatch is reported, not fatal
-            run.add(Skip("tracking", path, label, f"call failed: {type(exc).__name__}: {exc}"))
-            continue
-        run.add(summarise("tracking", path, label, samples, scn.steps, per="run"))
-        if getattr(entry, "final", None) is not None:
-            run.extra.setdefault("tracking_final_state", {})[path] = entry.final  # type: ignore[attr-defined]
-    run.progress.step("tracking: Python loops over the Robot API and Pinocchio")
+            run.add(Skip("tracking", "simulate", label,
+                         f"call failed: {type(exc).__name__}: {exc}"))
+        else:
+            run.add(summarise("tracking", "simulate", label, samples, scn.steps, per="run"))
+            run.extra.setdefault("tracking_final_state", {})["simulate"] = entry.final  # type: ignore[attr-defined]
+    _python_loops(run, loaded)
+
+
+#: What every Python loop of the tracking run shares (the rows' note).
+PRECOMPUTED = ("reference (q*, q̇*, q̈*) precomputed before the clock, the same for every "
+               "Python loop; the flat law in numpy each period")
+
+
+def _python_loops(run: Run, loaded: tuple | None) -> None:
+    """The Python loops of the tracking run, interleaved repeat by repeat (one load for
+    all): Stepper, the controller alone, RK4 over the Robot API and over Pinocchio; then
+    ``checks["stepper_vs_pin_python"]``, the ratios of medians in this run."""
+    scn, robot = run.scenario, run.robot
+    run.progress.step("tracking: Python loops (Stepper, controller alone, Robot API, Pinocchio)")
+    timed: dict[str, tuple[str, Callable[[], float]]] = {}
+    stepper = scenario.stepper_entry(irb, robot, scn)
+    if isinstance(stepper, str):
+        run.add(Skip("tracking", "stepper", "irb.Stepper from a Python loop", stepper))
+    else:
+        timed["stepper"] = ("irb.Stepper from a Python loop (controller in Python, plant in "
+                            "C: 1 rnea + 1 st.step per period)", _clocked(stepper))
+    timed["controller"] = ("Python controller alone (the Stepper loop's law, no dynamics): "
+                           "the floor under the Stepper row",
+                           _clocked(scenario.controller_entry(scn)))
     loops: dict[str, tuple[str, Callable[..., Any], Callable[..., Any]]] = {
         "python": ("Python RK4 loop over the Robot API", robot.inverse_dynamics,
-                        robot.forward_dynamics)}
+                   robot.forward_dynamics)}
     if loaded is not None:
         pin, model, data = loaded
         loops["pin-python"] = (f"Python RK4 loop over Pinocchio {pin.__version__}",
                                lambda q, v, a: pin.rnea(model, data, q, v, a),
                                lambda q, v, t: pin.aba(model, data, q, v, t))
-    loop_samples: dict[str, list[float]] = {k: [] for k in loops}
+    finals = run.extra.setdefault("tracking_final_state", {})
+    for path, (label, rnea, fd) in loops.items():
+        timed[path] = (label, partial(_loop_seconds, scn, rnea, fd, finals, path))
+    samples: dict[str, list[float]] = {k: [] for k in timed}
+    for _, call in timed.values():  # warm-up
+        call()
     for _ in range(run.cfg.loop_repeats):  # interleaved, as the kernels are
-        for path, (_, rnea, fd) in loops.items():
-            s, final = scenario.python_loop(scn, rnea, fd)
-            loop_samples[path].append(s)
-            run.extra.setdefault("tracking_final_state", {})[path] = final
-    for path, (label, _, _) in loops.items():
-        run.add(summarise("tracking", path, label, loop_samples[path], scn.steps, per="run"))
+        for path, (_, call) in timed.items():
+            samples[path].append(call())
+    for path, (label, _) in timed.items():
+        run.add(summarise("tracking", path, label, samples[path], scn.steps, per="run",
+                          note=PRECOMPUTED))
+    if not isinstance(stepper, str):
+        finals["stepper"] = stepper.final  # type: ignore[attr-defined]
+    if "stepper" in samples and "pin-python" in samples:
+        med = {k: statistics.median(v) for k, v in samples.items()}
+        run.checks["stepper_vs_pin_python"] = {
+            "stepper": med["stepper"] / med["pin-python"],
+            "controller_alone": med["controller"] / med["pin-python"]}
+
+
+def _clocked(fn: Callable[[], object]) -> Callable[[], float]:
+    def call() -> float:
+        t0 = time.perf_counter()
+        fn()
+        return time.perf_counter() - t0
+    return call
+
+
+def _loop_seconds(scn: scenario.Tracking, rnea: Callable[..., Any], fd: Callable[..., Any],
+                  finals: dict, path: str) -> float:
+    seconds, finals[path] = scenario.python_loop(scn, rnea, fd)
+    return seconds
 
 
 def stage_load(run: Run) -> None:

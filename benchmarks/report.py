@@ -108,6 +108,12 @@ def table(results: list[Result], skips: list[Skip], baselines: list[str]) -> str
         if r.extrapolated:
             notes.append(f"[{len(notes) + 1}] {r.id}: extrapolated — {r.basis}")
             mark = f"extrapolated [{len(notes)}]"
+        elif r.note:  # one footnote per distinct note
+            text = f"{r.note}"
+            known = [k for k, line in enumerate(notes) if line.endswith("] " + text)]
+            if not known:
+                notes.append(f"[{len(notes) + 1}] {text}")
+            mark = f"[{known[0] + 1 if known else len(notes)}]"
         iqr = f"{fmt_time(r.q1)}–{fmt_time(r.q3)}" if r.repeats > 1 else f"n={r.repeats}"
         rows.append(("  " + r.label, fmt_time(r.median), iqr,
                      *[fmt_ratio(rt[r.id]) for rt in rats], r.per, mark))

@@ -47,6 +47,14 @@ class Tracking:
         dds = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u * u) / (T * T)
         return self.q0 + self.dq * s, self.dq * ds, self.dq * dds
 
+    def references(self, start: int = 0, steps: int | None = None
+                   ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """(q*, q̇*, q̈*) at each step ``start``, ``start`` + 1, … (``steps`` of them, default
+        to the end): the reference precomputed before a timed loop, the same way for every
+        loop that reads it (the Pinocchio loop, the Stepper loop, the controller alone)."""
+        stop = self.steps if steps is None else start + steps
+        return [self.reference(k * self.dt) for k in range(start, stop)]
+
 
 def paper_tracking(n: int = 6) -> Tracking:
     """The paper's move in ABB joint angles (the IRB 140's convention)."""
@@ -73,7 +81,8 @@ Dynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 def python_loop(scn: Tracking, rnea: Dynamics, fd: Dynamics, steps: int | None = None,
                 start: int = 0) -> tuple[float, np.ndarray]:
-    """Run ``steps`` steps (default all) in a Python loop: (seconds, final q ‖ qd).
+    """Run ``steps`` steps (default all) in a Python loop: (seconds, final q ‖ qd). The
+    reference is precomputed (:meth:`Tracking.references`) before the clock starts.
 
     ``start`` > 0 begins at that step on the reference state there (a window for timing a
     slow path mid-run, where no joint sits at an angle whose sine or cosine is exactly 0).
@@ -85,9 +94,9 @@ def python_loop(scn: Tracking, rnea: Dynamics, fd: Dynamics, steps: int | None =
         q, v = scn.q0.copy(), np.zeros_like(scn.q0)
     dt = scn.dt
     half = 0.5 * dt
+    refs = scn.references(start, steps)  # before the clock, as every loop here
     t0 = time.perf_counter()
-    for k in range(start, start + steps):
-        r, rd, rdd = scn.reference(k * dt)
+    for r, rd, rdd in refs:
         tau = rnea(q, v, rdd - K1 * (v - rd) - K0 * (q - r))
         a1 = fd(q, v, tau)
         q2, v2 = q + half * v, v + half * a1
@@ -139,19 +148,40 @@ def simulate_entry(irb: ModuleType, robot: RobotLike, scn: Tracking) -> Callable
 
 
 def stepper_entry(irb: ModuleType, robot: RobotLike, scn: Tracking) -> Callable[[], object] | str:
-    """A Python loop over ``irb.Stepper`` doing this scenario's work, or why there is none."""
+    """A Python loop over ``irb.Stepper`` doing this scenario's work, or why there is none.
+
+    The same controller as :func:`python_loop` (the flat law on the precomputed reference,
+    one ``robot.inverse_dynamics``), the plant in C: one ``st.step`` per period (RK4 at 1 ms,
+    four forward dynamics). ``st.q``/``st.qd`` are live views of the C state.
+    """
     if not hasattr(irb, "Stepper"):
         return "irb.Stepper is not in this build (simulator not merged yet)"
+    refs = scn.references()  # before the clock, as python_loop's
 
     def run() -> object:
         st = irb.Stepper(robot, dt=scn.dt, integrator="rk4", q0=scn.q0, saturate=False)
-        dt = scn.dt
-        for k in range(scn.steps):
-            q, v = st.q, st.qd
-            r, rd, rdd = scn.reference(k * dt)
-            st.step(robot.inverse_dynamics(q, v, rdd - K1 * (v - rd) - K0 * (q - r)))
+        step, rnea = st.step, robot.inverse_dynamics
+        q, v = st.q, st.qd  # views that st.step updates in place
+        for r, rd, rdd in refs:
+            step(rnea(q, v, rdd - K1 * (v - rd) - K0 * (q - r)))
         # for the cross-check
         run.final = np.concatenate([st.q, st.qd])  # type: ignore[attr-defined]
         return st
+
+    return run
+
+
+def controller_entry(scn: Tracking) -> Callable[[], object]:
+    """The Stepper loop's Python controller alone: the same law on the same precomputed
+    reference and a fixed state, no dynamics. Its time is the floor the controller's own
+    Python cost puts under any loop that runs it (the Stepper's included)."""
+    refs = scn.references()
+    q, v = scn.q0.copy(), np.zeros_like(scn.q0)
+
+    def run() -> object:
+        a = q
+        for r, rd, rdd in refs:
+            a = rdd - K1 * (v - rd) - K0 * (q - r)
+        return a
 
     return run

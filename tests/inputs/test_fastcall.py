@@ -309,3 +309,32 @@ def test_stepper_is_collected(robot) -> None:
     del st
     gc.collect()
     assert ref() is None
+
+
+def test_long_stepper_periods_release_the_gil(robot) -> None:
+    """A period of 200 RK4 substeps (800 forward dynamics) runs with the GIL released (the
+    main thread runs during it, as in the batch test above); a one-step RK4 period keeps
+    it (releasing costs ~0.1 µs of a ~1 µs period)."""
+    assert not irb.Stepper(robot).step.release
+    assert irb.Stepper(robot, integrator="sdirk3").step.release
+    st = irb.Stepper(robot, dt=0.2, substeps=200, q0=np.full(N, 0.1))
+    assert st.step.release
+    inside = threading.Event()
+    old = sys.getswitchinterval()
+    tau = np.zeros(N)
+
+    def work() -> None:
+        inside.set()
+        for _ in range(10):
+            st.step(tau)
+        inside.clear()
+
+    sys.setswitchinterval(100.0)
+    try:
+        t = threading.Thread(target=work)
+        t.start()
+        during_call = inside.wait(10.0)
+        t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert during_call and st.t == pytest.approx(2.0)

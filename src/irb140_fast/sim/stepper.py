@@ -17,6 +17,19 @@ from .simulate import tau_limits as _tau_limits
 
 _NDARRAY, _COPYTO = np.ndarray, np.copyto
 
+#: Forward-dynamics evaluations per integrator step (sdirk3's Newton iterations vary).
+_FD_PER_STEP = {"rk4": 4, "euler": 1}
+#: A period of more than this many forward dynamics (~0.3 µs each) releases the GIL while it
+#: runs, so other threads run meanwhile; shorter ones keep it: releasing and retaking it
+#: costs 0.06–0.13 µs (measured), a tenth of a one-step RK4 period (0.9–1.5 µs).
+RELEASE_GIL_ABOVE = 16
+
+
+def releases_gil(integrator: str, substeps: int) -> bool:
+    """Whether a period of ``substeps`` steps of ``integrator`` runs with the GIL released."""
+    per = _FD_PER_STEP.get(integrator)
+    return per is None or per * substeps > RELEASE_GIL_ABOVE
+
 
 class Stepper:
     """Advance a robot one control period at a time under torques chosen in Python.
@@ -59,12 +72,13 @@ class Stepper:
         self.qd = self._c.x[self.n:2 * self.n].view()
         self.q.flags.writeable = self.qd.flags.writeable = False
         # ``step`` is shadowed per instance by the direct C call: a float64 tau (n,) goes
-        # straight into self._tau and the period runs (GIL released); any other tau takes
-        # the documented method below, a failed period self._raise.
+        # straight into self._tau and the period runs (the GIL released if releases_gil);
+        # any other tau takes the documented method below, a failed period self._raise.
         fn = self._c.ffi.addressof(self._c.lib, "irbf_sim_step_torque")
         self.step = Step(  # type: ignore[method-assign]
             self._address(fn), self._address(self._c.sim), self._address(self._c.state),
-            self._tau, self.q, self._step_general, self._raise, self._c)
+            self._tau, self.q, self._step_general, self._raise, self._c,
+            releases_gil(integrator, int(substeps)))
         self.reset(q0, qd0, t0)
 
     def _address(self, cdata: object) -> int:

@@ -423,6 +423,7 @@ typedef struct {
     PyObject* general;      /* callable(tau): the Python path for every other input */
     PyObject* on_status;    /* callable(status): raises the error of a failed period */
     PyObject* keep;         /* whatever owns sim and state (kept alive) */
+    char release;           /* release the GIL during the period (long periods only) */
 } Step;
 
 static PyObject* step_vectorcall(PyObject* self, PyObject* const* args, size_t nargsf,
@@ -444,9 +445,13 @@ static PyObject* step_vectorcall(PyObject* self, PyObject* const* args, size_t n
     double* buf = (double*)PyArray_DATA(s->buffer);
     memcpy(buf, PyArray_DATA((PyArrayObject*)tau), (size_t)n * sizeof(double));
     int status;
-    Py_BEGIN_ALLOW_THREADS
-    status = s->fn(s->sim, s->state, buf);
-    Py_END_ALLOW_THREADS
+    if (s->release) {
+        Py_BEGIN_ALLOW_THREADS
+        status = s->fn(s->sim, s->state, buf);
+        Py_END_ALLOW_THREADS
+    } else {  /* a ~1 µs period: releasing and retaking the GIL would add ~0.1 µs to it */
+        status = s->fn(s->sim, s->state, buf);
+    }
     if (status == 0) {
         Py_INCREF(s->result);
         return s->result;
@@ -462,11 +467,12 @@ static PyObject* step_vectorcall(PyObject* self, PyObject* const* args, size_t n
 static PyObject* step_new(PyTypeObject* type, PyObject* args, PyObject* kwds)
 {
     static char* kwlist[] = {"fn", "sim", "state", "buffer", "result", "general", "on_status",
-                             "keep", NULL};
+                             "keep", "release", NULL};
     PyObject *fn, *sim, *state, *buffer, *result, *general, *on_status, *keep;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOO!OOOO:Step", kwlist, &fn, &sim, &state,
-                                     &PyArray_Type, &buffer, &result, &general, &on_status,
-                                     &keep))
+    int release = 1;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOO!OOOO|p:Step", kwlist, &fn, &sim,
+                                     &state, &PyArray_Type, &buffer, &result, &general,
+                                     &on_status, &keep, &release))
         return NULL;
     PyArrayObject* b = (PyArrayObject*)buffer;
     if (!plain_f64(buffer) || PyArray_NDIM(b) != 1 || PyArray_DIM(b, 0) < 1
@@ -498,6 +504,7 @@ static PyObject* step_new(PyTypeObject* type, PyObject* args, PyObject* kwds)
     s->general = general;
     s->on_status = on_status;
     s->keep = keep;
+    s->release = (char)(release != 0);
     return (PyObject*)s;
 }
 
@@ -532,6 +539,8 @@ static void step_dealloc(PyObject* self)
 
 static PyMemberDef step_members[] = {
     {"__vectorcalloffset__", T_PYSSIZET, offsetof(Step, vectorcall), READONLY, NULL},
+    {"release", T_BOOL, offsetof(Step, release), READONLY,
+     "whether a period runs with the GIL released"},
     {NULL, 0, 0, 0, NULL},
 };
 
@@ -539,9 +548,10 @@ static PyTypeObject StepType = {
     PyVarObject_HEAD_INIT(NULL, 0)
     .tp_name = "irb140_fast._fastcall.Step",
     .tp_doc = PyDoc_STR(
-        "Step(fn, sim, state, buffer, result, general, on_status, keep): step(tau) copies an\n"
-        "exact float64 tau (n,) into buffer and runs fn(sim, state, buffer) (C addresses);\n"
-        "returns result, or on_status(status) when it fails; other inputs go to general."),
+        "Step(fn, sim, state, buffer, result, general, on_status, keep, release=True):\n"
+        "step(tau) copies an exact float64 tau (n,) into buffer and runs fn(sim, state,\n"
+        "buffer) (C addresses), with the GIL released if release; returns result, or\n"
+        "on_status(status) when it fails; other inputs go to general."),
     .tp_basicsize = sizeof(Step),
     .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC | Py_TPFLAGS_HAVE_VECTORCALL,
     .tp_new = step_new,
