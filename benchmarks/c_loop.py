@@ -24,7 +24,7 @@ from typing import Any
 import cffi
 import numpy as np
 from irb140_fast.codegen.ik_class import ik_class_reason
-from irb140_fast.codegen.spec import KERNELS
+from irb140_fast.codegen.spec import IK_BY_NAME, KERNELS
 
 from irb140_fast._cache import cache_root
 from irb140_fast._cffi_build import CFLAGS, CSRC
@@ -230,7 +230,9 @@ def ik_symbol(robot: Robot) -> tuple[int, int] | Skip:
     """(address, number of pointer arguments after theta and the pose) of ``<prefix>_ik``,
     or a Skip."""
     ffi, lib, prefix = robot.c_library
-    name = f"{prefix}_ik"
+    spec = IK_BY_NAME["ik"]
+    name = spec.symbol(prefix)
+    nptr = len(spec.args) - 1  # after theta and the pose: seed, q, status (the spec)
     label = "generated C, C loop"
     if not hasattr(lib, name):
         why = ik_class_reason(robot.chain)
@@ -239,12 +241,12 @@ def ik_symbol(robot: Robot) -> tuple[int, int] | Skip:
     fn = getattr(lib, name)
     t = ffi.typeof(fn)
     args = list(t.args)
-    if (not 3 <= len(args) <= 5 or any(a.cname != "double *" for a in args[:2])
+    if (len(args) != nptr + 2 or any(a.cname != "double *" for a in args[:2])
             or any(a.kind != "pointer" for a in args[2:]) or t.result.kind != "primitive"):
-        return Skip("ik", "c", label, f"{name} has signature {t.cname}; the C loop handles "
-                    "int f(const double* theta, const double* T, <1-3 output pointers>)")
+        return Skip("ik", "c", label, f"{name} has signature {t.cname}; the spec says "
+                    f"{spec.declaration(prefix)}")
     addr = int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
-    return addr, len(args) - 2
+    return addr, nptr
 
 
 # Standalone builds of the generated C -------------------------------------------------------

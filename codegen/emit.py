@@ -12,6 +12,7 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from string import Template
 
 import sympy as sp
 
@@ -22,6 +23,7 @@ from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
+from .spec import IK_FUNCTIONS, IK_SOLUTIONS
 from .symbols import Symbols
 from .templates import provenance, template
 
@@ -134,6 +136,19 @@ def write(chain: Chain, directory: Path, prefix: str | None = None) -> Path:
     return directory
 
 
+def ik_declarations(header: str, prefix: str) -> str:
+    """``header`` with its IK prototypes filled from the spec (:data:`spec.IK_FUNCTIONS`):
+    ``templates/ik.h.in`` leaves a ``${decl_<name>}`` / ``${decl_<name>_batch}`` for each,
+    so names, argument names and C types are typed once, in the spec (and the number of
+    branch solutions, ``${ik_solutions}``)."""
+    decls: dict[str, object] = {"ik_solutions": IK_SOLUTIONS}
+    for f in IK_FUNCTIONS:
+        decls[f"decl_{f.name}"] = f.declaration(prefix)
+        if f.batch:
+            decls[f"decl_{f.name}_batch"] = f.batch_declaration(prefix)
+    return Template(header).substitute(decls)
+
+
 def write_ik(chain: Chain, directory: Path, prefix: str) -> dict:
     """Write ``<prefix>_ik.c``/``.h`` if ``chain`` has a closed-form IK (:mod:`.ik_class`);
     otherwise remove stale ones. Returns the manifest entries (``{"ik": op counts}`` or {})."""
@@ -144,6 +159,6 @@ def write_ik(chain: Chain, directory: Path, prefix: str) -> dict:
         source.unlink(missing_ok=True)
         return {}
     h, c, ops = out
-    header.write_text(h)
+    header.write_text(ik_declarations(h, prefix))
     source.write_text(c)
     return {"ik": ops}

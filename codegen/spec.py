@@ -145,3 +145,105 @@ def kernel(name: str) -> KernelSpec:
         return BY_NAME[name]
     except KeyError:
         raise KeyError(f"no kernel {name!r}; known: {', '.join(BY_NAME)}") from None
+
+
+# The closed-form IK (generated when the chain has one, <prefix>_ik.h) ----------------------
+
+IK_SOLUTIONS = 8
+"""Branch solutions of one pose (``<PREFIX>_IK_SOLUTIONS``): 4·shoulder + 2·elbow + wrist."""
+
+
+@dataclass(frozen=True)
+class CArg:
+    """One argument of a generated IK function: C name, C type, shape of one pose's part,
+    meaning. ``optional``: NULL is accepted (a seed: zeros). ``per_row``: in a batch form
+    there is one per row (False: one for the whole call, as theta and kmax). Shapes may use
+    ``"kmax"``, the capacity the caller passes (:meth:`dims`)."""
+
+    name: str
+    ctype: str  # "const double*", "double*", "int*" or "int" (by value)
+    shape: tuple[Dim, ...]
+    doc: str
+    optional: bool = False
+    per_row: bool = True
+    batch_name: str = ""  # its name in the batch form, when it differs (count → counts)
+
+    def dims(self, n: int, kmax: int = 0) -> tuple[int, ...]:
+        """The shape for a robot of ``n`` joints (``kmax`` rows where the shape says so)."""
+        return tuple(kmax if d == "kmax" else _dim(d, n) for d in self.shape)
+
+    @property
+    def is_output(self) -> bool:
+        return self.ctype in ("double*", "int*")
+
+
+@dataclass(frozen=True)
+class IKSpec:
+    """A generated IK function ``<ret> <prefix>_<name>(theta, args...)``; with ``batch``
+    also ``long <prefix>_<name>_batch(long count, theta, args...)`` (per-row arguments
+    ``count`` times contiguous). ``batch_only``: the function itself takes ``count`` first
+    and returns long (a path). Returns IRBF_OK / IRBF_ERR_INPUT or the IK codes of the
+    header; a batch returns 0 or 1 + the first row with a non-finite input."""
+
+    name: str
+    doc: str
+    args: tuple[CArg, ...]
+    batch: bool = True
+    batch_only: bool = False
+
+    def symbol(self, prefix: str) -> str:
+        return f"{prefix}_{self.name}"
+
+    def batch_symbol(self, prefix: str) -> str:
+        """The name of the batch form (the function itself when ``batch_only``)."""
+        return self.symbol(prefix) if self.batch_only else f"{prefix}_{self.name}_batch"
+
+    def arg(self, name: str) -> CArg:
+        return next(a for a in self.args if a.name == name)
+
+    def _params(self, batch: bool) -> list[str]:
+        head = ["long count"] if batch else []
+        args = [f"{a.ctype} {(batch and a.batch_name) or a.name}" for a in self.args]
+        return head + [f"const double* {THETA.name}"] + args
+
+    def declaration(self, prefix: str) -> str:
+        """The C prototype of the single-pose function (or of the path function)."""
+        if self.batch_only:
+            return f"long {self.symbol(prefix)}({', '.join(self._params(True))});"
+        return f"int {self.symbol(prefix)}({', '.join(self._params(False))});"
+
+    def batch_declaration(self, prefix: str) -> str:
+        """The C prototype of ``<name>_batch``."""
+        return f"long {self.batch_symbol(prefix)}({', '.join(self._params(True))});"
+
+
+POSE = CArg("T", "const double*", (4, 4), "tool pose in the base frame, 4x4 row-major (m)")
+SEED = CArg("seed", "const double*", ("n",), "joint positions for the singular rules, or "
+            "NULL (zeros)", optional=True)
+
+IK_FUNCTIONS: tuple[IKSpec, ...] = (
+    IKSpec("ik", "every branch solution of one pose",
+           (POSE, SEED,
+            CArg("q", "double*", (IK_SOLUTIONS, "n"), "8 solutions x n joints (rad)"),
+            CArg("status", "int*", (IK_SOLUTIONS,), "status of each solution"))),
+    IKSpec("ik_nearest", "the valid solution nearest the seed",
+           (POSE, replace(SEED, doc="joint positions to be near (required)", optional=False),
+            CArg("q", "double*", ("n",), "the solution (rad), NaN if none"),
+            CArg("branch", "int*", (1,), "its branch 0..7, or -1"))),
+    IKSpec("ik_track", "along a path, row i seeded with row i-1's solution",
+           (POSE, replace(SEED, doc="the first row's seed", optional=False, per_row=False),
+            CArg("q", "double*", ("n",), "the solutions (rad)"),
+            CArg("branch", "int*", (1,), "their branches, -1 where none")),
+           batch=False, batch_only=True),
+    IKSpec("ik_all", "every valid solution of one pose, every whole turn",
+           (POSE, SEED,
+            CArg("kmax", "int", (), "capacity of q in rows", per_row=False),
+            CArg("q", "double*", ("kmax", "n"), "solutions then NaN rows (NULL if kmax is 0)",
+                 optional=True),
+            CArg("count", "int*", (1,), "number of solutions", batch_name="counts"))),
+    IKSpec("ik_reach", "how far a pose is outside the arm's reach",
+           (POSE, CArg("excess", "double*", (1,), "distance outside the reach (m)")),
+           batch=False),
+)
+
+IK_BY_NAME: dict[str, IKSpec] = {f.name: f for f in IK_FUNCTIONS}

@@ -41,27 +41,22 @@
  *   status [out] (8) status of each solution
  * Returns IRBF_OK or IRBF_ERR_INPUT (T or seed not finite; outputs untouched).
  * 315 floating-point operations on the regular path, after the tool step (about 60). */
-int irb140_ik(const double* theta, const double* T, const double* seed, double* q,
-                 int* status);
+int irb140_ik(const double* theta, const double* T, const double* seed, double* q, int* status);
 /* Batch: T (count*16), seed (count*6) or NULL, q (count*48), status (count*8).
  * Returns 0, or 1 + the index of the first row with a non-finite input. */
-long irb140_ik_batch(long count, const double* theta, const double* T, const double* seed,
-                        double* q, int* status);
+long irb140_ik_batch(long count, const double* theta, const double* T, const double* seed, double* q, int* status);
 
 /* irb140_ik_nearest: the valid solution nearest the seed (sum of squared joint
  * differences), joints with a range over 2 pi taking the whole turn nearest the seed.
  *   T [in] (16), seed [in] (6, required), q [out] (6), branch [out] (1): 0..7 or -1.
  * Returns IRBF_OK, IRBF_ERR_INPUT, or IRB140_IK_NONE (no valid solution; q is NaN). */
-int irb140_ik_nearest(const double* theta, const double* T, const double* seed, double* q,
-                         int* branch);
+int irb140_ik_nearest(const double* theta, const double* T, const double* seed, double* q, int* branch);
 /* Batch with one seed per row: seed (count*6), q (count*6), branch (count); rows without a
  * solution get branch -1 and NaN. Returns 0, or 1 + the first row with a non-finite input. */
-long irb140_ik_nearest_batch(long count, const double* theta, const double* T,
-                                const double* seed, double* q, int* branch);
+long irb140_ik_nearest_batch(long count, const double* theta, const double* T, const double* seed, double* q, int* branch);
 /* Along a path: row i is seeded with row i-1's solution (row 0 with seed (6)), which keeps
  * the branch and the turns continuous. Same outputs and return value as the batch above. */
-long irb140_ik_track(long count, const double* theta, const double* T, const double* seed,
-                        double* q, int* branch);
+long irb140_ik_track(long count, const double* theta, const double* T, const double* seed, double* q, int* branch);
 
 /* irb140_ik_all: every valid solution of one pose, each whole turn of the joints whose
  * range exceeds 2 pi inside the limits (the turn nearest the seed if a limit is infinite),
@@ -72,13 +67,11 @@ long irb140_ik_track(long count, const double* theta, const double* T, const dou
  *   count [out] (1) number of solutions (at most IRB140_IK_ALL_MAX).
  * Returns IRBF_OK, IRBF_ERR_INPUT (non-finite T or seed, kmax < 0, q NULL with kmax > 0),
  * or IRB140_IK_MORE (count > kmax; q is all NaN): call with kmax = 0 to count only. */
-int irb140_ik_all(const double* theta, const double* T, const double* seed, int kmax,
-                     double* q, int* count);
+int irb140_ik_all(const double* theta, const double* T, const double* seed, int kmax, double* q, int* count);
 /* Batch: T (count*16), seed (count*6) or NULL, q (count*kmax*6), counts (count). Rows with
  * more solutions than kmax are NaN (their counts tell how many). Returns 0, or 1 + the
  * first row with a non-finite input. */
-long irb140_ik_all_batch(long count, const double* theta, const double* T,
-                            const double* seed, int kmax, double* q, int* counts);
+long irb140_ik_all_batch(long count, const double* theta, const double* T, const double* seed, int kmax, double* q, int* counts);
 
 /* irb140_ik_reach: how far pose T is outside the arm's reach, m (0 when some branch
  * reaches it; the distance of the wrist centre outside both shoulders' annuli). Returns IRBF_OK or IRBF_ERR_INPUT. */

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from irb140_fast.codegen.emit import write_ik
+from irb140_fast.codegen.emit import ik_declarations, write_ik
 from irb140_fast.codegen.ik_class import ik_class_reason, opw_geometry
 from irb140_fast.codegen.ik_opw import emit_ik
 from support.ik_robots import irb140_chain, offset_wrist_chain, variant_chain
@@ -75,7 +75,7 @@ def test_emitted_ik_is_deterministic_and_committed() -> None:
     assert first == second
     header, source, ops = first
     gen = ROOT / "generated" / "irb140"
-    assert (gen / "irb140_ik.h").read_text() == header
+    assert (gen / "irb140_ik.h").read_text() == ik_declarations(header, "irb140")
     assert (gen / "irb140_ik.c").read_text() == source
     assert ops["total"] > 0
 

@@ -35,11 +35,11 @@ from numpy.typing import ArrayLike
 from .._arrays import as_array, nonfinite_message
 from .._cconst import IK_ARM_SINGULAR as ARM_SINGULAR
 from .._cconst import IK_JOINT_LIMITS as JOINT_LIMITS
-from .._cconst import IK_SOLUTIONS as BRANCHES
 from .._cconst import IK_UNREACHABLE as UNREACHABLE
 from .._cconst import IK_VALID as VALID
 from .._cconst import IK_WRIST_SINGULAR as WRIST_SINGULAR
 from ..codegen.ik_class import ik_class_reason
+from ..codegen.spec import IK_BY_NAME as IK
 from ..errors import IKError, IKUnavailableError  # re-exported: their old home
 from .ik_numerical import CONVERGED, NOT_CONVERGED, STATUS_NAMES, IKResult, NumericalOptions
 from .ik_numerical import solve as numerical_solve
@@ -68,21 +68,30 @@ class _Solver:
     def __init__(self, robot: RobotLike) -> None:
         c = robot.c_library
         lib, p = c.lib, c.prefix
-        if not hasattr(lib, f"{p}_ik"):
+        if not has_closed_form(robot):
             raise IKUnavailableError(_unavailable_message(robot))
         self.ffi = c.ffi
         self.theta = ik_theta(robot)
         self.th = self.ffi.from_buffer("double[]", self.theta)
-        self.all = getattr(lib, f"{p}_ik_batch")
-        self.every = getattr(lib, f"{p}_ik_all_batch")
-        self.one = getattr(lib, f"{p}_ik")
-        self.nearest = getattr(lib, f"{p}_ik_nearest_batch")
-        self.track = getattr(lib, f"{p}_ik_track")
-        self.reach = getattr(lib, f"{p}_ik_reach")
+        # The C names come from the spec (codegen/spec.py IK_FUNCTIONS), as the header's.
+        self.all = getattr(lib, IK["ik"].batch_symbol(p))
+        self.every = getattr(lib, IK["ik_all"].batch_symbol(p))
+        self.one = getattr(lib, IK["ik"].symbol(p))
+        self.nearest = getattr(lib, IK["ik_nearest"].batch_symbol(p))
+        self.track = getattr(lib, IK["ik_track"].batch_symbol(p))
+        self.reach = getattr(lib, IK["ik_reach"].symbol(p))
         self.n = robot.n
         self.limits = robot.joint_limits
         self.names = robot.joint_names
         self.name = robot.name
+
+    def out(self, function: str, arg: str, rows: int, kmax: int = 0) -> np.ndarray:
+        """A fresh output buffer for ``rows`` poses, shaped and typed as the spec says
+        (a per-pose (1,) output is one entry per row): double → float64, int → C int."""
+        a = IK[function].arg(arg)
+        dims = a.dims(self.n, kmax)
+        dtype = np.intc if a.ctype == "int*" else np.float64
+        return np.zeros((rows, *dims) if dims != (1,) else (rows,), dtype=dtype)
 
     def d(self, a: np.ndarray) -> Any:
         return self.ffi.from_buffer("double[]", a)
@@ -115,7 +124,7 @@ def _solver(robot: RobotLike) -> _Solver:
 def has_closed_form(robot: RobotLike) -> bool:
     """True if ``robot`` was generated with a closed-form IK."""
     c = robot.c_library
-    return hasattr(c.lib, f"{c.prefix}_ik")
+    return hasattr(c.lib, IK["ik"].symbol(c.prefix))
 
 
 def _unavailable_message(robot: RobotLike) -> str:
@@ -208,8 +217,7 @@ def solutions(robot: RobotLike, T: ArrayLike,
     single = a.ndim == 2
     count = 1 if single else a.shape[0]
     seeds = None if seed is None else _seeds(seed, s.n, None if single else count)
-    q = np.empty((count, BRANCHES, s.n))
-    st = np.empty((count, BRANCHES), dtype=np.intc)
+    q, st = s.out("ik", "q", count), s.out("ik", "status", count)
     if count:
         sp = s.ffi.NULL if seeds is None else s.d(seeds)
         s.all(count, s.th, s.d(a), sp, s.d(q), s.i(st))  # inputs checked: cannot fail
@@ -366,8 +374,7 @@ def _closed_form(robot: RobotLike, T: ArrayLike, seed: ArrayLike | None = None, 
             qk, st = solutions(robot, poses[k], seeds[k])
             raise IKError(_failure(robot, poses[k], qk, st, None if single else k))
         return q[0, :counts[0]] if single else (q, counts)
-    q = np.empty((count, s.n))
-    branch = np.empty(count, dtype=np.intc)
+    q, branch = s.out("ik_nearest", "q", count), s.out("ik_nearest", "branch", count)
     if count:
         s.nearest(count, s.th, s.d(a), s.d(seeds), s.d(q), s.i(branch))
     if errors == "raise":
@@ -397,8 +404,7 @@ def track(robot: RobotLike, T: ArrayLike, seed: ArrayLike | None = None,
         return res.q, np.zeros(len(res.q), dtype=np.intc)
     s = _solver(robot)
     seed0 = _seeds(seed, s.n, None)
-    q = np.empty((a.shape[0], s.n))
-    branch = np.empty(a.shape[0], dtype=np.intc)
+    q, branch = s.out("ik_track", "q", a.shape[0]), s.out("ik_track", "branch", a.shape[0])
     if a.shape[0]:
         s.track(a.shape[0], s.th, s.d(a), s.d(seed0), s.d(q), s.i(branch))
     _raise_if_missing(robot, a, branch, np.broadcast_to(seed0, q.shape), False, q)
@@ -423,12 +429,12 @@ def reach_excess(robot: RobotLike, T: ArrayLike) -> float | np.ndarray:
 def _every(s: _Solver, T: np.ndarray, seeds: np.ndarray,
            count: int) -> tuple[np.ndarray, np.ndarray]:
     """Every solution of each pose from the C: (count, k_max, n) NaN-padded and (count,)."""
-    counts = np.zeros(count, dtype=np.intc)
+    counts = s.out("ik_all", "count", count)
     if not count:
         return np.empty((0, 0, s.n)), counts
     s.every(count, s.th, s.d(T), s.d(seeds), 0, s.ffi.NULL, s.i(counts))  # count only
     kmax = int(counts.max())
-    q = np.empty((count, kmax, s.n))
+    q = s.out("ik_all", "q", count, kmax)
     if kmax:
         s.every(count, s.th, s.d(T), s.d(seeds), kmax, s.d(q), s.i(counts))
     return q, counts
