@@ -20,9 +20,9 @@ from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 from ..sim.scenarios.requirements import is_irb140
+from . import render
 from .animation import animate_report
 from .identification import write_report
-from . import render
 from .plots import warm_up
 
 if TYPE_CHECKING:
