@@ -313,7 +313,8 @@ def _python_loops(run: Run, loaded: tuple | None) -> None:
     all): Stepper, the controller alone, RK4 over the Robot API and over Pinocchio; then
     ``checks["stepper_vs_pin_python"]``, the ratios of medians in this run."""
     scn, robot = run.scenario, run.robot
-    run.progress.step("tracking: Python loops (Stepper, controller alone, Robot API, Pinocchio)")
+    run.progress.step("tracking: Python loops (Stepper, controller alone, Robot API, "
+                      "Pinocchio), the parts of a Stepper period")
     timed: dict[str, tuple[str, Callable[[], float]]] = {}
     stepper = scenario.stepper_entry(irb, robot, scn)
     if isinstance(stepper, str):
@@ -346,11 +347,38 @@ def _python_loops(run: Run, loaded: tuple | None) -> None:
                           note=PRECOMPUTED))
     if not isinstance(stepper, str):
         finals["stepper"] = stepper.final  # type: ignore[attr-defined]
+    _period_parts(run)
     if "stepper" in samples and "pin-python" in samples:
         med = {k: statistics.median(v) for k, v in samples.items()}
         run.checks["stepper_vs_pin_python"] = {
             "stepper": med["stepper"] / med["pin-python"],
             "controller_alone": med["controller"] / med["pin-python"]}
+
+
+#: The parts of one Stepper period (benchmarks/scenario.py period_parts), as rows.
+PERIOD_PARTS = {
+    "reference": "reference evaluated in Python, scn.reference(t) (what precomputing saves)",
+    "precomputed": "precomputed reference: one list item per period",
+    "law": "numpy control law rdd − K1 (v − rd) − K0 (q − r)",
+    "rnea": "robot.inverse_dynamics(q, qd, a)",
+    "step": "st.step(tau): one RK4 period in C (4 forward dynamics)",
+    "accessors": "st.q, st.qd (views of the C state)",
+    "loop": "the for loop itself (subtracted from none of the above)",
+}
+
+
+def _period_parts(run: Run) -> None:
+    parts = scenario.period_parts(irb, run.robot, run.scenario)
+    if isinstance(parts, str):
+        run.add(Skip("stepper-period", "*", "parts of a Stepper period", parts))
+        return
+    samples: dict[str, list[float]] = {k: [] for k in parts}
+    for _ in range(max(5, run.cfg.loop_repeats * 3)):  # interleaved
+        for k, fn in parts.items():
+            samples[k].append(fn())
+    for k, xs in samples.items():
+        run.add(summarise("stepper-period", k, PERIOD_PARTS[k], xs, 1, note="CPU time "
+                          "(process time) per call"))
 
 
 def _clocked(fn: Callable[[], object]) -> Callable[[], float]:

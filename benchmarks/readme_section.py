@@ -22,6 +22,7 @@ ROWS = (
     ("c", "generated C, C loop (bench harness)"),
     ("simulate", "irb.simulate: the whole loop in C"),
     ("stepper", "irb.Stepper: controller in a Python loop"),
+    ("controller", "the Stepper loop's Python controller alone, no dynamics (its floor)"),
     ("pin-cpp", "Pinocchio C++ (crba + nle + gravity; rnea + 4 aba per step)"),
     ("python", "Robot API from Python (3 calls; rnea + 4 fd per step)"),
     ("pin-python", "Pinocchio from Python"),

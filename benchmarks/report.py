@@ -15,13 +15,14 @@ from irb140_fast.codegen.spec import KERNELS
 from .timing import Result, Skip
 
 OP_ORDER = (*(k.name for k in KERNELS), "ik", "terms", "naive-G", "naive-M00", "naive-GM",
-            "tracking", "load", "codegen", "compile")
+            "tracking", "stepper-period", "load", "codegen", "compile")
 OP_TITLES = {
     "terms": "M, C·qd, G at one state",
     "naive-G": "G only (subset)",
     "naive-M00": "M[0,0] only (subset)",
     "naive-GM": "M and G only (subset)",
     "tracking": "5 s tracking run, 1 kHz RK4 (5000 steps: 1 rnea + 4 fd each)",
+    "stepper-period": "one period of the Stepper loop, by part",
     "load": "a cached robot's load in a fresh process, timed inside it (issue 10: ≤ 20 ms)",
     "codegen": "code generation (sympy → C)",
     "compile": "C compile of the generated kernels",

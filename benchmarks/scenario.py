@@ -185,3 +185,68 @@ def controller_entry(scn: Tracking) -> Callable[[], object]:
         return a
 
     return run
+
+
+def period_parts(irb: ModuleType, robot: RobotLike, scn: Tracking, calls: int = 2000
+                 ) -> dict[str, Callable[[], float]] | str:
+    """Where one period of :func:`stepper_entry`'s loop goes: for each part a zero-argument
+    call giving CPU seconds per call over ``calls`` calls (process time: less sensitive to
+    other processes than the wall clock), or why there is none.
+
+    Parts: the reference evaluated in Python (``scn.reference``, what the precomputed list
+    saves), the precomputed reference (a list item), the numpy control law,
+    ``robot.inverse_dynamics``, ``st.step`` (one RK4 period in C) and the ``st.q``/``st.qd``
+    accessors. The steps hold the arm at rest at a mid-run posture (the same work per step
+    as anywhere on the run: the same operations, only the values differ).
+    """
+    if not hasattr(irb, "Stepper"):
+        return "irb.Stepper is not in this build"
+    st = irb.Stepper(robot, dt=scn.dt, integrator="rk4", q0=scn.q0, saturate=False)
+    refs = scn.references(0, calls)
+    q, v = (x.copy() for x in scn.reference(0.5 * scn.duration)[:2])
+    r, rd, rdd = refs[calls // 2]
+    rest = np.zeros_like(q)
+    hold = robot.inverse_dynamics(q, rest, rest)  # holds the arm at rest: it cannot drift away
+    rnea, step, dt = robot.inverse_dynamics, st.step, scn.dt
+    a = rdd - K1 * (v - rd) - K0 * (q - r)
+
+    def reference() -> None:
+        for k in range(calls):
+            scn.reference(k * dt)
+
+    def precomputed() -> None:
+        for _r, _rd, _rdd in refs:
+            pass
+
+    def law() -> None:
+        for _ in range(calls):
+            rdd - K1 * (v - rd) - K0 * (q - r)
+
+    def inverse_dynamics() -> None:
+        for _ in range(calls):
+            rnea(q, v, a)
+
+    def period() -> None:
+        st.reset(q, rest)
+        for _ in range(calls):
+            step(hold)
+
+    def accessors() -> None:
+        for _ in range(calls):
+            st.q, st.qd
+
+    def empty() -> None:
+        for _ in range(calls):
+            pass
+
+    def per_call(fn: Callable[[], None]) -> Callable[[], float]:
+        def timed() -> float:
+            t0 = time.process_time()
+            fn()
+            return (time.process_time() - t0) / calls
+        return timed
+
+    return {"reference": per_call(reference), "precomputed": per_call(precomputed),
+            "law": per_call(law), "rnea": per_call(inverse_dynamics),
+            "step": per_call(period), "accessors": per_call(accessors),
+            "loop": per_call(empty)}

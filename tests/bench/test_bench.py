@@ -76,7 +76,8 @@ def test_ids_are_unique(doc: dict) -> None:
 def test_expected_paths_present(doc: dict) -> None:
     ids = _ids(doc)
     expected = [f"{k}/{p}" for k in KERNELS for p in ("c", "python", "python-batch")]
-    expected += ["terms/c", "terms/python", "tracking/c", "tracking/python"]
+    expected += ["terms/c", "terms/python", "tracking/c", "tracking/python",
+                 "tracking/controller"]
     if HAVE_PIN:
         expected += [f"{k}/pin-python" for k in ("fk", "jacobian", "rnea", "mass_matrix",
                                                  "coriolis", "gravity", "nle",
@@ -97,6 +98,13 @@ def test_optional_paths_measured_or_skipped_with_reason(doc: dict) -> None:
     optional = ["ik/c", "ik/python", "tracking/simulate", "tracking/stepper"]
     for op_id in optional:
         assert op_id in ids or op_id in skipped, op_id
+    parts = ("reference", "precomputed", "law", "rnea", "step", "accessors", "loop")
+    assert ("stepper-period/*" in skipped) == ("tracking/stepper" in skipped)
+    if "tracking/stepper" in ids:
+        assert all(f"stepper-period/{p}" in ids for p in parts)
+        if HAVE_PIN:
+            assert set(doc["checks"]["stepper_vs_pin_python"]) == {"stepper",
+                                                                   "controller_alone"}
     pin_cpp = [i for i in ids if i.endswith("/pin-cpp")]
     assert pin_cpp or "*/pin-cpp" in skipped
     for s in doc["skipped"]:
