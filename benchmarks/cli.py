@@ -363,7 +363,7 @@ PERIOD_PARTS = {
     "rnea": "robot.inverse_dynamics(q, qd, a)",
     "step": "st.step(tau): one RK4 period in C (4 forward dynamics)",
     "accessors": "st.q, st.qd (views of the C state)",
-    "loop": "the for loop itself (subtracted from none of the above)",
+    "loop": "the empty for loop (included in each part above)",
 }
 
 
