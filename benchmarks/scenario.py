@@ -233,7 +233,7 @@ def period_parts(irb: ModuleType, robot: RobotLike, scn: Tracking, calls: int = 
 
     def accessors() -> None:
         for _ in range(calls):
-            st.q, st.qd
+            _q, _qd = st.q, st.qd
 
     def empty() -> None:
         for _ in range(calls):
