@@ -15,13 +15,14 @@ from irb140_fast.codegen.spec import KERNELS
 from .timing import Result, Skip
 
 OP_ORDER = (*(k.name for k in KERNELS), "ik", "terms", "naive-G", "naive-M00", "naive-GM",
-            "tracking", "load", "codegen", "compile")
+            "tracking", "stepper-period", "load", "codegen", "compile")
 OP_TITLES = {
     "terms": "M, C·qd, G at one state",
     "naive-G": "G only (subset)",
     "naive-M00": "M[0,0] only (subset)",
     "naive-GM": "M and G only (subset)",
     "tracking": "5 s tracking run, 1 kHz RK4 (5000 steps: 1 rnea + 4 fd each)",
+    "stepper-period": "one period of the Stepper loop, by part",
     "load": "a cached robot's load in a fresh process, timed inside it (issue 10: ≤ 20 ms)",
     "codegen": "code generation (sympy → C)",
     "compile": "C compile of the generated kernels",
@@ -108,6 +109,12 @@ def table(results: list[Result], skips: list[Skip], baselines: list[str]) -> str
         if r.extrapolated:
             notes.append(f"[{len(notes) + 1}] {r.id}: extrapolated — {r.basis}")
             mark = f"extrapolated [{len(notes)}]"
+        elif r.note:  # one footnote per distinct note
+            text = f"{r.note}"
+            known = [k for k, line in enumerate(notes) if line.endswith("] " + text)]
+            if not known:
+                notes.append(f"[{len(notes) + 1}] {text}")
+            mark = f"[{known[0] + 1 if known else len(notes)}]"
         iqr = f"{fmt_time(r.q1)}–{fmt_time(r.q3)}" if r.repeats > 1 else f"n={r.repeats}"
         rows.append(("  " + r.label, fmt_time(r.median), iqr,
                      *[fmt_ratio(rt[r.id]) for rt in rats], r.per, mark))
