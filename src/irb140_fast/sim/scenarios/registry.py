@@ -25,6 +25,7 @@ from .paper import (
     tracking_model_mismatch,
     tracking_pid_vs_flat,
 )
+from .lqr import tracking_lqr_vs_flat
 from .task import task_arc_scenario, task_line_scenario
 
 __all__ = ["SCENARIOS", "PAPER_STUDY", "build", "requirements", "run_scenario",
@@ -37,6 +38,7 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "setpoint-pd-vs-flat": setpoint_pd_vs_flat,
     "tracking-pid-vs-flat": tracking_pid_vs_flat,
     "tracking-model-mismatch": tracking_model_mismatch,
+    "tracking-lqr-vs-flat": tracking_lqr_vs_flat,
     "task-line": task_line_scenario,
     "task-arc": task_arc_scenario,
 }
