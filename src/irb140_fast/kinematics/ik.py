@@ -57,6 +57,10 @@ METHODS = ("auto", "closed_form", "numerical")
 _ERRORS = ("raise", "nan")
 _KIND = WRIST_SINGULAR - 1  # status bits below the first flag: VALID / UNREACHABLE / JOINT_LIMITS
 _ROTATION_TOL = 1e-9  # |RᵀR - I| accepted in a pose
+_TURNS_CAP = 15  # whole turns the C lists per joint (codegen.ik_common.TURNS_CAP)
+_LIMIT_TOL = 1e-12  # rad of slack at the limits (codegen.ik_common.LIMIT_TOL)
+_EXTRA_TURN_FRACTION = 1e-6  # an extra turn this rare is not padded for
+_ONE_PASS_MAX_ROWS = 4096  # padding every pose to more rows than this costs a count pass
 
 
 _SOLVERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -81,6 +85,7 @@ class _Solver:
         self.reach = getattr(lib, f"{p}_ik_reach")
         self.n = robot.n
         self.limits = robot.joint_limits
+        self.typical = _typical_count(self.limits)
         self.names = robot.joint_names
         self.name = robot.name
 
@@ -420,12 +425,36 @@ def reach_excess(robot: RobotLike, T: ArrayLike) -> float | np.ndarray:
 
 # Turns, duplicates and failures --------------------------------------------------------------
 
+def _typical_count(limits: np.ndarray) -> int:
+    """Most solutions of a pose unless a joint sits within about 1e-6 rad of an extra whole
+    turn: 8 branches times, per joint with finite limits W > 2π apart, floor(W/2π) turns plus
+    one if W/2π is more than 1e-6 above a whole number. The C's own bound,
+    ``<PREFIX>_IK_ALL_MAX``, always counts that extra turn (the UR5's limits are ±2π + 4e-13
+    rad: 256 typical against 1944)."""
+    width = limits[:, 1] - limits[:, 0]
+    wide = np.isfinite(width) & (width > 2 * np.pi)
+    w = np.where(wide, (width + 2 * _LIMIT_TOL) / (2 * np.pi), 1.0)
+    turns = np.floor(w) + (w - np.floor(w) > _EXTRA_TURN_FRACTION)
+    return int(8 * np.prod(np.where(wide, np.minimum(turns, _TURNS_CAP), 1.0)))
+
+
 def _every(s: _Solver, T: np.ndarray, seeds: np.ndarray,
            count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Every solution of each pose from the C: (count, k_max, n) NaN-padded and (count,)."""
+    """Every solution of each pose from the C: (count, k_max, n) NaN-padded and (count,).
+
+    One C pass into rows of the typical count (see :func:`_typical_count`), cut to the
+    batch's k_max; only if a pose has more (a joint on a limit's extra turn), or the
+    typical count is too large to pad to, a count pass and then a fill pass."""
     counts = np.zeros(count, dtype=np.intc)
     if not count:
         return np.empty((0, 0, s.n)), counts
+    k = s.typical
+    if k <= _ONE_PASS_MAX_ROWS:
+        q = np.empty((count, k, s.n))
+        s.every(count, s.th, s.d(T), s.d(seeds), k, s.d(q), s.i(counts))
+        kmax = int(counts.max())
+        if kmax <= k:
+            return (q, counts) if kmax == k else (np.ascontiguousarray(q[:, :kmax]), counts)
     s.every(count, s.th, s.d(T), s.d(seeds), 0, s.ffi.NULL, s.i(counts))  # count only
     kmax = int(counts.max())
     q = np.empty((count, kmax, s.n))
