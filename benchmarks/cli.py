@@ -34,7 +34,7 @@ import irb140_fast as irb
 from irb140_fast.kinematics.ik import ik_theta
 from irb140_fast.robot import IRB140, Robot
 
-from . import c_loop, load, naive_stage, pinocchio, report, scenario
+from . import c_loop, ik_rows, load, naive_stage, pinocchio, report, scenario
 from . import sweep as sweep_bench
 from .timing import Progress, Result, Skip, summarise, time_interleaved, time_once
 
@@ -272,6 +272,17 @@ def _python_ik(run: Run) -> None:
                       per="row"))
 
 
+def stage_ik(run: Run, harness: c_loop.Harness | None) -> None:
+    """Issue 14's IK rows on other robots: the UR5 closed form, the Panda's numerical IK,
+    Robotics Toolbox on the same poses (benchmarks/ik_rows.py)."""
+    run.progress.step("IK: UR5 closed form, Panda numerical, Robotics Toolbox")
+    try:
+        run.add(ik_rows.rows(harness, run.cfg.quick))
+    except Exception as exc:  # noqa: BLE001 - report why, never fail the run
+        run.add(Skip("ik-*", "*", "IK rows of other robots",
+                     f"failed: {type(exc).__name__}: {exc}"))
+
+
 def stage_scenario(run: Run, harness: c_loop.Harness | None, loaded: tuple | None) -> None:
     scn, robot = run.scenario, run.robot
     run.progress.step("tracking: C loop (harness), simulate, Stepper")
@@ -363,7 +374,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--generated", type=Path, metavar="DIR",
                     help="generated C of the robot (default: ./generated/irb140 if present)")
     ap.add_argument("--skip", default="", help="comma-separated stages to leave out: "
-                    "codegen,pinocchio,c,python,scenario,load,naive")
+                    "codegen,pinocchio,c,python,ik,scenario,load,naive")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     ap.add_argument("--robot", type=Path, metavar="FILE",
                     help="the robot under test: a URDF (.urdf) or a DH table (TOML); "
@@ -409,7 +420,8 @@ def main(argv: list[str] | None = None) -> int:
     cfg = Config.make(args.quick)
     skip = {s for s in args.skip.split(",") if s}
     baselines = [b for b in args.baseline.split(",") if b]
-    stages = {"codegen": 3, "pinocchio": 1, "c": 1, "python": 1, "scenario": 2, "load": 1,
+    stages = {"codegen": 3, "pinocchio": 1, "c": 1, "python": 1, "ik": 1, "scenario": 2,
+              "load": 1,
               "naive": 5 if cfg.quick else 9}
     progress = Progress(sum(v for k, v in stages.items() if k not in skip),
                         enabled=not args.no_progress)
@@ -436,6 +448,8 @@ def main(argv: list[str] | None = None) -> int:
             stage_c(run, harness, standalone, cpp)
         if "python" not in skip:
             stage_python(run, loaded)
+        if "ik" not in skip:
+            stage_ik(run, harness)
         if "scenario" not in skip:
             stage_scenario(run, harness, loaded)
         if "load" not in skip:

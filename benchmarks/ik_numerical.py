@@ -12,8 +12,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
+import tempfile
 import time
+from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,10 +26,8 @@ from irb140_fast.robot import Robot
 from .c_loop import Harness
 
 
-def _panda(tmp: Path) -> Robot:
-    import re
-    from importlib import metadata
-
+def panda(tmp: Path) -> Robot:
+    """The Panda of example-robot-data, fingers locked (a URDF copy written into tmp)."""
     want = "robots/panda_description/urdf/panda.urdf"
     src = next(Path(f.locate()) for f in metadata.files("example-robot-data") or []
                if str(f).endswith(want))
@@ -44,8 +46,10 @@ def poses_and_seeds(robot: Robot, count: int, seed: int = 1) -> dict[str, np.nda
             "near": np.clip(q + rng.normal(0.0, 0.05, q.shape), lim[:, 0], lim[:, 1])}
 
 
-def c_loop(robot: Robot, h: Harness, T: np.ndarray, seeds: np.ndarray) -> dict[str, float]:
-    """Per-pose times of irbf_ikn_solve in C (ns): median, mean, p90, p99; success rate."""
+def c_loop(robot: Robot, h: Harness, T: np.ndarray, seeds: np.ndarray,
+           samples: bool = False) -> dict[str, Any]:
+    """Per-pose times of irbf_ikn_solve in C (µs): median, mean, p90, p99; success rate;
+    with ``samples`` also ``seconds``, every pose's time (s)."""
     ffi, lib, prefix = robot.c_library
     fn = h.ffi.cast("void*", int(ffi.cast("uintptr_t", ffi.addressof(lib, "irbf_ikn_solve"))))
     model = h.ffi.cast("void*", robot.model_table)
@@ -61,10 +65,13 @@ def c_loop(robot: Robot, h: Harness, T: np.ndarray, seeds: np.ndarray) -> dict[s
                                  d("double[]", ns), d("int[]", status), chk)
     if total < 0:
         raise RuntimeError("numerical IK C loop: a call refused its inputs")
-    return {"median_us": float(np.median(ns)) / 1e3, "mean_us": float(ns.mean()) / 1e3,
-            "p90_us": float(np.percentile(ns, 90)) / 1e3,
-            "p99_us": float(np.percentile(ns, 99)) / 1e3,
-            "success": float(np.mean(status == 0))}
+    out: dict[str, Any] = {
+        "median_us": float(np.median(ns)) / 1e3, "mean_us": float(ns.mean()) / 1e3,
+        "p90_us": float(np.percentile(ns, 90)) / 1e3,
+        "p99_us": float(np.percentile(ns, 99)) / 1e3, "success": float(np.mean(status == 0))}
+    if samples:  # a call faster than the clock's resolution counts as 1 ns
+        out["seconds"] = [max(float(x), 1.0) * 1e-9 for x in ns]
+    return out
 
 
 def python_batch(robot: Robot, T: np.ndarray, seeds: np.ndarray) -> dict[str, float]:
@@ -84,10 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--save", type=Path, help="directory for poses/seeds .npy")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
-    import tempfile
-
     with tempfile.TemporaryDirectory() as tmp:
-        robot = Robot.from_urdf(a.urdf, tool=a.tool) if a.urdf else _panda(Path(tmp))
+        robot = Robot.from_urdf(a.urdf, tool=a.tool) if a.urdf else panda(Path(tmp))
     data = poses_and_seeds(robot, a.poses)
     if a.save:
         a.save.mkdir(parents=True, exist_ok=True)

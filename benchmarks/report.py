@@ -14,9 +14,13 @@ from irb140_fast.codegen.spec import KERNELS
 
 from .timing import Result, Skip
 
-OP_ORDER = (*(k.name for k in KERNELS), "ik", "terms", "naive-G", "naive-M00", "naive-GM",
+OP_ORDER = (*(k.name for k in KERNELS), "ik", "ik-ur5", "ikn-panda-random", "ikn-panda-near",
+            "terms", "naive-G", "naive-M00", "naive-GM",
             "tracking", "load", "codegen", "compile")
 OP_TITLES = {
+    "ik-ur5": "UR5 closed-form IK (example-robot-data, tool0)",
+    "ikn-panda-random": "Panda numerical IK from random seeds (fingers locked)",
+    "ikn-panda-near": "Panda numerical IK from seeds 0.05 rad away (as on a path)",
     "terms": "M, C·qd, G at one state",
     "naive-G": "G only (subset)",
     "naive-M00": "M[0,0] only (subset)",

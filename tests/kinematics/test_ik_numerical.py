@@ -1,5 +1,6 @@
 """The numerical IK in C (csrc/ik_numerical.c) on chains without a closed form: the Panda
-(fingers locked), a prismatic DH arm (Stanford), a 5-joint DH arm with a prismatic joint,
+(fingers locked), the Kinova j2s6s200 (forced numerical; its fingers are fixed joints in the
+URDF), a prismatic DH arm (Stanford), a 5-joint DH arm with a prismatic joint,
 the IRB 140 forced numerical, random URDF and DH chains. Poses are FK of random
 configurations inside the limits (reachable by construction); every answer is checked
 independently: FK(q) of the Python kernel against the target with the numpy pose error,
@@ -7,6 +8,7 @@ and q inside the limits."""
 
 from __future__ import annotations
 
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -16,12 +18,24 @@ from support.panda import locked_panda_urdf
 from support.random_robots import random_dh_doc, random_urdf, to_toml
 
 import irb140_fast as irb
+from irb140_fast.codegen.ik_class import ik_class
+from irb140_fast.description import load_urdf
 from irb140_fast.kinematics import ik as ikm
 from irb140_fast.kinematics.so3 import pose_error
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 POSES = 2000
 TOL = 1e-9  # m and rad: the success criterion of the issue
+KINOVA = "robots/kinova_description/robots/kinova.urdf"
+KINOVA_TOOL = "j2s6s200_end_effector"
+
+
+def kinova_urdf() -> Path:
+    """The Kinova Jaco 2 (j2s6s200: 6 DOF, spherical wrist) of example-robot-data."""
+    for f in metadata.files("example-robot-data") or []:
+        if str(f).endswith(KINOVA):
+            return Path(f.locate())
+    raise FileNotFoundError(f"{KINOVA} is not in example-robot-data's package data")
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +45,8 @@ def robots(tmp_path_factory: pytest.TempPathFactory) -> dict[str, irb.Robot]:
     out = {"panda": irb.Robot.from_urdf(locked_panda_urdf(tmp), tool="panda_hand"),
            "stanford": irb.Robot.from_dh(DATA / "stanford_standard.toml"),
            "free_space5": irb.Robot.from_dh(DATA / "free_space_modified.toml"),
-           "irb140": irb.IRB140()}
+           "irb140": irb.IRB140(),
+           "kinova": irb.Robot.from_urdf(kinova_urdf(), tool=KINOVA_TOOL)}
     for n in (6, 7):
         p = tmp / f"random{n}.urdf"
         p.write_text(random_urdf(rng, n, name=f"random_urdf{n}"))
@@ -43,7 +58,7 @@ def robots(tmp_path_factory: pytest.TempPathFactory) -> dict[str, irb.Robot]:
     return out
 
 
-NAMES = ["panda", "stanford", "free_space5", "irb140", "random_urdf6", "random_urdf7",
+NAMES = ["panda", "kinova", "stanford", "free_space5", "irb140", "random_urdf6", "random_urdf7",
          "random_dh6"]
 
 
@@ -120,6 +135,30 @@ def test_irb140_numerical_finds_a_closed_form_solution(robots: dict) -> None:
     for k in range(len(T)):
         d = np.angle(np.exp(1j * (every[k, :counts[k]] - num[k])))
         assert np.abs(d).max(axis=1).min() < 1e-7
+
+
+def test_kinova_closed_form_class_and_answers(robots: dict) -> None:
+    """The j2s6s200 has a spherical wrist: the OPW class is chosen (not the UR one, nor
+    none); its closed form solves random poses (FK to 1e-10, the generating configuration
+    among the 8 branches away from singular ones), and the numerical answers from random
+    seeds are among its solutions (mod 2π)."""
+    robot = robots["kinova"]
+    assert robot.n == 6 and robot.joint_names[0] == "j2s6s200_joint_1"
+    assert ik_class(load_urdf(kinova_urdf(), tool=KINOVA_TOOL)) == "opw"
+    assert ikm.has_closed_form(robot) and robot.ik_info(robot.fk(robot.random_configuration(
+        1, np.random.default_rng(0)))[0]).method == "closed_form"
+    q, T = _targets(robot, 20, 500)
+    sols, status = ikm.solutions(robot, T)
+    assert np.all((status & 3) != ikm.UNREACHABLE)
+    err = np.abs(robot.fk(sols) - T[:, None]).max()
+    assert err < 1e-10
+    gap = np.abs(np.angle(np.exp(1j * (sols - q[:, None, :])))).max(axis=2).min(axis=1)
+    regular = np.abs(np.sin(q[:, 4])) > 1e-3  # away from the wrist singularity
+    assert np.all(gap[regular] < 1e-8)
+    seeds = robot.random_configuration(len(T), np.random.default_rng(21))
+    num = robot.ik(T, seed=seeds, method="numerical")
+    d = np.abs(np.angle(np.exp(1j * (sols - num[:, None, :])))).max(axis=2).min(axis=1)
+    assert np.all(d < 1e-7)
 
 
 def test_batch_failures_keep_the_other_poses(robots: dict) -> None:
