@@ -104,9 +104,11 @@ def panda_rows(harness: c_loop.Harness | None, quick: bool) -> list[Row]:
                                  f"over {count} poses ({per['success']:.2%} solved to 1e-9)",
                                  per["seconds"], 1))
         reps = 3 if quick else 5
-        res = robot.ik_info(data["T"], seed=seeds, method="numerical")
-        xs = time_once(lambda s=seeds: robot.ik_info(data["T"], seed=s, method="numerical"),
-                       reps)
+        def batch(s: np.ndarray = seeds) -> ikm.IKResult:
+            return robot.ik_info(data["T"], seed=s, method="numerical")
+
+        res = batch()
+        xs = time_once(batch, reps)
         out.append(summarise(op, "python-batch", f"{label}: robot.ik_info(T, seed, "
                              f"method='numerical'), batch of {count} (per pose; "
                              f"{res.ok.mean():.2%} solved)", [s / count for s in xs], count,

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from irb140_fast.codegen.ik_class import ik_class
 from support.ik_robots import offset_wrist_chain
 from support.panda import locked_panda_urdf
 from support.random_robots import random_dh_doc, random_urdf, to_toml
 
 import irb140_fast as irb
-from irb140_fast.codegen.ik_class import ik_class
 from irb140_fast.description import load_urdf
 from irb140_fast.kinematics import ik as ikm
 from irb140_fast.kinematics.so3 import pose_error
