@@ -38,24 +38,41 @@ def kinova_urdf() -> Path:
     raise FileNotFoundError(f"{KINOVA} is not in example-robot-data's package data")
 
 
+class _Robots(dict):
+    """The robots by name, each compiled on first use (a test selected with -k compiles
+    only its own)."""
+
+    def __init__(self, tmp: Path) -> None:
+        super().__init__()
+        self.tmp = tmp
+
+    def __missing__(self, name: str) -> irb.Robot:
+        robot = self[name] = _build(name, self.tmp)
+        return robot
+
+
+def _build(name: str, tmp: Path) -> irb.Robot:
+    rng = np.random.default_rng(14)
+    fixed = {"panda": lambda: irb.Robot.from_urdf(locked_panda_urdf(tmp), tool="panda_hand"),
+             "kinova": lambda: irb.Robot.from_urdf(kinova_urdf(), tool=KINOVA_TOOL),
+             "stanford": lambda: irb.Robot.from_dh(DATA / "stanford_standard.toml"),
+             "free_space5": lambda: irb.Robot.from_dh(DATA / "free_space_modified.toml"),
+             "irb140": irb.IRB140}
+    if name in fixed:
+        return fixed[name]()
+    texts = {}  # the random chains, drawn in one fixed order from one generator
+    for n in (6, 7):
+        texts[f"random_urdf{n}"] = random_urdf(rng, n, name=f"random_urdf{n}")
+    texts["random_dh6"] = to_toml(random_dh_doc(rng, 6, "standard", prismatic=0.4,
+                                                name="random_dh6"))
+    path = tmp / (f"{name}.toml" if name == "random_dh6" else f"{name}.urdf")
+    path.write_text(texts[name])
+    return irb.Robot.from_dh(path) if name == "random_dh6" else irb.Robot.from_urdf(path)
+
+
 @pytest.fixture(scope="module")
 def robots(tmp_path_factory: pytest.TempPathFactory) -> dict[str, irb.Robot]:
-    tmp = tmp_path_factory.mktemp("iknum")
-    rng = np.random.default_rng(14)
-    out = {"panda": irb.Robot.from_urdf(locked_panda_urdf(tmp), tool="panda_hand"),
-           "stanford": irb.Robot.from_dh(DATA / "stanford_standard.toml"),
-           "free_space5": irb.Robot.from_dh(DATA / "free_space_modified.toml"),
-           "irb140": irb.IRB140(),
-           "kinova": irb.Robot.from_urdf(kinova_urdf(), tool=KINOVA_TOOL)}
-    for n in (6, 7):
-        p = tmp / f"random{n}.urdf"
-        p.write_text(random_urdf(rng, n, name=f"random_urdf{n}"))
-        out[f"random_urdf{n}"] = irb.Robot.from_urdf(p)
-    doc = random_dh_doc(rng, 6, "standard", prismatic=0.4, name="random_dh6")
-    p = tmp / "random_dh6.toml"
-    p.write_text(to_toml(doc))
-    out["random_dh6"] = irb.Robot.from_dh(p)
-    return out
+    return _Robots(tmp_path_factory.mktemp("iknum"))
 
 
 NAMES = ["panda", "kinova", "stanford", "free_space5", "irb140", "random_urdf6", "random_urdf7",
