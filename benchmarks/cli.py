@@ -277,7 +277,7 @@ def stage_ik(run: Run, harness: c_loop.Harness | None) -> None:
     Robotics Toolbox on the same poses (benchmarks/ik_rows.py)."""
     run.progress.step("IK: UR5 closed form, Panda numerical, Robotics Toolbox")
     try:
-        run.add(ik_rows.rows(harness, run.cfg.quick))
+        run.add(ik_rows.rows(harness, run.cfg.quick, compile_robots=not run.cfg.quick))
     except Exception as exc:  # noqa: BLE001 - report why, never fail the run
         run.add(Skip("ik-*", "*", "IK rows of other robots",
                      f"failed: {type(exc).__name__}: {exc}"))

@@ -40,8 +40,16 @@ def _erd_file(want: str) -> Path | None:
     return next((Path(str(f.locate())) for f in files if str(f).endswith(want)), None)
 
 
-def rows(harness: c_loop.Harness | None, quick: bool) -> list[Row]:
-    """Every row of this module (Skips where a robot or a package is missing)."""
+def rows(harness: c_loop.Harness | None, quick: bool, compile_robots: bool = True
+         ) -> list[Row]:
+    """Every row of this module (Skips where a robot or a package is missing, or every row a
+    Skip without ``compile_robots``: the UR5 and the Panda are compiled on first use, a
+    minute or more on a cold cache, too long for ``--quick``'s 30 s)."""
+    if not compile_robots:
+        why = ("full run only: compiles the UR5 and the Panda (irb140-bench without --quick, "
+               "or python -m irb140_fast.benchmarks.ik_numerical)")
+        return [Skip(op, "*", "IK rows of other robots", why)
+                for op in ("ik-ur5", "ikn-panda-random", "ikn-panda-near")]
     return [*ur5_rows(harness, quick), *panda_rows(harness, quick)]
 
 
