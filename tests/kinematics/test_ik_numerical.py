@@ -167,8 +167,8 @@ def test_kinova_closed_form_class_and_answers(robots: dict) -> None:
     q, T = _targets(robot, 20, 500)
     sols, status = ikm.solutions(robot, T)
     assert np.all((status & 3) != ikm.UNREACHABLE)
-    err = np.abs(robot.fk(sols) - T[:, None]).max()
-    assert err < 1e-10
+    F = robot.fk(sols.reshape(-1, 6)).reshape(len(T), 8, 4, 4)
+    assert np.abs(F - T[:, None]).max() < 1e-10
     gap = np.abs(np.angle(np.exp(1j * (sols - q[:, None, :])))).max(axis=2).min(axis=1)
     regular = np.abs(np.sin(q[:, 4])) > 1e-3  # away from the wrist singularity
     assert np.all(gap[regular] < 1e-8)
