@@ -89,26 +89,64 @@ def least_squares(robot: RegressorRobot, q: np.ndarray, qd: np.ndarray, qdd: np.
     """
     q, qd, qdd, tau = _check_data(robot.n, q, qd, qdd, tau)
     base = base_parameters(robot) if base is None else base
-    y = base.stacked(q, qd, qdd)
-    t = tau.ravel()
-    n, count, b = robot.n, q.shape[0], base.count
+    y = base.regressor(q, qd, qdd)
+    return fit(robot, base, y, tau, weighted=weighted, consistent=consistent,
+               regularization=regularization)
+
+
+def fit(robot: RegressorRobot, base: BaseParameters, y: np.ndarray, tau: np.ndarray,
+        weighted: bool = True, consistent: bool = False, regularization: float = 1e-3,
+        correlation: np.ndarray | None = None) -> Identification:
+    """:func:`least_squares` on a given base regressor: ``y`` (N, n, b) and ``tau`` (N, n),
+    e.g. both low-pass filtered and decimated (:func:`.measurements.from_measurements`).
+
+    ``correlation`` (L,) is the noise autocorrelation at lags 0, 1, …, L−1 samples relative
+    to lag 0 (None: white noise). Filtered samples are correlated, and a white-noise
+    covariance would then report standard deviations several times too small; with it the
+    covariance is the sandwich (AᵀA)⁻¹ Aᵀ R A (AᵀA)⁻¹ of the whitened rows A.
+    """
+    n, b = robot.n, base.count
+    y = np.asarray(y, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    count = y.shape[0]
+    if y.shape != (count, n, b) or tau.shape != (count, n):
+        raise ValueError(f"y, tau: expected shapes (N, {n}, {b}) and (N, {n}), got "
+                         f"{y.shape} and {tau.shape}")
     if count <= b:
         raise ValueError(f"data: {count} states for {b} base parameters; expected more "
                          "states than base parameters")
-    beta, sigma = _weighted_fit(y, t, n, count, b, weighted)
+    y2, t = y.reshape(count * n, b), tau.ravel()
+    rho = np.ones(1) if correlation is None else np.asarray(correlation, dtype=float)
+    beta, sigma = _weighted_fit(y2, t, n, count, b, weighted)
+    std = np.sqrt(np.diag(_covariance(y / sigma[None, :, None], rho)))
     rows = np.tile(1.0 / sigma, count)
-    yw = y * rows[:, None]
-    std = np.sqrt(np.diag(np.linalg.pinv(yw.T @ yw)))
     nominal = np.asarray(robot.parameter_vector(), dtype=float)
     if consistent:
         start = nominal + np.linalg.pinv(base.matrix) @ (beta - base(nominal))
-        pi = _consistent_fit(base, yw, t * rows, nominal, start, regularization)
+        pi = _consistent_fit(base, y2 * rows[:, None], t * rows, nominal, start,
+                             regularization)
         beta = base(pi)
     else:
         pi = nominal + np.linalg.pinv(base.matrix) @ (beta - base(nominal))
-    residual = (t - y @ beta).reshape(count, n)
+    residual = (t - y2 @ beta).reshape(count, n)
     return Identification(beta, std, np.sqrt(np.mean(residual ** 2, axis=0)), pi, sigma,
                           base, _robot_with(robot, pi), consistent)
+
+
+def _covariance(a: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """Covariance of the LS estimate on whitened rows ``a`` (N, n, b) whose noise (unit
+    variance) has autocorrelation ``rho`` along N: (AᵀA)⁻¹ (Σ_m ρ_m Σ_j A_jᵀ S_m A_j) (AᵀA)⁻¹,
+    S_m the shift by m samples (both ways)."""
+    count, _, b = a.shape
+    flat = a.reshape(-1, b)
+    inv = np.linalg.pinv(flat.T @ flat)
+    if rho.size == 1:
+        return inv
+    middle = rho[0] * (flat.T @ flat)
+    for m in range(1, min(rho.size, count)):
+        cross = np.einsum("kjb,kjc->bc", a[:-m], a[m:])
+        middle += rho[m] * (cross + cross.T)
+    return inv @ middle @ inv
 
 
 def _check_data(n: int, *arrays: np.ndarray) -> list[np.ndarray]:
