@@ -99,6 +99,14 @@ class LoopResult:
     def true_base(self) -> np.ndarray:
         return self.base(self.true.parameter_vector())
 
+    def mass_matrix_pd(self) -> bool:
+        """Whether the identified model's M(q) is positive definite at every validation
+        state (what the flat controller needs of its model)."""
+        model = self.identification.robot
+        assert isinstance(model, Robot)
+        eig = np.linalg.eigvalsh(model.mass_matrix(self.validation.q))
+        return bool(np.all(eig[:, 0] > 0))
+
 
 def nominal_model(robot: Robot) -> Robot:
     """The nominal model: ``robot`` with the catalogue armature, no friction."""
