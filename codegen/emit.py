@@ -22,6 +22,7 @@ from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
+from .regressor_base import base_columns, sizes
 from .symbols import Symbols
 from .templates import provenance, template
 
@@ -43,7 +44,7 @@ class Emitted:
 
 def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     """One kernel: (header declaration block, C definition block, op counts)."""
-    n = chain.n
+    n, dims = chain.n, sizes(chain)
     prog = Program()
     outputs = k.build(prog, chain, Symbols.make(n))
     flat = [sp.sympify(e) for out in outputs for e in out]
@@ -51,31 +52,31 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     pr = CPrinter()
     lines = [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
     for arg, exprs in zip(k.outputs, outputs):
-        if len(exprs) != arg.length(n):
+        if len(exprs) != arg.length(n, dims):
             raise AssertionError(f"{k.name}: {arg.name} has {len(exprs)} entries")
         lines += [f"    {arg.name}[{i}] = {pr(e)};" for i, e in enumerate(exprs)]
     used = {s.name.split("[")[0] for e in flat + [e for _, e in live] for s in e.free_symbols}
     unused = [f"    (void){a.name};" for a in k.spec.shared + k.inputs if a.name not in used]
     ops = dict(sorted(pr.ops.items()))
     ops["total"] = sum(pr.ops.values())
-    fill = _fill(k, prefix, n)
+    fill = _fill(k, prefix, n, dims)
     fill.update(body="\n".join(unused + lines), ops=ops["total"])
     decl = template("kernel.h.in").substitute(fill)
     defn = template("kernel.c.in").substitute(fill)
     return decl, defn, ops
 
 
-def _fill(k: Kernel, prefix: str, n: int) -> dict:
+def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
     shared = k.spec.shared
     ins = [f"const double* {a.name}" for a in shared + k.inputs]
     outs = [f"double* {a.name}" for a in k.outputs]
-    docs = [f" *   {a.name:<5} [in]  ({a.length(n)}) {a.doc}" for a in shared + k.inputs]
-    docs += [f" *   {a.name:<5} [out] ({a.length(n)}) {a.doc}" for a in k.outputs]
+    docs = [f" *   {a.name:<5} [in]  ({a.length(n, dims)}) {a.doc}" for a in shared + k.inputs]
+    docs += [f" *   {a.name:<5} [out] ({a.length(n, dims)}) {a.doc}" for a in k.outputs]
     # theta is validated once by its owner (Robot), so only the state is checked per call.
-    checks = " || ".join(f"!irbf_finite({a.name}, {a.length(n)})" for a in k.inputs)
-    out_ok = " && ".join(f"irbf_finite({a.name}, {a.length(n)})" for a in k.outputs)
+    checks = " || ".join(f"!irbf_finite({a.name}, {a.length(n, dims)})" for a in k.inputs)
+    out_ok = " && ".join(f"irbf_finite({a.name}, {a.length(n, dims)})" for a in k.outputs)
     strides = [a.name for a in shared]
-    strides += [f"{a.name} + {a.length(n)}*i" for a in k.inputs + k.outputs]
+    strides += [f"{a.name} + {a.length(n, dims)}*i" for a in k.inputs + k.outputs]
     return dict(
         prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
         args=", ".join(a.name for a in shared + k.inputs + k.outputs),
@@ -101,11 +102,29 @@ def emit(chain: Chain, prefix: str | None = None) -> Emitted:
         ops[k.name] = o
     # Designated initializers, one per spec name (= irbf_model field): order cannot mis-wire.
     table = "\n".join(f"    .{k.name} = {prefix}_{k.name}," for k in KERNELS)
+    decls.append(_base_columns_decl(chain, prefix))
+    defns.append(_base_columns_defn(chain, prefix))
     common = dict(provenance(chain, prefix), n=chain.n, n_theta=n_theta(chain.n))
     header = template("robot.h.in").substitute(common, kernels="\n".join(decls))
     source = template("robot.c.in").substitute(common, kernels="\n".join(defns), table=table,
                                                theta0=theta0_initializer(chain))
     return Emitted(header, source, ops)
+
+
+def _base_columns_decl(chain: Chain, prefix: str) -> str:
+    """Header lines: the base regressor's column count and indices (regressor_base)."""
+    b = len(base_columns(chain))
+    return (f"/* regressor_base: its {b} columns are these columns of the regressor (indices\n"
+            f" * into theta[0, 13n)), the base parameters' independent set. */\n"
+            f"#define {prefix.upper()}_NBASE {b}\n"
+            f"extern const int {prefix}_base_columns[{b}];\n")
+
+
+def _base_columns_defn(chain: Chain, prefix: str) -> str:
+    cols = base_columns(chain)
+    rows = [", ".join(str(c) for c in cols[i:i + 12]) for i in range(0, len(cols), 12)]
+    body = ",\n".join(f"    {r}" for r in rows)
+    return f"const int {prefix}_base_columns[{len(cols)}] = {{\n{body}\n}};\n"
 
 
 def manifest(chain: Chain, out: Emitted, prefix: str, extra: dict | None = None) -> str:

@@ -29,6 +29,7 @@ from .kinematics import (
 from .ldlt import ldlt_solve
 from .program import Program
 from .regressor import regressor
+from .regressor_base import regressor_base
 from .rnea import friction, rnea
 from .spec import Arg, KernelSpec
 from .symbols import Symbols
@@ -142,6 +143,7 @@ BUILDERS: dict[str, Build] = {
     "fk": _fk, "fk_all": _fk_all, "jacobian": _jacobian, "jdot_qdot": _jdot_qdot,
     "rnea": _rnea, "mass_matrix": _mass, "coriolis": _coriolis, "gravity": _gravity,
     "nle": _nle, "forward_dynamics": _forward, "regressor": _regressor,
+    "regressor_base": regressor_base,
     "rnea_derivatives": _rnea_derivatives, "forward_dynamics_derivatives": _forward_derivatives,
 }
 

@@ -4,7 +4,9 @@ One source of truth read by the compiler (which kernels to build and how to decl
 the runtime bindings (argument names, shapes of inputs and outputs, Robot method names) and
 the benchmarks (which kernels to time). Shapes are tuples whose entries are ints or the
 strings ``"n"`` / ``"n+1"`` / ``"13n"`` / ``"n_theta"`` (13n + 15, the run-time model vector of
-ABI.md), resolved for a robot of ``n`` joints by :meth:`Arg.dims`.
+ABI.md), resolved for a robot of ``n`` joints by :meth:`Arg.dims`, or ``"n_base"`` (the
+robot's number of base parameters, not a function of n: given in ``sizes``, from the
+generated ``<PREFIX>_NBASE``).
 
 Every kernel takes the model vector ``theta`` first (:data:`THETA`, in ``KernelSpec.shared``):
 one vector for a single state and for every row of a batch (never strided), not checked for
@@ -13,15 +15,21 @@ finiteness per call (the Python side validates it once per Robot).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from math import prod
 
 Dim = int | str
 
 
-def _dim(d: Dim, n: int) -> int:
+def _dim(d: Dim, n: int, sizes: Mapping[str, int] | None = None) -> int:
     if isinstance(d, int):
         return d
+    if d == "n_base":
+        if not sizes or "n_base" not in sizes:
+            raise ValueError("dimension 'n_base' depends on the robot, not only on n: pass "
+                             "sizes={'n_base': b} (the generated <PREFIX>_NBASE)")
+        return int(sizes["n_base"])
     if d == "n":
         return n
     if d == "n+1":
@@ -30,8 +38,8 @@ def _dim(d: Dim, n: int) -> int:
         return n_theta(n)
     if d == "13n":
         return n_regressor(n)
-    raise ValueError(f"unknown dimension {d!r} (expected an int, 'n', 'n+1', '13n' or "
-                     "'n_theta')")
+    raise ValueError(f"unknown dimension {d!r} (expected an int, 'n', 'n+1', '13n', "
+                     "'n_theta' or 'n_base')")
 
 
 def n_theta(n: int) -> int:
@@ -53,13 +61,14 @@ class Arg:
     shape: tuple[Dim, ...]
     doc: str
 
-    def dims(self, n: int) -> tuple[int, ...]:
-        """The shape for a robot of ``n`` joints, e.g. ``(n, n)`` → ``(6, 6)``."""
-        return tuple(_dim(d, n) for d in self.shape)
+    def dims(self, n: int, sizes: Mapping[str, int] | None = None) -> tuple[int, ...]:
+        """The shape for a robot of ``n`` joints, e.g. ``(n, n)`` → ``(6, 6)``; ``sizes``
+        gives the robot-dependent dimensions (``n_base``)."""
+        return tuple(_dim(d, n, sizes) for d in self.shape)
 
-    def length(self, n: int) -> int:
+    def length(self, n: int, sizes: Mapping[str, int] | None = None) -> int:
         """Number of float64 elements (the C array length)."""
-        return prod(self.dims(n))
+        return prod(self.dims(n, sizes))
 
 
 @dataclass(frozen=True)
@@ -116,6 +125,14 @@ KERNELS: tuple[KernelSpec, ...] = (
                (Q, QD, QDD), (Arg("Y", ("n", "13n"),
                                   "n x 13n row-major; columns in theta's order"),),
                ("regressor",)),
+    KernelSpec("regressor_base",
+               "Base regressor Y_b (n x n_base): the regressor's independent columns "
+               "<prefix>_base_columns; Y_b @ beta = rnea for beta = B theta[:13n] "
+               "(irb140_fast.identify.base_parameters).",
+               (Q, QD, QDD), (Arg("Yb", ("n", "n_base"),
+                                  "n x n_base row-major; column k is theta column "
+                                  "<prefix>_base_columns[k]"),),
+               ("regressor_base",)),
     KernelSpec("rnea_derivatives",
                "Partial derivatives of inverse dynamics (tangent passes over the RNEA): "
                "dtau/dq, dtau/dqd (viscous friction included; Coulomb's sign contributes 0 "

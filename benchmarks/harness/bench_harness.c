@@ -18,7 +18,7 @@
  * and checks that every kernel of codegen/spec.py has one. */
 enum {
     K_FK, K_FK_ALL, K_JACOBIAN, K_JDOT_QDOT, K_RNEA, K_MASS, K_CORIOLIS, K_GRAVITY, K_NLE,
-    K_FD, K_REGRESSOR, K_RNEA_DERIV, K_FD_DERIV, K_TERMS, K_COUNT
+    K_FD, K_REGRESSOR, K_REGRESSOR_BASE, K_RNEA_DERIV, K_FD_DERIV, K_TERMS, K_COUNT
 };
 
 static const char* const NAMES[K_COUNT] = {
@@ -26,6 +26,7 @@ static const char* const NAMES[K_COUNT] = {
     [K_JDOT_QDOT] = "jdot_qdot", [K_RNEA] = "rnea", [K_MASS] = "mass_matrix",
     [K_CORIOLIS] = "coriolis", [K_GRAVITY] = "gravity", [K_NLE] = "nle",
     [K_FD] = "forward_dynamics", [K_REGRESSOR] = "regressor",
+    [K_REGRESSOR_BASE] = "regressor_base",
     [K_RNEA_DERIV] = "rnea_derivatives", [K_FD_DERIV] = "forward_dynamics_derivatives",
     [K_TERMS] = "terms",
 };
@@ -64,6 +65,7 @@ static int call_kernel(const irbf_model* m, int k, const double* s, double* out)
     case K_NLE: return m->nle(th, q, qd, out);
     case K_FD: return m->forward_dynamics(th, q, qd, x, out);
     case K_REGRESSOR: return m->regressor(th, q, qd, x, out);
+    case K_REGRESSOR_BASE: return m->regressor_base(th, q, qd, x, out);
     case K_RNEA_DERIV: return m->rnea_derivatives(th, q, qd, x, out);
     case K_FD_DERIV: return m->forward_dynamics_derivatives(th, q, qd, x, out);
     case K_TERMS: /* what the naive path evaluates: M, C qd + G, and G */

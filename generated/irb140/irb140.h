@@ -154,6 +154,19 @@ int irb140_regressor(const double* theta, const double* q, const double* qd, con
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_regressor_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
 
+/* irb140_regressor_base: Base regressor Y_b (n x n_base): the regressor's independent columns <prefix>_base_columns; Y_b @ beta = rnea for beta = B theta[:13n] (irb140_fast.identify.base_parameters).
+ *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   q     [in]  (6) joint positions (rad | m)
+ *   qd    [in]  (6) joint velocities (rad/s | m/s)
+ *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
+ *   Yb    [out] (312) n x n_base row-major; column k is theta column <prefix>_base_columns[k]
+ * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
+ * not finite). 1068 floating-point operations. */
+int irb140_regressor_base(const double* theta, const double* q, const double* qd, const double* qdd, double* Yb);
+/* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
+ * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
+long irb140_regressor_base_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* Yb);
+
 /* irb140_rnea_derivatives: Partial derivatives of inverse dynamics (tangent passes over the RNEA): dtau/dq, dtau/dqd (viscous friction included; Coulomb's sign contributes 0 away from qd = 0; dtau/dqdd = M is the mass_matrix kernel).
  *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
@@ -179,6 +192,11 @@ int irb140_forward_dynamics_derivatives(const double* theta, const double* q, co
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_forward_dynamics_derivatives_batch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* D);
+
+/* regressor_base: its 52 columns are these columns of the regressor (indices
+ * into theta[0, 13n)), the base parameters' independent set. */
+#define IRB140_NBASE 52
+extern const int irb140_base_columns[52];
 
 /* SHA-256 of the robot chain this code was generated from (hex, 64 characters). */
 const char* irb140_chain_sha256(void);

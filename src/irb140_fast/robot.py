@@ -77,7 +77,7 @@ class Robot:
         # Errors say who failed in the user's terms (robot, method), never the C symbol.
         return KernelCall(self._ffi, self._lib, f"{self.prefix}_{spec.name}",
                           [a.name for a in spec.inputs], (self.n,),
-                          spec.outputs[0].dims(self.n), self._theta,
+                          spec.outputs[0].dims(self.n, self.kernel_sizes), self._theta,
                           f"robot {self.chain.name!r} {spec.methods[0]}",
                           partial(_why_not_finite, self.chain))  # the chain: no cycle
 
@@ -362,6 +362,23 @@ class Robot:
         inverse_dynamics(q, qd, qdd). Columns in parameter_vector()'s order (the first 10n
         are Pinocchio's ``computeJointTorqueRegressor``)."""
         return self._kernels["regressor"](q, qd, qdd)
+
+    def regressor_base(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Base regressor Y_b (n, b), batch (N, n, b): the regressor's columns
+        ``base_columns``, computed alone (generated C). With β = B π
+        (``irb.identify.base_parameters``), Y_b @ β == inverse_dynamics(q, qd, qdd)."""
+        return self._kernels["regressor_base"](q, qd, qdd)
+
+    @property
+    def base_columns(self) -> np.ndarray:
+        """(b,) indices into parameter_vector() of the base regressor's columns (chosen
+        when the code was generated, with the description's gravity)."""
+        return np.array(list(getattr(self._lib, f"{self.prefix}_base_columns")), dtype=int)
+
+    @property
+    def kernel_sizes(self) -> dict[str, int]:
+        """Robot-dependent kernel dimensions: ``{"n_base": b}`` (codegen.spec)."""
+        return {"n_base": int(getattr(self._lib, f"{self.prefix.upper()}_NBASE"))}
 
     # Derivatives of the dynamics -------------------------------------------------------------
 

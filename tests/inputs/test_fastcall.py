@@ -47,7 +47,7 @@ def test_fast_path_matches_general_path_bit_for_bit(robot, spec, rows) -> None:
     k = _kernel(robot, spec)
     xs = _inputs(robot, spec, rows)
     fast = k(*xs)
-    want = (() if rows is None else (rows,)) + spec.outputs[0].dims(robot.n)
+    want = (() if rows is None else (rows,)) + spec.outputs[0].dims(robot.n, robot.kernel_sizes)
     assert fast.shape == want and fast.dtype == np.float64 and fast.flags.c_contiguous
     assert np.array_equal(fast, k.fallback(*xs))
     for method in spec.methods:  # every alias is the same object

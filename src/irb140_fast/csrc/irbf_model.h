@@ -45,6 +45,8 @@ typedef struct irbf_model {
     int (*forward_dynamics_derivatives)(const double* theta, const double* q,
                                         const double* qd, const double* tau,
                                         double* D);  /* -> dqdd/dq, dqdd/dqd, M^-1 (3*n*n) */
+    int (*regressor_base)(const double* theta, const double* q, const double* qd,
+                          const double* qdd, double* Yb);  /* -> Yb (n*n_base) */
 } irbf_model;
 
 #endif
