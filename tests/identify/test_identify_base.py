@@ -14,6 +14,7 @@ from support.random_robots import random_dh_doc, to_toml
 
 from irb140_fast import ModelWarning
 from irb140_fast.description import load_dh, load_urdf
+from irb140_fast.codegen.base_columns import independent_columns
 from irb140_fast.identify import base_parameters
 from irb140_fast.identify.parameters import random_states
 from irb140_fast.robot import DEFAULT_URDF
@@ -147,3 +148,45 @@ def test_bad_arguments(robots):
         base_parameters(robot, samples=3)
     with pytest.raises(ValueError, match="tol"):
         base_parameters(robot, tol=2.0)
+
+
+def test_base_regressor_is_the_generated_kernel(case):
+    """``base.regressor`` is the generated ``regressor_base`` kernel (single and batch), equal
+    to the numerical base regressor: the full C regressor's columns ``base.independent``."""
+    _, robot, base = case
+    assert base.kernel
+    np.testing.assert_array_equal(base.independent, robot.base_columns)
+    q, qd, qdd = random_states(robot, 20, np.random.default_rng(8))
+    numerical = robot.regressor(q, qd, qdd)[..., base.independent]
+    got = robot.regressor_base(q, qd, qdd)
+    assert got.shape == (20, robot.n, base.count) == robot.regressor_base(q, qd, qdd).shape
+    np.testing.assert_allclose(got, numerical, rtol=0, atol=1e-12 * np.abs(numerical).max())
+    np.testing.assert_array_equal(robot.regressor_base(q[3], qd[3], qdd[3]), got[3])
+    np.testing.assert_array_equal(base.regressor(q, qd, qdd), got)
+
+
+def test_compiled_column_choice_matches_pinocchio_regressors(case):
+    """The compiler chose the columns on its own numerical regressor; the same rule on
+    stacked Pinocchio regressors (the independent oracle) picks the same columns."""
+    _, robot, _ = case
+    states = random_states(robot, 60, np.random.default_rng(9))
+    w = PinRegressorRobot(robot.chain).regressor(*states)
+    np.testing.assert_array_equal(independent_columns(w.reshape(-1, w.shape[-1])),
+                                  robot.base_columns)
+
+
+def test_base_regressor_times_beta_is_inverse_dynamics(case):
+    """Y_b(q, qd, qdd) @ (B π) == inverse dynamics to 1e-10, for random valid parameters (each
+    link scaled, random friction) carried at run time by the same compiled code (validation
+    relaxed: some test descriptions' own links are not physically consistent)."""
+    _, robot, base = case
+    rng = np.random.default_rng(10)
+    n = robot.n
+    q, qd, qdd = random_states(robot, 30, rng)
+    for _ in range(3):
+        other = robot.with_parameters(
+            inertial=robot.inertial_parameters * rng.uniform(0.5, 1.5, n)[:, None],
+            friction=rng.uniform(0.0, 1.0, (n, 3)), validate=False)
+        want = other.inverse_dynamics(q, qd, qdd)
+        got = other.regressor_base(q, qd, qdd) @ base(other.parameter_vector())
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())

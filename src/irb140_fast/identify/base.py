@@ -1,9 +1,12 @@
 """Base parameters: the identifiable linear combinations of the standard parameters.
 
 Gautier (1990)'s numerical method: stack the regressor at random states, W (K·n, 13n);
-QR with column pivoting, W P = Q R, gives the rank b (relative tolerance on |R_kk|), the
-independent columns P[:b] and, for the others, W₂ = W₁ R₁⁻¹ R₂. So W π = W₁ (π₁ + R₁⁻¹R₂ π₂)
-and β = B π with B[:, P[:b]] = I, B[:, P[b:]] = R₁⁻¹ R₂.
+QR with column pivoting, W P = Q R, gives the rank b (relative tolerance on |R_kk|). The b
+independent columns W₁ are those of the generated ``regressor_base`` kernel (chosen by the
+compiler, ``codegen.base_columns``: greedily in theta's order) when the robot has one and
+they span W (they do unless gravity was changed to another direction); otherwise the same
+greedy choice made here. The other columns are W₂ = W₁ C (C by least squares, exact up to
+rounding), so W π = W₁ (π₁ + C π₂) and β = B π with B[:, independent] = I and the rest C.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ..codegen.base_columns import independent_columns
 from .parameters import RegressorRobot, parameter_names, random_states, stacked_regressor
 
 #: Coefficients of a regrouping relation smaller than this (relative to 1) are rounding noise.
@@ -30,6 +34,8 @@ class BaseParameters:
         independent: (b,) indices of the standard parameters each β_k starts from.
         standard_names: the 13n standard parameter names (m_1, …, fc_n).
         singular_values: |R_kk| of the pivoted QR, decreasing, all 13n (rank evidence).
+        kernel: whether ``regressor`` is the robot's generated ``regressor_base`` kernel
+            (else the full regressor's columns ``independent``, selected in numpy).
     """
 
     robot: RegressorRobot
@@ -38,6 +44,7 @@ class BaseParameters:
     independent: np.ndarray
     standard_names: tuple
     singular_values: np.ndarray
+    kernel: bool = False
 
     @property
     def names(self) -> list[str]:
@@ -52,15 +59,17 @@ class BaseParameters:
     def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Base regressor (n, b), or (N, n, b) for (N, n) inputs: Y_b β = Y π.
 
-        One batch call of the generated C ``regressor`` kernel (run-time theta, all 13n
-        columns), then the b independent columns selected in one numpy take: no dedicated
-        ``regressor_base`` kernel is generated (the base set depends on the pivoting at
-        random states, which the compiler does not compute)."""
+        One call of the generated ``regressor_base`` kernel (``kernel``), else of the full
+        ``regressor`` with the b independent columns selected in numpy."""
+        if self.kernel:
+            return np.asarray(self.robot.regressor_base(q, qd, qdd))  # type: ignore[attr-defined]
         return np.asarray(self.robot.regressor(q, qd, qdd))[..., self.independent]
 
     def stacked(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Base regressors of N states stacked: (N·n, b)."""
-        return stacked_regressor(self.robot, q, qd, qdd)[:, self.independent]
+        q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
+        y = self.regressor(q, qd, qdd)
+        return y.reshape(-1, y.shape[-1])
 
     def __repr__(self) -> str:
         return f"BaseParameters(count={self.count} of {self.matrix.shape[1]})"
@@ -81,21 +90,37 @@ def base_parameters(robot: RegressorRobot, samples: int = 200, seed: int = 0,
     if not 0 < tol < 1:
         raise ValueError(f"tol: expected a relative tolerance in (0, 1), got {tol!r}")
     w = stacked_regressor(robot, *random_states(robot, int(samples), np.random.default_rng(seed)))
-    _, r, perm = scipy.linalg.qr(w, mode="economic", pivoting=True)
+    r = scipy.linalg.qr(w, mode="r", pivoting=True)[0]
     diag = np.abs(np.diag(r))
     b = int(np.sum(diag > tol * diag[0])) if diag[0] > 0 else 0
     if b == 0:
         raise ValueError("robot: its regressor is zero at every sampled state "
                          "(no parameter affects the torques)")
-    coupling = scipy.linalg.solve_triangular(r[:b, :b], r[:b, b:])
-    coupling[np.abs(coupling) < CLEAN * max(1.0, np.abs(coupling).max())] = 0.0
-    matrix = np.zeros((b, w.shape[1]))
-    matrix[np.arange(b), perm[:b]] = 1.0
-    matrix[:, perm[b:]] = coupling
+    independent, kernel = _independent(robot, w, b)
+    # W = W₁ B exactly (up to rounding): least squares on the independent columns
+    matrix = np.linalg.lstsq(w[:, independent], w, rcond=None)[0]
+    matrix[np.abs(matrix) < CLEAN * max(1.0, np.abs(matrix).max())] = 0.0
+    matrix[:, independent] = np.eye(b)
     full = np.zeros(w.shape[1])
     full[:diag.size] = diag
-    return BaseParameters(robot, b, matrix, perm[:b].copy(), tuple(parameter_names(robot.n)),
-                          full)
+    return BaseParameters(robot, b, matrix, independent, tuple(parameter_names(robot.n)),
+                          full, kernel)
+
+
+def _independent(robot: RegressorRobot, w: np.ndarray, b: int) -> tuple[np.ndarray, bool]:
+    """The b independent columns: the generated kernel's when they span ``w``, else the same
+    greedy rule applied to ``w``; and whether they are the kernel's."""
+    cols = getattr(robot, "base_columns", None)
+    if cols is not None and hasattr(robot, "regressor_base"):
+        cols = np.asarray(cols, dtype=int)
+        if cols.size == b and np.linalg.matrix_rank(w[:, cols]) == b:
+            return cols, True
+    cols = independent_columns(w)
+    if cols.size != b:
+        raise ValueError(f"robot: the greedy column choice found {cols.size} independent "
+                         f"regressor columns where the pivoted QR found rank {b} (a "
+                         "regressor column near the rank tolerance); try another tol")
+    return cols, False
 
 
 def _combination(row: np.ndarray, names: tuple) -> str:
