@@ -12,6 +12,8 @@ builds B for exactly this set.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
@@ -71,7 +73,7 @@ def _columns(chain: Chain) -> tuple[int, ...]:
     return tuple(int(k) for k in independent_columns(w))
 
 
-def _numeric(prog: Program, outputs: list) -> object:
+def _numeric(prog: Program, outputs: list) -> Callable[..., list]:
     """The program as a numpy function f(q, qd, qdd, theta) → list of the outputs, with q,
     qd, qdd of shape (n, N): each symbol ``q[i]`` indexes a row, so it runs N states at once."""
     pr = NumPyPrinter()

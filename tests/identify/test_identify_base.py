@@ -9,12 +9,12 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
+from irb140_fast.codegen.base_columns import independent_columns
 from support.pin_regressor import PinRegressorRobot
 from support.random_robots import random_dh_doc, to_toml
 
 from irb140_fast import ModelWarning
 from irb140_fast.description import load_dh, load_urdf
-from irb140_fast.codegen.base_columns import independent_columns
 from irb140_fast.identify import base_parameters
 from irb140_fast.identify.parameters import random_states
 from irb140_fast.robot import DEFAULT_URDF

@@ -86,6 +86,7 @@ def test_from_measurements_std_is_calibrated(irb140, irb140_base, motion, truth)
             for _ in range(SEEDS)]
     z = _z(runs, irb140_base(truth.parameter_vector()))
     print(f"from_measurements: rms z {np.sqrt(np.mean(z ** 2)):.3g}, median spread "
-          f"{np.median(z.std(axis=0, ddof=1)):.3g}, rms mean {np.sqrt(np.mean(z.mean(0) ** 2)):.3g}")
+          f"{np.median(z.std(axis=0, ddof=1)):.3g}, "
+          f"rms mean {np.sqrt(np.mean(z.mean(0) ** 2)):.3g}")
     assert 0.7 < np.sqrt(np.mean(z ** 2)) < 1.4, np.sqrt(np.mean(z ** 2))
     assert 0.6 < np.median(z.std(axis=0, ddof=1)) < 1.4
