@@ -6,8 +6,14 @@
    lacks) with ``irb.simulate``: flat feedback on the nominal model with a stiff bandwidth
    (EXPERIMENT_BANDWIDTH) tracks the excitation, sampled at ``rate`` Hz; noise on the
    measured q (σ_q rad) and τ (σ_τ N·m);
-3. identify with :func:`.measurements.from_measurements`, physically consistent (the model
-   goes into a controller, whose M must be positive definite);
+3. identify with :func:`.measurements.from_measurements`: weighted least squares on the
+   base parameters. The flat controller's torque, one RNEA, depends on its model only
+   through β, and what it needs beyond that, a positive definite M(q), is checked on the
+   validation states; only when that fails is the physically consistent fit
+   (``consistent=True``) used instead. (Always fitting consistently cost accuracy here:
+   its Levenberg–Marquardt search stops short of the least-squares β, 5x off the true
+   torques, because scaled point-like links of the true robot lie on the boundary of the
+   PD cone, where the log-Cholesky chart diverges.);
 4. validate on a second excitation (another seed): predicted torques at the simulated states
    against the noisy measured ones (and against the noise-free ones);
 5. (the IRB 140 only) track the paper's trajectory on the true plant with the paper's flat
@@ -47,8 +53,12 @@ ARMATURE_6 = (0.05, 0.05, 0.02, 0.005, 0.005, 0.002)
 class LoopConfig:
     """Sizes and noise of the loop (defaults: the CLI's run)."""
 
-    harmonics: int = 4
+    harmonics: int = 6
     base_frequency: float = 0.1  # Hz: one 10 s period
+    #: rad/s², per joint (used when its length is the robot's n; else the excitation's
+    #: default): a wrist moves ~0.002 kg·m² and must accelerate harder than the arm for its
+    #: inertia to show above σ_τ.
+    acceleration_limits: tuple = (10.0, 10.0, 10.0, 40.0, 40.0, 40.0)
     periods: int = 1
     maxiter: int = 10  # SLSQP iterations of each excitation
     rate: float = 1000.0  # Hz, sampling and control
@@ -102,10 +112,13 @@ class LoopResult:
     def mass_matrix_pd(self) -> bool:
         """Whether the identified model's M(q) is positive definite at every validation
         state (what the flat controller needs of its model)."""
-        model = self.identification.robot
-        assert isinstance(model, Robot)
-        eig = np.linalg.eigvalsh(model.mass_matrix(self.validation.q))
-        return bool(np.all(eig[:, 0] > 0))
+        return _positive_definite(self.identification.robot, self.validation.q)
+
+
+def _positive_definite(model: object, q: np.ndarray) -> bool:
+    """Whether ``model``'s M(q) is positive definite at every row of q."""
+    assert isinstance(model, Robot)  # least_squares on a Robot returns one
+    return bool(np.all(np.linalg.eigvalsh(model.mass_matrix(q))[:, 0] > 0))
 
 
 def nominal_model(robot: Robot) -> Robot:
@@ -142,13 +155,16 @@ def run_loop(robot: Robot, config: LoopConfig | None = None) -> LoopResult:
     base = base_parameters(nominal)
     clock["base_parameters"] = time.perf_counter() - start
     train = _experiment(nominal, true, base, config, config.seed + 1, clock, "train")
+    val = _experiment(nominal, true, base, config, config.seed + 2, clock, "validation")
     mark = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)
         ident = from_measurements(nominal, train.t, train.q_measured, train.tau_measured,
-                                  base=base, consistent=True)
+                                  base=base)
+        if not _positive_definite(ident.robot, val.q):
+            ident = from_measurements(nominal, train.t, train.q_measured, train.tau_measured,
+                                      base=base, consistent=True)
     clock["identify"] = time.perf_counter() - mark
-    val = _experiment(nominal, true, base, config, config.seed + 2, clock, "validation")
     identified = ident.robot
     assert isinstance(identified, Robot)  # least_squares on a Robot returns one
     result = LoopResult(config, nominal, true, base, ident, train, val,
@@ -169,9 +185,11 @@ def run_loop(robot: Robot, config: LoopConfig | None = None) -> LoopResult:
 def _experiment(nominal: Robot, true: Robot, base: BaseParameters, config: LoopConfig,
                 seed: int, clock: dict, label: str) -> Experiment:
     mark = time.perf_counter()
+    acc = config.acceleration_limits
     exc = excitation(nominal, duration=config.periods / config.base_frequency,
                      harmonics=config.harmonics, base_frequency=config.base_frequency,
-                     samples=60, maxiter=config.maxiter, seed=seed, base=base)
+                     samples=60, maxiter=config.maxiter, seed=seed, base=base,
+                     acceleration_limits=np.asarray(acc) if len(acc) == nominal.n else None)
     clock[f"{label}_excitation"] = time.perf_counter() - mark
     mark = time.perf_counter()
     k0, k1 = gains_from_bandwidth(EXPERIMENT_BANDWIDTH)
