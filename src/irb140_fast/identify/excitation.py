@@ -90,7 +90,7 @@ def excitation(robot: RegressorRobot, duration: float | None = None, harmonics: 
         samples: grid points per period where the regressor and the limits are evaluated.
         margin: fraction of every limit the trajectory may use.
         acceleration_limits: (n,) or scalar, rad/s²; default DEFAULT_ACCELERATION.
-        maxiter: SLSQP iterations.
+        maxiter: SLSQP iterations (0: the random feasible starting series, unoptimised).
         base: base parameters (default ``base_parameters(robot)``).
     """
     if int(harmonics) != harmonics or harmonics < 2:
@@ -108,12 +108,14 @@ def excitation(robot: RegressorRobot, duration: float | None = None, harmonics: 
     problem = _Problem(robot, base, int(harmonics), base_frequency, samples, margin,
                        acceleration_limits)
     x0 = problem.feasible_start(np.random.default_rng(seed))
-    sol = scipy.optimize.minimize(problem.objective, x0, method="SLSQP",
-                                  constraints=[{"type": "ineq", "fun": problem.constraints}],
-                                  options={"maxiter": int(maxiter)})
-    # SLSQP ends on active limits within its tolerance: 1e-6 (rad, rad/s, N·m) is far
-    # inside the margin kept from every limit
-    x = sol.x if np.all(problem.constraints(sol.x) >= -1e-6) else x0
+    x = x0
+    if maxiter > 0:  # 0: the random feasible series itself (e.g. a validation motion)
+        sol = scipy.optimize.minimize(problem.objective, x0, method="SLSQP",
+                                      constraints=[{"type": "ineq", "fun": problem.constraints}],
+                                      options={"maxiter": int(maxiter)})
+        # SLSQP ends on active limits within its tolerance: 1e-6 (rad, rad/s, N·m) is far
+        # inside the margin kept from every limit
+        x = sol.x if np.all(problem.constraints(sol.x) >= -1e-6) else x0
     return Excitation(problem.series(x), duration, problem.condition(x),
                       problem.condition(x0))
 

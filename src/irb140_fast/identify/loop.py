@@ -155,7 +155,9 @@ def run_loop(robot: Robot, config: LoopConfig | None = None) -> LoopResult:
     base = base_parameters(nominal)
     clock["base_parameters"] = time.perf_counter() - start
     train = _experiment(nominal, true, base, config, config.seed + 1, clock, "train")
-    val = _experiment(nominal, true, base, config, config.seed + 2, clock, "validation")
+    # validation: another motion, not another optimisation (a random feasible series)
+    val = _experiment(nominal, true, base, config, config.seed + 2, clock, "validation",
+                      maxiter=0)
     mark = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)
@@ -183,12 +185,13 @@ def run_loop(robot: Robot, config: LoopConfig | None = None) -> LoopResult:
 
 
 def _experiment(nominal: Robot, true: Robot, base: BaseParameters, config: LoopConfig,
-                seed: int, clock: dict, label: str) -> Experiment:
+                seed: int, clock: dict, label: str, maxiter: int | None = None) -> Experiment:
     mark = time.perf_counter()
     acc = config.acceleration_limits
     exc = excitation(nominal, duration=config.periods / config.base_frequency,
                      harmonics=config.harmonics, base_frequency=config.base_frequency,
-                     samples=60, maxiter=config.maxiter, seed=seed, base=base,
+                     samples=60, maxiter=config.maxiter if maxiter is None else maxiter,
+                     seed=seed, base=base,
                      acceleration_limits=np.asarray(acc) if len(acc) == nominal.n else None)
     clock[f"{label}_excitation"] = time.perf_counter() - mark
     mark = time.perf_counter()
