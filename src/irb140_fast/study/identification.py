@@ -38,6 +38,10 @@ def summary(result: LoopResult) -> dict:
         "base_error_in_std": {"rms": float(np.sqrt(np.mean(z ** 2))),
                               "max_abs": float(np.abs(z).max())},
         "consistent": ident.consistent,
+        "mass_matrix_positive_definite": result.mass_matrix_pd(),
+        "tracking_ratio_identified_to_true": (
+            result.tracking["identified"].rms_error_rad / result.tracking["true"].rms_error_rad
+            if result.tracking else None),
         "tracking": track,
         "timings_s": result.timings_s,
     }
@@ -67,19 +71,21 @@ def markdown(data: dict) -> str:
         f"{data['excitation_initial_condition_number']:.4g}); measured at {c['rate']:g} Hz "
         f"({data['samples']} samples) with σ_q = {c['sigma_q']:g} rad, σ_τ = "
         f"{c['sigma_tau']:g} N·m. {data['base_parameter_count']} base parameters of "
-        f"{data['standard_parameter_count']}; estimate physically consistent: "
-        f"{data['consistent']}.",
+        f"{data['standard_parameter_count']}; fit: {_fit_name(data['consistent'])}, "
+        f"M(q) positive definite on the validation states: "
+        f"{data['mass_matrix_positive_definite']}.",
         "",
         "| quantity (per joint) | N·m |",
         "|---|---|",
         f"| validation RMS, identified − measured | {f(data['validation_rms_vs_measured_nm'])} |",
         f"| validation RMS, identified − true | {f(data['validation_rms_vs_true_nm'])} |",
         f"| validation RMS, nominal − true | {f(data['nominal_validation_rms_vs_true_nm'])} |",
-        f"| noise σ estimated from the residuals (filtered τ) | "
+        f"| noise σ of the filtered τ, estimated from the residuals | "
         f"{f(data['noise_std_estimate_nm'])} |",
         "",
         f"Base estimates against truth: RMS {data['base_error_in_std']['rms']:.3g} reported "
-        f"standard deviations, worst {data['base_error_in_std']['max_abs']:.3g}.",
+        f"standard deviations, worst {data['base_error_in_std']['max_abs']:.3g} (the "
+        "covariance accounts for the correlation of the filtered, decimated samples).",
         "",
     ]
     if data["tracking"]:
@@ -88,11 +94,20 @@ def markdown(data: dict) -> str:
                   "| model | status | RMS error (rad) | max error (rad) |", "|---|---|---|---|"]
         lines += [f"| {name} | {t['status']} | {t['rms_error_rad']:.3g} | "
                   f"{t['max_abs_error_rad']:.3g} |" for name, t in data["tracking"].items()]
-        lines.append("")
+        ratio = data["tracking_ratio_identified_to_true"]
+        lines += ["", f"Identified / true RMS error: {ratio:.3g} "
+                  "(the issue's bar is 2). With the paper's gains (k0 = 40: a 10 s pole) a "
+                  "joint turns a model torque error δτ into about δτ / (M_jj k0); for joint 6 "
+                  "(M66 ≈ 0.002 kg·m²) 12.5 rad per N·m, while 10 s of σ_τ = 0.5 N·m data pin "
+                  "its friction to ~5e-3 N·m.", ""]
     else:
         lines += ["No tracking comparison: the paper's trajectory is planned for the IRB 140.", ""]
     lines += [f"![{name}]({name})" for name in data["figures"]] + [""]
     return "\n".join(lines)
+
+
+def _fit_name(consistent: bool) -> str:
+    return "physically consistent (log-Cholesky)" if consistent else "weighted least squares"
 
 
 def _numbers(values: list) -> str:
