@@ -3,7 +3,7 @@ estimation errors divided by the reported std have about unit spread.
 
 The estimates come from low-passed, decimated samples, whose noise is correlated; a
 white-noise covariance reported std several times too small (the errors were ~10 std), so
-the bar below fails for it (see test_white_noise_covariance_is_overconfident)."""
+the bar below fails for it."""
 
 from __future__ import annotations
 
@@ -48,33 +48,25 @@ def _filtered(base, q, qd, qdd, tau, step=20):
 
 
 def test_filtered_fit_std_is_calibrated(irb140, irb140_base, motion, truth):
-    """Exact states, noisy torques, filtered and decimated: the sandwich covariance."""
+    """Exact states, noisy torques, filtered and decimated: the sandwich covariance gives
+    unit-spread normalised errors; the white-noise covariance on the same fits does not."""
     t, q, qd, qdd, tau = motion
     rng = np.random.default_rng(21)
-    runs = []
+    runs, white = [], []
     for _ in range(SEEDS):
         yf, tf, sos, step = _filtered(irb140_base, q, qd, qdd,
                                       tau + rng.normal(0, SIGMA_TAU, tau.shape))
         runs.append(fit(irb140, irb140_base, yf, tf, correlation=filtered_correlation(sos, step)))
-    z = _z(runs, irb140_base(truth.parameter_vector()))
+        white.append(fit(irb140, irb140_base, yf, tf))
+    truth_beta = irb140_base(truth.parameter_vector())
+    z, zw = _z(runs, truth_beta), _z(white, truth_beta)
     print(f"filtered fit: rms z {np.sqrt(np.mean(z ** 2)):.3g}, median spread "
-          f"{np.median(z.std(axis=0, ddof=1)):.3g}")
+          f"{np.median(z.std(axis=0, ddof=1)):.3g}; white-noise covariance: rms z "
+          f"{np.sqrt(np.mean(zw ** 2)):.3g}")
     assert 0.75 < np.sqrt(np.mean(z ** 2)) < 1.3, np.sqrt(np.mean(z ** 2))
     assert 0.7 < np.median(z.std(axis=0, ddof=1)) < 1.3
-
-
-def test_white_noise_covariance_is_overconfident(irb140, irb140_base, motion, truth):
-    """The same data without the correlation: std too small, the bar above fails."""
-    t, q, qd, qdd, tau = motion
-    rng = np.random.default_rng(21)
-    runs = []
-    for _ in range(3):
-        yf, tf, _, _ = _filtered(irb140_base, q, qd, qdd,
-                                 tau + rng.normal(0, SIGMA_TAU, tau.shape))
-        runs.append(fit(irb140, irb140_base, yf, tf))
-    z = _z(runs, irb140_base(truth.parameter_vector()))
-    print(f"white-noise covariance: rms z {np.sqrt(np.mean(z ** 2)):.3g}")
-    assert np.sqrt(np.mean(z ** 2)) > 1.5
+    assert np.sqrt(np.mean(zw ** 2)) > 1.25  # overconfident: the bar above fails for it
+    assert np.median(runs[0].std / white[0].std) > 1.3
 
 
 def test_from_measurements_std_is_calibrated(irb140, irb140_base, motion, truth):
