@@ -1,18 +1,23 @@
 """Sweep benchmark: thousands of the paper's 5 s tracking runs (flat, 1 kHz ZOH, RK4).
 
     python -m irb140_fast.benchmarks.sweep [--runs 10000] [--subset 2000] [--json FILE]
-    irb140-bench --sweep
+    irb140-bench --sweep [same options]
 
-Measures, on this machine, wall time AND CPU time (the machine may be shared: CPU time is
-what other processes disturb least, wall time what a user waits):
-- ``--runs`` runs on 1 worker thread and on 2: wall, CPU, runs/s, the speed-up;
-- the overhead beyond the simulations: a plain loop of ``irb.simulate`` on ``--subset`` of
-  the same set-ups (same values, same order) against the 1-thread sweep, per run;
-- a 2-worker Dask ``LocalCluster`` (processes) against 2 threads on ``--subset`` runs
-  (cluster start-up timed apart; CPU time summed over the worker processes);
-- memory: the resident set after sweeps of ``--subset`` and ``--runs`` runs without traces
-  (flat in the number of runs: only the rows are kept).
-The load average is recorded with every stage.
+About 2 minutes on 2 free cores with the defaults. Prints one table of the issue's five
+figures against their targets, with the CPU time per run (wall time is what a user waits,
+CPU time what other processes on a shared machine disturb least):
+
+1. ``--runs`` runs on 2 threads: wall time (target ≤ 40 s for 10,000 runs);
+2. the speed-up from 1 to 2 threads on ``--subset`` runs (target ≥ 1.8×), the two sweeps
+   interleaved in ``--rounds`` rounds so a change of load hits both;
+3. a 2-worker Dask ``LocalCluster`` (processes) against 2 threads on ``--subset`` runs
+   (target ≤ 1.2×; cluster start-up timed apart);
+4. the sweep's overhead beyond the simulations (target ≤ 10 %): CPU per run of a 1-thread
+   sweep against a plain loop of ``irb.simulate`` on the same set-ups and values, with the
+   sweep's options (``record=False``: the same simulation work), interleaved in rounds;
+5. memory: the resident set after ``--subset`` and after ``--runs`` runs without traces
+   (flat in the number of runs: only the rows are kept).
+The load average is recorded with every stage and printed with the table.
 """
 
 from __future__ import annotations
@@ -26,17 +31,22 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 import irb140_fast as irb
 from irb140_fast import sweep as sw
 from irb140_fast.sweep.executors import Where
 
 CASE = "flat, 1 kHz zero-order hold"
+TARGETS = {"wall_10k_s": 40.0, "speedup": 1.8, "cluster_ratio": 1.2, "overhead": 0.10}
 
 
-def make_sweep(runs: int) -> sw.Sweep:
-    """Gains and initial offsets vary (no plant change: nothing compiles)."""
-    return sw.Sweep(scenario="tracking-pid-vs-flat", case=CASE, runs=runs, seed=0,
-                   vary={"k1": sw.log_uniform(100.0, 800.0), "q0_offset": sw.normal(0.0, 1e-3)})
+def make_sweep(runs: int, first: int = 0) -> sw.Sweep:
+    """Gains and initial offsets vary (no plant change: nothing compiles). ``first``: a
+    different seed, so interleaved rounds do not repeat the same runs."""
+    return sw.Sweep(scenario="tracking-pid-vs-flat", case=CASE, runs=runs, seed=first,
+                    vary={"k1": sw.log_uniform(100.0, 800.0),
+                          "q0_offset": sw.normal(0.0, 1e-3)})
 
 
 def rss_mb() -> float:
@@ -52,26 +62,27 @@ def rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def load() -> list[float]:
-    return [round(x, 2) for x in os.getloadavg()]
+def load() -> float:
+    """The 1-minute load average."""
+    return round(os.getloadavg()[0], 2)
 
 
 def timed_sweep(sweep: sw.Sweep, executor: Where = "threads",
                 workers: int | None = None) -> dict[str, Any]:
-    """Wall and CPU time (this process, every thread) of one sweep, with the table."""
+    """Wall and CPU time (this process, every thread) of one sweep."""
     load0 = load()
     cpu, start = time.process_time(), time.perf_counter()
     table = sw.run(sweep, executor=executor, workers=workers)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
-    return {"wall_s": wall, "cpu_s": cpu, "runs": len(table), "runs_per_s": len(table) / wall,
-            "statuses": table["status"].value_counts().to_dict(),
-            "simulation_s": float(table["wall_time_s"].sum()), "load": [load0, load()]}
+    return {"wall_s": wall, "cpu_s": cpu, "runs": len(table),
+            "statuses": table["status"].value_counts().to_dict(), "load": [load0, load()]}
 
 
-def plain_loop(runs: int) -> dict[str, Any]:
-    """The same runs as ``make_sweep(runs)`` by hand: irb.simulate in a Python loop."""
+def plain_loop(runs: int, seed: int = 0, record: bool = False) -> dict[str, Any]:
+    """The runs of ``make_sweep(runs, seed)`` by hand: irb.simulate in a Python loop, with
+    the scenario case's options (``record``: keep the arrays, irb.simulate's default)."""
     robot, traj = irb.IRB140(), irb.paper_trajectory()
-    plan = sw.Plan(make_sweep(runs))
+    plan = sw.Plan(make_sweep(runs, seed))
     values = [plan.run_values(i) for i in range(runs)]  # drawn before timing, as a user would
     base = irb.sim.flat_feedback()
     q_start = traj(traj.t_start)
@@ -81,12 +92,31 @@ def plain_loop(runs: int) -> dict[str, Any]:
         k1, offset = v["k1"], v["q0_offset"]
         assert isinstance(k1, float) and isinstance(offset, float)
         irb.simulate(robot, traj, dataclasses.replace(base, k1=k1), control="zoh",
-                     control_rate=1000.0, q0=q_start + offset)
+                     control_rate=1000.0, q0=q_start + offset, record=record)
     return {"wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu,
             "runs": runs, "load": [load0, load()]}
 
 
+def interleaved(rounds: int, runs: int,
+                stages: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Each stage (name → function of (runs, seed) giving a timed_sweep-like dict) run
+    ``rounds`` times in turn on ``runs // rounds`` runs; wall, CPU and runs summed."""
+    per = max(1, runs // rounds)
+    out: dict[str, dict[str, Any]] = {k: {"wall_s": 0.0, "cpu_s": 0.0, "runs": 0, "load": []}
+                                      for k in stages}
+    for r in range(rounds):
+        for name, fn in stages.items():
+            res = fn(per, r + 1)
+            acc = out[name]
+            acc["wall_s"] += res["wall_s"]
+            acc["cpu_s"] += res["cpu_s"]
+            acc["runs"] += res["runs"]
+            acc["load"] += res["load"]
+    return out
+
+
 def local_cluster(subset: int) -> dict[str, Any]:
+    """2 worker processes, 1 thread each, against which ``subset`` runs are timed."""
     try:
         from distributed import Client, LocalCluster
     except ImportError as exc:
@@ -98,83 +128,121 @@ def local_cluster(subset: int) -> dict[str, Any]:
         startup = time.perf_counter() - start
         sw.run(make_sweep(8), executor=client)  # workers import and build once
         before = client.run(time.process_time)
-        out = timed_sweep(make_sweep(subset), executor=client)
+        out = timed_sweep(make_sweep(subset, 100), executor=client)
         after = client.run(time.process_time)
     out["workers_cpu_s"] = sum(after[w] - before[w] for w in after)
     out["startup_s"] = startup
     return out
 
 
-def measure(runs: int, subset: int, progress: bool) -> dict[str, Any]:
-    """Every stage, the 1- and 2-thread sweeps of ``runs`` first; each stage's figures go
-    to stderr as it ends (with ``progress``), so a stopped run still reports them."""
+def measure(runs: int, subset: int, rounds: int, cluster: bool,
+            progress: bool) -> dict[str, Any]:
+    """Every stage; each stage's figures go to stderr as it ends (with ``progress``), so a
+    stopped run still reports them."""
     def say(message: str) -> None:
         if progress:
             print(message, file=sys.stderr, flush=True)
 
     def stage(key: str, result: dict[str, Any]) -> dict[str, Any]:
-        result["rss_mb_after"] = rss_mb()  # flat in the number of runs: rows only kept
+        result["rss_mb_after"] = rss_mb()
         out[key] = result
         say(json.dumps({key: result}, default=float))
         return result
 
-    out: dict[str, Any] = {"runs": runs, "subset": subset, "cores": os.cpu_count(),
+    out: dict[str, Any] = {"runs": runs, "subset": subset, "rounds": rounds,
+                           "cores": os.cpu_count(),
                            "case": f"tracking-pid-vs-flat / {CASE} (5 s, RK4, 1 ms)",
                            "load_at_start": load()}
     sw.run(make_sweep(8), workers=1)  # imports (pandas, scipy) outside the timings
+    plain_loop(4)
     out["rss_mb_before"] = rss_mb()
-    say(f"sweep, 1 thread, {runs} runs")
-    one = stage("threads_1", timed_sweep(make_sweep(runs), workers=1))
-    say(f"sweep, 2 threads, {runs} runs")
-    two = stage("threads_2", timed_sweep(make_sweep(runs), workers=2))
-    out["speedup_1_to_2"] = one["wall_s"] / two["wall_s"]
-    say(f"plain loop of irb.simulate, {subset} runs")
-    loop = stage("plain_loop", plain_loop(subset))
-    say(f"sweep, 2 threads, {subset} runs")
-    sub = stage("subset_2_threads", timed_sweep(make_sweep(subset), workers=2))
-    # per run: what the sweep adds to each simulation (chunking, rows, the table)
-    out["overhead_beyond_simulations_cpu"] = ((one["cpu_s"] / one["runs"])
-                                              / (loop["cpu_s"] / loop["runs"]) - 1.0)
-    out["overhead_beyond_simulations_wall"] = ((one["wall_s"] / one["runs"])
-                                               / (loop["wall_s"] / loop["runs"]) - 1.0)
-    say(f"sweep, 2-worker LocalCluster, {subset} runs")
-    lc = stage("local_cluster", local_cluster(subset))
+    say(f"1/5 sweep, 2 threads, {subset} runs (memory reference)")
+    stage("memory_subset", timed_sweep(make_sweep(subset, 200), workers=2))
+    say(f"2/5 sweep, 2 threads, {runs} runs")
+    stage("threads_2_all", timed_sweep(make_sweep(runs), workers=2))
+    say(f"3/5 speed-up: 1 and 2 threads interleaved, {subset} runs each")
+    for k, v in interleaved(rounds, subset, {
+            "threads_1": lambda r, s: timed_sweep(make_sweep(r, 1000 + s), workers=1),
+            "threads_2": lambda r, s: timed_sweep(make_sweep(r, 1000 + s), workers=2)}).items():
+        stage(k, v)
+    say(f"4/5 overhead: 1-thread sweep and a plain loop interleaved, {subset} runs each")
+    for k, v in interleaved(rounds, subset, {
+            "sweep_1": lambda r, s: timed_sweep(make_sweep(r, 2000 + s), workers=1),
+            "plain_loop": lambda r, s: plain_loop(r, 2000 + s),
+            "plain_loop_recorded": lambda r, s: plain_loop(r, 2000 + s, record=True)}).items():
+        stage(k, v)
+    if cluster:
+        say(f"5/5 2-worker LocalCluster, {subset} runs")
+        stage("local_cluster", local_cluster(subset))
+    out["load_at_end"] = load()
+    return figures(out)
+
+
+def figures(r: dict[str, Any]) -> dict[str, Any]:
+    """The five figures (ratios of stages measured back to back) into ``r``."""
+    def per_run(key: str, what: str = "cpu_s") -> float:
+        return r[key][what] / r[key]["runs"]
+
+    r["cpu_ms_per_run"] = {k: 1e3 * per_run(k) for k in
+                           ("threads_2_all", "threads_1", "sweep_1", "plain_loop",
+                            "plain_loop_recorded")}
+    r["wall_all_s"] = r["threads_2_all"]["wall_s"]
+    r["speedup_1_to_2"] = per_run("threads_1", "wall_s") / per_run("threads_2", "wall_s")
+    r["overhead_cpu"] = per_run("sweep_1") / per_run("plain_loop") - 1.0
+    r["overhead_wall"] = per_run("sweep_1", "wall_s") / per_run("plain_loop", "wall_s") - 1.0
+    lc = r.get("local_cluster", {})
     if "wall_s" in lc:
-        out["cluster_over_threads"] = lc["wall_s"] / sub["wall_s"]
-    out["load_average_at_end"] = load()
-    return out
+        r["cluster_over_threads"] = lc["wall_s"] / r["threads_2"]["wall_s"] \
+            * r["threads_2"]["runs"] / lc["runs"]
+    r["rss_growth_mb"] = r["threads_2_all"]["rss_mb_after"] - r["memory_subset"]["rss_mb_after"]
+    return r
 
 
-def _stage(name: str, r: dict[str, Any]) -> str:
-    return (f"  {name}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU "
-            f"({r['runs']} runs, {r['runs'] / r['wall_s']:.0f} runs/s; load {r['load'][0]} → "
-            f"{r['load'][1]})")
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "NOT met"
 
 
 def report(r: dict[str, Any]) -> str:
-    lc = r["local_cluster"]
-    lines = [f"Sweep benchmark: {r['case']}, {r['cores']} cores, load average at the start "
-             f"{r['load_at_start']}",
-             _stage("1 thread", r["threads_1"]), _stage("2 threads", r["threads_2"]),
-             f"  speed-up 1 → 2 threads: {r['speedup_1_to_2']:.2f}x (wall); statuses "
-             f"{r['threads_2']['statuses']}",
-             _stage("plain loop of irb.simulate", r["plain_loop"]),
-             f"  overhead beyond the simulations (1-thread sweep vs the plain loop, per run): "
-             f"{r['overhead_beyond_simulations_cpu']:+.1%} CPU, "
-             f"{r['overhead_beyond_simulations_wall']:+.1%} wall",
-             _stage("2 threads (cluster comparison)", r["subset_2_threads"])]
-    if "wall_s" in lc:
-        lines += [_stage("2-worker LocalCluster", lc)
-                  + f", {lc['workers_cpu_s']:.1f} s CPU in the workers",
-                  f"  LocalCluster / 2 threads: {r['cluster_over_threads']:.2f}x wall "
-                  f"(start-up {lc['startup_s']:.1f} s apart)"]
+    """The table: figure, measured, target, verdict; then CPU per run and the loads."""
+    n, sub = r["runs"], r["subset"]
+    cpu = r["cpu_ms_per_run"]
+    rows = [(f"{n} runs, 2 threads (wall)", f"{r['wall_all_s']:.1f} s "
+             f"({n / r['wall_all_s']:.0f} runs/s)",
+             f"<= {TARGETS['wall_10k_s'] * n / 10_000:.0f} s",
+             _verdict(r["wall_all_s"] <= TARGETS["wall_10k_s"] * n / 10_000)),
+            (f"speed-up 1 -> 2 threads ({sub} runs)", f"{r['speedup_1_to_2']:.2f}x",
+             f">= {TARGETS['speedup']}x", _verdict(r["speedup_1_to_2"] >= TARGETS["speedup"]))]
+    if "cluster_over_threads" in r:
+        lc = r["local_cluster"]
+        rows.append((f"LocalCluster(2) / 2 threads ({sub} runs)",
+                     f"{r['cluster_over_threads']:.2f}x (start-up {lc['startup_s']:.1f} s apart)",
+                     f"<= {TARGETS['cluster_ratio']}x",
+                     _verdict(r["cluster_over_threads"] <= TARGETS["cluster_ratio"])))
     else:
-        lines.append(f"  LocalCluster: {lc['skipped']}")
-    mem = ", ".join([f"before {r['rss_mb_before']:.0f} MB"] + [
-        f"after {k} {r[k]['rss_mb_after']:.0f} MB" for k in
-        ("threads_1", "threads_2", "plain_loop", "subset_2_threads")])
-    lines += [f"  resident memory: {mem}", f"  load average at the end: {r['load_average_at_end']}"]
-    return "\n".join(lines)
+        rows.append(("LocalCluster(2) / 2 threads", r.get("local_cluster", {}).get(
+            "skipped", "not run (--no-cluster)"), f"<= {TARGETS['cluster_ratio']}x", "-"))
+    rows += [("sweep overhead beyond irb.simulate", f"{r['overhead_cpu']:+.1%} CPU, "
+              f"{r['overhead_wall']:+.1%} wall", f"<= {TARGETS['overhead']:.0%}",
+              _verdict(r["overhead_cpu"] <= TARGETS["overhead"])),
+             (f"memory after {sub} -> {n} runs", f"{r['memory_subset']['rss_mb_after']:.0f} -> "
+              f"{r['threads_2_all']['rss_mb_after']:.0f} MB ({r['rss_growth_mb']:+.0f} MB)",
+              "flat", "-")]
+    w = [max(len(row[i]) for row in rows + [("figure", "measured", "target", "")])
+         for i in range(4)]
+    line = "| " + " | ".join("{:<%d}" % x for x in w) + " |"
+    out = [f"Sweep benchmark: {r['case']}; {r['cores']} cores; load average {r['load_at_start']}"
+           f" at the start, {r['load_at_end']} at the end",
+           line.format("figure", "measured", "target", "verdict"),
+           "|" + "|".join("-" * (x + 2) for x in w) + "|"]
+    out += [line.format(*row) for row in rows]
+    out.append("CPU per run (ms): " + ", ".join([
+        f"sweep 2 threads {cpu['threads_2_all']:.2f}", f"sweep 1 thread {cpu['sweep_1']:.2f}",
+        f"irb.simulate loop {cpu['plain_loop']:.2f} (record=False, as the sweep) / "
+        f"{cpu['plain_loop_recorded']:.2f} (recorded)"]))
+    loads = {k: r[k]["load"] for k in ("threads_2_all", "threads_1", "sweep_1") if k in r}
+    out.append(f"load averages per stage: {json.dumps(loads)}")
+    out.append(f"statuses of the {n} runs: {r['threads_2_all']['statuses']}")
+    return "\n".join(out)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -182,17 +250,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=10_000, help="runs of the whole sweep")
     ap.add_argument("--subset", type=int, default=2000,
                     help="runs of the speed-up, cluster and overhead comparisons")
+    ap.add_argument("--rounds", type=int, default=4,
+                    help="interleaved rounds of the speed-up and overhead comparisons")
+    ap.add_argument("--no-cluster", action="store_true", help="skip the LocalCluster stage")
     ap.add_argument("--json", type=Path, help="write the figures here as JSON")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
-    if args.runs < 1 or args.subset < 1:
-        ap.error("--runs and --subset: expected integers >= 1")
-    result = measure(args.runs, args.subset, not args.no_progress)
+    if args.runs < 1 or args.subset < 1 or args.rounds < 1:
+        ap.error("--runs, --subset and --rounds: expected integers >= 1")
+    result = measure(args.runs, args.subset, args.rounds, not args.no_cluster,
+                     not args.no_progress)
     print(report(result))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=1, default=float))
+        args.json.write_text(json.dumps(result, indent=1, default=_json))
     return 0
+
+
+def _json(x: object) -> object:
+    return x.item() if isinstance(x, np.generic) else str(x)
 
 
 if __name__ == "__main__":

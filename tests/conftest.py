@@ -9,12 +9,24 @@ import pytest
 from support.figures import COUNTS, count
 
 
+def _fresh_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh kernel cache for this run. Under pytest-xdist every worker shares the run's
+    one (beside the workers' own temporary roots): a robot two workers need is compiled
+    once, the other waiting on the cache's file lock and loading the entry it moved into
+    place (the cache is safe for concurrent processes: tests/runtime)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = tmp_path_factory.getbasetemp().parent / "kernel-cache"
+        shared.mkdir(exist_ok=True)
+        return shared
+    return tmp_path_factory.mktemp("kernel-cache")
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _kernel_cache(tmp_path_factory: pytest.TempPathFactory):
     """Compile user robots into a fresh cache (``IRB140_FAST_TEST_CACHE`` to reuse one)."""
     old = os.environ.get("IRB140_FAST_CACHE")
     os.environ["IRB140_FAST_CACHE"] = os.environ.get(
-        "IRB140_FAST_TEST_CACHE", str(tmp_path_factory.mktemp("kernel-cache")))
+        "IRB140_FAST_TEST_CACHE", str(_fresh_cache(tmp_path_factory)))
     yield
     if old is None:
         os.environ.pop("IRB140_FAST_CACHE", None)
@@ -133,6 +145,20 @@ def ur5(robots):
 def panda(robots):
     """The Panda of example-robot-data at ``panda_hand``, its fingers locked at 0 (7 joints)."""
     return robots.urdf_file(example_robot_urdf(PANDA_URDF), tool="panda_hand")
+
+
+def pytest_sessionfinish(session) -> None:
+    """An xdist worker hands its figures to the controller (pytest_testnodedown)."""
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:
+        workeroutput["irb140_fast_counts"] = dict(COUNTS)
+
+
+@pytest.hookimpl(optionalhook=True)  # an xdist hook: no error without the plugin
+def pytest_testnodedown(node, error) -> None:
+    """(controller, under xdist) add a finished worker's figures to the run's."""
+    for k, v in getattr(node, "workeroutput", {}).get("irb140_fast_counts", {}).items():
+        count(k, v)
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:

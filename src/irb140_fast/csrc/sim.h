@@ -226,6 +226,14 @@ typedef struct irbf_sim_state {
     long jacobians;                  /* Jacobians computed */
     long newton_iterations;          /* Newton iterations (residual evaluations), all stages */
     long splits;                     /* steps halved because Newton did not converge */
+    /* Figures of the samples the last irbf_sim_run took, accumulated whether or not it was
+     * given arrays (a sweep keeps no trace), reset by it; per joint, e = q - q*: max |e|, the
+     * sum of e^2 in sample order (as numpy sums a column), the last e, max |tau|. */
+    long fig_samples;
+    double fig_err_max[IRBF_MAX_DOF];
+    double fig_err_sq[IRBF_MAX_DOF];
+    double fig_err_last[IRBF_MAX_DOF];
+    double fig_tau_max[IRBF_MAX_DOF];
 } irbf_sim_state;
 
 /* Reset counters, status and noise generator (x, t0 are kept). */
@@ -236,6 +244,7 @@ void irbf_sim_seed(irbf_sim_state* st, unsigned long long seed);
  * acceleration and the applied torque at the sample. Stops early on divergence, a singular
  * task Jacobian or an unsolved implicit step (st->status,
  * st->bad_*) without recording the failed step; st->x keeps the last valid state.
+ * Any output may be NULL (none: only the st->fig_* figures of the samples).
  * Returns the number of samples written. */
 long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t, double* q,
                   double* qd, double* qdd, double* tau, double* q_ref);

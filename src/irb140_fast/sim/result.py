@@ -28,6 +28,10 @@ class SimResult:
     the step unsolved; ``diverged_joint`` and ``diverged_quantity`` name the least converged
     component). Error summaries are NaN unless "ok", so no number
     from a blown-up state is ever reported.
+
+    A run not recorded (``simulate(..., record=False)``, what a sweep does) has empty arrays
+    (0 samples) and ``figures``: its error and torque figures over every sample, computed in
+    the C loop by the same formulas (the same bits as from the arrays).
     """
 
     t: np.ndarray
@@ -55,6 +59,9 @@ class SimResult:
     scenario: str = ""
     case: str = ""
     notes: dict = field(default_factory=dict)
+    #: record=False: "samples", "t_end" (s) and per joint (n,) "max_error", "rms_error",
+    #: "final_error" (rad), "max_torque" (N·m); None when the arrays were recorded.
+    figures: dict | None = None
 
     @property
     def ok(self) -> bool:
@@ -64,7 +71,7 @@ class SimResult:
     def message(self) -> str:
         """One line: how the run ended."""
         if self.ok:
-            return f"ok: {self.steps} steps to t = {self.t[-1]:.6g} s"
+            return f"ok: {self.steps} steps to t = {self.t_end:.6g} s"
         if self.status == "singular":
             return (f"singular: the task-space controller's Jacobian is singular at t = "
                     f"{self.diverged_at_s:.6g} s (1-norm condition number above its "
@@ -94,21 +101,36 @@ class SimResult:
                 f"bound after {self.steps} steps ({self.integrator}, dt = {self.dt:g} s)")
 
     @property
+    def samples(self) -> int:
+        """Samples taken (recorded or, with ``figures``, only summarised)."""
+        return int(self.figures["samples"]) if self.figures is not None else int(self.t.size)
+
+    @property
+    def t_end(self) -> float:
+        """Time of the last sample, s (NaN if none)."""
+        if self.figures is not None:
+            return float(self.figures["t_end"])
+        return float(self.t[-1]) if self.t.size else float("nan")
+
+    @property
     def error(self) -> np.ndarray:
         """(N, n) tracking error q − q_ref, rad."""
         return self.q - self.q_ref
 
-    def _per_joint(self, reduce: str, values: np.ndarray) -> np.ndarray:
-        """Reduce (N, n) values over time; NaN for a diverged or empty run."""
-        if not self.ok or self.t.size == 0:
+    def _per_joint(self, reduce: str, values: np.ndarray, figure: str = "") -> np.ndarray:
+        """Reduce (N, n) values over time (or take ``figures[figure]``); NaN for a diverged
+        or empty run."""
+        if not self.ok or self.samples == 0:
             return np.full(len(self.joint_names), np.nan)
+        if self.figures is not None:
+            return np.array(self.figures[figure], dtype=np.float64)
         if reduce == "max":
             return np.max(np.abs(values), axis=0)
         return np.sqrt(np.mean(values ** 2, axis=0))
 
     @property
     def max_abs_error_rad_per_joint(self) -> np.ndarray:
-        return self._per_joint("max", self.error)
+        return self._per_joint("max", self.error, "max_error")
 
     @property
     def max_abs_error_rad(self) -> float:
@@ -116,7 +138,7 @@ class SimResult:
 
     @property
     def rms_error_rad_per_joint(self) -> np.ndarray:
-        return self._per_joint("rms", self.error)
+        return self._per_joint("rms", self.error, "rms_error")
 
     @property
     def rms_error_rad(self) -> float:
@@ -125,15 +147,20 @@ class SimResult:
 
     @property
     def final_error_rad_per_joint(self) -> np.ndarray:
-        return self._per_joint("max", self.error[-1:])
+        return self._per_joint("max", self.error[-1:], "final_error")
 
     @property
     def max_abs_torque_nm_per_joint(self) -> np.ndarray:
-        return self._per_joint("max", self.tau)
+        return self._per_joint("max", self.tau, "max_torque")
 
     @property
     def max_abs_torque_nm(self) -> float:
         return float(np.max(self.max_abs_torque_nm_per_joint))
+
+    def _duration(self) -> float:
+        if self.figures is not None:
+            return float(self.figures["t_end"] - self.figures["t_start"])
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
 
     def summary(self) -> dict:
         """JSON-ready summary; error and torque figures are null for a diverged run."""
@@ -151,8 +178,8 @@ class SimResult:
             "status": self.status,
             "message": self.message,
             "steps": int(self.steps),
-            "samples": int(self.t.size),
-            "duration_s": float(self.t[-1] - self.t[0]) if self.t.size else 0.0,
+            "samples": self.samples,
+            "duration_s": self._duration(),
             "wall_time_s": float(self.wall_time_s),
             "integrator": self.integrator,
             "control": self.control,

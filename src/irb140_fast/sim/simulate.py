@@ -54,7 +54,7 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
              noise_qd: ArrayLike | None = None, seed: int = 0,
              blowup: float = DEFAULT_BLOWUP,
              max_steps: int | None = None, rtol: float = 1e-10,
-             atol: float = 1e-12) -> SimResult:
+             atol: float = 1e-12, record: bool = True) -> SimResult:
     """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
 
     Args:
@@ -86,6 +86,10 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
             right-hand-side evaluations (default 1,000,000: an explicit method on a stiff
             loop would otherwise run for hours).
         rtol, atol: tolerances of the scipy integrators.
+        record: keep the sampled arrays (True); False keeps none (empty arrays) and reports
+            the error and torque figures of every sample in ``SimResult.figures``, computed
+            in the C loop (fixed-step integrators; not for a Cartesian path, whose tool
+            errors need the trace): what a sweep of thousands of runs needs.
 
     Returns:
         A SimResult: arrays, error summaries, status ("ok", "diverged", "unstable",
@@ -97,8 +101,13 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     ctrl = by_name(controller) if isinstance(controller, str) else controller
     if not isinstance(ctrl, Controller):
         raise TypeError(f"controller: expected a Controller or a name, got {type(ctrl).__name__}")
+    if not isinstance(record, bool):
+        raise TypeError(f"record: expected True or False, got {record!r}")
     task = None
     if isinstance(trajectory, CartesianPath | TaskReference):
+        if not record:
+            raise ValueError("record=False: a Cartesian-path run needs its trace for the "
+                             "tool errors; use record=True")
         task, ctrl, trajectory, q0 = _task_setup(robot, trajectory, ctrl, duration, q0)
     traj = _check_trajectory(trajectory, n)
     if not isinstance(control, str) or control not in MODES:
@@ -108,6 +117,9 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
         raise ValueError(f"integrator: expected one of "
                          f"{sorted(INTEGRATORS) + sorted(SCIPY_METHODS)}, got {integrator!r}")
     adaptive = integrator in SCIPY_METHODS
+    if adaptive and not record:
+        raise ValueError(f"record=False: only for the fixed-step C integrators "
+                         f"{sorted(INTEGRATORS)}, got integrator={integrator!r}")
     if max_steps is None:
         max_steps = DEFAULT_MAX_EVALUATIONS if adaptive else DEFAULT_MAX_STEPS
     max_steps, seed = as_integer(max_steps, "max_steps", 1), as_integer(seed, "seed")
@@ -130,12 +142,14 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
         outcome = run_reference(csim, traj, grid.t0, grid.period, grid.periods, q0, qd0,
                                 integrator, control, rtol, atol, max_steps)
     else:
-        outcome = _run_c(csim, grid, n)
+        outcome = _run_c(csim, grid, n, record)
     wall = time.perf_counter() - start
     loop = None
     if control == "zoh" or integrator in INTEGRATORS:  # adaptive steps resolve any pole
         loop = check_loop(robot, ctrl, traj, integrator, control, grid.dt, grid.period)
     result = _result(robot, ctrl, outcome, wall, integrator, control, grid, loop)
+    if not record:
+        result.figures = _c_figures(csim, n)
     if task is not None:
         _note_tool_errors(robot, task, result)
     return result
@@ -176,22 +190,22 @@ def _note_tool_errors(robot: RobotLike, task: TaskReference, result: SimResult) 
                                  "the tool errors are notes['tool']")
 
 
-def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
-    count = grid.periods + 1
+def _run_c(csim: CSim, grid: _Grid, n: int, record: bool = True) -> Outcome:
+    count = grid.periods + 1 if record else 0  # not recorded: the C loop's figures only
     out = {"t": np.empty(count)}
     for key in ("q", "qd", "qdd", "tau", "q_ref"):
         out[key] = np.empty((count, n))
-    buf = csim.ffi.from_buffer
-    written = csim.lib.irbf_sim_run(csim.sim, csim.state, grid.periods,
-                                    *[buf("double[]", out[k]) for k in
-                                      ("t", "q", "qd", "qdd", "tau", "q_ref")])
+    keys = ("t", "q", "qd", "qdd", "tau", "q_ref")
+    buffers = ([csim.ffi.from_buffer("double[]", out[k]) for k in keys] if record
+               else [csim.ffi.NULL] * len(keys))
+    written = csim.lib.irbf_sim_run(csim.sim, csim.state, grid.periods, *buffers)
     if csim.state.status == SIM_BAD_SETUP:  # pragma: no cover - validated in Python first
         raise RuntimeError("irbf_sim_run rejected the setup (bad size, step or mode)")
     st = csim.state
     first = None
     if st.first_limit_joint >= 0:
         first = (float(st.first_limit_time), int(st.first_limit_joint))
-    outcome = Outcome({k: v[:written] for k, v in out.items()}, int(st.steps),
+    outcome = Outcome({k: v[:written] if record else v for k, v in out.items()}, int(st.steps),
                       csim.divergence(), csim.per_joint("sat_time"),
                       csim.per_joint("limit_time"), first, failure=csim.failure())
     if csim.sim.integrator == INTEGRATORS["sdirk3"]:
@@ -199,6 +213,23 @@ def _run_c(csim: CSim, grid: _Grid, n: int) -> Outcome:
                          "newton_iterations": int(st.newton_iterations),
                          "step_splits": int(st.splits)}
     return outcome
+
+
+def _c_figures(csim: CSim, n: int) -> dict:
+    """SimResult.figures from the C loop's accumulators: the formulas of SimResult's
+    properties (the squares summed in sample order, as numpy sums a column)."""
+    st = csim.state
+    samples = int(st.fig_samples)
+    end = csim.time()
+
+    def joints(name: str) -> np.ndarray:
+        return np.frombuffer(csim.ffi.buffer(getattr(st, name)), dtype=np.float64)[:n].copy()
+
+    return {"samples": samples, "t_start": float(st.t0), "t_end": float(end),
+            "max_error": joints("fig_err_max"),
+            "rms_error": np.sqrt(joints("fig_err_sq") / max(samples, 1)),
+            "final_error": np.abs(joints("fig_err_last")),
+            "max_torque": joints("fig_tau_max")}
 
 
 def _result(robot: RobotLike, ctrl: Controller, outcome: Outcome, wall: float, integrator: str,

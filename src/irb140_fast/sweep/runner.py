@@ -75,12 +75,17 @@ def setup_of(sweep: Sweep) -> Setup:
 
 
 def _figures(res: SimResult) -> dict:
-    """The SimResult error and torque figures (same formulas, so the same bits), each array
-    pass made once: the properties recompute q − q_ref for every figure (~0.3 ms a run)."""
-    n = res.q.shape[1]
-    if not res.ok or res.t.size == 0:
+    """The SimResult error and torque figures (same formulas, so the same bits): the C
+    loop's when the run was not recorded, else each array pass made once (the properties
+    recompute q − q_ref for every figure, ~0.3 ms a run)."""
+    n = len(res.joint_names)
+    if not res.ok or res.samples == 0:
         nan = np.full(n, np.nan)
         return {"max": nan, "rms": nan, "final": nan, "torque": nan}
+    if res.figures is not None:
+        f = res.figures
+        return {"max": f["max_error"], "rms": f["rms_error"], "final": f["final_error"],
+                "torque": f["max_torque"]}
     e = res.q - res.q_ref
     return {"max": np.max(np.abs(e), axis=0), "rms": np.sqrt(np.mean(e ** 2, axis=0)),
             "final": np.max(np.abs(e[-1:]), axis=0), "torque": np.max(np.abs(res.tau), axis=0)}
@@ -117,21 +122,27 @@ def _failed(ctrl: Controller, n: int, exc: Exception) -> dict:
     return row
 
 
-def run_one(setup: Setup, values: dict) -> tuple[dict, SimResult | None]:
-    """(row without the run index, the SimResult or None if refused) of one run."""
+def run_one(setup: Setup, values: dict, record: bool = False) -> tuple[dict, SimResult | None]:
+    """(row without the run index, the SimResult or None if refused) of one run; its trace
+    is recorded only with ``record`` (else the C loop computes the row's figures)."""
     start = time.perf_counter()
     n = setup.robot.n
     case = values.get("case", setup.label)
     ctrl = setup.controller
     try:
         plant, traj, ctrl, options = apply(setup, values)
-        res = simulate(plant, traj, ctrl, **options)
+        res = simulate(plant, traj, ctrl, record=record, **options)
         row = summarise(res, n)
     except RUN_ERRORS as exc:
         res, row = None, _failed(ctrl, n, exc)
     row["case"] = case
     row["wall_time_s"] = time.perf_counter() - start
     return row, res
+
+
+def _record(sweep: Sweep, index: int) -> bool:
+    """Whether run ``index`` may be kept, so must be recorded (a predicate sees every row)."""
+    return sweep.keep is not None and (callable(sweep.keep) or index < sweep.keep)
 
 
 def _keep(sweep: Sweep, index: int, row: dict) -> bool:
@@ -153,7 +164,7 @@ def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) 
     for pos, index in enumerate(np.asarray(indices, dtype=np.int64)):
         run_values = {k: v[pos].item() if isinstance(v[pos], np.generic) else v[pos]
                       for k, v in values.items()}
-        row, res = run_one(setup, run_values)
+        row, res = run_one(setup, run_values, _record(sweep, int(index)))
         # A varied "case" or "controller" keeps its declared value (the name it was given).
         full = {"run": int(index), **row, **{k: values[k][pos] for k in values}}
         if res is not None and _keep(sweep, int(index), full):
