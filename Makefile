@@ -22,10 +22,13 @@ $(STAMP): $(BIN)/python $(SOURCES)
 demo: $(STAMP)
 	$(BIN)/irb140-fast paper --out $(OUT)
 
-## test: lint, generated-code freshness, the test suite, the quick benchmark
+## test: lint, generated-code freshness, the test suite (on every core: pytest-xdist, one
+## test file per worker at a time so module fixtures are built once; TEST_WORKERS=0 runs it
+## in this process), the quick benchmark
+TEST_WORKERS ?= auto
 test: lint
 	$(MAKE) --no-print-directory check-generated
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile --durations=30
 	$(BIN)/irb140-bench --quick --no-progress --json $(VENV)/bench-quick.json
 
 ## generate: rewrite generated/ from the packaged descriptions

@@ -229,7 +229,7 @@ def report(r: dict[str, Any]) -> str:
               "flat", "-")]
     w = [max(len(row[i]) for row in rows + [("figure", "measured", "target", "")])
          for i in range(4)]
-    line = "| " + " | ".join("{:<%d}" % x for x in w) + " |"
+    line = "| " + " | ".join(f"{{:<{x}}}" for x in w) + " |"
     out = [f"Sweep benchmark: {r['case']}; {r['cores']} cores; load average {r['load_at_start']}"
            f" at the start, {r['load_at_end']} at the end",
            line.format("figure", "measured", "target", "verdict"),
