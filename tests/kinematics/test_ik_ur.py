@@ -30,11 +30,11 @@ def wrap(x: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def urs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, irb.Robot]:
-    """Compile the three robots into a fresh cache, from a directory outside it (see
+    """Compile the three robots into the session's fresh kernel cache (tests/conftest.py:
+    the UR5 is the ``ur5`` fixture's, compiled once), from a directory outside it (see
     test_ik_robots.py's fixture for why)."""
-    cache, cwd = tmp_path_factory.mktemp("cache"), tmp_path_factory.mktemp("cwd")
+    cwd = tmp_path_factory.mktemp("cwd")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("IRB140_FAST_CACHE", str(cache))
         mp.chdir(cwd)
         return {n: irb.Robot.from_urdf(ur_urdf(n), tool="tool0") for n in UR_NAMES}
 

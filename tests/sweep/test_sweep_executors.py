@@ -36,15 +36,14 @@ def same(a: pd.DataFrame, b: pd.DataFrame) -> None:
                                   check_exact=True)
 
 
-@pytest.fixture(scope="module")
-def client():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
-    c = distributed.Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
+pytest_plugins = ["support.dask_cluster"]
+
+
+@pytest.fixture()
+def client(dask_client):
+    """The session's 2-worker LocalCluster (tests/support/dask_cluster.py)."""
+    dask_client.wait_for_workers(2, timeout=120)
+    return dask_client
 
 
 @pytest.fixture(scope="module")

@@ -13,6 +13,8 @@ import pytest
 
 import irb140_fast as irb
 
+pytest_plugins = ["support.dask_cluster"]
+
 S = irb.sweep
 RUNS = 16
 DURATION = 1.0
@@ -88,12 +90,9 @@ def test_friction_sweep(robot, no_compiling):
     check_rows(table, plant, lambda r: robot, robot)
 
 
-def test_payload_on_a_cluster_equals_threads(robot):
-    distributed = pytest.importorskip("distributed")
+def test_payload_on_a_cluster_equals_threads(robot, dask_client):
     sweep = make_sweep({"payload_mass": S.uniform(0.0, 6.0), "k1": S.grid([100.0, 400.0])})
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        remote = S.run(sweep, executor=client)
+    dask_client.wait_for_workers(2, timeout=120)
+    remote = S.run(sweep, executor=dask_client)
     local = S.run(sweep, executor="threads", workers=2)
     assert remote.drop(columns="wall_time_s").equals(local.drop(columns="wall_time_s"))

@@ -81,3 +81,21 @@ def test_sweep_records_only_the_runs_it_may_keep(robot):
 def _fields(sweep):
     return {k: getattr(sweep, k) for k in ("scenario", "case", "options", "runs", "seed",
                                            "vary")}
+
+
+def test_setup_shared_by_sweeps_differing_only_in_runs_seed_or_variations():
+    """A worker builds one set-up for a warm-up and the sweep that follows; sweeps whose
+    set-up differs (options, case) do not share it."""
+    from irb140_fast.sweep.runner import setup_key, setup_of
+
+    base = {"scenario": "tracking-pid-vs-flat", "case": "flat, 1 kHz zero-order hold",
+            "options": {"duration": 1.0}, "runs": 4, "seed": 0,
+            "vary": {"k1": irb.sweep.uniform(100.0, 600.0)}}
+    a = irb.sweep.Sweep(**base)
+    b = irb.sweep.Sweep(**{**base, "runs": 40, "seed": 9, "keep": 2,
+                           "vary": {"q0_offset": irb.sweep.normal(0.0, 1e-3)}})
+    c = irb.sweep.Sweep(**{**base, "options": {"duration": 2.0}})
+    d = irb.sweep.Sweep(**{**base, "case": "flat, continuous control"})
+    assert setup_key(a) == setup_key(b) and setup_of(a) is setup_of(b)
+    assert len({setup_key(a), setup_key(c), setup_key(d)}) == 3
+    assert setup_of(c).options["duration"] == 2.0

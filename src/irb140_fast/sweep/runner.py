@@ -9,6 +9,8 @@ message, never an exception that stops the sweep.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import pickle
 import threading
 import time
 
@@ -65,9 +67,21 @@ def build_setup(sweep: Sweep) -> Setup:
     return setup
 
 
+#: What a set-up does not depend on: sweeps differing only in these share it.
+_NOT_SETUP = ("runs", "seed", "vary", "keep")
+
+
+def setup_key(sweep: Sweep) -> str:
+    """Content hash of what ``build_setup`` reads (the sweep's description without its
+    runs, seed, variations and keep): a worker builds each set-up once, whatever sweeps of
+    it follow (a warm-up, a resumed or a larger sweep)."""
+    plain = {k: v for k, v in sweep.describe().items() if k not in _NOT_SETUP}
+    return hashlib.sha256(pickle.dumps(plain, protocol=4)).hexdigest()[:16]
+
+
 def setup_of(sweep: Sweep) -> Setup:
     """The set-up of ``sweep`` in this process, built once."""
-    token = sweep.token
+    token = setup_key(sweep)
     with _LOCK:
         if token not in _SETUPS:
             _SETUPS[token] = build_setup(sweep)
