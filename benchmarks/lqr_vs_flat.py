@@ -7,11 +7,12 @@ from __future__ import annotations
 
 from irb140_fast.sim.scenarios.base import run_cases
 from irb140_fast.sim.scenarios.lqr import tracking_lqr_vs_flat
+from irb140_fast.study import render
 
 
 def main() -> None:
     sc = tracking_lqr_vs_flat()
-    print(run_cases(sc, sc.cases).table())
+    print(render.table(run_cases(sc, sc.cases)))
 
 
 if __name__ == "__main__":

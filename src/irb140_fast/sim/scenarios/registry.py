@@ -17,6 +17,7 @@ from ..controllers import Controller
 from ..result import SimResult
 from ..simulate import check_robot
 from .base import SIM_OPTIONS, Scenario, ScenarioReport, run_cases, select, tag
+from .lqr import tracking_lqr_vs_flat
 from .paper import (
     flat_feedforward_scenario,
     open_loop_gravity_comp,
@@ -25,7 +26,6 @@ from .paper import (
     tracking_model_mismatch,
     tracking_pid_vs_flat,
 )
-from .lqr import tracking_lqr_vs_flat
 from .task import task_arc_scenario, task_line_scenario
 
 __all__ = ["SCENARIOS", "PAPER_STUDY", "build", "requirements", "run_scenario",
