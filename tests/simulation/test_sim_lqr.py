@@ -21,6 +21,7 @@ from irb140_fast.sim.lqr import (
     riccati_backward,
     weight_matrices,
 )
+from irb140_fast.study import render
 
 Q_DIAG = np.r_[np.full(6, 1e8), np.full(6, 1e4)]
 ZOH = {"control": "zoh", "control_rate": 1000.0}
@@ -129,4 +130,4 @@ def test_lqr_vs_flat_study_at_1khz_zoh(robot: irb.Robot) -> None:
     # and it pays for them with noise: its error grows with the noise, flat's barely moves
     noisy = worst["LQR, noise σ = 0.0001 rad"]
     assert worst["LQR, exact model"] < noisy < 1e-3
-    assert "| LQR, exact model | lqr |" in report.table()
+    assert "| LQR, exact model | lqr |" in render.table(report)
