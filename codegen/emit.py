@@ -21,6 +21,7 @@ from irb140_fast.parameters import n_theta, theta_from_chain
 from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
 from .kernels import KERNELS, Kernel
+from .lanes import gather_trig, scalar_trig, vector_body
 from .program import Program, live_assignments
 from .symbols import Symbols
 from .templates import provenance, template
@@ -47,19 +48,27 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     prog = Program()
     outputs = k.build(prog, chain, Symbols.make(n))
     flat = [sp.sympify(e) for out in outputs for e in out]
-    live = live_assignments(prog, flat)
-    pr = CPrinter()
-    lines = [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
     for arg, exprs in zip(k.outputs, outputs):
         if len(exprs) != arg.length(n):
             raise AssertionError(f"{k.name}: {arg.name} has {len(exprs)} entries")
-        lines += [f"    {arg.name}[{i}] = {pr(e)};" for i, e in enumerate(exprs)]
-    used = {s.name.split("[")[0] for e in flat + [e for _, e in live] for s in e.free_symbols}
+    used = {s.name.split("[")[0] for e in flat + [e for _, e in live_assignments(prog, flat)]
+            for s in e.free_symbols}
+    trig, live, flat = gather_trig(live_assignments(prog, flat), flat)
+    per_arg, at = [], 0
+    for arg, exprs in zip(k.outputs, outputs):
+        per_arg.append((arg.name, flat[at:at + len(exprs)]))
+        at += len(exprs)
+    pr = CPrinter()
+    lines = scalar_trig(trig, pr)
+    lines += [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
+    lines += [f"    {name}[{i}] = {pr(e)};" for name, exprs in per_arg for i, e in enumerate(exprs)]
     unused = [f"    (void){a.name};" for a in k.spec.shared + k.inputs if a.name not in used]
+    vbody = vector_body(trig, live, per_arg, [a.name for a in k.inputs])
     ops = dict(sorted(pr.ops.items()))
     ops["total"] = sum(pr.ops.values())
     fill = _fill(k, prefix, n)
-    fill.update(body="\n".join(unused + lines), ops=ops["total"])
+    fill.update(body="\n".join(unused + lines), ops=ops["total"],
+                vbody="\n".join(unused + vbody))
     decl = template("kernel.h.in").substitute(fill)
     defn = template("kernel.c.in").substitute(fill)
     return decl, defn, ops
@@ -69,18 +78,46 @@ def _fill(k: Kernel, prefix: str, n: int) -> dict:
     shared = k.spec.shared
     ins = [f"const double* {a.name}" for a in shared + k.inputs]
     outs = [f"double* {a.name}" for a in k.outputs]
+    vins = [f"const double* {a.name}" for a in shared]
+    vins += [f"const irbf_vd* {a.name}" for a in k.inputs]
+    vouts = [f"irbf_vd* {a.name}" for a in k.outputs]
     docs = [f" *   {a.name:<5} [in]  ({a.length(n)}) {a.doc}" for a in shared + k.inputs]
     docs += [f" *   {a.name:<5} [out] ({a.length(n)}) {a.doc}" for a in k.outputs]
     # theta is validated once by its owner (Robot), so only the state is checked per call.
     checks = " || ".join(f"!irbf_finite({a.name}, {a.length(n)})" for a in k.inputs)
     out_ok = " && ".join(f"irbf_finite({a.name}, {a.length(n)})" for a in k.outputs)
-    strides = [a.name for a in shared]
-    strides += [f"{a.name} + {a.length(n)}*i" for a in k.inputs + k.outputs]
+    args = ", ".join(a.name for a in shared + k.inputs + k.outputs)
+
+    def strided(row: str) -> str:
+        return ", ".join([a.name for a in shared]
+                         + [f"{a.name} + {a.length(n)}*{row}" for a in k.inputs + k.outputs])
+
     return dict(
         prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
-        args=", ".join(a.name for a in shared + k.inputs + k.outputs),
-        argdocs="\n".join(docs), checks=checks, out_ok=out_ok, strided=", ".join(strides),
+        args=args, argdocs="\n".join(docs), checks=checks, out_ok=out_ok,
+        strided=strided("i"), strided_j=strided("j"), vparams=", ".join(vins + vouts),
+        params_i=", ".join(ins + outs + ["long i"]), args_i=f"{args}, i",
+        vrows="\n".join(_vrows(k, prefix, n)),
     )
+
+
+def _vrows(k: Kernel, prefix: str, n: int) -> list[str]:
+    """Body of ``<kernel>_vrows``: rows into lanes, one evaluation, the finiteness of every
+    input and output lane as one sum of x*0.0 (NaN iff some entry is not finite), then the
+    lanes back into rows only if that sum is zero."""
+    lanes = k.inputs + k.outputs
+    lines = [f"    irbf_vd {a.name}_v[{a.length(n)}];" for a in lanes]
+    lines += [f"    irbf_vgather({a.name}_v, {a.name} + {a.length(n)}*i, {a.length(n)});"
+              for a in k.inputs]
+    vargs = [a.name for a in k.spec.shared] + [f"{a.name}_v" for a in lanes]
+    lines.append(f"    {prefix}_{k.name}_veval({', '.join(vargs)});")
+    lines.append("    irbf_vd bad = irbf_vzero();")
+    lines += [f"    irbf_vnonfinite(&bad, {a.name}_v, {a.length(n)});" for a in lanes]
+    lines.append("    if (irbf_vany(&bad)) return 1;")
+    lines += [f"    irbf_vscatter({a.name} + {a.length(n)}*i, {a.name}_v, {a.length(n)});"
+              for a in k.outputs]
+    lines.append("    return 0;")
+    return lines
 
 
 def theta0_initializer(chain: Chain) -> str:

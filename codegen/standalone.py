@@ -17,7 +17,7 @@ from .emit import c_prefix, write
 from .templates import provenance, template
 
 #: Headers of the package's C sources that generated code includes.
-SHARED_HEADERS = ("irbf_model.h",)
+SHARED_HEADERS = ("irbf_model.h", "irbf_vmath.h")
 
 #: Build files written from ``templates/standalone.<name>.in``.
 BUILD_FILES = ("Makefile", "CMakeLists.txt", "example.c")

@@ -94,6 +94,35 @@ double irbf_bench_kernel(const void* model, int k, const double* states, long co
     return (t1 - t0) / (double)calls;
 }
 
+/* A kernel's batch entry point, `<prefix>_<kernel>_batch(count, theta, in..., out)` with
+ * nin (1-3) state inputs: `reps` calls on the same `rows` rows (inputs ins[0..nin), each
+ * rows x its row size, contiguous; out big enough for rows outputs). Returns ns per row, or
+ * -1 if a call reported a failed row; out[0] of every call is summed into *checksum. */
+typedef long (*batch1_fn)(long, const double*, const double*, double*);
+typedef long (*batch2_fn)(long, const double*, const double*, const double*, double*);
+typedef long (*batch3_fn)(long, const double*, const double*, const double*, const double*,
+                          double*);
+
+double irbf_bench_batch(const void* fn, int nin, const double* theta, const double* in0,
+                        const double* in1, const double* in2, double* out, long rows,
+                        long reps, double* checksum)
+{
+    double acc = 0.0;
+    if (nin < 1 || nin > 3 || rows <= 0 || reps <= 0) return -1.0;
+    const double t0 = now_ns();
+    for (long r = 0; r < reps; ++r) {
+        long rc;
+        if (nin == 1) rc = ((batch1_fn)fn)(rows, theta, in0, out);
+        else if (nin == 2) rc = ((batch2_fn)fn)(rows, theta, in0, in1, out);
+        else rc = ((batch3_fn)fn)(rows, theta, in0, in1, in2, out);
+        if (rc != 0) return -1.0;
+        acc += out[0];
+    }
+    const double t1 = now_ns();
+    *checksum += acc;
+    return (t1 - t0) / ((double)reps * (double)rows);
+}
+
 /* Closed-form IK, when the robot has one:
  * int ik(const double* theta, const double* T, <up to 3 pointers>).
  * theta is the run-time model vector (the IK reads its tool); every argument after the pose

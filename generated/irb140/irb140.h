@@ -29,7 +29,7 @@ extern const double irb140_theta0[93];
  *   q     [in]  (6) joint positions (rad | m)
  *   T     [out] (16) 4x4 homogeneous transform, row-major (m)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 181 floating-point operations. */
+ * not finite). 175 floating-point operations. */
 int irb140_fk(const double* theta, const double* q, double* T);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -40,7 +40,7 @@ long irb140_fk_batch(long count, const double* theta, const double* q, double* T
  *   q     [in]  (6) joint positions (rad | m)
  *   T     [out] (112) n+1 row-major 4x4 transforms, joints then tool
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 181 floating-point operations. */
+ * not finite). 175 floating-point operations. */
 int irb140_fk_all(const double* theta, const double* q, double* T);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -51,7 +51,7 @@ long irb140_fk_all_batch(long count, const double* theta, const double* q, doubl
  *   q     [in]  (6) joint positions (rad | m)
  *   J     [out] (36) 6 x n row-major, rows (linear; angular)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 188 floating-point operations. */
+ * not finite). 182 floating-point operations. */
 int irb140_jacobian(const double* theta, const double* q, double* J);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -63,7 +63,7 @@ long irb140_jacobian_batch(long count, const double* theta, const double* q, dou
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   a     [out] (6) (linear m/s^2; angular rad/s^2)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 540 floating-point operations. */
+ * not finite). 534 floating-point operations. */
 int irb140_jdot_qdot(const double* theta, const double* q, const double* qd, double* a);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -76,7 +76,7 @@ long irb140_jdot_qdot_batch(long count, const double* theta, const double* q, co
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   tau   [out] (6) joint forces (N m | N)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 787 floating-point operations. */
+ * not finite). 781 floating-point operations. */
 int irb140_rnea(const double* theta, const double* q, const double* qd, const double* qdd, double* tau);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -87,7 +87,7 @@ long irb140_rnea_batch(long count, const double* theta, const double* q, const d
  *   q     [in]  (6) joint positions (rad | m)
  *   M     [out] (36) n x n row-major, symmetric positive definite
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 450 floating-point operations. */
+ * not finite). 445 floating-point operations. */
 int irb140_mass_matrix(const double* theta, const double* q, double* M);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -99,7 +99,7 @@ long irb140_mass_matrix_batch(long count, const double* theta, const double* q, 
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   C     [out] (36) n x n row-major
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1558 floating-point operations. */
+ * not finite). 1553 floating-point operations. */
 int irb140_coriolis(const double* theta, const double* q, const double* qd, double* C);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -110,7 +110,7 @@ long irb140_coriolis_batch(long count, const double* theta, const double* q, con
  *   q     [in]  (6) joint positions (rad | m)
  *   g     [out] (6) N m | N
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 209 floating-point operations. */
+ * not finite). 203 floating-point operations. */
 int irb140_gravity(const double* theta, const double* q, double* g);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -122,7 +122,7 @@ long irb140_gravity_batch(long count, const double* theta, const double* q, doub
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   h     [out] (6) N m | N
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 709 floating-point operations. */
+ * not finite). 703 floating-point operations. */
 int irb140_nle(const double* theta, const double* q, const double* qd, double* h);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -135,7 +135,7 @@ long irb140_nle_batch(long count, const double* theta, const double* q, const do
  *   tau   [in]  (6) joint forces (N m | N)
  *   qdd   [out] (6) joint accelerations (rad/s^2 | m/s^2)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1377 floating-point operations. */
+ * not finite). 1371 floating-point operations. */
 int irb140_forward_dynamics(const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -148,7 +148,7 @@ long irb140_forward_dynamics_batch(long count, const double* theta, const double
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   Y     [out] (468) n x 13n row-major; columns in theta's order
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1299 floating-point operations. */
+ * not finite). 1293 floating-point operations. */
 int irb140_regressor(const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -161,7 +161,7 @@ long irb140_regressor_batch(long count, const double* theta, const double* q, co
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   D     [out] (72) D[0] = dtau/dq, D[1] = dtau/dqd, each n x n row-major, [i][j] = d tau_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 4392 floating-point operations. */
+ * not finite). 4386 floating-point operations. */
 int irb140_rnea_derivatives(const double* theta, const double* q, const double* qd, const double* qdd, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -174,7 +174,7 @@ long irb140_rnea_derivatives_batch(long count, const double* theta, const double
  *   tau   [in]  (6) joint forces (N m | N)
  *   D     [out] (108) D[0] = dqdd/dq, D[1] = dqdd/dqd, D[2] = M^-1, each n x n row-major, [i][j] = d qdd_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 6036 floating-point operations. */
+ * not finite). 6030 floating-point operations. */
 int irb140_forward_dynamics_derivatives(const double* theta, const double* q, const double* qd, const double* tau, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
