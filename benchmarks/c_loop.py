@@ -46,6 +46,9 @@ double irbf_bench_ikn(const void* fn, const void* model, int n, const double* th
                       const double* lower, const double* upper, const double* poses,
                       const double* seeds, long count, double* ns, int* status,
                       double* checksum);
+double irbf_bench_batch(const void* fn, int nin, const double* theta, const double* in0,
+                        const double* in1, const double* in2, double* out, long rows,
+                        long reps, double* checksum);
 int irbf_bench_kernel_count(void);
 const char* irbf_bench_kernel_name(int k);
 """
@@ -149,6 +152,22 @@ class Harness:
             raise RuntimeError(f"C loop of {kernel}: a kernel call failed")
         return ns
 
+    def batch_ns(self, fn_addr: int, theta: np.ndarray, inputs: list[np.ndarray],
+                 out_size: int, reps: int) -> float:
+        """ns per row of ``reps`` calls of a batch entry point on the same rows; ``inputs``:
+        the 1-3 state inputs, each (rows, size) contiguous; out_size: one row's output."""
+        rows = inputs[0].shape[0]
+        out = np.empty(rows * out_size)
+        ptr = [self.ffi.from_buffer("double[]", x) for x in inputs]
+        ptr += [self.ffi.NULL] * (3 - len(ptr))
+        chk = self.ffi.new("double*")
+        ns = self.lib.irbf_bench_batch(self.ffi.cast("void*", fn_addr), len(inputs),
+                                       self.ffi.from_buffer("double[]", theta), *ptr,
+                                       self.ffi.from_buffer("double[]", out), rows, reps, chk)
+        if not ns > 0:
+            raise RuntimeError("C loop of a batch kernel: a row failed")
+        return ns
+
     def ik_ns(self, fn_addr: int, nptr: int, theta: np.ndarray, poses: np.ndarray,
               calls: int) -> float:
         """ns per IK call; theta: the run-time model vector (its tool is read)."""
@@ -245,6 +264,12 @@ def ik_symbol(robot: Robot) -> tuple[int, int] | Skip:
                     "int f(const double* theta, const double* T, <1-3 output pointers>)")
     addr = int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
     return addr, len(args) - 2
+
+
+def batch_symbol(robot: Robot, kernel: str) -> int:
+    """Address of ``<prefix>_<kernel>_batch`` in the robot's extension."""
+    ffi, lib, prefix = robot.c_library
+    return int(ffi.cast("uintptr_t", ffi.addressof(lib, f"{prefix}_{kernel}_batch")))
 
 
 # Standalone builds of the generated C -------------------------------------------------------

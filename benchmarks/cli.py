@@ -174,6 +174,27 @@ def stage_c(run: Run, harness: c_loop.Harness | None, standalone: list[c_loop.Ta
                               [s for s, _ in cpp.runs], run.scenario.steps, per="run"))
             run.extra.setdefault("tracking_final_state", {})["pin-cpp"] = cpp.runs[-1][1]
     _c_ik(run, harness, cfg)
+    _c_batch(run, harness, cfg)
+
+
+def _c_batch(run: Run, harness: c_loop.Harness, cfg: c_loop.CLoopConfig) -> None:
+    """Per row of the batch entry points (lane vectors across states), C loop, on the rows
+    the Python batch rows use (so the two are comparable)."""
+    robot, n = run.robot, run.robot.n
+    reps = -(-run.cfg.batch_rows // len(run.states))
+    big = np.tile(run.states, (reps, 1))[: run.cfg.batch_rows]
+    cols = [np.ascontiguousarray(big[:, k * n:(k + 1) * n]) for k in range(3)]
+    theta = ik_theta(robot)
+    calls = max(1, cfg.calls // run.cfg.batch_rows)
+    for k in KERNELS:
+        addr = c_loop.batch_symbol(robot, k.name)
+        ins = cols[:len(k.inputs)]
+        size = k.outputs[0].length(n)
+        harness.batch_ns(addr, theta, ins, size, 1)
+        ns = [harness.batch_ns(addr, theta, ins, size, calls) for _ in range(cfg.repeats)]
+        run.add(summarise(k.name, "c-batch", f"generated C, C loop over <kernel>_batch "
+                          f"({run.cfg.batch_rows} rows, per row)", [x * 1e-9 for x in ns],
+                          calls * run.cfg.batch_rows, per="row"))
 
 
 def _c_ik(run: Run, harness: c_loop.Harness, cfg: c_loop.CLoopConfig) -> None:

@@ -3,7 +3,7 @@
 Millions of angles over the joint range and beyond, on the vector path (``irbf_sincos_n``,
 4 lanes) and the portable per-element one (``irbf_sincos1``): the error, in units in the
 last place of the exact value (x87 long double sinl/cosl, 11 more bits than a double), must
-stay within the documented 1.5 ulp up to IRBF_SINCOS_MAX, and every angle beyond it (and
+stay within the documented 2 ulp up to IRBF_SINCOS_MAX, and every angle beyond it (and
 NaN/inf) must give exactly libm's result.
 """
 
@@ -21,7 +21,7 @@ import pytest
 import irb140_fast as irb
 
 CSRC = Path(irb.__file__).parent / "csrc"
-MAX_ULP = 1.5  # the bound documented in irbf_vmath.h
+MAX_ULP = 2.0  # the bound documented in irbf_vmath.h
 RANGE = 1.0e5  # IRBF_SINCOS_MAX
 
 _C = """

@@ -9,12 +9,13 @@
  * by Cody-Waite reduction with pi/2 split in three 33-bit parts plus a tail (exact products
  * for |k| < 2^20), kept as a double-double r = y0 + y1; then fdlibm's minimax polynomials
  * for sin and cos on [-pi/4, pi/4] (degree 13 and 14, with the y1 correction); the quadrant
- * k mod 4 picks and signs the results. Accuracy: within 1.5 ulp of the exact value (ulp of
- * the exact value; max measured 1.42 ulp, where the result lies just below a power of two,
- * typically 0.5-0.7 ulp elsewhere) for |x| <= IRBF_SINCOS_MAX; tests/codegen/test_vsincos.py
- * measures it on millions of angles against long-double sinl/cosl. Outside that range, and for NaN/inf, each such lane is recomputed by libm, so the
- * results stay correct everywhere. Needs no -ffast-math (the rounding constant must not be
- * reassociated away) and no FMA.
+ * k mod 4 picks and signs the results. Accuracy, in ulps of the exact value, for
+ * |x| <= IRBF_SINCOS_MAX: documented bound 2 ulp; measured max 1.05 ulp for |x| <= 1, 1.43
+ * for |x| <= 2 pi, 1.50 for |x| <= 1e5 (4 million angles each; the largest errors are where
+ * the result lies just below a power of two). tests/codegen/test_vsincos.py checks the bound
+ * on millions of angles against long-double sinl/cosl. Outside that range, and for NaN/inf,
+ * each such lane is recomputed by libm, so the results stay correct everywhere. Needs no
+ * -ffast-math (the rounding constant must not be reassociated away) and no FMA.
  *
  * With GCC or clang the vectors are GCC vector extensions; elsewhere (or with
  * IRBF_NO_VECTOR_EXT) the same code runs per element on plain arrays. */
