@@ -56,7 +56,7 @@ lint: $(STAMP)
 SAN_DIR     := $(VENV)/sanitize
 SAN_LIB     := $(wildcard generated/irb140/*.c src/irb140_fast/csrc/*.c) tests/c/check.c
 SAN_DRIVERS := kernel_driver ik_driver ikn_driver sim_driver
-SAN_CFLAGS  := -std=c99 -g -Wall -Wextra -Werror -pedantic -Igenerated/irb140 \
+SAN_CFLAGS  := -std=c99 -g -Wall -Wextra -Werror -pedantic -DIRBF_NO_CLONES -Igenerated/irb140 \
                -Isrc/irb140_fast/csrc -Itests/c
 SAN_ASAN    := -O1 -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow \
                -fno-sanitize-recover=all

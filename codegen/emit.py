@@ -21,7 +21,7 @@ from irb140_fast.parameters import n_theta, theta_from_chain
 from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
 from .kernels import KERNELS, Kernel
-from .lanes import gather_trig, scalar_trig, vector_body
+from .lanes import LANE_KERNELS, gather_trig, scalar_trig, vector_body
 from .program import Program, live_assignments
 from .symbols import Symbols
 from .templates import provenance, template
@@ -63,14 +63,15 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     lines += [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
     lines += [f"    {name}[{i}] = {pr(e)};" for name, exprs in per_arg for i, e in enumerate(exprs)]
     unused = [f"    (void){a.name};" for a in k.spec.shared + k.inputs if a.name not in used]
-    vbody = vector_body(trig, live, per_arg, [a.name for a in k.inputs])
+    lanes = k.name in LANE_KERNELS
+    vbody = vector_body(trig, live, per_arg, [a.name for a in k.inputs]) if lanes else []
     ops = dict(sorted(pr.ops.items()))
     ops["total"] = sum(pr.ops.values())
     fill = _fill(k, prefix, n)
     fill.update(body="\n".join(unused + lines), ops=ops["total"],
                 vbody="\n".join(unused + vbody))
     decl = template("kernel.h.in").substitute(fill)
-    defn = template("kernel.c.in").substitute(fill)
+    defn = template("kernel_lanes.c.in" if lanes else "kernel.c.in").substitute(fill)
     return decl, defn, ops
 
 

@@ -7,8 +7,9 @@ Two jobs, both on the live assignments of one kernel (:func:`.program.live_assig
   computes all its joint sines and cosines together instead of one libm call per joint.
 * :func:`vector_body` prints the same assignments for the batch kernels, where each state
   input (``q``, ``qd``…) is an array of ``irbf_vd`` lane vectors (IRBF_W states, one per
-  lane). A temporary that depends on no state input (a product of theta entries) stays a
-  scalar double, computed once per group of states. The operations per lane are those of the
+  lane); only the kernels in :data:`LANE_KERNELS` get one. A temporary that depends on no
+  state input (a product of theta entries) stays a scalar double, computed once per group
+  of states. The operations per lane are those of the
   scalar body, in the same order, so a batch row is bit-identical to a single-state call.
 """
 
@@ -22,6 +23,13 @@ import sympy as sp
 from .c_printer import CPrinter
 
 Assign = tuple[sp.Symbol, sp.Expr]
+
+# The kernels whose batch runs over lane vectors (kernel_lanes.c.in); every other kernel's
+# batch is the per-row loop of kernel.c.in. Lanes pay where batches are the workload (the
+# dynamics along trajectories and sweeps, the regressor in identification). The lane body
+# roughly doubles a kernel's compile time, so lanes in all 13 kernels made irb140.c compile
+# 2.6x longer than without them; this set costs about 1.5x.
+LANE_KERNELS = frozenset({"rnea", "mass_matrix", "forward_dynamics", "regressor"})
 
 
 @dataclass(frozen=True)

@@ -112,8 +112,15 @@ static inline void irbf_sincos1(double x, double* s, double* c)
 
 #if (defined(__GNUC__) || defined(__clang__)) && !defined(IRBF_NO_VECTOR_EXT)
 #define IRBF_VECTOR_EXT 1
-/* Lanes of a batch kernel: 8 doubles (one AVX-512 register, two AVX2 ones, four SSE2). */
+/* Lanes of a batch kernel: one vector register of the lane instruction set (below), 8
+ * doubles for AVX-512F, 4 for AVX2 (-DIRBF_LANE_AVX2). */
+#ifdef IRBF_LANE_AVX2
+#define IRBF_W 4
+#define IRBF_LANE_ISA "avx2"
+#else
 #define IRBF_W 8
+#define IRBF_LANE_ISA "avx512f"
+#endif
 typedef double irbf_vd __attribute__((vector_size(8 * IRBF_W)));
 typedef uint64_t irbf_vi __attribute__((vector_size(8 * IRBF_W)));
 typedef double irbf_v4d __attribute__((vector_size(32)));
@@ -158,7 +165,7 @@ static inline void irbf_sincos4(const double* x, double* s, double* c)
 #define IRBF_INLINE inline __attribute__((always_inline))
 
 /* x in every lane. */
-#define irbf_vsplat(x) ((irbf_vd){(x), (x), (x), (x), (x), (x), (x), (x)})
+#define irbf_vsplat(x) ((x) - (irbf_vd){0.0}) /* x - 0 is x, also for -0 and NaN */
 
 #define irbf_vzero() irbf_vsplat(0.0)
 
@@ -197,14 +204,22 @@ static IRBF_INLINE int irbf_vany(const irbf_vd* acc)
     return bad;
 }
 
-/* Batch kernels: one clone per instruction set, picked at load time by the CPU (GCC/clang
- * ifunc on x86-64 ELF). Valgrind's virtual CPU reports no AVX-512, so "avx2" or "default"
- * is picked there. No FMA is enabled by these targets, so every clone rounds as the
- * single-state kernels do. Define IRBF_NO_CLONES for one (baseline) version. */
-#if defined(__x86_64__) && defined(__ELF__) && defined(__has_attribute) && !defined(IRBF_NO_CLONES)
-#if __has_attribute(target_clones)
-#define IRBF_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+/* The lane code of a batch kernel is compiled once, for IRBF_LANE_ISA only (a target
+ * attribute), and runs only if the CPU has it (irbf_lanes_ok); elsewhere, and under valgrind
+ * (whose virtual CPU has no AVX-512), the batch is the per-row loop. One version, not target
+ * clones: each clone recompiles the whole lane body, and lane vectors wider than the
+ * registers (8 doubles on AVX2 or SSE2) were slower than the per-row loop. No FMA is
+ * enabled, so a lane rounds as the single-state kernel does. IRBF_NO_CLONES (the sanitizer
+ * builds) compiles the lanes for the baseline instruction set and always runs them. */
+#if defined(__x86_64__) && defined(__has_attribute) && !defined(IRBF_NO_CLONES)
+#if __has_attribute(target)
+#define IRBF_LANE_TARGET __attribute__((target(IRBF_LANE_ISA)))
+#define irbf_lanes_ok() __builtin_cpu_supports(IRBF_LANE_ISA)
 #endif
+#endif
+#ifndef IRBF_LANE_TARGET
+#define IRBF_LANE_TARGET
+#define irbf_lanes_ok() 1
 #endif
 
 /* sign(x) per lane: -1, 0 or 1 (0 for NaN), as irbf_sign. */
@@ -215,10 +230,6 @@ static inline void irbf_sincos4(const double* x, double* s, double* c)
 {
     for (int k = 0; k < 4; ++k) irbf_sincos1(x[k], &s[k], &c[k]);
 }
-#endif
-
-#ifndef IRBF_CLONES
-#define IRBF_CLONES
 #endif
 
 /* sin and cos of x[0..n): groups of 4, the last one padded with zeros. */
