@@ -1,4 +1,4 @@
-"""Batch kernels (8 states per lane vector, target clones) against the single-state kernels.
+"""Batch kernels (lane vectors in LANE_KERNELS, per-row loops elsewhere) against single states.
 
 Every kernel's ``<prefix>_<kernel>_batch`` must give, row by row, exactly (bit for bit: the
 same operations run per lane) what ``<prefix>_<kernel>`` gives; for every remainder size
