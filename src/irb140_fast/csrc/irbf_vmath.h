@@ -205,21 +205,26 @@ static IRBF_INLINE int irbf_vany(const irbf_vd* acc)
 }
 
 /* The lane code of a batch kernel is compiled once, for IRBF_LANE_ISA only (a target
- * attribute), and runs only if the CPU has it (irbf_lanes_ok); elsewhere, and under valgrind
- * (whose virtual CPU has no AVX-512), the batch is the per-row loop. One version, not target
- * clones: each clone recompiles the whole lane body, and lane vectors wider than the
- * registers (8 doubles on AVX2 or SSE2) were slower than the per-row loop. No FMA is
- * enabled, so a lane rounds as the single-state kernel does. IRBF_NO_CLONES (the sanitizer
- * builds) compiles the lanes for the baseline instruction set and always runs them. */
-#if defined(__x86_64__) && defined(__has_attribute) && !defined(IRBF_NO_CLONES)
-#if __has_attribute(target)
-#define IRBF_LANE_TARGET __attribute__((target(IRBF_LANE_ISA)))
+ * attribute), and runs only if the CPU has it (irbf_lanes_ok); elsewhere the batch is the
+ * per-row loop. One version, not target clones: each clone recompiles the whole lane body,
+ * and lane vectors wider than the registers (8 doubles on AVX2 or SSE2) were slower than the
+ * per-row loop. AVX-512F includes FMA and GNU C modes contract a*b+c by default, so
+ * contraction is turned off: a lane rounds as the single-state kernel does (bit-identical
+ * rows). GCC only (clang has no optimize attribute): other compilers run the per-row loop.
+ * IRBF_NO_CLONES (the sanitizer builds) compiles the lanes for the baseline instruction set
+ * and always runs them, so they are checked there too. */
+#if defined(IRBF_NO_CLONES)
+#define IRBF_LANE_TARGET
+#define irbf_lanes_ok() 1
+#elif defined(__x86_64__) && !defined(__clang__) && defined(__has_attribute)
+#if __has_attribute(target) && __has_attribute(optimize)
+#define IRBF_LANE_TARGET __attribute__((target(IRBF_LANE_ISA), optimize("fp-contract=off")))
 #define irbf_lanes_ok() __builtin_cpu_supports(IRBF_LANE_ISA)
 #endif
 #endif
 #ifndef IRBF_LANE_TARGET
 #define IRBF_LANE_TARGET
-#define irbf_lanes_ok() 1
+#define irbf_lanes_ok() 0
 #endif
 
 /* sign(x) per lane: -1, 0 or 1 (0 for NaN), as irbf_sign. */
