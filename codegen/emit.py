@@ -111,7 +111,8 @@ def _vrows(k: Kernel, prefix: str, n: int, dims: dict) -> list[str]:
     lanes back into rows only if that sum is zero."""
     lanes = k.inputs + k.outputs
     lines = [f"    irbf_vd {a.name}_v[{a.length(n, dims)}];" for a in lanes]
-    lines += [f"    irbf_vgather({a.name}_v, {a.name} + {a.length(n, dims)}*i, {a.length(n, dims)});"
+    size = {a.name: a.length(n, dims) for a in lanes}
+    lines += [f"    irbf_vgather({a.name}_v, {a.name} + {size[a.name]}*i, {size[a.name]});"
               for a in k.inputs]
     vargs = [a.name for a in k.spec.shared] + [f"{a.name}_v" for a in lanes]
     lines.append(f"    {prefix}_{k.name}_veval({', '.join(vargs)});")

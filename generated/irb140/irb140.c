@@ -6582,18 +6582,21 @@ long irb140_regressor_batch(long count, const double* theta, const double* q, co
 
 static void irb140_regressor_base_eval(const double* theta, const double* q, const double* qd, const double* qdd, double* Yb)
 {
-    const double t0 = sin(q[0]);
-    const double t1 = cos(q[0]);
-    const double t2 = sin(q[1]);
-    const double t3 = cos(q[1]);
-    const double t4 = sin(q[2]);
-    const double t5 = cos(q[2]);
-    const double t6 = sin(q[3]);
-    const double t7 = cos(q[3]);
-    const double t8 = sin(q[4]);
-    const double t9 = cos(q[4]);
-    const double t10 = sin(q[5]);
-    const double t11 = cos(q[5]);
+    const double irbf_a[6] = {q[0], q[1], q[2], q[3], q[4], q[5]};
+    double irbf_s[6], irbf_c[6];
+    irbf_sincos_n(irbf_a, 6, irbf_s, irbf_c);
+    const double t0 = irbf_s[0];
+    const double t1 = irbf_c[0];
+    const double t2 = irbf_s[1];
+    const double t3 = irbf_c[1];
+    const double t4 = irbf_s[2];
+    const double t5 = irbf_c[2];
+    const double t6 = irbf_s[3];
+    const double t7 = irbf_c[3];
+    const double t8 = irbf_s[4];
+    const double t9 = irbf_c[4];
+    const double t10 = irbf_s[5];
+    const double t11 = irbf_c[5];
     const double t12 = -t0*theta[79] - t1*theta[78];
     const double t13 = t0*theta[78] - t1*theta[79];
     const double t14 = 0.07*qdd[0];

@@ -161,7 +161,7 @@ long irb140_regressor_batch(long count, const double* theta, const double* q, co
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   Yb    [out] (312) n x n_base row-major; column k is theta column <prefix>_base_columns[k]
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1068 floating-point operations. */
+ * not finite). 1062 floating-point operations. */
 int irb140_regressor_base(const double* theta, const double* q, const double* qd, const double* qdd, double* Yb);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
