@@ -110,16 +110,16 @@ def _vrows(k: Kernel, prefix: str, n: int, dims: dict) -> list[str]:
     input and output lane as one sum of x*0.0 (NaN iff some entry is not finite), then the
     lanes back into rows only if that sum is zero."""
     lanes = k.inputs + k.outputs
-    lines = [f"    irbf_vd {a.name}_v[{a.length(n, dims)}];" for a in lanes]
     size = {a.name: a.length(n, dims) for a in lanes}
+    lines = [f"    irbf_vd {a.name}_v[{size[a.name]}];" for a in lanes]
     lines += [f"    irbf_vgather({a.name}_v, {a.name} + {size[a.name]}*i, {size[a.name]});"
               for a in k.inputs]
     vargs = [a.name for a in k.spec.shared] + [f"{a.name}_v" for a in lanes]
     lines.append(f"    {prefix}_{k.name}_veval({', '.join(vargs)});")
     lines.append("    irbf_vd bad = irbf_vzero();")
-    lines += [f"    irbf_vnonfinite(&bad, {a.name}_v, {a.length(n, dims)});" for a in lanes]
+    lines += [f"    irbf_vnonfinite(&bad, {a.name}_v, {size[a.name]});" for a in lanes]
     lines.append("    if (irbf_vany(&bad)) return 1;")
-    lines += [f"    irbf_vscatter({a.name} + {a.length(n, dims)}*i, {a.name}_v, {a.length(n, dims)});"
+    lines += [f"    irbf_vscatter({a.name} + {size[a.name]}*i, {a.name}_v, {size[a.name]});"
               for a in k.outputs]
     lines.append("    return 0;")
     return lines
