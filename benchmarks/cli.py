@@ -191,7 +191,7 @@ def _c_batch(run: Run, harness: c_loop.Harness, cfg: c_loop.CLoopConfig) -> None
     for k in KERNELS:
         addr = c_loop.batch_symbol(robot, k.name)
         ins = cols[:len(k.inputs)]
-        size = k.outputs[0].length(n)
+        size = k.outputs[0].length(n, robot.kernel_sizes)
         harness.batch_ns(addr, theta, ins, size, 1)
         ns = [harness.batch_ns(addr, theta, ins, size, calls) for _ in range(cfg.repeats)]
         run.add(summarise(k.name, "c-batch", f"generated C, C loop over <kernel>_batch "

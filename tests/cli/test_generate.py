@@ -104,8 +104,8 @@ def test_irb140_library_builds_and_prints_the_api(tmp_path):
     lib = generated(tmp_path, str(DEFAULT_URDF), "--tool", "tool0")
     names = {p.name for p in lib.iterdir()}
     assert names == {"abb_irb140.c", "abb_irb140.h", "abb_irb140_ik.c", "abb_irb140_ik.h",
-                     "irbf_model.h", "manifest.json", "Makefile", "CMakeLists.txt",
-                     "example.c"}
+                     "irbf_model.h", "irbf_vmath.h", "manifest.json", "Makefile",
+                     "CMakeLists.txt", "example.c"}
     by_make, by_cmake = build_both_ways(lib, tmp_path)
     assert by_make == by_cmake
     check_output(by_make, irb.IRB140())

@@ -28,7 +28,7 @@ def _inputs(robot: irb.Robot, spec, rows: int, seed: int) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
     out = []
     for a in spec.inputs:
-        size = a.length(robot.n)
+        size = a.length(robot.n, robot.kernel_sizes)
         lo, hi = (-4.0, 4.0) if a.name == "q" else (-2.0, 2.0)
         out.append(np.ascontiguousarray(rng.uniform(lo, hi, (rows, size))))
     return out
@@ -42,7 +42,7 @@ def _theta(robot: irb.Robot) -> np.ndarray:
 
 def _batch(robot, spec, theta, ins, rows) -> tuple[int, list[np.ndarray]]:
     ffi, lib, p = robot.c_library
-    outs = [np.full((rows, a.length(robot.n)), SENTINEL) for a in spec.outputs]
+    outs = [np.full((rows, a.length(robot.n, robot.kernel_sizes)), SENTINEL) for a in spec.outputs]
     ptr = [ffi.from_buffer("double[]", x) for x in [theta, *ins, *outs]]
     rc = getattr(lib, f"{p}_{spec.name}_batch")(rows, *ptr)
     return rc, outs
@@ -51,7 +51,7 @@ def _batch(robot, spec, theta, ins, rows) -> tuple[int, list[np.ndarray]]:
 def _rows(robot, spec, theta, ins, rows) -> tuple[int, list[np.ndarray]]:
     """The contract, written out: single-state calls in order, stop at the first failure."""
     ffi, lib, p = robot.c_library
-    outs = [np.full((rows, a.length(robot.n)), SENTINEL) for a in spec.outputs]
+    outs = [np.full((rows, a.length(robot.n, robot.kernel_sizes)), SENTINEL) for a in spec.outputs]
     single = getattr(lib, f"{p}_{spec.name}")
     for i in range(rows):
         ptr = [ffi.from_buffer("double[]", x[i]) for x in [*ins, *outs]]
