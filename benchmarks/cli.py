@@ -186,7 +186,7 @@ def _c_batch(run: Run, harness: c_loop.Harness, cfg: c_loop.CLoopConfig) -> None
     reps = -(-run.cfg.batch_rows // len(run.states))
     big = np.tile(run.states, (reps, 1))[: run.cfg.batch_rows]
     cols = [np.ascontiguousarray(big[:, k * n:(k + 1) * n]) for k in range(3)]
-    theta = ik_theta(robot)
+    theta = np.ascontiguousarray(robot.theta)  # the dynamics read all of it, not the tool slot
     calls = max(1, cfg.calls // run.cfg.batch_rows)
     for k in KERNELS:
         addr = c_loop.batch_symbol(robot, k.name)
