@@ -81,23 +81,48 @@ def discretize(A: np.ndarray, B: np.ndarray, period: float) -> tuple[np.ndarray,
     return flow[..., :m, :m], flow[..., :m, m:]
 
 
-#: Taylor terms of expm_batch after scaling to a 1-norm <= 1/2: remainder < 0.5^19 / 19!.
+#: Most Taylor terms of expm_batch after scaling to a 1-norm <= 1/2: remainder < 0.5^19 / 19!.
 _TAYLOR_TERMS = 18
+#: The truncation bound each expm_batch series meets: float64's unit round-off.
+_UNIT_ROUNDOFF = 2.0 ** -53
+
+
+def _taylor_terms(norm: float) -> int:
+    """Fewest terms K whose remainder bound ν^(K+1)/(K+1)! · 1/(1 − ν/(K+2)) is below the
+    unit round-off, for a scaled 1-norm ν <= 1/2 (at most _TAYLOR_TERMS)."""
+    bound = 1.0
+    for k in range(1, _TAYLOR_TERMS + 1):
+        bound *= norm / (k + 1)  # ν^(k+1) / (k+1)!
+        if bound / (1.0 - norm / (k + 2)) <= _UNIT_ROUNDOFF:
+            return k
+    return _TAYLOR_TERMS
 
 
 def expm_batch(a: np.ndarray) -> np.ndarray:
     """exp of each square matrix in ``a`` (..., m, m) by scaling and squaring with a Taylor
-    series, in batched matrix products (scipy's expm loops over a batch in Python)."""
-    norm = float(np.abs(a).sum(axis=-2).max()) if a.size else 0.0
-    squarings = max(0, int(np.ceil(np.log2(norm))) + 1) if norm > 0.5 else 0
-    x = a / 2.0 ** squarings
+    series, in batched matrix products (scipy's expm loops over a batch in Python).
+
+    Each matrix is scaled by its own power of two to a 1-norm <= 1/2 (an exact scaling) and
+    squared back as often; the series has the terms the largest scaled norm needs to reach
+    the unit round-off (small steps need few: a 1 ms step of the arm about 7, not 18)."""
+    if a.size == 0:
+        return np.broadcast_to(np.eye(a.shape[-1]), a.shape).copy()
+    norms = np.abs(a).sum(axis=-2).max(axis=-1)  # (...,) each matrix's 1-norm
+    with np.errstate(divide="ignore"):
+        squarings = np.where(norms > 0.5, np.ceil(np.log2(np.where(norms > 0.5, norms, 1.0)))
+                             + 1, 0).astype(int)
+    x = a / np.ldexp(1.0, squarings)[..., None, None]
     out = np.broadcast_to(np.eye(a.shape[-1]), a.shape).copy()
     term = out.copy()
-    for k in range(1, _TAYLOR_TERMS + 1):
+    for k in range(1, _taylor_terms(float((norms / np.ldexp(1.0, squarings)).max())) + 1):
         term = term @ x / k
         out += term
-    for _ in range(squarings):
-        out = out @ out
+    for level in range(int(squarings.max())):
+        if np.all(squarings > level):
+            out = out @ out
+        else:  # only the matrices scaled down further than this are squared again
+            more = squarings > level
+            out[more] = out[more] @ out[more]
     return out
 
 

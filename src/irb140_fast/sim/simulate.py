@@ -24,7 +24,7 @@ from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
 from .result import SimResult
 from .scipy_integration import DEFAULT_MAX_EVALUATIONS, SCIPY_METHODS, Outcome, run_reference
-from .stability import check_loop
+from .stability import check_loop, setup_loop
 from .task import TaskReference, tool_errors
 from .trajectory import Trajectory, hold
 
@@ -151,12 +151,13 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     else:
         outcome = _run_c(csim, grid, n, record)
     wall = time.perf_counter() - start
+    figures = None if record else _c_figures(csim, n)
     loop = None
     if control == "zoh" or integrator in INTEGRATORS:  # adaptive steps resolve any pole
-        loop = check_loop(robot, ctrl, traj, integrator, control, grid.dt, grid.period)
+        loop = check_loop(robot, ctrl, traj, integrator, control, grid.dt, grid.period,
+                          loop=setup_loop(csim))  # the run's own setup, unsaturated
     result = _result(robot, ctrl, outcome, wall, integrator, control, grid, loop)
-    if not record:
-        result.figures = _c_figures(csim, n)
+    result.figures = figures
     if task is not None:
         _note_tool_errors(robot, task, result)
     return result

@@ -15,11 +15,14 @@ instead (the former, reference method).
 
 from __future__ import annotations
 
-from typing import Any
+import threading
+import weakref
+from typing import Any, Protocol
 
 import numpy as np
 
 from .._typing import RobotLike
+from ._cbind import CSim
 from .closed_loop import ClosedLoop
 from .controllers import Controller
 from .lqr import expm_batch
@@ -33,7 +36,7 @@ EXCESS = 1e-7
 CLOSED_LOOP = ("flat", "pd", "task", "lqr")
 
 
-def loop_jacobians(loop: ClosedLoop, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def loop_jacobians(loop: Linearisable, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The linearised loop at (t, x): (A, A_held), each (3n, 3n).
 
     A is d x'/d x with the controller evaluated (continuous control); A_held the same with
@@ -72,13 +75,19 @@ def _zoh_map(a: np.ndarray, n: int, period: float, a_held: np.ndarray | None) ->
     if a_held is None:
         a_held = np.zeros((m, m))
         a_held[:n, n:2 * n] = np.eye(n)
-    aug = np.zeros((m + n, m + n))  # (x, held acceleration u): x' = A_held x + E u, u' = 0
-    aug[:m, :m] = a_held
-    aug[n:2 * n, m:] = np.eye(n)
-    aug[2 * n:m, :] = 0.0  # the integral is updated once per period, below
+    return _zoh_maps(a[None], a_held[None], n, period)[0]
+
+
+def _zoh_maps(a: np.ndarray, a_held: np.ndarray, n: int, period: float) -> np.ndarray:
+    """``_zoh_map`` of a batch: a, a_held (k, 3n, 3n) -> (k, 3n, 3n)."""
+    m = 3 * n
+    aug = np.zeros((a.shape[0], m + n, m + n))  # (x, held acceleration u): x' = A_held x + E u
+    aug[:, :m, :m] = a_held
+    aug[:, n:2 * n, m:] = np.eye(n)
+    aug[:, 2 * n:m, :] = 0.0  # the integral is updated once per period, below
     flow = expm_batch(period * aug)
-    s = flow[:m, :m] + flow[:m, m:] @ (a - a_held)[n:2 * n]
-    s[2 * n:] = np.eye(m)[2 * n:] + period * a[2 * n:]
+    s = flow[:, :m, :m] + flow[:, :m, m:] @ (a - a_held)[:, n:2 * n]
+    s[:, 2 * n:] = np.eye(m)[2 * n:] + period * a[:, 2 * n:]
     return s
 
 
@@ -97,14 +106,72 @@ def _sdirk3_map(z: np.ndarray) -> np.ndarray:
     return eye + sum(bj * kj for bj, kj in zip(b, ks))
 
 
+class Linearisable(Protocol):
+    """What ``check_loop`` linearises: a ClosedLoop, or a simulation's own C setup wrapped by
+    ``setup_loop`` (saturation and noise left out either way)."""
+
+    def rhs(self, t: float, x: np.ndarray,
+            tau_held: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def jacobian(self, t: float, x: np.ndarray,
+                 tau_held: np.ndarray | None = None) -> np.ndarray: ...
+
+
+class _SetupLoop:
+    """A finished run's CSim as the unsaturated, analytic ClosedLoop ``check_loop`` needs:
+    the same plant, controller (its LQR gain table included), reference and theta, without
+    building (and, for the LQR, recomputing the gains of) a second setup."""
+
+    def __init__(self, csim: CSim) -> None:
+        csim.sim.tau_limit = csim.ffi.NULL  # the linearisation leaves saturation out
+        csim.sim.fd_jacobian = 0            # and is analytic, as ClosedLoop's default
+        self._csim = csim
+
+    def rhs(self, t: float, x: np.ndarray,
+            tau_held: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        return self._csim.rhs(t, x, tau_held)
+
+    def jacobian(self, t: float, x: np.ndarray,
+                 tau_held: np.ndarray | None = None) -> np.ndarray:
+        return self._csim.rhs_jacobian(t, x, tau_held)
+
+
+def setup_loop(csim: CSim) -> Linearisable:
+    """``csim`` (a run's C setup, not used for running afterwards: its torque limits are
+    dropped) as the loop ``check_loop`` linearises."""
+    return _SetupLoop(csim)
+
+
+#: The reference states check_loop linearises at, per trajectory and sample times.
+_STATES: weakref.WeakKeyDictionary[Trajectory, dict[tuple, np.ndarray]] = \
+    weakref.WeakKeyDictionary()
+_STATES_LOCK = threading.Lock()
+
+
+def _reference_states(traj: Trajectory, times: np.ndarray, n: int) -> np.ndarray:
+    """(len(times), 3n): (q*(t), q̇*(t), 0) per time; kept per trajectory (read-only)."""
+    key = tuple(float(t) for t in times)
+    with _STATES_LOCK:
+        states = _STATES.setdefault(traj, {})
+        if key in states:
+            return states[key]
+    q, qd = traj.evaluate(np.asarray(times, dtype=float))[:2]
+    x = np.concatenate([q, qd, np.zeros((len(times), n))], axis=1)
+    x.setflags(write=False)
+    with _STATES_LOCK:
+        return states.setdefault(key, x)
+
+
 def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator: str, control: str,
                h: float, period: float, samples: int = 3,
-               jacobian: str = "analytic") -> dict | None:
+               jacobian: str = "analytic", loop: Linearisable | None = None) -> dict | None:
     """Worst spectral radius of the linearised loop's step map along the reference.
 
     The loop is linearised at ``samples`` reference states (q*(t), q̇*(t), 0) spread over the
     trajectory (the task-space controller: at the path's start only, where its joint state
     is on the tool path), without saturation or noise. ``jacobian``: "analytic" or "fd".
+    ``loop``: the loop to linearise, if already built for this plant, controller and
+    reference (``setup_loop`` of a finished run; analytic); None builds a ClosedLoop.
 
     Returns None for open-loop controllers, else a dict: ``spectral_radius``,
     ``exact_growth`` (exp(h max Re λ), the model's own growth per step),
@@ -115,24 +182,38 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
     if ctrl.kind not in CLOSED_LOOP:
         return None
     n = plant.n
-    loop = ClosedLoop(plant, ctrl, traj, control_period=period, fd_jacobian=jacobian == "fd")
-    worst: dict[str, Any] | None = None
+    if loop is None:
+        loop = ClosedLoop(plant, ctrl, traj, control_period=period,
+                          fd_jacobian=jacobian == "fd")
     h_eff = period if control == "zoh" else h
-    times = [traj.t_start] if ctrl.kind == "task" else np.linspace(traj.t_start, traj.t_end,
-                                                                    samples)
-    for t in times:
-        x = np.concatenate([traj(t), traj.evaluate(t)[1], np.zeros(n)])
+    times = np.array([traj.t_start]) if ctrl.kind == "task" \
+        else np.linspace(traj.t_start, traj.t_end, samples)
+    states = _reference_states(traj, times, n)
+    pairs = []  # (A, A_held or None if not finite) per sample, in order
+    end = None  # the verdict of the first sample whose loop overflows: the samples stop there
+    for t, x in zip(times, states):
         with np.errstate(over="ignore", invalid="ignore"):  # huge gains: checked below
             try:
-                a, a_held = loop_jacobians(loop, t, x)
+                a, a_held = loop_jacobians(loop, float(t), x)
             except ArithmeticError:  # the loop cannot even be evaluated on its reference
-                return _overflowing(np.full((3 * n, 3 * n), np.inf), n, integrator, control)
-            s = step_map(a, n, integrator, control, h, period, a_held) \
-                if np.isfinite(a).all() and np.isfinite(a_held).all() else a
-        if not (np.isfinite(a).all() and np.isfinite(s).all()):
+                end = _overflowing(np.full((3 * n, 3 * n), np.inf), n, integrator, control)
+                break
+        if not np.isfinite(a).all():
+            end = _overflowing(a, n, integrator, control)
+            break
+        pairs.append((a, a_held if np.isfinite(a_held).all() else None))
+    maps = _step_maps(pairs, n, integrator, control, h, period)
+    for (a, _), s in zip(pairs, maps):  # an earlier sample's overflowing map comes first
+        if not np.isfinite(s).all():
             return _overflowing(a, n, integrator, control)
-        lam = np.linalg.eigvals(a)
-        rho = float(np.max(np.abs(np.linalg.eigvals(s))))
+    if end is not None:
+        return end
+    # One LAPACK call per matrix either way; batched, numpy loops over them in C.
+    eig = np.linalg.eigvals(np.stack([a for a, _ in pairs] + maps))
+    worst: dict[str, Any] | None = None
+    for i, s in enumerate(maps):
+        lam = eig[i]
+        rho = float(np.max(np.abs(eig[len(maps) + i])))
         # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
         # artefact of the step (or of the sampling), not the model's own (in)stability.
         exact = float(np.exp(h_eff * np.max(lam.real)))
@@ -153,6 +234,25 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
                       + ("per control period (zoh)" if control == "zoh"
                          else f"per {integrator} step"))
     return worst
+
+
+def _step_maps(pairs: list[tuple[np.ndarray, np.ndarray | None]], n: int, integrator: str,
+               control: str, h: float, period: float) -> list[np.ndarray]:
+    """``step_map`` of every (A, A_held) pair; A itself where A_held is not finite (as
+    before: its spectral radius is then judged). The zero-order-hold maps of finite pairs
+    share one batched matrix exponential."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if control != "zoh":
+            return [step_map(a, n, integrator, control, h, period) if held is not None else a
+                    for a, held in pairs]
+        ok = [i for i, (_, held) in enumerate(pairs) if held is not None]
+        maps = [a for a, _ in pairs]
+        if ok:
+            batch = _zoh_maps(np.stack([pairs[i][0] for i in ok]),
+                              np.stack([pairs[i][1] for i in ok]), n, period)  # type: ignore[misc]
+            for i, s in zip(ok, batch):
+                maps[i] = s
+        return maps
 
 
 def _overflowing(a: np.ndarray, n: int, integrator: str, control: str) -> dict:
