@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import ModelWarning
 from ..robot import Robot
+from ..sim.blas_threads import one_blas_thread
 from ..sim.controllers import flat_feedback, gains_from_bandwidth
 from ..sim.scenarios.requirements import is_irb140
 from ..sim.simulate import simulate
@@ -146,8 +147,13 @@ def true_robot(nominal: Robot, config: LoopConfig) -> Robot:
 
 def run_loop(robot: Robot, config: LoopConfig | None = None) -> LoopResult:
     """Run the whole loop for ``robot`` (its description's parameters, made the nominal
-    model by :func:`nominal_model`)."""
-    config = LoopConfig() if config is None else config
+    model by :func:`nominal_model`), with one BLAS thread (its matrices are small: OpenBLAS's
+    threads only spin, see ``sim.blas_threads``)."""
+    with one_blas_thread():
+        return _run_loop(robot, LoopConfig() if config is None else config)
+
+
+def _run_loop(robot: Robot, config: LoopConfig) -> LoopResult:
     clock = {}
     start = time.perf_counter()
     nominal = nominal_model(robot)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..sim.blas_threads import one_blas_thread
 from .checkpoint import Checkpoint
 from .distributions import Choice, Grid
 from .executors import Where, check_executor, execute, worker_count
@@ -80,9 +81,18 @@ def run(sweep: Sweep, executor: Where = "threads", workers: int | None = None,
     Returns:
         A DataFrame (columns: ``columns(sweep, n)``); kept time series in
         ``table.attrs["traces"]`` {run index: {t, q, qd, tau, q_ref}}.
+
+    BLAS runs on one thread meanwhile (``sim.blas_threads``): the sweep fills the cores.
     """
     check_executor(executor)
     count = worker_count(executor, workers)
+    with one_blas_thread():  # the runs fill the cores: BLAS threads would only compete
+        return _run(sweep, executor, workers, count, out, resume, progress)
+
+
+def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
+         out: str | Path | None, resume: bool,
+         progress: Callable[[int, int], None] | None) -> pd.DataFrame:
     setup = check(sweep)
     if resume and out is None:
         raise ValueError("resume: needs out (the checkpoint directory)")

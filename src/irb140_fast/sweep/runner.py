@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from ..sim import Controller, SimResult, Trajectory, by_name, simulate
+from ..sim.blas_threads import one_blas_thread
 from ..sim.scenarios import build, select
 from .parameters import Setup, apply
 from .spec import RobotSpec, Sweep
@@ -173,6 +174,11 @@ def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) 
     Returns {"columns": {name: list}, "traces": {run index: {t, q, qd, tau, q_ref}}}: one
     entry per run in ``indices`` order, the run index in column "run".
     """
+    with one_blas_thread():  # a worker process's too (the driver's covers its own threads)
+        return _run_chunk(sweep, indices, values)
+
+
+def _run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) -> dict:
     setup = setup_of(sweep)
     rows, traces = [], {}
     for pos, index in enumerate(np.asarray(indices, dtype=np.int64)):
