@@ -11,6 +11,7 @@ reference, for integration-error measurements and stiff cases.
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -130,7 +131,7 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     max_steps, seed = as_integer(max_steps, "max_steps", 1), as_integer(seed, "seed")
     rtol, atol = as_scalar(rtol, "rtol", positive=True), as_scalar(atol, "atol", positive=True)
     grid = _grid(traj, dt, control_rate, duration, max_steps, adaptive)
-    qr0, qdr0 = traj.evaluate(grid.t0)[:2]
+    qr0, qdr0 = reference_start(traj)  # grid.t0 is the reference's start
     q0 = qr0 if q0 is None else _vector(q0, "q0", n)
     qd0 = qdr0 if qd0 is None else _vector(qd0, "qd0", n)
     limits = tau_limits(robot, saturate)
@@ -161,6 +162,22 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     if task is not None:
         _note_tool_errors(robot, task, result)
     return result
+
+
+#: Each reference's (q*, q̇*) at its start (read-only), the default initial state.
+_STARTS: weakref.WeakKeyDictionary[Trajectory, tuple[np.ndarray, np.ndarray]] = \
+    weakref.WeakKeyDictionary()
+
+
+def reference_start(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """(q*(t_start), q̇*(t_start)) of ``traj``, evaluated once per trajectory."""
+    got = _STARTS.get(traj)
+    if got is None:
+        q, qd = traj.evaluate(traj.t_start)[:2]
+        q.setflags(write=False)
+        qd.setflags(write=False)
+        got = _STARTS.setdefault(traj, (q, qd))
+    return got
 
 
 def _task_setup(robot: RobotLike, path: CartesianPath | TaskReference, ctrl: Controller,

@@ -142,24 +142,27 @@ def setup_loop(csim: CSim) -> Linearisable:
     return _SetupLoop(csim)
 
 
-#: The reference states check_loop linearises at, per trajectory and sample times.
-_STATES: weakref.WeakKeyDictionary[Trajectory, dict[tuple, np.ndarray]] = \
+#: The sample times and reference states check_loop linearises at, per trajectory.
+_STATES: weakref.WeakKeyDictionary[Trajectory, dict[int, tuple[np.ndarray, np.ndarray]]] = \
     weakref.WeakKeyDictionary()
 _STATES_LOCK = threading.Lock()
 
 
-def _reference_states(traj: Trajectory, times: np.ndarray, n: int) -> np.ndarray:
-    """(len(times), 3n): (q*(t), q̇*(t), 0) per time; kept per trajectory (read-only)."""
-    key = tuple(float(t) for t in times)
+def _reference_states(traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """(times (k,), states (k, 3n)): ``samples`` times spread over ``traj`` (0: its start
+    only) and (q*(t), q̇*(t), 0) at each; computed once per trajectory (read-only arrays)."""
     with _STATES_LOCK:
-        states = _STATES.setdefault(traj, {})
-        if key in states:
-            return states[key]
-    q, qd = traj.evaluate(np.asarray(times, dtype=float))[:2]
-    x = np.concatenate([q, qd, np.zeros((len(times), n))], axis=1)
+        known = _STATES.setdefault(traj, {})
+        if samples in known:
+            return known[samples]
+    times = np.array([traj.t_start]) if samples == 0 \
+        else np.linspace(traj.t_start, traj.t_end, samples)
+    q, qd = traj.evaluate(times)[:2]
+    x = np.concatenate([q, qd, np.zeros_like(q)], axis=1)
+    times.setflags(write=False)
     x.setflags(write=False)
     with _STATES_LOCK:
-        return states.setdefault(key, x)
+        return known.setdefault(samples, (times, x))
 
 
 def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator: str, control: str,
@@ -186,9 +189,7 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
         loop = ClosedLoop(plant, ctrl, traj, control_period=period,
                           fd_jacobian=jacobian == "fd")
     h_eff = period if control == "zoh" else h
-    times = np.array([traj.t_start]) if ctrl.kind == "task" \
-        else np.linspace(traj.t_start, traj.t_end, samples)
-    states = _reference_states(traj, times, n)
+    times, states = _reference_states(traj, 0 if ctrl.kind == "task" else samples)
     pairs = []  # (A, A_held or None if not finite) per sample, in order
     end = None  # the verdict of the first sample whose loop overflows: the samples stop there
     for t, x in zip(times, states):

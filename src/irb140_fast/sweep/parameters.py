@@ -33,6 +33,7 @@ import numpy as np
 
 from .._typing import RobotLike
 from ..sim import Controller, Trajectory, by_name
+from ..sim.simulate import reference_start
 from .distributions import Choice, Design, Distribution, Grid, LogUniform, Normal, Seeds, Uniform
 
 MAX_JOINTS = 16
@@ -204,8 +205,8 @@ def _options(setup: Setup, values: dict[str, object]) -> dict[str, Any]:
             offset[j - 1] += _number(values, f"{state}_offset_j{j}", 0.0)
         if np.any(offset):
             start = opts.get(state)
-            if start is None:
-                q, qd = setup.trajectory.evaluate(setup.trajectory.t_start)[:2]
+            if start is None:  # simulate's default: the reference at its start
+                q, qd = reference_start(setup.trajectory)
                 start = q if state == "q0" else qd
             opts[state] = np.asarray(start, dtype=float) + offset
     return opts
