@@ -113,9 +113,10 @@ def expm_batch(a: np.ndarray) -> np.ndarray:
                              + 1, 0).astype(int)
     x = a / np.ldexp(1.0, squarings)[..., None, None]
     out = np.broadcast_to(np.eye(a.shape[-1]), a.shape).copy()
-    term = out.copy()
+    term, product = out.copy(), np.empty_like(out)
     for k in range(1, _taylor_terms(float((norms / np.ldexp(1.0, squarings)).max())) + 1):
-        term = term @ x / k
+        np.matmul(term, x, out=product)  # term = term @ x / k, without new arrays
+        np.divide(product, k, out=term)
         out += term
     for level in range(int(squarings.max())):
         if np.all(squarings > level):

@@ -79,14 +79,27 @@ def _zoh_map(a: np.ndarray, n: int, period: float, a_held: np.ndarray | None) ->
 
 
 def _zoh_maps(a: np.ndarray, a_held: np.ndarray, n: int, period: float) -> np.ndarray:
-    """``_zoh_map`` of a batch: a, a_held (k, 3n, 3n) -> (k, 3n, 3n)."""
+    """``_zoh_map`` of a batch: a, a_held (k, 3n, 3n) -> (k, 3n, 3n).
+
+    With the torque held the plant does not depend on the integral z (its columns of A_held
+    are zero) and z is updated apart: the exponential is then taken over (q, q̇, u) alone,
+    (2n + n) square instead of (3n + n)."""
     m = 3 * n
-    aug = np.zeros((a.shape[0], m + n, m + n))  # (x, held acceleration u): x' = A_held x + E u
-    aug[:, :m, :m] = a_held
-    aug[:, n:2 * n, m:] = np.eye(n)
-    aug[:, 2 * n:m, :] = 0.0  # the integral is updated once per period, below
-    flow = expm_batch(period * aug)
-    s = flow[:, :m, :m] + flow[:, :m, m:] @ (a - a_held)[:, n:2 * n]
+    if np.any(a_held[:, :2 * n, 2 * n:]):  # a plant reading z: the whole augmented system
+        aug = np.zeros((a.shape[0], m + n, m + n))  # (x, held acceleration u)
+        aug[:, :m, :m] = a_held
+        aug[:, n:2 * n, m:] = np.eye(n)
+        aug[:, 2 * n:m, :] = 0.0  # the integral is updated once per period, below
+        flow = expm_batch(period * aug)
+        s = flow[:, :m, :m] + flow[:, :m, m:] @ (a - a_held)[:, n:2 * n]
+    else:
+        aug = np.zeros((a.shape[0], m, m))  # (q, qd, held acceleration u)
+        aug[:, :2 * n, :2 * n] = a_held[:, :2 * n, :2 * n]
+        aug[:, n:2 * n, 2 * n:] = np.eye(n)
+        flow = expm_batch(period * aug)
+        s = np.zeros_like(a)
+        s[:, :2 * n, :2 * n] = flow[:, :2 * n, :2 * n]
+        s[:, :2 * n] += flow[:, :2 * n, 2 * n:] @ (a - a_held)[:, n:2 * n]
     s[:, 2 * n:] = np.eye(m)[2 * n:] + period * a[:, 2 * n:]
     return s
 
