@@ -65,13 +65,15 @@ static double scaled_norm(int m, const double* v, const double* y, int* at)
     return worst;
 }
 
-/* The stage residual r = base + hg f(t, y) - y. Returns the derivative's status. */
+/* The stage residual r = base + hg f(t, y) - y; ref (3n): the reference at t, or NULL (the
+ * derivative evaluates it). Returns the derivative's status. */
 static int stage_residual(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
-                          double t, double hg, const double* base, const double* y, double* r)
+                          const double* ref, double t, double hg, const double* base,
+                          const double* y, double* r)
 {
     const int m = 3 * s->plant->n;
     double f[3 * IRBF_MAX_DOF];
-    int rc = irbfi_derivative(s, t, y, st->noise, tau_held, f, NULL, NULL, NULL);
+    int rc = irbfi_derivative(s, t, y, st->noise, tau_held, f, NULL, NULL, ref);
     if (rc != IRBF_OK) return rc;
     for (int i = 0; i < m; ++i) r[i] = base[i] + hg * f[i] - y[i];
     return IRBF_OK;
@@ -84,13 +86,13 @@ static int stage_residual(const irbf_sim* s, irbf_sim_state* st, const double* t
  * round-off floor of f (the wrist's M^-1 is ~1e5, so f carries absolute round-off far above
  * eps |Y|). *worst: the component farthest from convergence. */
 static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
-                        double t, double hg, const double* base, double* y, int fresh,
-                        int* worst_at, int* rc_out)
+                        const double* ref, double t, double hg, const double* base, double* y,
+                        int fresh, int* worst_at, int* rc_out)
 {
     const int m = 3 * s->plant->n;
     double r[3 * IRBF_MAX_DOF], previous = INFINITY;
     for (int it = 1; it <= NEWTON_MAX; ++it) {
-        int rc = stage_residual(s, st, tau_held, t, hg, base, y, r);
+        int rc = stage_residual(s, st, tau_held, ref, t, hg, base, y, r);
         if (rc != IRBF_OK) { *rc_out = rc; return SDIRK_FAILED; }
         st->newton_iterations += 1;
         irbfi_lu_solve(st->jac_lu, st->jac_piv, m, r);
@@ -108,13 +110,13 @@ static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau
  * clip), the update halved until the residual decreases, so a piecewise-smooth f cannot make
  * it cycle. Returns the iterations (> 0) or SDIRK_FAILED (as sdirk_newton). */
 static int sdirk_newton_damped(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
-                               double t, double hg, const double* base, double* y,
-                               int* worst_at, int* rc_out)
+                               const double* ref, double t, double hg, const double* base,
+                               double* y, int* worst_at, int* rc_out)
 {
     const int m = 3 * s->plant->n;
     double r[3 * IRBF_MAX_DOF], dy[3 * IRBF_MAX_DOF], yt[3 * IRBF_MAX_DOF];
     double rt[3 * IRBF_MAX_DOF];
-    int at = 0, rc = stage_residual(s, st, tau_held, t, hg, base, y, r);
+    int at = 0, rc = stage_residual(s, st, tau_held, ref, t, hg, base, y, r);
     if (rc != IRBF_OK) { *rc_out = rc; return SDIRK_FAILED; }
     double res = scaled_norm(m, r, y, &at);
     for (int it = 1; it <= NEWTON_DAMPED_MAX; ++it) {
@@ -128,7 +130,7 @@ static int sdirk_newton_damped(const irbf_sim* s, irbf_sim_state* st, const doub
         for (int k = 0; k <= NEWTON_BACKTRACK; ++k, lambda *= 0.5) {
             for (int i = 0; i < m; ++i) yt[i] = y[i] + lambda * dy[i];
             st->newton_iterations += 1;
-            rc = stage_residual(s, st, tau_held, t, hg, base, yt, rt);
+            rc = stage_residual(s, st, tau_held, ref, t, hg, base, yt, rt);
             res_t = rc == IRBF_OK ? scaled_norm(m, rt, yt, &at) : INFINITY;
             if (res_t < res) break;
         }
@@ -153,7 +155,7 @@ static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_
                        double t, double h, const double* x, double* xs, double* xn,
                        int* worst_at, int* rc_out)
 {
-    const int m = 3 * s->plant->n;
+    const int n = s->plant->n, m = 3 * n;
     const double hg = h * SDIRK_GAMMA;
     double k[3][3 * IRBF_MAX_DOF], base[3 * IRBF_MAX_DOF];
     for (int stage = 0; stage < 3; ++stage) {
@@ -163,19 +165,26 @@ static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_
             const double* kp = stage ? k[stage - 1] : (st->k_valid ? st->k_last : NULL);
             xs[i] = base[i] + (kp ? hg * kp[i] : 0.0);  /* predictor */
         }
-        double ts = t + SDIRK_C[stage] * h;
+        double ts = t + SDIRK_C[stage] * h, ref_at[3 * IRBF_MAX_DOF];
+        /* The stage time is fixed through its Newton iterations: the reference once (a
+         * failed evaluation is left to the derivative, which reports it as before). */
+        const double* ref = !tau_held && irbf_traj_eval(s->traj, ts, ref_at, ref_at + n,
+                                                        ref_at + 2 * n, NULL) == IRBF_OK
+                          ? ref_at : NULL;
         int used = SDIRK_FAILED;
         for (int attempt = 0; attempt < 2 && used == SDIRK_FAILED; ++attempt) {
             int fresh = !st->jac_valid || st->jac_hg != hg || attempt, rc = IRBF_OK;
             if (fresh && (rc = sdirk_refactor(s, st, tau_held, t, x, hg)) != IRBF_OK)
                 return rc;  /* the loop fails at the (valid) step start itself */
             if (attempt) memcpy(xs, base, (size_t)m * sizeof(double));
-            used = sdirk_newton(s, st, tau_held, ts, hg, base, xs, fresh, worst_at, rc_out);
+            used = sdirk_newton(s, st, tau_held, ref, ts, hg, base, xs, fresh, worst_at,
+                                rc_out);
         }
         if (used == SDIRK_FAILED) {  /* simplified Newton fails even with a fresh J */
             memcpy(xs, base, (size_t)m * sizeof(double));
             *rc_out = IRBF_OK;
-            used = sdirk_newton_damped(s, st, tau_held, ts, hg, base, xs, worst_at, rc_out);
+            used = sdirk_newton_damped(s, st, tau_held, ref, ts, hg, base, xs, worst_at,
+                                       rc_out);
             st->jac_valid = 0;  /* factored at a stage iterate: not for the next stage */
             if (used == SDIRK_FAILED) return SDIRK_FAILED;
         }

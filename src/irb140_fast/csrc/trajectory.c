@@ -22,7 +22,7 @@ static int traj_segment(const irbf_traj* tr, double t)
 }
 
 /* Horner for the polynomial and its first three derivatives at local time s. */
-static void poly_eval(const double* c, int ncoef, double s, double* out)
+static void poly_eval3(const double* c, int ncoef, double s, double* out)
 {
     double p0 = 0.0, p1 = 0.0, p2 = 0.0, p3 = 0.0;
     for (int i = ncoef - 1; i >= 0; --i) {
@@ -32,6 +32,19 @@ static void poly_eval(const double* c, int ncoef, double s, double* out)
         p0 = p0 * s + c[i];
     }
     out[0] = p0; out[1] = p1; out[2] = 2.0 * p2; out[3] = 6.0 * p3;
+}
+
+/* The same recurrences without the third derivative (p3 feeds none of p0..p2, so these are
+ * the same numbers): what the simulator's loop asks for at every sample. */
+static void poly_eval2(const double* c, int ncoef, double s, double* out)
+{
+    double p0 = 0.0, p1 = 0.0, p2 = 0.0;
+    for (int i = ncoef - 1; i >= 0; --i) {
+        p2 = p2 * s + p1;
+        p1 = p1 * s + p0;
+        p0 = p0 * s + c[i];
+    }
+    out[0] = p0; out[1] = p1; out[2] = 2.0 * p2; out[3] = 0.0;
 }
 
 int irbf_traj_eval(const irbf_traj* tr, double t, double* q, double* qd, double* qdd,
@@ -46,7 +59,9 @@ int irbf_traj_eval(const irbf_traj* tr, double t, double* q, double* qd, double*
     double s = tc - tr->breaks[k];
     for (int j = 0; j < n; ++j) {
         double v[4];
-        poly_eval(tr->coef + ((size_t)k * n + j) * nc, nc, s, v);
+        const double* c = tr->coef + ((size_t)k * n + j) * nc;
+        if (qddd) poly_eval3(c, nc, s, v);
+        else poly_eval2(c, nc, s, v);
         if (hold) v[1] = v[2] = v[3] = 0.0;  /* at rest outside the planned interval */
         if (q) q[j] = v[0];
         if (qd) qd[j] = v[1];
