@@ -21,6 +21,7 @@ from irb140_fast.parameters import n_theta, theta_from_chain
 
 from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
+from .derivatives import WIDE_KERNELS, kernel_tail
 from .kernels import KERNELS, Kernel
 from .lanes import LANE_KERNELS, gather_trig, scalar_trig, vector_body
 from .program import Program, live_assignments
@@ -51,22 +52,29 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     prog = Program()
     outputs = k.build(prog, chain, Symbols.make(n))
     flat = [sp.sympify(e) for out in outputs for e in out]
-    for arg, exprs in zip(k.outputs, outputs):
-        if len(exprs) != arg.length(n, dims):
-            raise AssertionError(f"{k.name}: {arg.name} has {len(exprs)} entries")
+    # A kernel with a C tail (derivatives.py) fills local scratch arrays, the tail the outputs.
+    tail = kernel_tail(k.name, n)
+    targets = tail.scratch if tail else tuple((a.name, a.length(n, dims)) for a in k.outputs)
+    for (name, length), exprs in zip(targets, outputs, strict=True):
+        if len(exprs) != length:
+            raise AssertionError(f"{k.name}: {name} has {len(exprs)} entries")
     used = {s.name.split("[")[0] for e in flat + [e for _, e in live_assignments(prog, flat)]
-            for s in e.free_symbols}
+            for s in e.free_symbols} | (tail.reads if tail else set())
     trig, live, flat = gather_trig(live_assignments(prog, flat), flat)
     per_arg, at = [], 0
-    for arg, exprs in zip(k.outputs, outputs):
-        per_arg.append((arg.name, flat[at:at + len(exprs)]))
+    for (name, _), exprs in zip(targets, outputs):
+        per_arg.append((name, flat[at:at + len(exprs)]))
         at += len(exprs)
     pr = CPrinter()
-    lines = scalar_trig(trig, pr)
+    lines = (tail.declarations() if tail else []) + scalar_trig(trig, pr)
     lines += [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
     lines += [f"    {name}[{i}] = {pr(e)};" for name, exprs in per_arg for i, e in enumerate(exprs)]
+    lines += list(tail.lines) if tail else []
+    pr.ops.update(tail.ops if tail else {})
     unused = [f"    (void){a.name};" for a in k.spec.shared + k.inputs if a.name not in used]
     lanes = k.name in LANE_KERNELS
+    if lanes and (tail or k.name in WIDE_KERNELS):
+        raise AssertionError(f"{k.name}: a kernel with a C tail or a wide body has no lanes")
     vbody = vector_body(trig, live, per_arg, [a.name for a in k.inputs]) if lanes else []
     ops = dict(sorted(pr.ops.items()))
     ops["total"] = sum(pr.ops.values())
@@ -74,7 +82,8 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     fill.update(body="\n".join(unused + lines), ops=ops["total"],
                 vbody="\n".join(unused + vbody))
     decl = template("kernel.h.in").substitute(fill)
-    defn = template("kernel_lanes.c.in" if lanes else "kernel.c.in").substitute(fill)
+    name = "kernel_wide.c.in" if k.name in WIDE_KERNELS else "kernel.c.in"
+    defn = template("kernel_lanes.c.in" if lanes else name).substitute(fill)
     return decl, defn, ops
 
 

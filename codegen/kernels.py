@@ -130,13 +130,13 @@ def _regressor(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 
 def _rnea_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
-    dq, dqd = rnea_partials(p, c, s, _loc(p, c, s), s.qdd)
+    dq, dqd = rnea_partials(p, c, s, _loc(p, c, s))
     return [sum(dq, []) + sum(dqd, [])]
 
 
 def _forward_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
-    dq, dqd, minv = forward_partials(p, c, s, _loc(p, c, s))
-    return [sum(dq, []) + sum(dqd, []) + sum(minv, [])]
+    # The scratch arrays of its C tail (derivatives.kernel_tail), which writes the output.
+    return [sum(m, []) for m in forward_partials(p, c, s, _loc(p, c, s))]
 
 
 BUILDERS: dict[str, Build] = {
