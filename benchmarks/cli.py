@@ -555,6 +555,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         c_loop.remove(work)
         progress.close()
+    if "ops" not in run.extra:  # the codegen stage was skipped: the checkout's manifest
+        manifest_ops(run, args.generated)
     _final_state_checks(run)
     total = time.perf_counter() - started
     machine = report.machine_info({
@@ -585,6 +587,17 @@ def default_json_path(quick: bool) -> Path | None:
     return RESULTS_DIR / f"bench-{stamp}{'-quick' if quick else ''}.json"
 
 
+def manifest_ops(run: Run, explicit: Path | None) -> None:
+    """The operation counts of the generated C's manifest (``--generated DIR`` or
+    ./generated/<prefix>, when its chain hash is the robot's) into ``run.extra``."""
+    gen = c_loop.find_generated(run.robot, explicit)
+    if isinstance(gen, Skip):
+        run.extra["ops_missing"] = gen.reason
+        return
+    run.extra["generated_dir"] = str(gen)
+    run.extra["ops"] = json.loads((gen / "manifest.json").read_text())["kernels"]
+
+
 def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: bool) -> None:
     out = sys.stdout
     mode = "quick (CI)" if quick else "full"
@@ -600,8 +613,9 @@ def _print(run: Run, baselines: list[str], machine: dict, total: float, quick: b
             out.write(f"note: baseline {b!r} matched no measured path (paths: "
                       f"{', '.join(sorted(paths))})\n")
     src = run.extra.get("generated_dir", "")
+    missing = run.extra.get("ops_missing", "no generated C found")
     out.write(report.ops_table(run.extra.get("ops", {}),
-                                     f"manifest of {src}" if src else "no generated C found")
+                               f"manifest of {src}" if src else missing)
               + "\n\n")
     if run.checks:
         out.write("sanity checks: " + "; ".join(f"{k} = {_short(v)}"

@@ -146,14 +146,16 @@ def ops_table(ops: dict, source: str) -> str:
     """Our operation counts beside the published hand-optimised PUMA figures."""
     if not ops:
         return f"operation counts: not available ({source})"
+    w = max(18, 2 + max(len(k) for k in ops))
     lines = [f"operation counts ({source}); published: SYM package, hand-optimised 6-DOF PUMA",
-             f"  {'kernel':<18}{'add':>6}{'mul':>6}{'div':>5}{'sin/cos':>8}{'flops':>7}"
-             f"{'published':>11}"]
+             f"  {'kernel':<{w}}{'add':>6}{'mul':>6}{'div':>5}{'sin/cos':>8}{'calls':>6}"
+             f"{'flops':>7}{'published':>11}"]
     for k, c in ops.items():
         flops = c.get("add", 0) + c.get("mul", 0) + c.get("div", 0)
         pub = PUBLISHED_OPS.get(k)
-        lines.append(f"  {k:<18}{c.get('add', 0):>6}{c.get('mul', 0):>6}{c.get('div', 0):>5}"
-                     f"{c.get('call', 0):>8}{flops:>7}{pub if pub else '':>11}")
+        lines.append(f"  {k:<{w}}{c.get('add', 0):>6}{c.get('mul', 0):>6}{c.get('div', 0):>5}"
+                     f"{c.get('sincos', 0):>8}{c.get('call', 0):>6}{flops:>7}"
+                     f"{pub if pub else '':>11}")
     return "\n".join(lines)
 
 
