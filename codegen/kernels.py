@@ -2,7 +2,8 @@
 
 The spec says what a kernel is called, takes and returns (data, no sympy); this module only
 says how to compute it. A build function fills a :class:`~.program.Program` and returns
-one list of expressions per output argument, in the spec's order.
+one list of expressions per output argument, in the spec's order (for a kernel with a C
+tail, :func:`.derivatives.kernel_tail`, one per scratch array of the tail instead).
 """
 
 from __future__ import annotations
