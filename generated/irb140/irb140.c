@@ -43,7 +43,9 @@ static inline double irbf_sign(double x)
  * derivatives: 69 KB of SSE2, 55 KB of AVX2, 2.3x faster). fp-contract=off: both versions
  * round alike. GCC on x86-64 only (target and optimize attributes); IRBF_NO_CLONES (the
  * sanitizer builds) compiles it for the baseline and always runs it, so it is tested. */
-#if defined(IRBF_NO_CLONES)
+#if defined(IRBF_NO_WIDE) /* the baseline body only (tests/dynamics/test_derivatives.py) */
+#define IRBF_WIDE 0
+#elif defined(IRBF_NO_CLONES)
 #define IRBF_WIDE 1
 #define IRBF_WIDE_TARGET
 #define irbf_wide_ok() 1

@@ -10,6 +10,10 @@ derivative away from qd = 0): 1e-6. linearize is checked against both.
 
 from __future__ import annotations
 
+import subprocess
+from pathlib import Path
+
+import cffi
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -17,6 +21,8 @@ from support.figures import count
 from support.pin_reference import PinReference
 from support.random_robots import random_urdf
 from support.tolerances import DYNAMICS_RTOL, assert_close
+
+from irb140_fast._cffi_build import CSRC
 
 N_STATES = 1000
 FD_RTOL = 1e-6
@@ -240,3 +246,36 @@ def test_bad_input_names_the_argument(irb140):
         irb140.rnea_derivatives(np.zeros(6), np.zeros(5), np.zeros(6))
     with pytest.raises(ValueError, match="tau"):
         irb140.linearize(np.zeros(6), np.zeros(6), [0, 0, np.nan, 0, 0, 0])
+
+
+def test_baseline_body_matches_the_wide_one(irb140, tmp_path):
+    """The derivative kernels run their AVX2 body where the CPU has it (every other test
+    here); the baseline body, identical C compiled without -mavx2 (-DIRBF_NO_WIDE), must give
+    the same numbers: both round alike (fp-contract=off), so bit for bit."""
+    gen = Path(__file__).resolve().parents[2] / "generated" / "irb140"
+    so = tmp_path / "baseline.so"
+    subprocess.run(["gcc", "-O1", "-std=c99", "-fno-math-errno", "-shared", "-fPIC",
+                    "-DIRBF_NO_WIDE", f"-I{CSRC}", f"-I{gen}", str(gen / "irb140.c"),
+                    "-lm", "-o", str(so)], check=True, capture_output=True)
+    assert b"_eval_wide" not in so.read_bytes()  # (its symbol table) the baseline only
+    ffi = cffi.FFI()
+    ffi.cdef("int irb140_rnea_derivatives(const double*, const double*, const double*,"
+             " const double*, double*);"
+             "int irb140_forward_dynamics_derivatives(const double*, const double*,"
+             " const double*, const double*, double*);")
+    lib = ffi.dlopen(str(so))
+    rng = np.random.default_rng(1240)
+    theta = np.ascontiguousarray(irb140.theta)
+    q, qd, x = _states(irb140, rng, 200)
+    for name, size, ours in (("rnea_derivatives", 2, irb140.rnea_derivatives_stacked),
+                             ("forward_dynamics_derivatives", 3,
+                              irb140.forward_dynamics_derivatives_stacked)):
+        want = ours(q, qd, x)
+        got = np.empty_like(want)
+        for k in range(len(q)):
+            out = np.empty((size, 6, 6))
+            args = [ffi.from_buffer("double[]", np.ascontiguousarray(a))
+                    for a in (theta, q[k], qd[k], x[k])]
+            assert getattr(lib, f"irb140_{name}")(*args, ffi.from_buffer("double[]", out)) == 0
+            got[k] = out
+        assert np.array_equal(got, want), (name, np.abs(got - want).max())
