@@ -82,8 +82,8 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     fill.update(body="\n".join(unused + lines), ops=ops["total"],
                 vbody="\n".join(unused + vbody))
     decl = template("kernel.h.in").substitute(fill)
-    name = "kernel_wide.c.in" if k.name in WIDE_KERNELS else "kernel.c.in"
-    defn = template("kernel_lanes.c.in" if lanes else name).substitute(fill)
+    plain = "kernel_wide.c.in" if k.name in WIDE_KERNELS else "kernel.c.in"
+    defn = template("kernel_lanes.c.in" if lanes else plain).substitute(fill)
     return decl, defn, ops
 
 
