@@ -5,6 +5,10 @@
  *   lateral offset b = 0.0 m, arm triangle L2 = 0.36 m, L3 = 0.37999999999999995 m, beta = 0.0 rad. */
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include "irbf_model.h"
 #include "irb140_ik.h"
 
@@ -294,7 +298,7 @@ long irb140_ik_track(long count, const double* theta, const double* T, const dou
 /* Every solution ------------------------------------------------------------------------ */
 
 #define IK_TURNS 3  /* most whole-turn positions of one joint */
-#define IK_SORT 48  /* solutions sorted through the index arrays below */
+#define IK_SORT 48  /* solutions sorted through the stack arrays below */
 
 /* The turns of one distinct valid branch: n[j] positions x[j][0..n[j]-1] of joint j and
  * their squared distances d[j][.] to the seed. */
@@ -312,26 +316,30 @@ static int irb140_ik_same(const double* a, const double* b)
     return 1;
 }
 
-/* Positions of joint j of solution x (inside the limits) for seed s. */
+/* Positions of joint j of solution x (inside the limits) for seed s, each stored with its
+ * squared distance as it is made (reading the position back would stall the store). */
 static void irb140_ik_positions(irb140_ik_turns* t, int j, double x, double s)
 {
     const double lo = irb140_ik_lower[j], hi = irb140_ik_upper[j];
-    int n = 1;
-    t->x[j][0] = x;
+    double* px = t->x[j];
+    double* pd = t->d[j];
+    int n = 0;
+#define IK_PUT(value) do { const double v_ = (value); px[n] = v_; pd[n++] = (v_ - s) * (v_ - s); } while (0)
     if (irb140_ik_wide[j] && !irb140_ik_bounded[j]) {
-        t->x[j][0] = x + IK_2PI * nearbyint((s - x) / IK_2PI);
+        IK_PUT(x + IK_2PI * nearbyint((s - x) / IK_2PI));
     } else if (irb140_ik_wide[j]) {
         const double k0 = ceil((lo - 1e-12 - x) / IK_2PI);
         const double k1 = floor((hi + 1e-12 - x) / IK_2PI);
-        n = 0;
         for (double k = k0; k <= k1 && n < IK_TURNS; k += 1.0) {
             const double v = x + IK_2PI * k;
-            t->x[j][n++] = v < lo ? lo : (v > hi ? hi : v);
+            IK_PUT(v < lo ? lo : (v > hi ? hi : v));
         }
-        if (n == 0) t->x[j][n++] = x;
+        if (n == 0) IK_PUT(x);
+    } else {
+        IK_PUT(x);
     }
+#undef IK_PUT
     t->n[j] = n;
-    for (int i = 0; i < n; ++i) t->d[j][i] = (t->x[j][i] - s) * (t->x[j][i] - s);
 }
 
 /* Solution number m of branch t (turns of joint 1 slowest) into row, returns its key. */
@@ -347,40 +355,134 @@ static double irb140_ik_pick(const irb140_ik_turns* t, int m, double* row)
     return key;
 }
 
-/* Stable order of keys[0..n-1] (inside [lo, hi]) into ord, with the sorted keys in sk: a
- * counting sort into n equal-width buckets of [lo, hi], then an insertion sort, which moves
- * keys only within a bucket. The keys are sums of six spread terms, so buckets hold a few
- * each: about 10 ns a key, where a merge sort's unpredictable branches cost 40 (UR5, 227
- * solutions). start (n + 1): scratch. */
-static void irb140_ik_sort(const double* keys, int n, double lo, double hi, double* sk,
-                              int* ord, int* start)
+/* The keys (sums of squared differences to the seed, joint 1 first: the same sums, bit for
+ * bit, as the fallback's and numpy's) and the packed codes (branch b, then 4 bits of turn
+ * digit a joint) of branch t's solutions, in generation order (turns of joint 1 slowest):
+ * joint by joint every entry is replaced by its n[j] children, in place from the back, so
+ * a solution costs about two additions instead of six. Returns how many. */
+static int irb140_ik_expand(const irb140_ik_turns* t, int b, double* keys, int* code)
+{
+    int len = 1;
+    keys[0] = 0.0;
+    code[0] = b;
+    for (int j = 0; j < 6; ++j) {
+        const int n = t->n[j];
+        const double* d = t->d[j];
+        if (n == 1) {
+            for (int e = 0; e < len; ++e) {
+                keys[e] += d[0];
+                code[e] <<= 4;
+            }
+        } else if (n == 2) {
+            for (int e = len - 1; e >= 0; --e) {
+                const double k = keys[e];
+                const int c = code[e] << 4;
+                keys[2*e] = k + d[0];
+                keys[2*e + 1] = k + d[1];
+                code[2*e] = c;
+                code[2*e + 1] = c | 1;
+            }
+        } else {
+            for (int e = len - 1; e >= 0; --e) {
+                const double k = keys[e];
+                const int c = code[e] << 4;
+                for (int i = n - 1; i >= 0; --i) {
+                    keys[n*e + i] = k + d[i];
+                    code[n*e + i] = c | i;
+                }
+            }
+        }
+        len *= n;
+    }
+    return len;
+}
+
+/* Stable sort of (keys, code)[0..n-1] (keys inside [lo, hi]) into (sk, sc): a counting
+ * sort into n equal-width buckets of [lo, hi], then an insertion sort, which moves keys
+ * only within a bucket. The keys are sums of six spread terms, so buckets hold a few each:
+ * linear time with few mispredicted branches, where a merge sort's cost 40 ns a key.
+ * start (n + 1), bucket (n): scratch. */
+static void irb140_ik_sort(const double* keys, const int* code, int n, double lo,
+                              double hi, double* sk, int* sc, int* start,
+                              unsigned short* bucket)
 {
     const double scale = hi > lo ? (n - 1) / (hi - lo) : 0.0;
-#define IK_BUCKET(k) ((int)(((k) - lo) * scale) < n - 1 ? (int)(((k) - lo) * scale) : n - 1)
     for (int b = 0; b <= n; ++b) start[b] = 0;
-    for (int i = 0; i < n; ++i) ++start[IK_BUCKET(keys[i]) + 1];
+    for (int i = 0; i < n; ++i) {
+        const int at = (int)((keys[i] - lo) * scale);
+        bucket[i] = (unsigned short)(at < n - 1 ? at : n - 1);
+    }
+    for (int i = 0; i < n; ++i) ++start[bucket[i] + 1];
     for (int b = 0; b < n; ++b) start[b + 1] += start[b];
     for (int i = 0; i < n; ++i) {  /* stable: generation order within a bucket */
-        const int at = start[IK_BUCKET(keys[i])]++;
+        const int at = start[bucket[i]]++;
         sk[at] = keys[i];
-        ord[at] = i;
+        sc[at] = code[i];
     }
     for (int i = 1; i < n; ++i) {
         const double k = sk[i];
-        const int o = ord[i];
+        if (!(sk[i - 1] > k)) continue;
+        const int c = sc[i];
         int at = i;
         for (; at > 0 && sk[at - 1] > k; --at) {
             sk[at] = sk[at - 1];
-            ord[at] = ord[at - 1];
+            sc[at] = sc[at - 1];
         }
         sk[at] = k;
-        ord[at] = o;
+        sc[at] = c;
     }
-#undef IK_BUCKET
 }
 
-int irb140_ik_all(const double* theta, const double* T, const double* seed, int kmax,
-                     double* q, int* count)
+/* The output of every solution is written with streaming stores where the target has them
+ * (SSE2) and q is 16-byte aligned: a batch's q is megabytes (a UR5 pose has about 230
+ * solutions, 11 kB), larger than the cache, and an ordinary store first reads each line
+ * it writes. */
+#if defined(__SSE2__)
+#define IK_STREAM(q) ((((uintptr_t)(q)) & 15) == 0)
+#else
+#define IK_STREAM(q) 0
+#endif
+
+/* NaN into q[0..n-1] (n even). */
+static void irb140_ik_nan(double* q, long n)
+{
+#if defined(__SSE2__)
+    if (IK_STREAM(q)) {
+        const __m128d v = _mm_set1_pd(NAN);
+        for (long i = 0; i < n; i += 2) _mm_stream_pd(q + i, v);
+        return;
+    }
+#endif
+    for (long i = 0; i < n; ++i) q[i] = NAN;
+}
+
+/* Rows 0..n-1 of q from the packed codes sc (branch, then a turn digit a joint). */
+static void irb140_ik_rows(const irb140_ik_turns* turns, const int* sc, int n, double* q)
+{
+#define IK_AT(j) t->x[j][(packed >> (4 * (5 - (j)))) & 15]
+#if defined(__SSE2__)
+    if (IK_STREAM(q)) {
+        for (int r = 0; r < n; ++r) {
+            const int packed = sc[r];
+            const irb140_ik_turns* t = &turns[packed >> 24];
+            _mm_stream_pd(q + 6*r, _mm_set_pd(IK_AT(1), IK_AT(0)));
+            _mm_stream_pd(q + 6*r + 2, _mm_set_pd(IK_AT(3), IK_AT(2)));
+            _mm_stream_pd(q + 6*r + 4, _mm_set_pd(IK_AT(5), IK_AT(4)));
+        }
+        return;
+    }
+#endif
+    for (int r = 0; r < n; ++r) {
+        const int packed = sc[r];
+        const irb140_ik_turns* t = &turns[packed >> 24];
+        for (int j = 0; j < 6; ++j) q[6*r + j] = IK_AT(j);
+    }
+#undef IK_AT
+}
+
+/* irb140_ik_all without the closing fence (see below). */
+static int irb140_ik_every(const double* theta, const double* T, const double* seed,
+                              int kmax, double* q, int* count)
 {
     static const double zero[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     double sols[48];
@@ -405,36 +507,32 @@ int irb140_ik_all(const double* theta, const double* T, const double* seed, int 
     }
     first[nb] = total;
     *count = total;
-    for (long i = 6L * (total > kmax ? 0 : total); i < 6L * kmax; ++i) q[i] = NAN;
+    irb140_ik_nan(q + 6L * (total > kmax ? 0 : total), 6L * kmax - 6L * (total > kmax ? 0 : total));
     if (total > kmax) return IRB140_IK_MORE;
     if (total <= IK_SORT) {
-        /* keys and packed turn digits (4 bits a joint, the branch above) in generation
-         * order, an odometer instead of divisions; then a stable sort of the keys. */
         double keys[IK_SORT], sk[IK_SORT], lo = INFINITY, hi = -INFINITY;
-        int code[IK_SORT], ord[IK_SORT], start[IK_SORT + 1];
-        for (int b = 0, m = 0; b < nb; ++b) {
-            const irb140_ik_turns* t = &turns[b];
-            int dg[6] = {0, 0, 0, 0, 0, 0};
-            for (int left = first[b + 1] - first[b]; left > 0; --left, ++m) {
-                double key = 0.0;
-                int packed = b;
-                for (int j = 0; j < 6; ++j) {
-                    key += t->d[j][dg[j]];
-                    packed = packed << 4 | dg[j];
+        int code[IK_SORT], sc[IK_SORT], start[IK_SORT + 1];
+        unsigned short bucket[IK_SORT];
+        for (int b = 0; b < nb; ++b) {
+            irb140_ik_expand(&turns[b], b, keys + first[b], code + first[b]);
+            /* The least and greatest key of the branch: rounding is monotonic, so the
+             * sums of each joint's least (greatest) term, in the same order, are keys. */
+            double least = 0.0, most = 0.0;
+            for (int j = 0; j < 6; ++j) {
+                const double* d = turns[b].d[j];
+                double a = d[0], z = d[0];
+                for (int i = 1; i < turns[b].n[j]; ++i) {
+                    a = d[i] < a ? d[i] : a;
+                    z = d[i] > z ? d[i] : z;
                 }
-                keys[m] = key;
-                code[m] = packed;
-                lo = key < lo ? key : lo;
-                hi = key > hi ? key : hi;
-                for (int j = 5; j >= 0 && ++dg[j] == t->n[j]; --j) dg[j] = 0;
+                least += a;
+                most += z;
             }
+            lo = least < lo ? least : lo;
+            hi = most > hi ? most : hi;
         }
-        irb140_ik_sort(keys, total, lo, hi, sk, ord, start);
-        for (int r = 0; r < total; ++r) {
-            const int packed = code[ord[r]];
-            const irb140_ik_turns* t = &turns[packed >> 24];
-            for (int j = 0; j < 6; ++j) q[6*r + j] = t->x[j][(packed >> (4 * (5 - j))) & 15];
-        }
+        irb140_ik_sort(keys, code, total, lo, hi, sk, sc, start, bucket);
+        irb140_ik_rows(turns, sc, total, q);
         return IRBF_OK;
     }
     /* More than IK_SORT (joints with many turns): stable insertion sort in q itself. */
@@ -456,14 +554,32 @@ int irb140_ik_all(const double* theta, const double* T, const double* seed, int 
     return IRBF_OK;
 }
 
+/* Streaming stores are weakly ordered: one fence before the results are handed over. */
+static void irb140_ik_fence(void)
+{
+#if defined(__SSE2__)
+    _mm_sfence();
+#endif
+}
+
+int irb140_ik_all(const double* theta, const double* T, const double* seed, int kmax,
+                     double* q, int* count)
+{
+    const int rc = irb140_ik_every(theta, T, seed, kmax, q, count);
+    irb140_ik_fence();
+    return rc;
+}
+
 long irb140_ik_all_batch(long count, const double* theta, const double* T,
                             const double* seed, int kmax, double* q, int* counts)
 {
-    for (long i = 0; i < count; ++i) {
-        if (irb140_ik_all(theta, T + 16*i, seed ? seed + 6*i : seed, kmax,
-                             q ? q + 6*kmax*i : q, counts + i) == IRBF_ERR_INPUT) return i + 1;
+    long rc = 0;
+    for (long i = 0; i < count && !rc; ++i) {
+        if (irb140_ik_every(theta, T + 16*i, seed ? seed + 6*i : seed, kmax,
+                               q ? q + 6L*kmax*i : q, counts + i) == IRBF_ERR_INPUT) rc = i + 1;
     }
-    return 0;
+    irb140_ik_fence();
+    return rc;
 }
 
 /* How far flange pose T is outside the reach (see the header). */
