@@ -41,8 +41,10 @@ static double irb140_ik_atan2(double y, double x)
     const double ax = fabs(x), ay = fabs(y);
     const double hi = ax > ay ? ax : ay, lo = ax > ay ? ay : ax;
     if (!(hi > 0.0)) return 0.0;
-    const int big = lo > 0.66 * hi;
-    const double r = big ? (lo - hi) / (lo + hi) : lo / hi;
+    /* The three choices below are data-dependent (mispredicted branches cost more than the
+     * arithmetic): each is made with a factor 0 or 1, exactly (x * 1 = x, x + 0 = x). */
+    const double big = lo > 0.66 * hi, swap = ay > ax, left = x < 0.0;
+    const double r = (lo - big * hi) / (hi + big * lo);
     const double z = r * r;
     const double p = (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z
                        - 7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z
@@ -50,11 +52,10 @@ static double irb140_ik_atan2(double y, double x)
     const double qq = ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z
                         + 4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z
                       + 1.945506571482613964425e2;
-    double a = r + r * z * (p / qq);
-    if (big) a += IK_PI_4;
-    if (ay > ax) a = IK_PI_2 - a;
-    if (x < 0.0) a = IK_PI - a;
-    return signbit(y) ? -a : a;
+    double a = r + r * z * (p / qq) + big * IK_PI_4;
+    a = swap * (IK_PI_2 - a) + (1.0 - swap) * a;
+    a = left * (IK_PI - a) + (1.0 - left) * a;
+    return copysign(a, y);
 }
 
 /* Wrap to [-pi, pi] (stored even on failure); then, if outside [lo, hi] (with
@@ -299,6 +300,7 @@ long irb140_ik_track(long count, const double* theta, const double* T, const dou
 
 #define IK_TURNS 3  /* most whole-turn positions of one joint */
 #define IK_SORT 48  /* solutions sorted through the stack arrays below */
+#define IK_SPREAD 2  /* buckets per key in the counting sort */
 
 /* The turns of one distinct valid branch: n[j] positions x[j][0..n[j]-1] of joint j and
  * their squared distances d[j][.] to the seed. */
@@ -308,10 +310,19 @@ typedef struct {
     double d[6][IK_TURNS];
 } irb140_ik_turns;
 
+/* Whether a and b are one solution: every joint equal mod 2 pi within 1e-09 rad. A
+ * difference d under 2.5 turns is compared with 0, 1 and 2 turns directly, which decides as
+ * remainder(d, 2 pi) would (near a match the subtraction is exact, by Sterbenz's lemma)
+ * without its library call; larger ones by remainder. */
 static int irb140_ik_same(const double* a, const double* b)
 {
     for (int j = 0; j < 6; ++j) {
-        if (fabs(remainder(a[j] - b[j], IK_2PI)) > 1e-09) return 0;
+        const double d = fabs(a[j] - b[j]), tol = 1e-09;
+        if (d < 2.5 * IK_2PI) {
+            if (d > tol && fabs(d - IK_2PI) > tol && fabs(d - 2.0 * IK_2PI) > tol) return 0;
+        } else if (fabs(remainder(d, IK_2PI)) > tol) {
+            return 0;
+        }
     }
     return 1;
 }
@@ -398,22 +409,28 @@ static int irb140_ik_expand(const irb140_ik_turns* t, int b, double* keys, int* 
 }
 
 /* Stable sort of (keys, code)[0..n-1] (keys inside [lo, hi]) into (sk, sc): a counting
- * sort into n equal-width buckets of [lo, hi], then an insertion sort, which moves keys
- * only within a bucket. The keys are sums of six spread terms, so buckets hold a few each:
- * linear time with few mispredicted branches, where a merge sort's cost 40 ns a key.
- * start (n + 1), bucket (n): scratch. */
+ * sort into 2n equal-width buckets of [lo, hi], then an insertion sort, which moves keys
+ * only within a bucket. The keys are sums of six spread terms, so buckets hold one or two
+ * each (more buckets: fewer moves, mispredicted, but a longer count): linear time with few
+ * mispredicted branches, where a merge sort's cost 40 ns a key. start (2n), bucket (n):
+ * scratch. */
 static void irb140_ik_sort(const double* keys, const int* code, int n, double lo,
                               double hi, double* sk, int* sc, int* start,
                               unsigned short* bucket)
 {
-    const double scale = hi > lo ? (n - 1) / (hi - lo) : 0.0;
-    for (int b = 0; b <= n; ++b) start[b] = 0;
+    const int nb = IK_SPREAD * n;
+    const double scale = hi > lo ? (nb - 1) / (hi - lo) : 0.0;
+    for (int b = 0; b < nb; ++b) start[b] = 0;
     for (int i = 0; i < n; ++i) {
         const int at = (int)((keys[i] - lo) * scale);
-        bucket[i] = (unsigned short)(at < n - 1 ? at : n - 1);
+        bucket[i] = (unsigned short)(at < nb - 1 ? at : nb - 1);
     }
-    for (int i = 0; i < n; ++i) ++start[bucket[i] + 1];
-    for (int b = 0; b < n; ++b) start[b + 1] += start[b];
+    for (int i = 0; i < n; ++i) ++start[bucket[i]];
+    for (int b = 0, sum = 0; b < nb; ++b) {  /* the running sum in a register */
+        const int c = start[b];
+        start[b] = sum;
+        sum += c;
+    }
     for (int i = 0; i < n; ++i) {  /* stable: generation order within a bucket */
         const int at = start[bucket[i]]++;
         sk[at] = keys[i];
@@ -511,7 +528,7 @@ static int irb140_ik_every(const double* theta, const double* T, const double* s
     if (total > kmax) return IRB140_IK_MORE;
     if (total <= IK_SORT) {
         double keys[IK_SORT], sk[IK_SORT], lo = INFINITY, hi = -INFINITY;
-        int code[IK_SORT], sc[IK_SORT], start[IK_SORT + 1];
+        int code[IK_SORT], sc[IK_SORT], start[IK_SPREAD * IK_SORT];
         unsigned short bucket[IK_SORT];
         for (int b = 0; b < nb; ++b) {
             irb140_ik_expand(&turns[b], b, keys + first[b], code + first[b]);
