@@ -41,10 +41,8 @@ static double irb140_ik_atan2(double y, double x)
     const double ax = fabs(x), ay = fabs(y);
     const double hi = ax > ay ? ax : ay, lo = ax > ay ? ay : ax;
     if (!(hi > 0.0)) return 0.0;
-    /* The three choices below are data-dependent (mispredicted branches cost more than the
-     * arithmetic): each is made with a factor 0 or 1, exactly (x * 1 = x, x + 0 = x). */
-    const double big = lo > 0.66 * hi, swap = ay > ax, left = x < 0.0;
-    const double r = (lo - big * hi) / (hi + big * lo);
+    const int big = lo > 0.66 * hi;
+    const double r = big ? (lo - hi) / (lo + hi) : lo / hi;
     const double z = r * r;
     const double p = (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z
                        - 7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z
@@ -52,10 +50,11 @@ static double irb140_ik_atan2(double y, double x)
     const double qq = ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z
                         + 4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z
                       + 1.945506571482613964425e2;
-    double a = r + r * z * (p / qq) + big * IK_PI_4;
-    a = swap * (IK_PI_2 - a) + (1.0 - swap) * a;
-    a = left * (IK_PI - a) + (1.0 - left) * a;
-    return copysign(a, y);
+    double a = r + r * z * (p / qq);
+    if (big) a += IK_PI_4;
+    if (ay > ax) a = IK_PI_2 - a;
+    if (x < 0.0) a = IK_PI - a;
+    return signbit(y) ? -a : a;
 }
 
 /* Wrap to [-pi, pi] (stored even on failure); then, if outside [lo, hi] (with
