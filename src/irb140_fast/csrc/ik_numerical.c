@@ -3,6 +3,8 @@
 #include <string.h>
 
 #include "ik_numerical.h"
+#include "linalg.h"
+#include "rng.h"
 
 #define NMAX IRBF_MAX_DOF
 #define PI 3.14159265358979323846
@@ -54,52 +56,7 @@ void irbf_ikn_default_options(irbf_ikn_options* o)
     o->rng_seed = 0;
 }
 
-/* xoshiro256** seeded by splitmix64 (the simulator's generator) ---------------------------- */
-
-static unsigned long long rotl(unsigned long long x, int k) { return (x << k) | (x >> (64 - k)); }
-
-static void rng_seed(unsigned long long* s, unsigned long long seed)
-{
-    for (int i = 0; i < 4; ++i) {
-        unsigned long long z = (seed += 0x9E3779B97F4A7C15ULL);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-        s[i] = z ^ (z >> 31);
-    }
-}
-
-static double rng_uniform(unsigned long long* s)  /* in (0, 1) */
-{
-    unsigned long long r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
-    s[2] ^= s[0]; s[3] ^= s[1]; s[1] ^= s[2]; s[0] ^= s[3];
-    s[2] ^= t; s[3] = rotl(s[3], 45);
-    return ((double)(r >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-}
-
-/* SO(3) log and the pose error ----------------------------------------------------------- */
-
-/* Rotation vector w (|w| <= pi) of the row-major rotation R; accurate near 0 and near pi. */
-static void log_so3(const double* R, double* w)
-{
-    double v[3] = {R[7] - R[5], R[2] - R[6], R[3] - R[1]};  /* 2 sin(t) axis */
-    double c = 0.5 * (R[0] + R[4] + R[8] - 1.0);
-    double s = 0.5 * sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    c = c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c);
-    double t = atan2(s, c);
-    if (c > -0.7) {  /* t < 2.35: t / sin t is well conditioned */
-        double k = s > 1e-8 ? t / s : 1.0 + t * t / 6.0;
-        for (int i = 0; i < 3; ++i) w[i] = 0.5 * k * v[i];
-        return;
-    }
-    /* near pi: the axis from the symmetric part (R + R^T)/2 - c I = (1 - c) a a^T */
-    int j = 0;
-    for (int i = 1; i < 3; ++i) if (R[4 * i] > R[4 * j]) j = i;
-    double a[3];
-    for (int i = 0; i < 3; ++i) a[i] = 0.5 * (R[3 * i + j] + R[3 * j + i]) - (i == j ? c : 0.0);
-    double len = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    double sign = (a[0] * v[0] + a[1] * v[1] + a[2] * v[2]) < 0.0 ? -1.0 : 1.0;
-    for (int i = 0; i < 3; ++i) w[i] = sign * t * a[i] / len;
-}
+/* The pose error (the SO(3) log is the simulator's, linalg.h) ---------------------------- */
 
 /* e = (p* - p; log(R* R^T)) at p->q; returns the fk status. */
 static int evaluate(const context* c, const double* Td, point* p)
@@ -113,7 +70,7 @@ static int evaluate(const context* c, const double* Td, point* p)
             D[3 * i + j] = Td[4 * i] * T[4 * j] + Td[4 * i + 1] * T[4 * j + 1]
                            + Td[4 * i + 2] * T[4 * j + 2];
     }
-    log_so3(D, p->e + 3);
+    irbfi_log_so3(D, p->e + 3);
     double a = 0.0, b = 0.0;
     for (int i = 0; i < 3; ++i) {
         a += p->e[i] * p->e[i];
@@ -362,7 +319,7 @@ static void random_configuration(const context* c, unsigned long long* s, double
     for (int j = 0; j < c->n; ++j) {
         double lo = fmax(c->lower[j], -PI), hi = fmin(c->upper[j], PI);
         if (lo > hi) lo = hi = clampd(0.0, c->lower[j], c->upper[j]);  /* range beyond +-pi */
-        q[j] = lo + (hi - lo) * rng_uniform(s);
+        q[j] = lo + (hi - lo) * irbfi_rng_uniform(s);
     }
 }
 
@@ -375,7 +332,7 @@ static int solve_pose(const context* c, const double* Td, const double* seed,
     point p;
     int far = out_of_reach(c, Td);
     int attempts = far ? 1 : c->opt.max_attempts;
-    rng_seed(s, stream);
+    irbfi_rng_seed(s, stream);
     *used = 0;
     best->E = INFINITY;
     for (int j = 0; j < n; ++j) p.q[j] = clampd(seed[j], c->lower[j], c->upper[j]);
