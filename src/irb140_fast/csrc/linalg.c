@@ -39,6 +39,56 @@ void irbfi_lu_solve(const double* a, const int* piv, int m, double* b)
     }
 }
 
+int irbfi_lu_factor_perm(double* a, int* perm, int m)
+{
+    if (m < 1 || m > IRBFI_LU_MAX) return 0;
+    for (int i = 0; i < m; ++i) perm[i] = i;
+    for (int k = 0; k < m; ++k) {
+        int p = k;
+        for (int i = k + 1; i < m; ++i)
+            if (fabs(a[i * m + k]) > fabs(a[p * m + k])) p = i;
+        if (!(fabs(a[p * m + k]) > 0.0) || !isfinite(a[p * m + k])) return 0;
+        if (p != k) {
+            int tp = perm[k]; perm[k] = perm[p]; perm[p] = tp;
+            for (int j = 0; j < m; ++j) {
+                double tmp = a[k * m + j]; a[k * m + j] = a[p * m + j]; a[p * m + j] = tmp;
+            }
+        }
+        const double inv = 1.0 / a[k * m + k];
+        a[k * m + k] = inv;
+        for (int i = k + 1; i < m; ++i) {
+            double l = a[i * m + k] *= inv;
+            for (int j = k + 1; j < m; ++j) a[i * m + j] -= l * a[k * m + j];
+        }
+    }
+    return 1;
+}
+
+/* Row-oriented substitutions (a dot product per row, contiguous in the row-major factors),
+ * two partial sums per row so the additions need not wait on each other. */
+void irbfi_lu_solve_perm(const double* a, const int* perm, int m, double* b)
+{
+    double x[IRBFI_LU_MAX];
+    for (int i = 0; i < m; ++i) x[i] = b[perm[i]];
+    for (int i = 1; i < m; ++i) {
+        const double* row = a + i * m;
+        double s0 = x[i], s1 = 0.0;
+        int k = 0;
+        for (; k + 1 < i; k += 2) { s0 -= row[k] * x[k]; s1 -= row[k + 1] * x[k + 1]; }
+        if (k < i) s0 -= row[k] * x[k];
+        x[i] = s0 + s1;
+    }
+    for (int i = m - 1; i >= 0; --i) {
+        const double* row = a + i * m;
+        double s0 = x[i], s1 = 0.0;
+        int j = i + 1;
+        for (; j + 1 < m; j += 2) { s0 -= row[j] * x[j]; s1 -= row[j + 1] * x[j + 1]; }
+        if (j < m) s0 -= row[j] * x[j];
+        x[i] = (s0 + s1) * row[i];
+    }
+    for (int i = 0; i < m; ++i) b[i] = x[i];
+}
+
 int irbfi_cholesky_factor(double* a, int m)
 {
     for (int j = 0; j < m; ++j) {

@@ -8,6 +8,15 @@
 int irbfi_lu_factor(double* a, int* piv, int m);
 /* Solve a x = b in place (b (m) becomes x) with the factors of irbfi_lu_factor. */
 void irbfi_lu_solve(const double* a, const int* piv, int m, double* b);
+/* LU with partial pivoting for many solves with one matrix (the Newton matrix of SDIRK3): as
+ * irbfi_lu_factor, but perm (m) is the composed row order (row i of the factors is row
+ * perm[i] of a) and the diagonal holds the reciprocals 1 / u_kk, so irbfi_lu_solve_perm
+ * gathers b once and multiplies instead of dividing. Returns 1, or 0 if a is singular or
+ * m is outside 1..IRBFI_LU_MAX. */
+#define IRBFI_LU_MAX 48  /* largest m of the _perm pair: 3 IRBF_MAX_DOF (q, qd, z) */
+int irbfi_lu_factor_perm(double* a, int* perm, int m);
+/* Solve a x = b in place (b (m) becomes x) with the factors of irbfi_lu_factor_perm. */
+void irbfi_lu_solve_perm(const double* a, const int* perm, int m, double* b);
 /* Cholesky factor L (lower, in place; the strict upper triangle is left as is) of the
  * symmetric positive definite m x m row-major a. Returns 1, or 0 if a is not (numerically)
  * positive definite or not finite. */

@@ -50,6 +50,7 @@ void irbf_sim_seed(irbf_sim_state* st, unsigned long long seed)
     st->newton_iterations = 0;
     st->splits = 0;
     st->jac_hg = 0.0;
+    st->newton_eta = 1.0;
 }
 
 void irbfi_draw_noise(const irbf_sim* s, irbf_sim_state* st)

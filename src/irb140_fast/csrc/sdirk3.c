@@ -1,4 +1,5 @@
 /* sdirk3.c: the implicit integrator of the simulator, for stiff loops (see sim.h). */
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -8,8 +9,15 @@
 
 /* ---- SDIRK3: Alexander's 3-stage, L-stable, stiffly accurate, order 3 --------------------
  * Stage i solves Y = base_i + h gamma f(t + c_i h, Y) by simplified Newton with the matrix
- * I - h gamma J, J = df/dx (analytic: irbfi_derivative_jacobian), kept while Newton converges in a few
- * iterations. L-stability damps the unresolved poles (PD on a light wrist) instead of
+ * I - h gamma J, J = df/dx (analytic: irbfi_derivative_jacobian) at a step start. The policy
+ * is Hairer & Wanner's (Solving ODEs II, IV.8): the contraction rate theta = |dY_k| / |dY_k-1|
+ * gives the error left, eta |dY_k| with eta = theta / (1 - theta), which stops the iteration
+ * (the first iteration uses the last stage's eta^0.8); a stage that contracts slower than
+ * THETA_REFRESH, or takes more than NEWTON_SLOW iterations, asks for a fresh J (now, at the
+ * step start, if J is older than the step; else at the next step), and a stale J that cannot
+ * reach the tolerance within NEWTON_MAX iterations at its rate is dropped at once. The
+ * Jacobian is cheap next to the iterations it saves: the analytic J costs a few residuals.
+ * L-stability damps the unresolved poles (PD on a light wrist) instead of
  * amplifying them as an explicit step does.
  * Torque saturation makes f only piecewise smooth: where a joint's clip switches inside the
  * step, the Jacobian of the step start is wrong on the other side of the kink and simplified
@@ -20,7 +28,8 @@
 
 #define SDIRK_GAMMA 0.43586652150845899942
 #define NEWTON_MAX 8          /* iterations before refactoring with a fresh Jacobian */
-#define NEWTON_SLOW 4         /* more than this: refresh the Jacobian for the next stage */
+#define NEWTON_SLOW 3         /* more than this: refresh the Jacobian */
+#define THETA_REFRESH 0.02    /* a converged stage contracting slower: refresh the Jacobian */
 #define NEWTON_TOL 1e-12      /* on |dY| / (1 + |Y|) */
 #define NEWTON_FLOOR 1e3      /* a stalled iteration below NEWTON_FLOOR * tol is round-off */
 #define NEWTON_DAMPED_MAX 20  /* full-Newton iterations of the last attempt of a stage */
@@ -49,7 +58,7 @@ static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* t
     for (int i = 0; i < m * m; ++i) a[i] *= -hg;
     for (int i = 0; i < m; ++i) a[i * m + i] += 1.0;
     st->jacobians += 1;
-    st->jac_valid = irbfi_lu_factor(a, st->jac_piv, m);
+    st->jac_valid = irbfi_lu_factor_perm(a, st->jac_piv, m);
     st->jac_hg = hg;
     return st->jac_valid ? IRBF_OK : IRBF_ERR_OUTPUT;
 }
@@ -82,25 +91,38 @@ static int stage_residual(const irbf_sim* s, irbf_sim_state* st, const double* t
 /* Simplified Newton on stage Y = base + hg f(t, Y) from the guess in y, with the stored
  * factors. Returns the iterations used (> 0) once converged, SDIRK_FAILED if not (or stalled
  * on a stale Jacobian, or a loop evaluation failed at an iterate: *rc_out gets its status).
- * Converged: the update is below tolerance, or, with a fresh Jacobian, it has stalled at the
- * round-off floor of f (the wrist's M^-1 is ~1e5, so f carries absolute round-off far above
- * eps |Y|). *worst: the component farthest from convergence. */
+ * Converged: the error left (eta |dY|, or |dY| when that is smaller) is below tolerance, or,
+ * with a fresh Jacobian, the update has stalled at the round-off floor of f (the wrist's
+ * M^-1 is ~1e5, so f carries absolute round-off far above eps |Y|). *theta: the last
+ * contraction rate (0 after one iteration); *worst: the component farthest from convergence. */
 static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
                         const double* ref, double t, double hg, const double* base, double* y,
-                        int fresh, int* worst_at, int* rc_out)
+                        int fresh, double* theta_out, int* worst_at, int* rc_out)
 {
     const int m = 3 * s->plant->n;
     double r[3 * IRBF_MAX_DOF], previous = INFINITY;
+    double eta = pow(fmax(st->newton_eta, DBL_EPSILON), 0.8);  /* H & W's first estimate */
+    *theta_out = 0.0;
     for (int it = 1; it <= NEWTON_MAX; ++it) {
         int rc = stage_residual(s, st, tau_held, ref, t, hg, base, y, r);
         if (rc != IRBF_OK) { *rc_out = rc; return SDIRK_FAILED; }
         st->newton_iterations += 1;
-        irbfi_lu_solve(st->jac_lu, st->jac_piv, m, r);
+        irbfi_lu_solve_perm(st->jac_lu, st->jac_piv, m, r);
         for (int i = 0; i < m; ++i) y[i] += r[i];
         double worst = scaled_norm(m, r, y, worst_at);
-        if (worst <= 1.0) return it;
-        if (worst > 0.5 * previous)  /* stalled: round-off if J is fresh, else J is stale */
-            return fresh && worst <= NEWTON_FLOOR ? it : SDIRK_FAILED;
+        if (it > 1) {
+            double theta = worst / previous;
+            *theta_out = theta;
+            if (!(theta <= 0.5))  /* stalled: round-off if J is fresh, else J is stale */
+                return fresh && worst <= NEWTON_FLOOR ? it : SDIRK_FAILED;
+            eta = theta / (1.0 - theta);
+            /* A stale J that cannot reach the tolerance in the iterations left: drop it now. */
+            if (!fresh && pow(theta, NEWTON_MAX - it) * eta * worst > 1.0) return SDIRK_FAILED;
+        }
+        if (worst <= 1.0 || eta * worst <= 1.0) {
+            st->newton_eta = eta;
+            return it;
+        }
         previous = worst;
     }
     return SDIRK_FAILED;
@@ -125,7 +147,7 @@ static int sdirk_newton_damped(const irbf_sim* s, irbf_sim_state* st, const doub
             return SDIRK_FAILED;
         }
         memcpy(dy, r, (size_t)m * sizeof(double));
-        irbfi_lu_solve(st->jac_lu, st->jac_piv, m, dy);
+        irbfi_lu_solve_perm(st->jac_lu, st->jac_piv, m, dy);
         double lambda = 1.0, res_t = INFINITY;
         for (int k = 0; k <= NEWTON_BACKTRACK; ++k, lambda *= 0.5) {
             for (int i = 0; i < m; ++i) yt[i] = y[i] + lambda * dy[i];
@@ -158,6 +180,7 @@ static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_
     const int n = s->plant->n, m = 3 * n;
     const double hg = h * SDIRK_GAMMA;
     double k[3][3 * IRBF_MAX_DOF], base[3 * IRBF_MAX_DOF];
+    int jac_here = 0, refresh_next = 0;  /* J factored at (t, x); a fresh J wanted next step */
     for (int stage = 0; stage < 3; ++stage) {
         for (int i = 0; i < m; ++i) {
             base[i] = x[i];
@@ -172,13 +195,15 @@ static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_
                                                         ref_at + 2 * n, NULL) == IRBF_OK
                           ? ref_at : NULL;
         int used = SDIRK_FAILED;
+        double theta = 0.0;
         for (int attempt = 0; attempt < 2 && used == SDIRK_FAILED; ++attempt) {
             int fresh = !st->jac_valid || st->jac_hg != hg || attempt, rc = IRBF_OK;
             if (fresh && (rc = sdirk_refactor(s, st, tau_held, t, x, hg)) != IRBF_OK)
                 return rc;  /* the loop fails at the (valid) step start itself */
+            jac_here |= fresh;
             if (attempt) memcpy(xs, base, (size_t)m * sizeof(double));
-            used = sdirk_newton(s, st, tau_held, ref, ts, hg, base, xs, fresh, worst_at,
-                                rc_out);
+            used = sdirk_newton(s, st, tau_held, ref, ts, hg, base, xs, fresh, &theta,
+                                worst_at, rc_out);
         }
         if (used == SDIRK_FAILED) {  /* simplified Newton fails even with a fresh J */
             memcpy(xs, base, (size_t)m * sizeof(double));
@@ -186,12 +211,17 @@ static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_
             used = sdirk_newton_damped(s, st, tau_held, ref, ts, hg, base, xs, worst_at,
                                        rc_out);
             st->jac_valid = 0;  /* factored at a stage iterate: not for the next stage */
+            jac_here = 0;
             if (used == SDIRK_FAILED) return SDIRK_FAILED;
         }
         *rc_out = IRBF_OK;
-        if (used > NEWTON_SLOW) st->jac_valid = 0;  /* J has aged: refresh it next stage */
+        if (used > NEWTON_SLOW || theta > THETA_REFRESH) {  /* J has aged */
+            if (jac_here) refresh_next = 1;  /* already at this step start: at the next one */
+            else st->jac_valid = 0;          /* refresh it for the next stage */
+        }
         for (int i = 0; i < m; ++i) k[stage][i] = (xs[i] - base[i]) / hg;
     }
+    if (refresh_next) st->jac_valid = 0;
     memcpy(xn, xs, (size_t)m * sizeof(double));  /* stiffly accurate: x_n+1 = Y_3 */
     memcpy(st->k_last, k[2], (size_t)m * sizeof(double));
     st->k_valid = 1;

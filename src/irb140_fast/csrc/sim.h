@@ -240,6 +240,7 @@ typedef struct irbf_sim_state {
     int jac_piv[3 * IRBF_MAX_DOF];
     int jac_valid;                   /* 0: refactor before the next implicit stage */
     double jac_hg;                   /* h gamma of the factors (a split step changes h) */
+    double newton_eta;               /* theta / (1 - theta) of the last converged stage */
     int k_valid;                     /* 1: k_last predicts the next step's first stage */
     double k_last[3 * IRBF_MAX_DOF]; /* last stage derivative of the previous step */
     long jacobians;                  /* Jacobians computed */
