@@ -29,7 +29,7 @@
 #define SDIRK_GAMMA 0.43586652150845899942
 #define NEWTON_MAX 8          /* iterations before refactoring with a fresh Jacobian */
 #define NEWTON_SLOW 3         /* more than this: refresh the Jacobian */
-#define THETA_REFRESH 0.02    /* a converged stage contracting slower: refresh the Jacobian */
+#define THETA_REFRESH 0.002   /* a converged stage contracting slower: refresh the Jacobian */
 #define NEWTON_TOL 1e-12      /* on |dY| / (1 + |Y|) */
 #define NEWTON_FLOOR 1e3      /* a stalled iteration below NEWTON_FLOOR * tol is round-off */
 #define NEWTON_DAMPED_MAX 20  /* full-Newton iterations of the last attempt of a stage */
