@@ -89,6 +89,25 @@ void irbfi_lu_solve_perm(const double* a, const int* perm, int m, double* b)
     for (int i = 0; i < m; ++i) b[i] = x[i];
 }
 
+void irbfi_lu_inverse_t(const double* lu, const int* perm, int m, double* inv_t)
+{
+    for (int j = 0; j < m; ++j) {
+        double* col = inv_t + j * m;
+        for (int i = 0; i < m; ++i) col[i] = i == j ? 1.0 : 0.0;
+        irbfi_lu_solve_perm(lu, perm, m, col);
+    }
+}
+
+void irbfi_inverse_t_apply(const double* restrict inv_t, int m, const double* restrict b,
+                           double* restrict x)
+{
+    for (int i = 0; i < m; ++i) x[i] = 0.0;
+    for (int j = 0; j < m; ++j) {
+        const double bj = b[j], *row = inv_t + j * m;
+        for (int i = 0; i < m; ++i) x[i] += row[i] * bj;
+    }
+}
+
 int irbfi_cholesky_factor(double* a, int m)
 {
     for (int j = 0; j < m; ++j) {

@@ -17,6 +17,12 @@ void irbfi_lu_solve(const double* a, const int* piv, int m, double* b);
 int irbfi_lu_factor_perm(double* a, int* perm, int m);
 /* Solve a x = b in place (b (m) becomes x) with the factors of irbfi_lu_factor_perm. */
 void irbfi_lu_solve_perm(const double* a, const int* perm, int m, double* b);
+/* The transposed inverse inv_t (m x m, row-major: row j is column j of a^-1) from the
+ * factors of irbfi_lu_factor_perm. */
+void irbfi_lu_inverse_t(const double* lu, const int* perm, int m, double* inv_t);
+/* x = a^-1 b (b, x (m), distinct) from inv_t of irbfi_lu_inverse_t: a sum of the rows of
+ * inv_t, independent lanes (vectorised) instead of substitutions that wait on each other. */
+void irbfi_inverse_t_apply(const double* inv_t, int m, const double* b, double* x);
 /* Cholesky factor L (lower, in place; the strict upper triangle is left as is) of the
  * symmetric positive definite m x m row-major a. Returns 1, or 0 if a is not (numerically)
  * positive definite or not finite. */

@@ -43,14 +43,15 @@ static const double SDIRK_A[3][2] = {
     {1.20849664917601007033, -0.64436317068446906975},
 };
 
-/* Factor I - hg J at (t, x) for the step gamma h = hg, J the closed-loop Jacobian: analytic
- * (irbfi_derivative_jacobian), or by forward differences when s->fd_jacobian is set.
+/* Invert I - hg J at (t, x) for the step gamma h = hg (into st->jac_lu, transposed), J the
+ * closed-loop Jacobian: analytic (irbfi_derivative_jacobian), or by forward differences when
+ * s->fd_jacobian is set.
  * Returns IRBF_OK, the evaluation's status, or IRBF_ERR_OUTPUT for a singular matrix. */
 static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* tau_held,
                           double t, const double* x, double hg)
 {
     const int m = 3 * s->plant->n;
-    double* a = st->jac_lu;
+    double a[9 * IRBF_MAX_DOF * IRBF_MAX_DOF];
     st->jac_valid = 0;
     int rc = s->fd_jacobian ? irbfi_derivative_jacobian_fd(s, t, x, st->noise, tau_held, a)
                             : irbfi_derivative_jacobian(s, t, x, st->noise, tau_held, a);
@@ -59,6 +60,9 @@ static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* t
     for (int i = 0; i < m; ++i) a[i * m + i] += 1.0;
     st->jacobians += 1;
     st->jac_valid = irbfi_lu_factor_perm(a, st->jac_piv, m);
+    /* The inverse, not the factors: the Newton iterations outnumber the factorisations
+     * about 70 to 1, and a product with the inverse is m independent sums. */
+    if (st->jac_valid) irbfi_lu_inverse_t(a, st->jac_piv, m, st->jac_lu);
     st->jac_hg = hg;
     return st->jac_valid ? IRBF_OK : IRBF_ERR_OUTPUT;
 }
@@ -107,9 +111,10 @@ static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau
         int rc = stage_residual(s, st, tau_held, ref, t, hg, base, y, r);
         if (rc != IRBF_OK) { *rc_out = rc; return SDIRK_FAILED; }
         st->newton_iterations += 1;
-        irbfi_lu_solve_perm(st->jac_lu, st->jac_piv, m, r);
-        for (int i = 0; i < m; ++i) y[i] += r[i];
-        double worst = scaled_norm(m, r, y, worst_at);
+        double d[3 * IRBF_MAX_DOF];
+        irbfi_inverse_t_apply(st->jac_lu, m, r, d);
+        for (int i = 0; i < m; ++i) y[i] += d[i];
+        double worst = scaled_norm(m, d, y, worst_at);
         if (it > 1) {
             double theta = worst / previous;
             *theta_out = theta;
@@ -146,8 +151,7 @@ static int sdirk_newton_damped(const irbf_sim* s, irbf_sim_state* st, const doub
             *rc_out = rc;
             return SDIRK_FAILED;
         }
-        memcpy(dy, r, (size_t)m * sizeof(double));
-        irbfi_lu_solve_perm(st->jac_lu, st->jac_piv, m, dy);
+        irbfi_inverse_t_apply(st->jac_lu, m, r, dy);
         double lambda = 1.0, res_t = INFINITY;
         for (int k = 0; k <= NEWTON_BACKTRACK; ++k, lambda *= 0.5) {
             for (int i = 0; i < m; ++i) yt[i] = y[i] + lambda * dy[i];
