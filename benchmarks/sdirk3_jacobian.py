@@ -22,16 +22,17 @@ import time
 import numpy as np
 
 import irb140_fast as irb
+from irb140_fast.sim.scenarios import Case
 from irb140_fast.sim.scenarios.paper import setpoint_pd_vs_flat, tracking_pid_vs_flat
 
 
-def _cases() -> list[tuple[str, object]]:
+def _cases() -> list[tuple[str, Case]]:
     robot = irb.IRB140()
     return [(sc.name, c) for sc in (setpoint_pd_vs_flat(robot), tracking_pid_vs_flat(robot))
             for c in sc.cases if c.defaults.get("integrator") == "sdirk3"]
 
 
-def _timed(case, jacobian: str) -> tuple[float, float, irb.SimResult]:
+def _timed(case: Case, jacobian: str) -> tuple[float, float, irb.SimResult]:
     c0, w0 = time.process_time(), time.perf_counter()
     res = case.run(jacobian=jacobian)
     return time.process_time() - c0, time.perf_counter() - w0, res
