@@ -234,10 +234,10 @@ typedef struct irbf_sim_state {
     double first_limit_time;         /* first joint-limit violation, s (or -1) */
     int first_limit_joint;           /* its joint, or -1 */
     unsigned long long rng[4];       /* xoshiro256** state for the noise */
-    /* SDIRK3 only: LU factors of I - h gamma J (J = df/dx, see fd_jacobian; reused
-     * while the simplified Newton iteration converges fast), and counters. */
+    /* SDIRK3 only: the inverse of I - h gamma J, transposed (J = df/dx, see fd_jacobian;
+     * reused while the simplified Newton iteration contracts fast), and counters. */
     double jac_lu[9 * IRBF_MAX_DOF * IRBF_MAX_DOF];
-    int jac_piv[3 * IRBF_MAX_DOF];
+    int jac_piv[3 * IRBF_MAX_DOF];   /* the row order of its LU factorisation */
     int jac_valid;                   /* 0: refactor before the next implicit stage */
     double jac_hg;                   /* h gamma of the factors (a split step changes h) */
     double newton_eta;               /* theta / (1 - theta) of the last converged stage */
