@@ -10,7 +10,6 @@ DH link transforms written out here, with a central-difference Jacobian.
 from __future__ import annotations
 
 import gc
-import importlib.metadata
 import tomllib
 import warnings
 import weakref
@@ -20,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from irb140_fast._fastcall import Kernel
+from support.panda import panda_urdf
 from support.paths import DATA
 from support.tolerances import KINEMATICS_TOL, assert_close
 
@@ -31,9 +31,7 @@ FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
 def _panda_urdf() -> Path:
-    files = importlib.metadata.files("example-robot-data") or []
-    (path,) = [f for f in files if str(f).endswith("panda_description/urdf/panda.urdf")]
-    return Path(path.locate())
+    return panda_urdf()
 
 
 PANDA = _panda_urdf()

@@ -8,7 +8,6 @@ and q inside the limits."""
 
 from __future__ import annotations
 
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ from irb140_fast.codegen.ik_class import ik_class
 from support.ik_robots import offset_wrist_chain
 from support.panda import locked_panda_urdf
 from support.random_robots import random_dh_doc, random_urdf, to_toml
+from support.robot_data import robot_data_file
 
 import irb140_fast as irb
 from irb140_fast.description import load_urdf
@@ -32,10 +32,7 @@ KINOVA_TOOL = "j2s6s200_end_effector"
 
 def kinova_urdf() -> Path:
     """The Kinova Jaco 2 (j2s6s200: 6 DOF, spherical wrist) of example-robot-data."""
-    for f in metadata.files("example-robot-data") or []:
-        if str(f).endswith(KINOVA):
-            return Path(f.locate())
-    raise FileNotFoundError(f"{KINOVA} is not in example-robot-data's package data")
+    return robot_data_file(KINOVA)
 
 
 class _Robots(dict):

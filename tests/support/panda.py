@@ -4,17 +4,15 @@ finger joints made fixed (at 0), so the chain is the 7-DOF arm and the hand is a
 from __future__ import annotations
 
 import re
-from importlib import metadata
 from pathlib import Path
+
+from .robot_data import robot_data_file
 
 _WANT = "robots/panda_description/urdf/panda.urdf"
 
 
 def panda_urdf() -> Path:
-    for f in metadata.files("example-robot-data") or []:
-        if str(f).endswith(_WANT):
-            return Path(f.locate())
-    raise FileNotFoundError(f"{_WANT} is not in example-robot-data's package data")
+    return robot_data_file(_WANT)
 
 
 def locked_panda_urdf(out_dir: Path) -> Path:

@@ -3,16 +3,13 @@ data (no import of the package: its Python module is not needed, only the files)
 
 from __future__ import annotations
 
-from importlib import metadata
 from pathlib import Path
+
+from .robot_data import robot_data_file
 
 UR_NAMES = ("ur3", "ur5", "ur10")
 
 
 def ur_urdf(name: str) -> Path:
     """Path of ``<name>_robot.urdf`` (full ±2π joint ranges, tool frame ``tool0``)."""
-    want = f"robots/ur_description/urdf/{name}_robot.urdf"
-    for f in metadata.files("example-robot-data") or []:
-        if str(f).endswith(want):
-            return Path(f.locate())
-    raise FileNotFoundError(f"{want} is not in example-robot-data's package data")
+    return robot_data_file(f"robots/ur_description/urdf/{name}_robot.urdf")

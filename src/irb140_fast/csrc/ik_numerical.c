@@ -89,43 +89,11 @@ static int converged(const context* c, const point* p)
 
 /* Damped least squares ----------------------------------------------------------------- */
 
-/* Cholesky of the k x k symmetric positive definite A in place (lower); 0 if not SPD. */
-static int cholesky(double* A, int k)
-{
-    for (int j = 0; j < k; ++j) {
-        double d = A[k * j + j];
-        for (int l = 0; l < j; ++l) d -= A[k * j + l] * A[k * j + l];
-        if (!(d > 0.0)) return 0;
-        d = sqrt(d);
-        A[k * j + j] = d;
-        for (int i = j + 1; i < k; ++i) {
-            double s = A[k * i + j];
-            for (int l = 0; l < j; ++l) s -= A[k * i + l] * A[k * j + l];
-            A[k * i + j] = s / d;
-        }
-    }
-    return 1;
-}
-
-static void cholesky_solve(const double* L, int k, double* b)
-{
-    for (int i = 0; i < k; ++i) {
-        double s = b[i];
-        for (int l = 0; l < i; ++l) s -= L[k * i + l] * b[l];
-        b[i] = s / L[k * i + i];
-    }
-    for (int i = k - 1; i >= 0; --i) {
-        double s = b[i];
-        for (int l = i + 1; l < k; ++l) s -= L[k * l + i] * b[l];
-        b[i] = s / L[k * i + i];
-    }
-}
-
 /* y = (J J^T + lambda I)^-1 r for the 6 x n J (the factor L of J J^T + lambda I given). */
 static void solve6(const double* L, const double* r, double* y)
 {
     memcpy(y, r, 6 * sizeof *y);
-    cholesky_solve(L, 6, y);
+    irbfi_cholesky_solve(L, 6, y, 1);
 }
 
 /* The damped step dq for error e with Jacobian J (columns of held joints zeroed), plus
@@ -145,8 +113,8 @@ static int dls_step(int n, const double* J, const double* e, double lambda, cons
             for (int r = 0; r < 6; ++r) b += J[n * r + i] * e[r];
             dq[i] = b;
         }
-        if (!cholesky(A, n)) return 0;
-        cholesky_solve(A, n, dq);
+        if (!irbfi_cholesky_factor(A, n)) return 0;
+        irbfi_cholesky_solve(A, n, dq, 1);
         return 1;
     }
     for (int r = 0; r < 6; ++r)  /* dq = J^T (J J^T + lambda I)^-1 e */
@@ -155,7 +123,7 @@ static int dls_step(int n, const double* J, const double* e, double lambda, cons
             for (int j = 0; j < n; ++j) acc += J[n * r + j] * J[n * s + j];
             A[6 * r + s] = A[6 * s + r] = acc + (r == s ? lambda : 0.0);
         }
-    if (!cholesky(A, 6)) return 0;
+    if (!irbfi_cholesky_factor(A, 6)) return 0;
     double y[6], Jz[6];
     for (int r = 0; r < 6; ++r) {
         double acc = 0.0;
