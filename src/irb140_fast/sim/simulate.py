@@ -11,7 +11,6 @@ reference, for integration-error measurements and stiff cases.
 from __future__ import annotations
 
 import time
-import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -25,7 +24,7 @@ from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
 from .result import SimResult
 from .scipy_integration import DEFAULT_MAX_EVALUATIONS, SCIPY_METHODS, Outcome, run_reference
-from .stability import check_loop, setup_loop
+from .stability import check_loop, reference_states, setup_loop
 from .task import TaskReference, tool_errors
 from .trajectory import Trajectory, hold
 
@@ -164,20 +163,11 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     return result
 
 
-#: Each reference's (q*, q̇*) at its start (read-only), the default initial state.
-_STARTS: weakref.WeakKeyDictionary[Trajectory, tuple[np.ndarray, np.ndarray]] = \
-    weakref.WeakKeyDictionary()
-
-
 def reference_start(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
-    """(q*(t_start), q̇*(t_start)) of ``traj``, evaluated once per trajectory."""
-    got = _STARTS.get(traj)
-    if got is None:
-        q, qd = traj.evaluate(traj.t_start)[:2]
-        q.setflags(write=False)
-        qd.setflags(write=False)
-        got = _STARTS.setdefault(traj, (q, qd))
-    return got
+    """(q*(t_start), q̇*(t_start)) of ``traj`` (read-only, (n,) each): the default initial
+    state, from the reference states the stability check caches per trajectory."""
+    x = reference_states(traj, 0)[1][0]
+    return x[:traj.n], x[traj.n:2 * traj.n]
 
 
 def _task_setup(robot: RobotLike, path: CartesianPath | TaskReference, ctrl: Controller,

@@ -161,7 +161,7 @@ _STATES: weakref.WeakKeyDictionary[Trajectory, dict[int, tuple[np.ndarray, np.nd
 _STATES_LOCK = threading.Lock()
 
 
-def _reference_states(traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
+def reference_states(traj: Trajectory, samples: int) -> tuple[np.ndarray, np.ndarray]:
     """(times (k,), states (k, 3n)): ``samples`` times spread over ``traj`` (0: its start
     only) and (q*(t), q̇*(t), 0) at each; computed once per trajectory (read-only arrays)."""
     with _STATES_LOCK:
@@ -202,7 +202,7 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
         loop = ClosedLoop(plant, ctrl, traj, control_period=period,
                           fd_jacobian=jacobian == "fd")
     h_eff = period if control == "zoh" else h
-    times, states = _reference_states(traj, 0 if ctrl.kind == "task" else samples)
+    times, states = reference_states(traj, 0 if ctrl.kind == "task" else samples)
     pairs = []  # (A, A_held or None if not finite) per sample, in order
     end = None  # the verdict of the first sample whose loop overflows: the samples stop there
     for t, x in zip(times, states):
