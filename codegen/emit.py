@@ -141,6 +141,11 @@ def theta0_initializer(chain: Chain) -> str:
     return ",\n".join(f"    {r}" for r in rows)
 
 
+#: Batch entry points in the irbf_model table (beside every single-state kernel): those the
+#: hand-written C calls, the simulator's lockstep runs (csrc/sim_lockstep.c).
+MODEL_BATCHES = ("forward_dynamics",)
+
+
 def emit(chain: Chain, prefix: str | None = None) -> Emitted:
     """Generate every kernel for ``chain``."""
     prefix = prefix or c_prefix(chain.name)
@@ -151,7 +156,8 @@ def emit(chain: Chain, prefix: str | None = None) -> Emitted:
         defns.append(c)
         ops[k.name] = o
     # Designated initializers, one per spec name (= irbf_model field): order cannot mis-wire.
-    table = "\n".join(f"    .{k.name} = {prefix}_{k.name}," for k in KERNELS)
+    table = "\n".join([f"    .{k.name} = {prefix}_{k.name}," for k in KERNELS]
+                      + [f"    .{name}_batch = {prefix}_{name}_batch," for name in MODEL_BATCHES])
     decls.append(_base_columns_decl(chain, prefix))
     defns.append(_base_columns_defn(chain, prefix))
     common = dict(provenance(chain, prefix), n=chain.n, n_theta=n_theta(chain.n))

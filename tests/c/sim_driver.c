@@ -11,7 +11,8 @@
  * runs under it (tracking a reachable line; a singular path reported as such); the
  * closed-loop Jacobian (every controller kind, analytic against finite differences, held
  * torque, rejected inputs), the LQR controller (its table, a malformed one) and SDIRK3 on
- * the task and LQR loops with either Newton matrix. */
+ * the task and LQR loops with either Newton matrix; runs in lockstep (irbf_sim_run_group)
+ * against the same runs alone. */
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -839,6 +840,62 @@ static void jacobians(unsigned* seed)
     free(gains);
 }
 
+/* Runs in lockstep (irbf_sim_run_group) against each run alone: 11 setups, so lane groups
+ * and a remainder, with tracking, diverging (stiff PD, no saturation) and NaN-start runs; the
+ * states, counters, figures and statuses must be equal bit for bit. Then refused groups. */
+static void lockstep(unsigned* seed)
+{
+    enum { RUNS = 11 };
+    setup s[RUNS];
+    const irbf_sim* sims[RUNS];
+    irbf_sim_state *group[RUNS], *alone[RUNS];
+    long written[RUNS];
+    for (int i = 0; i < RUNS; ++i) {
+        make_setup(&s[i], seed, i % 4 == 3 ? IRBF_CTRL_PD : IRBF_CTRL_FLAT, IRBF_INT_RK4,
+                   IRBF_CONTROL_ZOH);
+        for (int j = 0; j < N; ++j) s[i].k1[j] *= 1.0 + 0.1 * i;
+        if (i % 4 == 3) {
+            for (int j = 0; j < N; ++j) s[i].k1[j] = 400.0;
+            s[i].sim.tau_limit = NULL;
+        }
+        double q0[N] = {0.2, 0.2, 0.2, 0.2, 0.2, 0.2};
+        q0[i % N] += 0.01 * i;
+        if (i == 5) q0[2] = NAN;
+        group[i] = new_state(q0, 0.0);
+        alone[i] = new_state(q0, 0.0);
+        irbf_sim_seed(group[i], 42u + (unsigned)i);
+        irbf_sim_seed(alone[i], 42u + (unsigned)i);
+        sims[i] = &s[i].sim;
+    }
+    const long periods = 60;
+    check(irbf_sim_run_group(sims, group, RUNS, periods, written) == IRBF_SIM_OK, "group runs");
+    check_called("irbf_sim_run_group", 1);
+    int diverged = 0;
+    for (int i = 0; i < RUNS; ++i) {
+        long w = run(sims[i], alone[i], periods, NULL);
+        check(written[i] == w, "samples as alone");
+        check(memcmp(group[i], alone[i], sizeof *group[i]) == 0, "state as alone, bit for bit");
+        diverged += group[i]->status == IRBF_SIM_DIVERGED;
+    }
+    check(diverged >= 3 && group[0]->status == IRBF_SIM_OK, "some diverge, some track");
+    s[1].sim.dt = 1e-3;  /* groups that do not qualify: nothing runs */
+    check(irbf_sim_run_group(sims, group, RUNS, periods, written) == IRBF_SIM_BAD_SETUP,
+          "mixed steps refused");
+    s[1].sim.dt = s[0].sim.dt;
+    s[2].sim.integrator = IRBF_INT_EULER;
+    check(irbf_sim_run_group(sims, group, 3, periods, written) == IRBF_SIM_BAD_SETUP,
+          "mixed integrators refused");
+    s[2].sim.integrator = IRBF_INT_RK4;
+    check(irbf_sim_run_group(NULL, group, RUNS, periods, written) == IRBF_SIM_BAD_SETUP
+          && irbf_sim_run_group(sims, group, RUNS, -1, written) == IRBF_SIM_BAD_SETUP
+          && irbf_sim_run_group(sims, group, 0, periods, written) == IRBF_SIM_OK, "NULL, < 0, 0");
+    for (int i = 0; i < RUNS; ++i) {
+        free(group[i]);
+        free(alone[i]);
+        free_setup(&s[i]);
+    }
+}
+
 int main(void)
 {
     unsigned seed = 777u;
@@ -866,5 +923,7 @@ int main(void)
     task_runs(&seed);
     check_context("closed-loop Jacobian");
     jacobians(&seed);
+    check_context("lockstep runs");
+    lockstep(&seed);
     return check_report("sim_driver");
 }

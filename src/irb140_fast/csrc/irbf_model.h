@@ -47,6 +47,11 @@ typedef struct irbf_model {
                                         double* D);  /* -> dqdd/dq, dqdd/dqd, M^-1 (3*n*n) */
     int (*regressor_base)(const double* theta, const double* q, const double* qd,
                           const double* qdd, double* Yb);  /* -> Yb (n*n_base) */
+    /* forward_dynamics over count states (rows of q, qd, tau, qdd: count x n): 0, or 1 + the
+     * first failing row (rows before it are computed); its rows equal single calls bit for
+     * bit (lanes of IRBF_W states where the CPU has the lane instruction set). */
+    long (*forward_dynamics_batch)(long count, const double* theta, const double* q,
+                                   const double* qd, const double* tau, double* qdd);
 } irbf_model;
 
 #endif

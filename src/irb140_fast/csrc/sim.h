@@ -269,6 +269,18 @@ void irbf_sim_seed(irbf_sim_state* st, unsigned long long seed);
 long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t, double* q,
                   double* qd, double* qdd, double* tau, double* q_ref);
 
+/* Run count setups, sims[i] from states[i], for `periods` sample periods each as
+ * irbf_sim_run(sims[i], states[i], periods, NULL, ...) would (no arrays: the figures only),
+ * with the same results bit for bit; written[i] [out] receives what irbf_sim_run returns.
+ * The runs advance in lockstep and every RK4 stage evaluates all their forward dynamics in one
+ * call of the plant's forward_dynamics_batch. They must share the plant, its theta values,
+ * dt and substeps, with integrator IRBF_INT_RK4 and mode IRBF_CONTROL_ZOH (controllers,
+ * references, gains, noise, limits and states may differ). Returns IRBF_SIM_OK, or
+ * IRBF_SIM_BAD_SETUP (nothing run, no state touched) for a group that does not qualify, a
+ * NULL pointer or negative count or periods, or no memory. */
+int irbf_sim_run_group(const irbf_sim* const* sims, irbf_sim_state* const* states, long count,
+                        long periods, long* written);
+
 /* Advance one sample period with the torque tau (n) held (saturated first). Returns st->status,
  * or IRBF_SIM_BAD_SETUP without touching the state when tau holds NaN/inf. */
 int irbf_sim_step_torque(const irbf_sim* s, irbf_sim_state* st, const double* tau);

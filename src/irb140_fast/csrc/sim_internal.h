@@ -62,6 +62,11 @@ int irbfi_mark_failed(const irbf_sim* s, irbf_sim_state* st, const double* x, in
 /* Add one step dt to the time outside the joint limits of st->x. */
 void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
 
+/* sim_loop.c: add sample (st->x, st->tau) with reference ref (3n) to the st->fig_* figures;
+ * reset them (what irbf_sim_run does first). */
+void irbfi_add_figures(const irbf_sim* s, irbf_sim_state* st, const double* ref);
+void irbfi_reset_figures(irbf_sim_state* st);
+
 /* controllers.c: 1 if c is an LQR controller with a well-formed gain table, else 0. */
 int irbfi_lqr_valid(const irbf_controller* c);
 /* The gain K_k (n x 2n) of the LQR table in force at time t (c valid). */

@@ -103,8 +103,7 @@ static void record(const irbf_sim* s, const irbf_sim_state* st, long i, const do
     if (qref_out) memcpy(qref_out + o, ref, bytes);
 }
 
-/* Add sample (st->x, st->tau) with reference ref to the st->fig_* figures. */
-static void add_figures(const irbf_sim* s, irbf_sim_state* st, const double* ref)
+void irbfi_add_figures(const irbf_sim* s, irbf_sim_state* st, const double* ref)
 {
     const int n = s->plant->n;
     for (int j = 0; j < n; ++j) {
@@ -117,7 +116,7 @@ static void add_figures(const irbf_sim* s, irbf_sim_state* st, const double* ref
     st->fig_samples += 1;
 }
 
-static void reset_figures(irbf_sim_state* st)
+void irbfi_reset_figures(irbf_sim_state* st)
 {
     st->fig_samples = 0;
     for (int j = 0; j < IRBF_MAX_DOF; ++j)
@@ -128,7 +127,7 @@ long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t
                   double* qd, double* qdd, double* tau, double* q_ref)
 {
     if (!st) return 0;
-    reset_figures(st);
+    irbfi_reset_figures(st);
     if (!irbfi_setup_valid(s, 1) || periods < 0) {
         st->status = IRBF_SIM_BAD_SETUP;
         return 0;
@@ -141,7 +140,7 @@ long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t
     for (; k <= periods; ++k) {
         if (sample(s, st, k1, e, flags, ref) != IRBF_OK) break;
         record(s, st, k, k1 + n, ref, t, q, qd, qdd, tau, q_ref);
-        add_figures(s, st, ref);
+        irbfi_add_figures(s, st, ref);
         if (k == periods || advance(s, st, k1, e, flags) != IRBF_OK) { ++k; break; }
     }
     return k;

@@ -23,7 +23,7 @@ from .controllers import (
 )
 from .lqr import lqr_feedback
 from .result import SimResult
-from .simulate import simulate
+from .simulate import simulate, simulate_many
 from .task import TaskReference, tool_errors
 from .task_control import task_acceleration, task_space_acceleration
 from .trajectory import (
@@ -41,7 +41,8 @@ __all__ = [
     "Controller", "PAPER_K0", "PAPER_K1", "SimResult", "Trajectory", "by_name", "error_poles",
     "flat_feedback", "flat_feedforward", "gains_from_bandwidth", "gains_from_poles",
     "gravity_compensation", "hermite_coefficients", "hold", "paper_trajectory", "pd",
-    "quintic", "rest_to_rest", "scaled_inertia", "simulate", "via_points", "with_payload",
+    "quintic", "rest_to_rest", "scaled_inertia", "simulate", "simulate_many", "via_points",
+    "with_payload",
     "zero_torque", "TaskReference", "task_flat_feedback", "tool_errors",
     "task_acceleration", "task_space_acceleration", "lqr_feedback", "ClosedLoop",
 ]

@@ -10,8 +10,11 @@ reference, for integration-error measurements and stiff cases.
 
 from __future__ import annotations
 
+import inspect
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -101,6 +104,84 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
         "singular": the task-space controller met a singular Jacobian and stopped, or
         "not_converged": sdirk3's Newton iteration failed even on a step split 32 times).
     """
+    return _execute(_prepare(robot, trajectory, controller, duration, dt, integrator, control,
+                             control_rate, q0, qd0, saturate, noise_q, noise_qd, seed, blowup,
+                             max_steps, rtol, atol, jacobian, record))
+
+
+def simulate_many(calls: Sequence[Mapping[str, Any]],
+                  return_exceptions: bool = False) -> list[SimResult | Exception]:
+    """``[simulate(**call) for call in calls]``, with the runs that can share their plant's
+    forward dynamics advanced together in C.
+
+    Runs of one compiled plant with the same parameter vector, RK4 under zero-order hold,
+    one step, sample period and duration and ``record=False`` (what a sweep runs) go to the
+    C simulator as one group: every integrator stage evaluates the forward dynamics of all of
+    them in one batch call of lane vectors. Each result equals its own ``simulate(**call)``
+    bit for bit (states, figures, status, stability verdict), except ``wall_time_s``: the
+    group's time shared equally. Other runs are simulated one by one.
+
+    Args:
+        calls: keyword arguments of ``simulate``, one mapping per run (``robot``,
+            ``trajectory``, ``controller`` included).
+        return_exceptions: an error of one run (a bad value) is returned in its place
+            instead of raised.
+
+    Returns:
+        One SimResult (or exception) per call, in order.
+    """
+    results: list[SimResult | Exception | None] = [None] * len(calls)
+    groups: dict[tuple, list[tuple[int, _Run]]] = {}
+    for i, call in enumerate(calls):
+        try:
+            bound = _SIGNATURE.bind(**call)
+            bound.apply_defaults()
+            run = _prepare(*bound.arguments.values())  # every parameter, in order
+        except Exception as exc:  # noqa: BLE001 - handed back when asked to
+            if not return_exceptions:
+                raise
+            results[i] = exc
+            continue
+        groups.setdefault(_group_key(run, i), []).append((i, run))
+    for key, members in groups.items():
+        outcomes = _run_group([r for _, r in members]) if key[0] == "group" else None
+        for pos, (i, run) in enumerate(members):
+            try:
+                results[i] = _execute(run) if outcomes is None else _finish(run, *outcomes[pos])
+            except Exception as exc:  # noqa: BLE001
+                if not return_exceptions:
+                    raise
+                results[i] = exc
+    return results  # type: ignore[return-value]
+
+
+@dataclass
+class _Run:
+    """A checked ``simulate`` call with its C setup built and reset, not yet run."""
+
+    robot: RobotLike
+    ctrl: Controller
+    traj: Trajectory
+    task: TaskReference | None
+    grid: _Grid
+    csim: CSim
+    integrator: str
+    control: str
+    record: bool
+    q0: np.ndarray
+    qd0: np.ndarray
+    rtol: float
+    atol: float
+    max_steps: int
+
+
+def _prepare(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskReference,
+             controller: Controller | str, duration: float | None, dt: float, integrator: str,
+             control: str, control_rate: float | None, q0: np.ndarray | None,
+             qd0: np.ndarray | None, saturate: bool | np.ndarray, noise_q: ArrayLike | None,
+             noise_qd: ArrayLike | None, seed: int, blowup: float, max_steps: int | None,
+             rtol: float, atol: float, jacobian: str, record: bool) -> _Run:
+    """The checks and C setup of ``simulate`` (its arguments, in its order)."""
     check_robot(robot)
     n = robot.n
     ctrl = by_name(controller) if isinstance(controller, str) else controller
@@ -142,25 +223,63 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
                 mode=control, dt=grid.dt, substeps=grid.substeps, tau_limit=limits,
                 noise_q=nq, noise_qd=nqd, blowup=blowup, fd_jacobian=jacobian == "fd")
     csim.reset(q0, qd0, grid.t0, int(seed))
+    if adaptive and (nq is not None or nqd is not None):
+        raise ValueError(f"noise_q/noise_qd: not supported with integrator={integrator!r}")
+    return _Run(robot, ctrl, traj, task, grid, csim, integrator, control, record, q0, qd0,
+                rtol, atol, max_steps)
+
+
+def _execute(run: _Run) -> SimResult:
+    """Run one prepared simulation (C loop, or scipy on the C right-hand side)."""
     start = time.perf_counter()
-    if integrator in SCIPY_METHODS:
-        if nq is not None or nqd is not None:
-            raise ValueError(f"noise_q/noise_qd: not supported with integrator={integrator!r}")
-        outcome = run_reference(csim, traj, grid.t0, grid.period, grid.periods, q0, qd0,
-                                integrator, control, rtol, atol, max_steps)
+    if run.integrator in SCIPY_METHODS:
+        g = run.grid
+        outcome = run_reference(run.csim, run.traj, g.t0, g.period, g.periods, run.q0, run.qd0,
+                                run.integrator, run.control, run.rtol, run.atol, run.max_steps)
     else:
-        outcome = _run_c(csim, grid, n, record)
-    wall = time.perf_counter() - start
-    figures = None if record else _c_figures(csim, n)
+        outcome = _run_c(run.csim, run.grid, run.robot.n, run.record)
+    return _finish(run, outcome, time.perf_counter() - start)
+
+
+def _finish(run: _Run, outcome: Outcome, wall: float) -> SimResult:
+    """The SimResult of a finished run: figures, the stability check, status."""
+    n, grid, integrator, control = run.robot.n, run.grid, run.integrator, run.control
+    figures = None if run.record else _c_figures(run.csim, n)
     loop = None
     if control == "zoh" or integrator in INTEGRATORS:  # adaptive steps resolve any pole
-        loop = check_loop(robot, ctrl, traj, integrator, control, grid.dt, grid.period,
-                          loop=setup_loop(csim))  # the run's own setup, unsaturated
-    result = _result(robot, ctrl, outcome, wall, integrator, control, grid, loop)
+        loop = check_loop(run.robot, run.ctrl, run.traj, integrator, control, grid.dt,
+                          grid.period, loop=setup_loop(run.csim))  # its own setup, unsaturated
+    result = _result(run.robot, run.ctrl, outcome, wall, integrator, control, grid, loop)
     result.figures = figures
-    if task is not None:
-        _note_tool_errors(robot, task, result)
+    if run.task is not None:
+        _note_tool_errors(run.robot, run.task, result)
     return result
+
+
+def _group_key(run: _Run, index: int) -> tuple:
+    """Runs with equal keys share one C group (see simulate_many); others get a key of their
+    own, run alone."""
+    if run.record or run.integrator != "rk4" or run.control != "zoh" or run.task is not None:
+        return ("alone", index)
+    g, sim = run.grid, run.csim.sim
+    plant = int(run.csim.ffi.cast("uintptr_t", sim.plant))
+    return ("group", id(run.csim.lib), plant, run.robot.theta.tobytes(), g.dt, g.substeps,
+            g.periods)
+
+
+def _run_group(runs: list[_Run]) -> list[tuple[Outcome, float]]:
+    """(outcome, wall share s) of each run, all advanced together by irbf_sim_run_group."""
+    ffi, lib = runs[0].csim.ffi, runs[0].csim.lib
+    sims = ffi.new("const irbf_sim*[]", [r.csim.sim for r in runs])
+    states = ffi.new("irbf_sim_state*[]", [r.csim.state for r in runs])
+    written = ffi.new("long[]", len(runs))
+    start = time.perf_counter()
+    rc = lib.irbf_sim_run_group(sims, states, len(runs), runs[0].grid.periods, written)
+    wall = (time.perf_counter() - start) / len(runs)
+    if rc != 0:  # pragma: no cover - the key admits only groups the C accepts
+        raise RuntimeError(f"irbf_sim_run_group rejected the group (status {rc})")
+    return [(_c_outcome(r.csim, _arrays(0, r.robot.n), int(written[i]), False), wall)
+            for i, r in enumerate(runs)]
 
 
 def reference_start(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
@@ -206,14 +325,24 @@ def _note_tool_errors(robot: RobotLike, task: TaskReference, result: SimResult) 
 
 
 def _run_c(csim: CSim, grid: _Grid, n: int, record: bool = True) -> Outcome:
-    count = grid.periods + 1 if record else 0  # not recorded: the C loop's figures only
-    out = {"t": np.empty(count)}
-    for key in ("q", "qd", "qdd", "tau", "q_ref"):
-        out[key] = np.empty((count, n))
+    out = _arrays(grid.periods + 1 if record else 0, n)  # not recorded: the figures only
     keys = ("t", "q", "qd", "qdd", "tau", "q_ref")
     buffers = ([csim.ffi.from_buffer("double[]", out[k]) for k in keys] if record
                else [csim.ffi.NULL] * len(keys))
     written = csim.lib.irbf_sim_run(csim.sim, csim.state, grid.periods, *buffers)
+    return _c_outcome(csim, out, written, record)
+
+
+def _arrays(count: int, n: int) -> dict[str, np.ndarray]:
+    """The sample arrays of a run: t (count,), q, qd, qdd, tau, q_ref (count, n)."""
+    out = {"t": np.empty(count)}
+    for key in ("q", "qd", "qdd", "tau", "q_ref"):
+        out[key] = np.empty((count, n))
+    return out
+
+
+def _c_outcome(csim: CSim, out: dict[str, np.ndarray], written: int, record: bool) -> Outcome:
+    """The Outcome of a C run that wrote ``written`` samples into ``out`` (if ``record``)."""
     if csim.state.status == SIM_BAD_SETUP:  # pragma: no cover - validated in Python first
         raise RuntimeError("irbf_sim_run rejected the setup (bad size, step or mode)")
     st = csim.state
@@ -348,3 +477,6 @@ def _noise(x: ArrayLike | None, name: str, n: int) -> np.ndarray | None:
         raise ValueError(f"{name}: expected a standard deviation >= 0, scalar or ({n},), "
                          f"got {x!r}")
     return None if not np.any(a) else np.ascontiguousarray(a)
+
+
+_SIGNATURE = inspect.signature(simulate)

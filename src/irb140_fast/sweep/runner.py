@@ -16,9 +16,10 @@ import time
 
 import numpy as np
 
-from ..sim import Controller, SimResult, Trajectory, by_name, simulate
+from ..sim import Controller, SimResult, Trajectory, by_name
 from ..sim.blas_threads import one_blas_thread
 from ..sim.scenarios import build, select
+from ..sim.simulate import simulate_many
 from .parameters import Setup, apply
 from .spec import RobotSpec, Sweep
 
@@ -140,19 +141,37 @@ def _failed(ctrl: Controller, n: int, exc: Exception) -> dict:
 def run_one(setup: Setup, values: dict, record: bool = False) -> tuple[dict, SimResult | None]:
     """(row without the run index, the SimResult or None if refused) of one run; its trace
     is recorded only with ``record`` (else the C loop computes the row's figures)."""
-    start = time.perf_counter()
+    return run_many(setup, [values], [record])[0]
+
+
+def run_many(setup: Setup, values: list[dict], record: list[bool]
+             ) -> list[tuple[dict, SimResult | None]]:
+    """``run_one`` of every run, the simulations through ``simulate_many``: runs that share
+    the plant advance together in C (the results are those of one run alone)."""
     n = setup.robot.n
-    case = values.get("case", setup.label)
-    ctrl = setup.controller
-    try:
-        plant, traj, ctrl, options = apply(setup, values)
-        res = simulate(plant, traj, ctrl, record=record, **options)
-        row = summarise(res, n)
-    except RUN_ERRORS as exc:
-        res, row = None, _failed(ctrl, n, exc)
-    row["case"] = case
-    row["wall_time_s"] = time.perf_counter() - start
-    return row, res
+    start = time.perf_counter()
+    calls: list[dict | Exception] = []
+    for v, rec in zip(values, record):
+        try:
+            plant, traj, ctrl, options = apply(setup, v)
+            calls.append(dict(options, robot=plant, trajectory=traj, controller=ctrl,
+                              record=rec))
+        except RUN_ERRORS as exc:
+            calls.append(exc)
+    ready = [c for c in calls if isinstance(c, dict)]
+    results = iter(simulate_many(ready, return_exceptions=True))
+    share = (time.perf_counter() - start) / max(len(values), 1)
+    out = []
+    for v, call in zip(values, calls):
+        res = call if isinstance(call, Exception) else next(results)
+        if isinstance(res, Exception) and not isinstance(res, RUN_ERRORS):
+            raise res  # a bug, not a refused value
+        ctrl = setup.controller if isinstance(call, Exception) else call["controller"]
+        row = _failed(ctrl, n, res) if isinstance(res, Exception) else summarise(res, n)
+        row["case"] = v.get("case", setup.label)
+        row["wall_time_s"] = share
+        out.append((row, None if isinstance(res, Exception) else res))
+    return out
 
 
 def _record(sweep: Sweep, index: int) -> bool:
@@ -181,10 +200,11 @@ def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) 
 def _run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) -> dict:
     setup = setup_of(sweep)
     rows, traces = [], {}
-    for pos, index in enumerate(np.asarray(indices, dtype=np.int64)):
-        run_values = {k: v[pos].item() if isinstance(v[pos], np.generic) else v[pos]
-                      for k, v in values.items()}
-        row, res = run_one(setup, run_values, _record(sweep, int(index)))
+    indices = np.asarray(indices, dtype=np.int64)
+    run_values = [{k: v[pos].item() if isinstance(v[pos], np.generic) else v[pos]
+                   for k, v in values.items()} for pos in range(len(indices))]
+    done = run_many(setup, run_values, [_record(sweep, int(i)) for i in indices])
+    for pos, (index, (row, res)) in enumerate(zip(indices, done)):
         # A varied "case" or "controller" keeps its declared value (the name it was given).
         full = {"run": int(index), **row, **{k: values[k][pos] for k in values}}
         if res is not None and _keep(sweep, int(index), full):

@@ -1,0 +1,288 @@
+/* sim_lockstep.c: runs of one plant advanced together, their forward dynamics in lanes
+ * (irbf_sim_run_group, see sim.h).
+ *
+ * A sweep runs thousands of simulations that differ in gains, initial states or noise but
+ * share the plant. Stepped in lockstep, every RK4 stage evaluates the forward dynamics of all
+ * of them in one call of the plant's batch kernel, which computes IRBF_W states per vector
+ * instruction: about a fifth of the time of one call per state. Each run takes the operations
+ * of irbf_sim_run in the same order, and a batch row equals a single call bit for bit, so
+ * every run ends with the state, counters, figures and status irbf_sim_run gives it alone. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim_internal.h"
+
+/* One run's vectors (3n used of each): the step's stage derivatives, stage and candidate
+ * states; the sample's measured error, saturation flags and reference. */
+typedef struct {
+    double k[4][3 * IRBF_MAX_DOF];
+    double xs[3 * IRBF_MAX_DOF];
+    double xn[3 * IRBF_MAX_DOF];
+    double e[IRBF_MAX_DOF];
+    double ref[3 * IRBF_MAX_DOF];
+    int flags[IRBF_MAX_DOF];
+} run_work;
+
+typedef struct {
+    const irbf_sim* const* sims;
+    irbf_sim_state* const* states;
+    long* written;
+    run_work* work;
+    long* active;  /* run indices still running, in order */
+    long live;     /* how many */
+    int* drop;     /* per position in `active`: leaves after this phase */
+    double *q, *qd, *tau, *qdd;  /* live x n: the batch call's rows */
+    const irbf_model* plant;
+    const double* theta;
+    int n;
+} group;
+
+enum { AT_STATE = -1, AT_STAGE = -2 };  /* derive's inputs besides a stage derivative k[i] */
+
+static double* input_of(group* g, long i, int at)
+{
+    return at == AT_STATE ? g->states[i]->x : g->work[i].xs;
+}
+
+/* The time a failure is reported at: the sample's (0), or the end of the step (1), as
+ * sim_loop.c computes them (t + dt, not t0 + (steps + 1) dt: the same bits). */
+static double fail_time(const irbf_sim* s, const irbf_sim_state* st, int step_end)
+{
+    const double t = irbfi_now(s, st, 0);
+    return step_end ? t + s->dt : t;
+}
+
+/* Remove the dropped runs from `active`, keeping the order. */
+static void compact(group* g)
+{
+    long kept = 0;
+    for (long a = 0; a < g->live; ++a) {
+        if (!g->drop[a]) g->active[kept++] = g->active[a];
+        g->drop[a] = 0;
+    }
+    g->live = kept;
+}
+
+/* Every live run's derivative k[slot] = (qd, qdd, 0) at its state `at` under its held torque,
+ * the qdd of all from the plant's batch kernel. A run whose evaluation fails is marked failed
+ * at that state, at fail_time(step_end), and leaves with `fail_written` samples. */
+static void derive(group* g, int at, int slot, int step_end, long fail_written)
+{
+    const int n = g->n;
+    const size_t bytes = (size_t)n * sizeof(double);
+    for (long a = 0; a < g->live; ++a) {
+        const long i = g->active[a];
+        const double* x = input_of(g, i, at);
+        memcpy(g->q + a * n, x, bytes);
+        memcpy(g->qd + a * n, x + n, bytes);
+        memcpy(g->tau + a * n, g->states[i]->tau, bytes);
+    }
+    long from = 0;
+    while (from < g->live) {
+        const long r = g->plant->forward_dynamics_batch(g->live - from, g->theta, g->q + from * n,
+                                                        g->qd + from * n, g->tau + from * n,
+                                                        g->qdd + from * n);
+        if (r == 0) break;
+        const long bad = from + r - 1;  /* rows before it are computed */
+        const int rc = g->plant->forward_dynamics(g->theta, g->q + bad * n, g->qd + bad * n,
+                                                  g->tau + bad * n, g->qdd + bad * n);
+        if (rc != IRBF_OK) {
+            const long i = g->active[bad];
+            const irbf_sim* s = g->sims[i];
+            irbfi_mark_failed(s, g->states[i], input_of(g, i, at), rc,
+                              fail_time(s, g->states[i], step_end));
+            g->written[i] = fail_written;
+            g->drop[bad] = 1;
+        }
+        from = bad + 1;
+    }
+    for (long a = 0; a < g->live; ++a) {
+        if (g->drop[a]) continue;
+        const long i = g->active[a];
+        const double* x = input_of(g, i, at);
+        double* k = g->work[i].k[slot];
+        memcpy(k, x + n, bytes);
+        memcpy(k + n, g->qdd + a * n, bytes);
+        memset(k + 2 * n, 0, bytes);
+    }
+    compact(g);
+}
+
+/* The sample of period `period` (sim_loop.c's `sample` in ZOH): reference, noise, controller
+ * torque, then the plant derivative k[0] at the state. */
+static void sample_all(group* g, long period)
+{
+    const int n = g->n;
+    for (long a = 0; a < g->live; ++a) {
+        const long i = g->active[a];
+        const irbf_sim* s = g->sims[i];
+        irbf_sim_state* st = g->states[i];
+        run_work* w = &g->work[i];
+        const double t = irbfi_now(s, st, 0);
+        int rc = irbf_traj_eval(s->traj, t, w->ref, w->ref + n, w->ref + 2 * n, NULL);
+        irbfi_draw_noise(s, st);
+        if (rc == IRBF_OK)
+            rc = irbfi_control_torque(s, t, st->x, st->noise, w->ref, st->tau, w->e, w->flags);
+        if (rc != IRBF_OK) {
+            irbfi_mark_failed(s, st, st->x, rc, t);
+            g->written[i] = period;
+            g->drop[a] = 1;
+        }
+    }
+    compact(g);
+    derive(g, AT_STATE, 0, 0, period);
+}
+
+/* Stage states xs = x + h/2 k[slot] (half) or x + h k[slot] of every live run (explicit.c's
+ * RK4 expressions). */
+static void stage(group* g, int slot, int half)
+{
+    const int m = 3 * g->n;
+    for (long a = 0; a < g->live; ++a) {
+        const long i = g->active[a];
+        const double h = g->sims[i]->dt;
+        const double* x = g->states[i]->x;
+        run_work* w = &g->work[i];
+        if (half)
+            for (int j = 0; j < m; ++j) w->xs[j] = x[j] + 0.5 * h * w->k[slot][j];
+        else
+            for (int j = 0; j < m; ++j) w->xs[j] = x[j] + h * w->k[slot][j];
+    }
+}
+
+/* One RK4 step of every live run from its k[0] (sim_loop.c's integrate_step, explicit.c's
+ * irbfi_step_rk4); a run that fails or diverges leaves with `fail_written` samples. */
+static void step_all(group* g, long fail_written)
+{
+    const int m = 3 * g->n;
+    stage(g, 0, 1);
+    derive(g, AT_STAGE, 1, 1, fail_written);
+    stage(g, 1, 1);
+    derive(g, AT_STAGE, 2, 1, fail_written);
+    stage(g, 2, 0);
+    derive(g, AT_STAGE, 3, 1, fail_written);
+    for (long a = 0; a < g->live; ++a) {
+        const long i = g->active[a];
+        const irbf_sim* s = g->sims[i];
+        irbf_sim_state* st = g->states[i];
+        run_work* w = &g->work[i];
+        const double h = s->dt;
+        for (int j = 0; j < m; ++j)
+            w->xn[j] = st->x[j] + (h / 6.0) * (w->k[0][j] + 2.0 * (w->k[1][j] + w->k[2][j])
+                                               + w->k[3][j]);
+        if (!irbfi_state_ok(s, w->xn)) {
+            irbfi_mark_diverged(s, st, w->xn, -1, fail_time(s, st, 1));
+            g->written[i] = fail_written;
+            g->drop[a] = 1;
+            continue;
+        }
+        memcpy(st->x, w->xn, (size_t)m * sizeof(double));
+        st->steps += 1;
+        irbfi_track_limits(s, st);
+    }
+    compact(g);
+}
+
+/* The sample period after sample `period` (sim_loop.c's `advance` in ZOH). */
+static void advance_all(group* g, long period)
+{
+    const int n = g->n;
+    for (long a = 0; a < g->live; ++a) {
+        const long i = g->active[a];
+        const irbf_sim* s = g->sims[i];
+        irbf_sim_state* st = g->states[i];
+        const run_work* w = &g->work[i];
+        const double length = s->dt * s->substeps;
+        for (int j = 0; j < n; ++j) {
+            if (w->flags[j]) st->sat_time[j] += length;
+            st->x[2 * n + j] += length * w->e[j];
+        }
+    }
+    const int substeps = g->live ? g->sims[g->active[0]]->substeps : 0;
+    for (int sub = 0; sub < substeps && g->live; ++sub) {
+        if (sub > 0) {
+            for (long a = 0; a < g->live; ++a) {  /* integrate_step's failure point */
+                const long i = g->active[a];
+                memcpy(g->work[i].xs, g->states[i]->x, 3 * (size_t)n * sizeof(double));
+            }
+            derive(g, AT_STAGE, 0, 1, period + 1);
+        }
+        step_all(g, period + 1);
+    }
+}
+
+/* 1 if the runs can share one batch call: valid setups, RK4 under ZOH, one plant with the
+ * same theta values, one step and sample period. */
+static int group_valid(const irbf_sim* const* sims, irbf_sim_state* const* states, long count)
+{
+    const irbf_sim* s0 = sims[0];
+    if (!s0 || !states[0] || !irbfi_setup_valid(s0, 1) || !s0->plant->forward_dynamics_batch)
+        return 0;
+    const double* theta0 = irbfi_theta(s0->plant, s0->theta);
+    const size_t bytes = (size_t)s0->plant->n_theta * sizeof(double);
+    for (long i = 0; i < count; ++i) {
+        const irbf_sim* s = sims[i];
+        if (!s || !states[i] || !irbfi_setup_valid(s, 1) || s->plant != s0->plant
+            || s->integrator != IRBF_INT_RK4 || s->mode != IRBF_CONTROL_ZOH
+            || s->dt != s0->dt || s->substeps != s0->substeps
+            || memcmp(irbfi_theta(s->plant, s->theta), theta0, bytes) != 0)
+            return 0;
+    }
+    return 1;
+}
+
+static int group_alloc(group* g, long count)
+{
+    const size_t rows = (size_t)count * (size_t)g->n;
+    g->work = malloc((size_t)count * sizeof(run_work));
+    g->active = malloc((size_t)count * sizeof(long));
+    g->drop = calloc((size_t)count, sizeof(int));
+    g->q = malloc(4 * rows * sizeof(double));
+    if (!g->work || !g->active || !g->drop || !g->q) return 0;
+    g->qd = g->q + rows;
+    g->tau = g->qd + rows;
+    g->qdd = g->tau + rows;
+    return 1;
+}
+
+static void group_free(group* g)
+{
+    free(g->work);
+    free(g->active);
+    free(g->drop);
+    free(g->q);
+}
+
+int irbf_sim_run_group(const irbf_sim* const* sims, irbf_sim_state* const* states, long count,
+                        long periods, long* written)
+{
+    if (!sims || !states || !written || count < 0 || periods < 0) return IRBF_SIM_BAD_SETUP;
+    if (count == 0) return IRBF_SIM_OK;
+    if (!group_valid(sims, states, count)) return IRBF_SIM_BAD_SETUP;
+    group g = {sims, states, written, NULL, NULL, 0, NULL, NULL, NULL, NULL, NULL,
+               sims[0]->plant, irbfi_theta(sims[0]->plant, sims[0]->theta), sims[0]->plant->n};
+    if (!group_alloc(&g, count)) {
+        group_free(&g);
+        return IRBF_SIM_BAD_SETUP;
+    }
+    for (long i = 0; i < count; ++i) {
+        written[i] = 0;
+        irbfi_reset_figures(states[i]);
+        if (states[i]->status == IRBF_SIM_OK) g.active[g.live++] = i;
+    }
+    for (long k = 0; k <= periods && g.live; ++k) {
+        sample_all(&g, k);
+        for (long a = 0; a < g.live; ++a) {
+            const long i = g.active[a];
+            irbfi_add_figures(sims[i], states[i], g.work[i].ref);
+            if (k == periods) {
+                written[i] = k + 1;
+                g.drop[a] = 1;
+            }
+        }
+        compact(&g);
+        advance_all(&g, k);
+    }
+    group_free(&g);
+    return IRBF_SIM_OK;
+}
