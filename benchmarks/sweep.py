@@ -13,8 +13,10 @@ CPU time what other processes on a shared machine disturb least):
 3. a 2-worker Dask ``LocalCluster`` (processes) against 2 threads on ``--subset`` runs
    (target ≤ 1.2×; cluster start-up timed apart);
 4. the sweep's overhead beyond the simulations (target ≤ 10 %): CPU per run of a 1-thread
-   sweep against a plain loop of ``irb.simulate`` on the same set-ups and values, with the
-   sweep's options (``record=False``: the same simulation work), interleaved in rounds;
+   sweep against ``irb.sim.simulate_many`` on the same set-ups and values with the sweep's
+   options (``record=False``): the same simulations as the sweep runs them, in lockstep
+   groups; interleaved in rounds with a plain loop of ``irb.simulate`` (one run at a time,
+   for scale);
 5. memory: the resident set after ``--subset`` and after ``--runs`` runs without traces
    (flat in the number of runs: only the rows are kept).
 The load average is recorded with every stage and printed with the table.
@@ -78,21 +80,36 @@ def timed_sweep(sweep: sw.Sweep, executor: Where = "threads",
             "statuses": table["status"].value_counts().to_dict(), "load": [load0, load()]}
 
 
-def plain_loop(runs: int, seed: int = 0, record: bool = False) -> dict[str, Any]:
-    """The runs of ``make_sweep(runs, seed)`` by hand: irb.simulate in a Python loop, with
-    the scenario case's options (``record``: keep the arrays, irb.simulate's default)."""
+def plain_calls(runs: int, seed: int = 0, record: bool = False) -> list[dict[str, Any]]:
+    """The runs of ``make_sweep(runs, seed)`` by hand: ``irb.simulate`` keyword arguments,
+    with the scenario case's options (``record``: keep the arrays, irb.simulate's default)."""
     robot, traj = irb.IRB140(), irb.paper_trajectory()
     plan = sw.Plan(make_sweep(runs, seed))
-    values = [plan.run_values(i) for i in range(runs)]  # drawn before timing, as a user would
     base = irb.sim.flat_feedback()
     q_start = traj(traj.t_start)
-    load0 = load()
-    cpu, start = time.process_time(), time.perf_counter()
-    for v in values:
+    calls = []
+    for i in range(runs):
+        v = plan.run_values(i)
         k1, offset = v["k1"], v["q0_offset"]
         assert isinstance(k1, float) and isinstance(offset, float)
-        irb.simulate(robot, traj, dataclasses.replace(base, k1=k1), control="zoh",
-                     control_rate=1000.0, q0=q_start + offset, record=record)
+        calls.append(dict(robot=robot, trajectory=traj,
+                          controller=dataclasses.replace(base, k1=k1), control="zoh",
+                          control_rate=1000.0, q0=q_start + offset, record=record))
+    return calls
+
+
+def plain_loop(runs: int, seed: int = 0, record: bool = False,
+               many: bool = False) -> dict[str, Any]:
+    """``plain_calls`` (drawn before timing, as a user would) run by ``irb.simulate`` in a
+    Python loop, or (``many``) by one ``irb.sim.simulate_many``."""
+    calls = plain_calls(runs, seed, record)
+    load0 = load()
+    cpu, start = time.process_time(), time.perf_counter()
+    if many:
+        irb.sim.simulate_many(calls)
+    else:
+        for c in calls:
+            irb.simulate(**c)
     return {"wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu,
             "runs": runs, "load": [load0, load()]}
 
@@ -165,9 +182,11 @@ def measure(runs: int, subset: int, rounds: int, cluster: bool,
             "threads_1": lambda r, s: timed_sweep(make_sweep(r, 1000 + s), workers=1),
             "threads_2": lambda r, s: timed_sweep(make_sweep(r, 1000 + s), workers=2)}).items():
         stage(k, v)
-    say(f"4/5 overhead: 1-thread sweep and a plain loop interleaved, {subset} runs each")
+    say(f"4/5 overhead: 1-thread sweep, simulate_many and plain loops interleaved, {subset} "
+        "runs each")
     for k, v in interleaved(rounds, subset, {
             "sweep_1": lambda r, s: timed_sweep(make_sweep(r, 2000 + s), workers=1),
+            "plain_many": lambda r, s: plain_loop(r, 2000 + s, many=True),
             "plain_loop": lambda r, s: plain_loop(r, 2000 + s),
             "plain_loop_recorded": lambda r, s: plain_loop(r, 2000 + s, record=True)}).items():
         stage(k, v)
@@ -184,12 +203,13 @@ def figures(r: dict[str, Any]) -> dict[str, Any]:
         return r[key][what] / r[key]["runs"]
 
     r["cpu_ms_per_run"] = {k: 1e3 * per_run(k) for k in
-                           ("threads_2_all", "threads_1", "sweep_1", "plain_loop",
-                            "plain_loop_recorded")}
+                           ("threads_2_all", "threads_1", "sweep_1", "plain_many",
+                            "plain_loop", "plain_loop_recorded")}
     r["wall_all_s"] = r["threads_2_all"]["wall_s"]
     r["speedup_1_to_2"] = per_run("threads_1", "wall_s") / per_run("threads_2", "wall_s")
-    r["overhead_cpu"] = per_run("sweep_1") / per_run("plain_loop") - 1.0
-    r["overhead_wall"] = per_run("sweep_1", "wall_s") / per_run("plain_loop", "wall_s") - 1.0
+    r["overhead_cpu"] = per_run("sweep_1") / per_run("plain_many") - 1.0
+    r["overhead_wall"] = per_run("sweep_1", "wall_s") / per_run("plain_many", "wall_s") - 1.0
+    r["sweep_over_simulate_loop"] = per_run("sweep_1") / per_run("plain_loop")
     lc = r.get("local_cluster", {})
     if "wall_s" in lc:
         r["cluster_over_threads"] = lc["wall_s"] / r["threads_2"]["wall_s"] \
@@ -221,7 +241,7 @@ def report(r: dict[str, Any]) -> str:
     else:
         rows.append(("LocalCluster(2) / 2 threads", r.get("local_cluster", {}).get(
             "skipped", "not run (--no-cluster)"), f"<= {TARGETS['cluster_ratio']}x", "-"))
-    rows += [("sweep overhead beyond irb.simulate", f"{r['overhead_cpu']:+.1%} CPU, "
+    rows += [("sweep overhead beyond simulate_many", f"{r['overhead_cpu']:+.1%} CPU, "
               f"{r['overhead_wall']:+.1%} wall", f"<= {TARGETS['overhead']:.0%}",
               _verdict(r["overhead_cpu"] <= TARGETS["overhead"])),
              (f"memory after {sub} -> {n} runs", f"{r['memory_subset']['rss_mb_after']:.0f} -> "
@@ -237,8 +257,11 @@ def report(r: dict[str, Any]) -> str:
     out += [line.format(*row) for row in rows]
     out.append("CPU per run (ms): " + ", ".join([
         f"sweep 2 threads {cpu['threads_2_all']:.2f}", f"sweep 1 thread {cpu['sweep_1']:.2f}",
+        f"simulate_many {cpu['plain_many']:.2f}",
         f"irb.simulate loop {cpu['plain_loop']:.2f} (record=False, as the sweep) / "
         f"{cpu['plain_loop_recorded']:.2f} (recorded)"]))
+    out.append(f"1-thread sweep / irb.simulate loop (CPU per run): "
+               f"{r['sweep_over_simulate_loop']:.2f}x")
     loads = {k: r[k]["load"] for k in ("threads_2_all", "threads_1", "sweep_1") if k in r}
     out.append(f"load averages per stage: {json.dumps(loads)}")
     out.append(f"statuses of the {n} runs: {r['threads_2_all']['statuses']}")

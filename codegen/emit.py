@@ -142,8 +142,9 @@ def theta0_initializer(chain: Chain) -> str:
 
 
 #: Batch entry points in the irbf_model table (beside every single-state kernel): those the
-#: hand-written C calls, the simulator's lockstep runs (csrc/sim_lockstep.c).
-MODEL_BATCHES = ("forward_dynamics",)
+#: hand-written C calls, the simulator's lockstep runs (csrc/sim_lockstep.c): the plant's
+#: forward dynamics and the flat controllers' rnea.
+MODEL_BATCHES = ("rnea", "forward_dynamics")
 
 
 def emit(chain: Chain, prefix: str | None = None) -> Emitted:

@@ -15053,6 +15053,7 @@ static const irbf_model irb140_model_table = {
     .regressor_base = irb140_regressor_base,
     .rnea_derivatives = irb140_rnea_derivatives,
     .forward_dynamics_derivatives = irb140_forward_dynamics_derivatives,
+    .rnea_batch = irb140_rnea_batch,
     .forward_dynamics_batch = irb140_forward_dynamics_batch,
 };
 

@@ -60,9 +60,7 @@ int irbfi_control_torque(const irbf_sim* s, double t, const double* x, const dou
     }
     const double *qr = ref, *qdr = ref + n, *qddr = ref + 2 * n;
     int rc;
-    memcpy(xm, x, 2 * (size_t)n * sizeof(double));
-    if (noise && (s->noise_q || s->noise_qd))
-        for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
+    irbfi_measure(s, x, noise, xm);
     if (s->control->kind == IRBF_CTRL_TASK) {
         rc = irbf_task_control(s->control, t, xm, xm + n, x + 2 * n, tau, e_meas);
     } else if (s->control->kind == IRBF_CTRL_LQR) {
@@ -73,7 +71,20 @@ int irbfi_control_torque(const irbf_sim* s, double t, const double* x, const dou
         rc = irbf_control(s->control, xm, xm + n, x + 2 * n, qr, qdr, qddr, tau);
     }
     if (rc != IRBF_OK) return rc;
-    for (int j = 0; j < n; ++j)
+    return irbfi_applied_torque(s, tau, flags);
+}
+
+void irbfi_measure(const irbf_sim* s, const double* x, const double* noise, double* xm)
+{
+    const int n = s->plant->n;
+    memcpy(xm, x, 2 * (size_t)n * sizeof(double));
+    if (noise && (s->noise_q || s->noise_qd))
+        for (int i = 0; i < 2 * n; ++i) xm[i] += noise[i];
+}
+
+int irbfi_applied_torque(const irbf_sim* s, double* tau, int* flags)
+{
+    for (int j = 0; j < s->plant->n; ++j)
         if (!isfinite(tau[j])) return IRBF_ERR_OUTPUT;
     irbfi_saturate(s, tau, flags);
     return IRBF_OK;

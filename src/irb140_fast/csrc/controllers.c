@@ -17,6 +17,15 @@ static int drop_gravity(const irbf_model* m, const double* th, const double* q, 
     return rc;
 }
 
+void irbfi_flat_acceleration(const irbf_controller* c, const double* q, const double* qd,
+                             const double* z, const double* qr, const double* qdr,
+                             const double* qddr, double* v)
+{
+    for (int j = 0; j < c->model->n; ++j)
+        v[j] = qddr[j] - gain(c->k1, j) * (qd[j] - qdr[j]) - gain(c->k0, j) * (q[j] - qr[j])
+             - gain(c->ki, j) * z[j];
+}
+
 int irbf_control(const irbf_controller* c, const double* q, const double* qd, const double* z,
                  const double* qr, const double* qdr, const double* qddr, double* tau)
 {
@@ -39,9 +48,7 @@ int irbf_control(const irbf_controller* c, const double* q, const double* qd, co
     case IRBF_CTRL_FLAT:
         /* Exact linearisation: with the exact model the error obeys
          * e'' + k1 e' + k0 e + ki z = 0; one RNEA gives M v + C qd + G. */
-        for (int j = 0; j < n; ++j)
-            v[j] = qddr[j] - gain(c->k1, j) * (qd[j] - qdr[j]) - gain(c->k0, j) * (q[j] - qr[j])
-                 - gain(c->ki, j) * z[j];
+        irbfi_flat_acceleration(c, q, qd, z, qr, qdr, qddr, v);
         rc = m->rnea(th, q, qd, v, tau);
         if (rc == IRBF_OK && !c->gravity) rc = drop_gravity(m, th, q, tau);
         return rc;

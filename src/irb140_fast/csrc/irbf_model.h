@@ -47,9 +47,11 @@ typedef struct irbf_model {
                                         double* D);  /* -> dqdd/dq, dqdd/dqd, M^-1 (3*n*n) */
     int (*regressor_base)(const double* theta, const double* q, const double* qd,
                           const double* qdd, double* Yb);  /* -> Yb (n*n_base) */
-    /* forward_dynamics over count states (rows of q, qd, tau, qdd: count x n): 0, or 1 + the
-     * first failing row (rows before it are computed); its rows equal single calls bit for
-     * bit (lanes of IRBF_W states where the CPU has the lane instruction set). */
+    /* rnea and forward_dynamics over count states (rows of every argument: count x n): 0, or
+     * 1 + the first failing row (rows before it are computed); their rows equal single calls
+     * bit for bit (lanes of IRBF_W states where the CPU has the lane instruction set). */
+    long (*rnea_batch)(long count, const double* theta, const double* q, const double* qd,
+                       const double* qdd, double* tau);
     long (*forward_dynamics_batch)(long count, const double* theta, const double* q,
                                    const double* qd, const double* tau, double* qdd);
 } irbf_model;

@@ -32,6 +32,11 @@ void irbfi_saturate(const irbf_sim* s, double* tau, int* flags);
  * measured error, the derivative of z. Returns IRBF_OK or the failing evaluation's status. */
 int irbfi_control_torque(const irbf_sim* s, double t, const double* x, const double* noise,
                          const double* ref, double* tau, double* e_meas, int* flags);
+/* The controller's view xm (2n) of the state x (3n): q, qd plus the noise (2n, or NULL). */
+void irbfi_measure(const irbf_sim* s, const double* x, const double* noise, double* xm);
+/* A controller torque tau (n) as applied: IRBF_ERR_OUTPUT if not finite, else saturated
+ * (flags as irbfi_saturate) and IRBF_OK. */
+int irbfi_applied_torque(const irbf_sim* s, double* tau, int* flags);
 /* xdot = (qd, qdd, z') (3n) at (t, x). tau_held != NULL: apply it, z' = 0; else evaluate the
  * controller (continuous control). tau_out (n), flags (n), ref (3n) may be NULL. */
 int irbfi_derivative(const irbf_sim* s, double t, const double* x, const double* noise,
@@ -67,6 +72,11 @@ void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
 void irbfi_add_figures(const irbf_sim* s, irbf_sim_state* st, const double* ref);
 void irbfi_reset_figures(irbf_sim_state* st);
 
+/* controllers.c: the flat controller's commanded acceleration v (n) at the measured q, qd,
+ * the error integral z and the reference qr, qdr, qddr: v = qdd* - k1 e' - k0 e - ki z. */
+void irbfi_flat_acceleration(const irbf_controller* c, const double* q, const double* qd,
+                             const double* z, const double* qr, const double* qdr,
+                             const double* qddr, double* v);
 /* controllers.c: 1 if c is an LQR controller with a well-formed gain table, else 0. */
 int irbfi_lqr_valid(const irbf_controller* c);
 /* The gain K_k (n x 2n) of the LQR table in force at time t (c valid). */

@@ -4,7 +4,8 @@
  * A sweep runs thousands of simulations that differ in gains, initial states or noise but
  * share the plant. Stepped in lockstep, every RK4 stage evaluates the forward dynamics of all
  * of them in one call of the plant's batch kernel, which computes IRBF_W states per vector
- * instruction: about a fifth of the time of one call per state. Each run takes the operations
+ * instruction: about a fifth of the time of one call per state; the flat controllers of one
+ * model likewise share one rnea batch per sample. Each run takes the operations
  * of irbf_sim_run in the same order, and a batch row equals a single call bit for bit, so
  * every run ends with the state, counters, figures and status irbf_sim_run gives it alone. */
 #include <stdlib.h>
@@ -35,6 +36,12 @@ typedef struct {
     const irbf_model* plant;
     const double* theta;
     int n;
+    /* Flat controllers on one model and theta (with gravity) compute their torques in one
+     * rnea batch: flat[i] marks them; `rows` maps a batch row to its position in `active`. */
+    int* flat;
+    long* rows;
+    const irbf_model* control_model;
+    const double* control_theta;
 } group;
 
 enum { AT_STATE = -1, AT_STAGE = -2 };  /* derive's inputs besides a stage derivative k[i] */
@@ -108,11 +115,76 @@ static void derive(group* g, int at, int slot, int step_end, long fail_written)
     compact(g);
 }
 
+/* The controller torque of the live run at position a, alone (irbfi_control_torque); a
+ * failure marks the run failed at the sample, with `period` samples. */
+static void control_alone(group* g, long a, long period)
+{
+    const long i = g->active[a];
+    const irbf_sim* s = g->sims[i];
+    irbf_sim_state* st = g->states[i];
+    run_work* w = &g->work[i];
+    const double t = irbfi_now(s, st, 0);
+    int rc = irbfi_control_torque(s, t, st->x, st->noise, w->ref, st->tau, w->e, w->flags);
+    if (rc != IRBF_OK) {
+        irbfi_mark_failed(s, st, st->x, rc, t);
+        g->written[i] = period;
+        g->drop[a] = 1;
+    }
+}
+
+/* Batch row b of the flat controllers: their measured state and commanded acceleration
+ * (irbf_control's FLAT case up to its rnea). */
+static void flat_row(group* g, long a, long b)
+{
+    const int n = g->n;
+    const long i = g->active[a];
+    const irbf_sim* s = g->sims[i];
+    irbf_sim_state* st = g->states[i];
+    run_work* w = &g->work[i];
+    double xm[2 * IRBF_MAX_DOF];
+    irbfi_measure(s, st->x, st->noise, xm);
+    for (int j = 0; j < n; ++j) w->e[j] = xm[j] - w->ref[j];
+    memcpy(g->q + b * n, xm, (size_t)n * sizeof(double));
+    memcpy(g->qd + b * n, xm + n, (size_t)n * sizeof(double));
+    irbfi_flat_acceleration(s->control, xm, xm + n, st->x + 2 * n, w->ref, w->ref + n,
+                            w->ref + 2 * n, g->tau + b * n);
+    g->rows[b] = a;
+}
+
+/* The torques M v + C qd + G of `count` flat rows in one rnea batch, then as applied; a row
+ * the batch refuses is redone alone (its status, as irbf_sim_run would meet it). */
+static void flat_torques(group* g, long count, long period)
+{
+    const int n = g->n;
+    long from = 0;
+    while (from < count) {
+        const long r = g->control_model->rnea_batch(count - from, g->control_theta,
+                                                    g->q + from * n, g->qd + from * n,
+                                                    g->tau + from * n, g->qdd + from * n);
+        const long stop = r == 0 ? count : from + r - 1;
+        for (long b = from; b < stop; ++b) {
+            const long a = g->rows[b], i = g->active[a];
+            irbf_sim_state* st = g->states[i];
+            memcpy(st->tau, g->qdd + b * n, (size_t)n * sizeof(double));
+            const int rc = irbfi_applied_torque(g->sims[i], st->tau, g->work[i].flags);
+            if (rc != IRBF_OK) {
+                irbfi_mark_failed(g->sims[i], st, st->x, rc, irbfi_now(g->sims[i], st, 0));
+                g->written[i] = period;
+                g->drop[a] = 1;
+            }
+        }
+        if (r == 0) break;
+        control_alone(g, g->rows[stop], period);
+        from = stop + 1;
+    }
+}
+
 /* The sample of period `period` (sim_loop.c's `sample` in ZOH): reference, noise, controller
  * torque, then the plant derivative k[0] at the state. */
 static void sample_all(group* g, long period)
 {
     const int n = g->n;
+    long flat_rows = 0;
     for (long a = 0; a < g->live; ++a) {
         const long i = g->active[a];
         const irbf_sim* s = g->sims[i];
@@ -121,14 +193,17 @@ static void sample_all(group* g, long period)
         const double t = irbfi_now(s, st, 0);
         int rc = irbf_traj_eval(s->traj, t, w->ref, w->ref + n, w->ref + 2 * n, NULL);
         irbfi_draw_noise(s, st);
-        if (rc == IRBF_OK)
-            rc = irbfi_control_torque(s, t, st->x, st->noise, w->ref, st->tau, w->e, w->flags);
         if (rc != IRBF_OK) {
             irbfi_mark_failed(s, st, st->x, rc, t);
             g->written[i] = period;
             g->drop[a] = 1;
+        } else if (g->flat[i]) {
+            flat_row(g, a, flat_rows++);
+        } else {
+            control_alone(g, a, period);
         }
     }
+    flat_torques(g, flat_rows, period);
     compact(g);
     derive(g, AT_STATE, 0, 0, period);
 }
@@ -231,14 +306,36 @@ static int group_valid(const irbf_sim* const* sims, irbf_sim_state* const* state
     return 1;
 }
 
+/* Mark the runs whose flat controller (with gravity) shares the first one's model, its
+ * theta values and that model's rnea batch. */
+static void find_flat(group* g, long count)
+{
+    for (long i = 0; i < count; ++i) {
+        const irbf_controller* c = g->sims[i]->control;
+        if (c->kind != IRBF_CTRL_FLAT || !c->gravity || !c->model->rnea_batch
+            || c->model->n != g->n)
+            continue;
+        const double* theta = irbfi_theta(c->model, c->theta);
+        if (!g->control_model) {
+            g->control_model = c->model;
+            g->control_theta = theta;
+        }
+        g->flat[i] = c->model == g->control_model
+                     && memcmp(theta, g->control_theta,
+                               (size_t)c->model->n_theta * sizeof(double)) == 0;
+    }
+}
+
 static int group_alloc(group* g, long count)
 {
     const size_t rows = (size_t)count * (size_t)g->n;
     g->work = malloc((size_t)count * sizeof(run_work));
     g->active = malloc((size_t)count * sizeof(long));
     g->drop = calloc((size_t)count, sizeof(int));
+    g->flat = calloc((size_t)count, sizeof(int));
+    g->rows = malloc((size_t)count * sizeof(long));
     g->q = malloc(4 * rows * sizeof(double));
-    if (!g->work || !g->active || !g->drop || !g->q) return 0;
+    if (!g->work || !g->active || !g->drop || !g->flat || !g->rows || !g->q) return 0;
     g->qd = g->q + rows;
     g->tau = g->qd + rows;
     g->qdd = g->tau + rows;
@@ -250,6 +347,8 @@ static void group_free(group* g)
     free(g->work);
     free(g->active);
     free(g->drop);
+    free(g->flat);
+    free(g->rows);
     free(g->q);
 }
 
@@ -260,11 +359,13 @@ int irbf_sim_run_group(const irbf_sim* const* sims, irbf_sim_state* const* state
     if (count == 0) return IRBF_SIM_OK;
     if (!group_valid(sims, states, count)) return IRBF_SIM_BAD_SETUP;
     group g = {sims, states, written, NULL, NULL, 0, NULL, NULL, NULL, NULL, NULL,
-               sims[0]->plant, irbfi_theta(sims[0]->plant, sims[0]->theta), sims[0]->plant->n};
+               sims[0]->plant, irbfi_theta(sims[0]->plant, sims[0]->theta), sims[0]->plant->n,
+               NULL, NULL, NULL, NULL};
     if (!group_alloc(&g, count)) {
         group_free(&g);
         return IRBF_SIM_BAD_SETUP;
     }
+    find_flat(&g, count);
     for (long i = 0; i < count; ++i) {
         written[i] = 0;
         irbfi_reset_figures(states[i]);

@@ -34,6 +34,9 @@ from .trajectory import Trajectory, hold
 DEFAULT_BLOWUP = 1e6        # |q| (rad) or |qd| (rad/s) beyond this is divergence
 DEFAULT_MAX_STEPS = 20_000_000
 DEFAULT_MAX_SAMPLES = 2_000_000
+#: Runs per C group in simulate_many: enough for full lane vectors, few enough that the
+#: group's states stay in cache (measured: 16-80 runs cost the same per run, 320 more).
+GROUP_RUNS = 64
 
 
 @dataclass(frozen=True)
@@ -144,14 +147,18 @@ def simulate_many(calls: Sequence[Mapping[str, Any]],
             continue
         groups.setdefault(_group_key(run, i), []).append((i, run))
     for key, members in groups.items():
-        outcomes = _run_group([r for _, r in members]) if key[0] == "group" else None
-        for pos, (i, run) in enumerate(members):
-            try:
-                results[i] = _execute(run) if outcomes is None else _finish(run, *outcomes[pos])
-            except Exception as exc:  # noqa: BLE001
-                if not return_exceptions:
-                    raise
-                results[i] = exc
+        for part in range(0, len(members), GROUP_RUNS):
+            chunk = members[part:part + GROUP_RUNS]
+            grouped = key[0] == "group" and len(chunk) > 1
+            outcomes = _run_group([r for _, r in chunk]) if grouped else None
+            for pos, (i, run) in enumerate(chunk):
+                try:
+                    results[i] = _execute(run) if outcomes is None \
+                        else _finish(run, *outcomes[pos])
+                except Exception as exc:  # noqa: BLE001
+                    if not return_exceptions:
+                        raise
+                    results[i] = exc
     return results  # type: ignore[return-value]
 
 
