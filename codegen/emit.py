@@ -23,7 +23,7 @@ from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
 from .derivatives import WIDE_KERNELS, kernel_tail
 from .kernels import KERNELS, Kernel
-from .lanes import LANE_KERNELS, gather_trig, scalar_trig, vector_body
+from .lanes import LANE_KERNELS, THETA_LANE_KERNELS, gather_trig, scalar_trig, vector_body
 from .program import Program, live_assignments
 from .regressor_base import base_columns, sizes
 from .spec import IK_FUNCTIONS, IK_SOLUTIONS
@@ -76,15 +76,26 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     if lanes and (tail or k.name in WIDE_KERNELS):
         raise AssertionError(f"{k.name}: a kernel with a C tail or a wide body has no lanes")
     vbody = vector_body(trig, live, per_arg, [a.name for a in k.inputs]) if lanes else []
+    tbody = vector_body(trig, live, per_arg, [a.name for a in k.spec.shared + k.inputs]) \
+        if k.name in THETA_LANE_KERNELS else []
     ops = dict(sorted(pr.ops.items()))
     ops["total"] = sum(pr.ops.values())
     fill = _fill(k, prefix, n, dims)
     fill.update(body="\n".join(unused + lines), ops=ops["total"],
-                vbody="\n".join(unused + vbody))
+                vbody="\n".join(unused + vbody), tbody="\n".join(unused + tbody))
     decl = template("kernel.h.in").substitute(fill)
     plain = "kernel_wide.c.in" if k.name in WIDE_KERNELS else "kernel.c.in"
     defn = template("kernel_lanes.c.in" if lanes else plain).substitute(fill)
+    if tbody:
+        decl += _theta_batch_decl(k, prefix, fill)
+        defn += template("kernel_lanes_theta.c.in").substitute(fill)
     return decl, defn, ops
+
+
+def _theta_batch_decl(k: Kernel, prefix: str, fill: dict) -> str:
+    return (f"/* {prefix}_{k.name}_batch with a model vector per row: theta is count x n_theta "
+            "(the rows\n * of every other argument as in the batch). */\n"
+            f"long {prefix}_{k.name}_batch_theta(long count, {fill['params']});\n")
 
 
 def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
@@ -105,28 +116,39 @@ def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
         return ", ".join([a.name for a in shared]
                          + [f"{a.name} + {a.length(n, dims)}*{row}" for a in k.inputs + k.outputs])
 
+    def strided_all(row: str) -> str:  # theta rows too
+        return ", ".join(f"{a.name} + {a.length(n, dims)}*{row}"
+                         for a in shared + k.inputs + k.outputs)
+
     return dict(
         prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
         args=args, argdocs="\n".join(docs), checks=checks, out_ok=out_ok,
         strided=strided("i"), strided_j=strided("j"), vparams=", ".join(vins + vouts),
         params_i=", ".join(ins + outs + ["long i"]), args_i=f"{args}, i",
         vrows="\n".join(_vrows(k, prefix, n, dims)),
+        tparams=", ".join([f"const irbf_vd* {a.name}" for a in shared + k.inputs] + vouts),
+        tstrided=strided_all("i"), tstrided_j=strided_all("j"),
+        trows="\n".join(_vrows(k, prefix, n, dims, theta_lanes=True)),
     )
 
 
-def _vrows(k: Kernel, prefix: str, n: int, dims: dict) -> list[str]:
+def _vrows(k: Kernel, prefix: str, n: int, dims: dict, theta_lanes: bool = False) -> list[str]:
     """Body of ``<kernel>_vrows``: rows into lanes, one evaluation, the finiteness of every
     input and output lane as one sum of x*0.0 (NaN iff some entry is not finite), then the
-    lanes back into rows only if that sum is zero."""
-    lanes = k.inputs + k.outputs
+    lanes back into rows only if that sum is zero. ``theta_lanes``: theta is per row too
+    (``<kernel>_vrowst``; its finiteness is its owner's, as in the single call)."""
+    ins = (k.spec.shared if theta_lanes else ()) + k.inputs
+    lanes = ins + k.outputs
     size = {a.name: a.length(n, dims) for a in lanes}
     lines = [f"    irbf_vd {a.name}_v[{size[a.name]}];" for a in lanes]
     lines += [f"    irbf_vgather({a.name}_v, {a.name} + {size[a.name]}*i, {size[a.name]});"
-              for a in k.inputs]
-    vargs = [a.name for a in k.spec.shared] + [f"{a.name}_v" for a in lanes]
-    lines.append(f"    {prefix}_{k.name}_veval({', '.join(vargs)});")
+              for a in ins]
+    vargs = ([] if theta_lanes else [a.name for a in k.spec.shared]) \
+        + [f"{a.name}_v" for a in lanes]
+    lines.append(f"    {prefix}_{k.name}_veval{'t' if theta_lanes else ''}({', '.join(vargs)});")
     lines.append("    irbf_vd bad = irbf_vzero();")
-    lines += [f"    irbf_vnonfinite(&bad, {a.name}_v, {size[a.name]});" for a in lanes]
+    lines += [f"    irbf_vnonfinite(&bad, {a.name}_v, {size[a.name]});"
+              for a in k.inputs + k.outputs]
     lines.append("    if (irbf_vany(&bad)) return 1;")
     lines += [f"    irbf_vscatter({a.name} + {size[a.name]}*i, {a.name}_v, {size[a.name]});"
               for a in k.outputs]
@@ -145,6 +167,8 @@ def theta0_initializer(chain: Chain) -> str:
 #: hand-written C calls, the simulator's lockstep runs (csrc/sim_lockstep.c): the plant's
 #: forward dynamics and the flat controllers' rnea.
 MODEL_BATCHES = ("rnea", "forward_dynamics")
+#: ... and with a model vector per row (runs of one plant with different payloads or masses).
+MODEL_THETA_BATCHES = THETA_LANE_KERNELS
 
 
 def emit(chain: Chain, prefix: str | None = None) -> Emitted:
@@ -158,7 +182,9 @@ def emit(chain: Chain, prefix: str | None = None) -> Emitted:
         ops[k.name] = o
     # Designated initializers, one per spec name (= irbf_model field): order cannot mis-wire.
     table = "\n".join([f"    .{k.name} = {prefix}_{k.name}," for k in KERNELS]
-                      + [f"    .{name}_batch = {prefix}_{name}_batch," for name in MODEL_BATCHES])
+                      + [f"    .{name}_batch = {prefix}_{name}_batch," for name in MODEL_BATCHES]
+                      + [f"    .{name}_batch_theta = {prefix}_{name}_batch_theta,"
+                         for name in sorted(MODEL_THETA_BATCHES)])
     decls.append(_base_columns_decl(chain, prefix))
     defns.append(_base_columns_defn(chain, prefix))
     common = dict(provenance(chain, prefix), n=chain.n, n_theta=n_theta(chain.n))

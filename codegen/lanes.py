@@ -30,6 +30,9 @@ Assign = tuple[sp.Symbol, sp.Expr]
 # roughly doubles a kernel's compile time, so lanes in all 13 kernels made irb140.c compile
 # 2.6x longer than without them; this set costs about 1.5x.
 LANE_KERNELS = frozenset({"rnea", "mass_matrix", "forward_dynamics", "regressor"})
+# Kernels that also get a lane body with theta per lane (``<kernel>_batch_theta``): the plant
+# dynamics of runs in lockstep whose plants differ in parameters only (payload, mass sweeps).
+THETA_LANE_KERNELS = frozenset({"forward_dynamics"})
 
 
 @dataclass(frozen=True)

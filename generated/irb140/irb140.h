@@ -140,6 +140,9 @@ int irb140_forward_dynamics(const double* theta, const double* q, const double* 
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_forward_dynamics_batch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
+/* irb140_forward_dynamics_batch with a model vector per row: theta is count x n_theta (the rows
+ * of every other argument as in the batch). */
+long irb140_forward_dynamics_batch_theta(long count, const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
 
 /* irb140_regressor: Torque regressor Y (n x 13n): Y @ theta[:13n] = rnea (theta's gravity).
  *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)

@@ -841,7 +841,8 @@ static void jacobians(unsigned* seed)
 }
 
 /* Runs in lockstep (irbf_sim_run_group) against each run alone: 11 setups, so lane groups
- * and a remainder, with tracking, diverging (stiff PD, no saturation) and NaN-start runs; the
+ * and a remainder, half on another plant theta, with tracking, diverging (stiff PD, no
+ * saturation) and NaN-start runs; the
  * states, counters, figures and statuses must be equal bit for bit. Then refused groups. */
 static void lockstep(unsigned* seed)
 {
@@ -849,6 +850,7 @@ static void lockstep(unsigned* seed)
     setup s[RUNS];
     const irbf_sim* sims[RUNS];
     irbf_sim_state *group[RUNS], *alone[RUNS];
+    double* thetas[RUNS] = {NULL};
     long written[RUNS];
     for (int i = 0; i < RUNS; ++i) {
         make_setup(&s[i], seed, i % 4 == 3 ? IRBF_CTRL_PD : IRBF_CTRL_FLAT, IRBF_INT_RK4,
@@ -861,6 +863,12 @@ static void lockstep(unsigned* seed)
         double q0[N] = {0.2, 0.2, 0.2, 0.2, 0.2, 0.2};
         q0[i % N] += 0.01 * i;
         if (i == 5) q0[2] = NAN;
+        if (i % 2) {  /* another plant model vector: a heavier link 6 (mass, first moments) */
+            double* th = copy_of(irb140_model()->theta0, irb140_model()->n_theta);
+            for (int k = 0; k < 4; ++k) th[10 * (N - 1) + k] *= 1.0 + 0.05 * i;
+            thetas[i] = th;
+            s[i].sim.theta = th;
+        }
         group[i] = new_state(q0, 0.0);
         alone[i] = new_state(q0, 0.0);
         irbf_sim_seed(group[i], 42u + (unsigned)i);
@@ -892,6 +900,7 @@ static void lockstep(unsigned* seed)
     for (int i = 0; i < RUNS; ++i) {
         free(group[i]);
         free(alone[i]);
+        free(thetas[i]);
         free_setup(&s[i]);
     }
 }

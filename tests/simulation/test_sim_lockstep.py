@@ -1,7 +1,8 @@
 """``simulate_many``: runs of one plant advanced together in C (irbf_sim_run_group), their
 forward dynamics in lane batches, give every run exactly what ``simulate`` gives it alone:
 ok, diverged, failed at a sample, unstable and open-loop runs, noise, saturation, several
-substeps, group sizes around the lane width, and runs that cannot share a group."""
+substeps, group sizes around the lane width, plants with other payloads and masses, and runs
+that cannot share a group."""
 
 from __future__ import annotations
 
@@ -128,9 +129,27 @@ def test_substeps_saturation_and_joint_limits(robot: irb.Robot, short: irb.Traje
     assert any(np.any(r.joint_limit_time_s > 0) for r in res)
 
 
+def test_payload_and_mass_variants_share_a_group(robot: irb.Robot,
+                                                 short: irb.Trajectory) -> None:
+    """Plants differing in their parameter vectors only: forward_dynamics_batch_theta."""
+    rng = np.random.default_rng(11)
+    calls = []
+    for i in range(21):
+        plant = robot.with_payload(float(rng.uniform(0.0, 6.0)))
+        if i % 2:
+            plant = plant.with_parameters(inertial=robot.inertial_parameters
+                                          * rng.uniform(0.9, 1.1))
+        model = robot.with_parameters(inertial=robot.inertial_parameters * rng.uniform(0.9, 1.1))
+        ctrl = flat_feedback(model=model) if i % 3 else flat_feedback()
+        calls.append(_zoh(plant, short, ctrl, seed=i, noise_q=1e-5))
+    calls.append(_zoh(robot.with_payload(1.0), short, pd(), saturate=False))  # diverges
+    res = _check(calls)
+    assert sum(r.status == "ok" for r in res) == 21 and res[-1].status == "diverged"
+
+
 def test_runs_that_cannot_share_a_group_are_run_alone(robot: irb.Robot,
                                                       short: irb.Trajectory) -> None:
-    payload = robot.with_payload(2.0)  # another theta: its own group
+    payload = robot.with_payload(2.0)  # another theta: the same group
     calls = [
         _zoh(robot, short, flat_feedback()),
         _zoh(payload, short, flat_feedback()),
@@ -191,13 +210,13 @@ def test_c_refuses_groups_that_do_not_qualify(robot: irb.Robot, short: irb.Traje
 
     bad_setup = lib.IRBF_SIM_BAD_SETUP
     for other in (csim(dt=5e-4, substeps=2), csim(integrator="euler"),
-                  csim(mode="continuous"), csim(plant=robot.with_payload(1.0))):
+                  csim(mode="continuous")):
         rc, _ = run([csim(), other])
         assert rc == bad_setup
     assert run([csim()], periods=-1)[0] == bad_setup
     assert lib.irbf_sim_run_group(ffi.NULL, ffi.NULL, 1, 10, ffi.NULL) == bad_setup
     assert run([])[0] == 0
-    group = [csim(), csim()]
+    group = [csim(), csim(plant=robot.with_payload(1.0))]  # theta may differ
     rc, written = run(group, periods=10)
     assert rc == 0 and list(written) == [11, 11]
     assert [c.state.steps for c in group] == [10, 10]

@@ -54,6 +54,9 @@ typedef struct irbf_model {
                        const double* qdd, double* tau);
     long (*forward_dynamics_batch)(long count, const double* theta, const double* q,
                                    const double* qd, const double* tau, double* qdd);
+    /* forward_dynamics_batch with a model vector per row: theta is count x n_theta. */
+    long (*forward_dynamics_batch_theta)(long count, const double* theta, const double* q,
+                                         const double* qd, const double* tau, double* qdd);
 } irbf_model;
 
 #endif

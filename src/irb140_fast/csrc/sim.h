@@ -273,9 +273,11 @@ long irbf_sim_run(const irbf_sim* s, irbf_sim_state* st, long periods, double* t
  * irbf_sim_run(sims[i], states[i], periods, NULL, ...) would (no arrays: the figures only),
  * with the same results bit for bit; written[i] [out] receives what irbf_sim_run returns.
  * The runs advance in lockstep and every RK4 stage evaluates all their forward dynamics in one
- * call of the plant's forward_dynamics_batch. They must share the plant, its theta values,
- * dt and substeps, with integrator IRBF_INT_RK4 and mode IRBF_CONTROL_ZOH (controllers,
- * references, gains, noise, limits and states may differ). Returns IRBF_SIM_OK, or
+ * call of the plant's forward_dynamics_batch (forward_dynamics_batch_theta if their theta
+ * values differ); flat controllers of one model and theta share one rnea_batch per sample.
+ * They must share the plant, dt and substeps, with integrator IRBF_INT_RK4 and mode
+ * IRBF_CONTROL_ZOH (plant theta, controllers, references, gains, noise, limits and states
+ * may differ). Returns IRBF_SIM_OK, or
  * IRBF_SIM_BAD_SETUP (nothing run, no state touched) for a group that does not qualify, a
  * NULL pointer or negative count or periods, or no memory. */
 int irbf_sim_run_group(const irbf_sim* const* sims, irbf_sim_state* const* states, long count,

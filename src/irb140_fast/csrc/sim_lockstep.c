@@ -34,7 +34,8 @@ typedef struct {
     int* drop;     /* per position in `active`: leaves after this phase */
     double *q, *qd, *tau, *qdd;  /* live x n: the batch call's rows */
     const irbf_model* plant;
-    const double* theta;
+    const double* theta;  /* the plants' one model vector, or NULL: per run, in `thetas` */
+    double* thetas;       /* live x n_theta: row a the model vector of active[a] */
     int n;
     /* Flat controllers on one model and theta (with gravity) compute their torques in one
      * rnea batch: flat[i] marks them; `rows` maps a batch row to its position in `active`. */
@@ -59,15 +60,34 @@ static double fail_time(const irbf_sim* s, const irbf_sim_state* st, int step_en
     return step_end ? t + s->dt : t;
 }
 
-/* Remove the dropped runs from `active`, keeping the order. */
+/* Remove the dropped runs from `active` (and their model vectors), keeping the order. */
 static void compact(group* g)
 {
+    const size_t nt = (size_t)g->plant->n_theta;
     long kept = 0;
     for (long a = 0; a < g->live; ++a) {
-        if (!g->drop[a]) g->active[kept++] = g->active[a];
+        if (!g->drop[a]) {
+            if (g->thetas && kept != a)
+                memcpy(g->thetas + (size_t)kept * nt, g->thetas + (size_t)a * nt,
+                       nt * sizeof(double));
+            g->active[kept++] = g->active[a];
+        }
         g->drop[a] = 0;
     }
     g->live = kept;
+}
+
+/* forward_dynamics of `count` rows from row `from`: 0, or 1 + the first failing row. */
+static long dynamics_rows(group* g, long from, long count)
+{
+    const int n = g->n;
+    if (g->theta)
+        return g->plant->forward_dynamics_batch(count, g->theta, g->q + from * n,
+                                                g->qd + from * n, g->tau + from * n,
+                                                g->qdd + from * n);
+    return g->plant->forward_dynamics_batch_theta(
+        count, g->thetas + (size_t)from * (size_t)g->plant->n_theta, g->q + from * n,
+        g->qd + from * n, g->tau + from * n, g->qdd + from * n);
 }
 
 /* Every live run's derivative k[slot] = (qd, qdd, 0) at its state `at` under its held torque,
@@ -86,12 +106,12 @@ static void derive(group* g, int at, int slot, int step_end, long fail_written)
     }
     long from = 0;
     while (from < g->live) {
-        const long r = g->plant->forward_dynamics_batch(g->live - from, g->theta, g->q + from * n,
-                                                        g->qd + from * n, g->tau + from * n,
-                                                        g->qdd + from * n);
+        const long r = dynamics_rows(g, from, g->live - from);
         if (r == 0) break;
         const long bad = from + r - 1;  /* rows before it are computed */
-        const int rc = g->plant->forward_dynamics(g->theta, g->q + bad * n, g->qd + bad * n,
+        const double* theta = g->theta ? g->theta
+                                       : g->thetas + (size_t)bad * (size_t)g->plant->n_theta;
+        const int rc = g->plant->forward_dynamics(theta, g->q + bad * n, g->qd + bad * n,
                                                   g->tau + bad * n, g->qdd + bad * n);
         if (rc != IRBF_OK) {
             const long i = g->active[bad];
@@ -286,23 +306,40 @@ static void advance_all(group* g, long period)
     }
 }
 
-/* 1 if the runs can share one batch call: valid setups, RK4 under ZOH, one plant with the
- * same theta values, one step and sample period. */
+/* 1 if the runs can share batch calls: valid setups, RK4 under ZOH, one plant (its model
+ * vectors may differ), one step and sample period. */
 static int group_valid(const irbf_sim* const* sims, irbf_sim_state* const* states, long count)
 {
     const irbf_sim* s0 = sims[0];
-    if (!s0 || !states[0] || !irbfi_setup_valid(s0, 1) || !s0->plant->forward_dynamics_batch)
+    if (!s0 || !states[0] || !irbfi_setup_valid(s0, 1) || !s0->plant->forward_dynamics_batch
+        || !s0->plant->forward_dynamics_batch_theta)
         return 0;
-    const double* theta0 = irbfi_theta(s0->plant, s0->theta);
-    const size_t bytes = (size_t)s0->plant->n_theta * sizeof(double);
     for (long i = 0; i < count; ++i) {
         const irbf_sim* s = sims[i];
         if (!s || !states[i] || !irbfi_setup_valid(s, 1) || s->plant != s0->plant
             || s->integrator != IRBF_INT_RK4 || s->mode != IRBF_CONTROL_ZOH
-            || s->dt != s0->dt || s->substeps != s0->substeps
-            || memcmp(irbfi_theta(s->plant, s->theta), theta0, bytes) != 0)
+            || s->dt != s0->dt || s->substeps != s0->substeps)
             return 0;
     }
+    return 1;
+}
+
+/* The plants' model vectors: g->theta if they are all equal, else one row per run in
+ * g->thetas (live order). 0 if out of memory. */
+static int plant_thetas(group* g, long count)
+{
+    const size_t nt = (size_t)g->plant->n_theta;
+    const double* first = irbfi_theta(g->plant, g->sims[0]->theta);
+    int same = 1;
+    for (long i = 1; i < count && same; ++i)
+        same = memcmp(irbfi_theta(g->plant, g->sims[i]->theta), first, nt * sizeof(double)) == 0;
+    g->theta = same ? first : NULL;
+    if (same) return 1;
+    g->thetas = malloc((size_t)count * nt * sizeof(double));
+    if (!g->thetas) return 0;
+    for (long a = 0; a < g->live; ++a)
+        memcpy(g->thetas + (size_t)a * nt, irbfi_theta(g->plant, g->sims[g->active[a]]->theta),
+               nt * sizeof(double));
     return 1;
 }
 
@@ -349,6 +386,7 @@ static void group_free(group* g)
     free(g->drop);
     free(g->flat);
     free(g->rows);
+    free(g->thetas);
     free(g->q);
 }
 
@@ -358,10 +396,12 @@ int irbf_sim_run_group(const irbf_sim* const* sims, irbf_sim_state* const* state
     if (!sims || !states || !written || count < 0 || periods < 0) return IRBF_SIM_BAD_SETUP;
     if (count == 0) return IRBF_SIM_OK;
     if (!group_valid(sims, states, count)) return IRBF_SIM_BAD_SETUP;
-    group g = {sims, states, written, NULL, NULL, 0, NULL, NULL, NULL, NULL, NULL,
-               sims[0]->plant, irbfi_theta(sims[0]->plant, sims[0]->theta), sims[0]->plant->n,
-               NULL, NULL, NULL, NULL};
-    if (!group_alloc(&g, count)) {
+    group g = {.sims = sims, .states = states, .written = written, .plant = sims[0]->plant,
+               .n = sims[0]->plant->n};
+    int ok = group_alloc(&g, count);
+    for (long i = 0; ok && i < count; ++i)
+        if (states[i]->status == IRBF_SIM_OK) g.active[g.live++] = i;
+    if (!ok || !plant_thetas(&g, count)) {
         group_free(&g);
         return IRBF_SIM_BAD_SETUP;
     }
@@ -369,7 +409,6 @@ int irbf_sim_run_group(const irbf_sim* const* sims, irbf_sim_state* const* state
     for (long i = 0; i < count; ++i) {
         written[i] = 0;
         irbfi_reset_figures(states[i]);
-        if (states[i]->status == IRBF_SIM_OK) g.active[g.live++] = i;
     }
     for (long k = 0; k <= periods && g.live; ++k) {
         sample_all(&g, k);

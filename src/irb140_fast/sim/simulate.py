@@ -117,12 +117,13 @@ def simulate_many(calls: Sequence[Mapping[str, Any]],
     """``[simulate(**call) for call in calls]``, with the runs that can share their plant's
     forward dynamics advanced together in C.
 
-    Runs of one compiled plant with the same parameter vector, RK4 under zero-order hold,
-    one step, sample period and duration and ``record=False`` (what a sweep runs) go to the
-    C simulator as one group: every integrator stage evaluates the forward dynamics of all of
-    them in one batch call of lane vectors. Each result equals its own ``simulate(**call)``
-    bit for bit (states, figures, status, stability verdict), except ``wall_time_s``: the
-    group's time shared equally. Other runs are simulated one by one.
+    Runs of one compiled plant (any parameter vectors: payloads, masses), RK4 under
+    zero-order hold, one step, sample period and duration and ``record=False`` (what a sweep
+    runs) go to the C simulator in groups of up to GROUP_RUNS: every integrator stage
+    evaluates the forward dynamics of all of them in one batch call of lane vectors. Each
+    result equals its own ``simulate(**call)`` bit for bit (states, figures, status,
+    stability verdict), except ``wall_time_s``: the group's time shared equally. Other runs
+    are simulated one by one.
 
     Args:
         calls: keyword arguments of ``simulate``, one mapping per run (``robot``,
@@ -270,8 +271,7 @@ def _group_key(run: _Run, index: int) -> tuple:
         return ("alone", index)
     g, sim = run.grid, run.csim.sim
     plant = int(run.csim.ffi.cast("uintptr_t", sim.plant))
-    return ("group", id(run.csim.lib), plant, run.robot.theta.tobytes(), g.dt, g.substeps,
-            g.periods)
+    return ("group", id(run.csim.lib), plant, g.dt, g.substeps, g.periods)
 
 
 def _run_group(runs: list[_Run]) -> list[tuple[Outcome, float]]:
