@@ -151,6 +151,32 @@ class CSim:
         self._call("irbf_sim_rhs_jacobian", t, x, tau_held, out)
         return out
 
+    def loop_jacobians(self, times: np.ndarray,
+                       states: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """``rhs_jacobian`` at each (times[i] s, states[i] (3n,)), and again with the torque
+        ``rhs`` applies there held: (A (k, 3n, 3n), A_held (k, 3n, 3n), done). The samples
+        are taken in order and stop at the first one the loop cannot be evaluated at (done
+        < k; A[done:], A_held[done:] undefined). The same C calls as ``rhs_jacobian``,
+        ``rhs``, ``rhs_jacobian(tau_held=)`` per sample, without their per-call wrapping
+        (the stability check makes them for every run)."""
+        n, m = self.n, 3 * self.n
+        xs = np.ascontiguousarray(states, dtype=np.float64)
+        ts = np.asarray(times, dtype=np.float64).reshape(-1).tolist()
+        if xs.shape != (len(ts), m):
+            raise ValueError(f"states: expected ({len(ts)}, {m}) (one (q, qd, z) per time), "
+                             f"got shape {xs.shape}")
+        a, held = np.empty((len(ts), m, m)), np.empty((len(ts), m, m))
+        tau, xdot = np.empty((len(ts), n)), np.empty(m)
+        buf, lib, sim, null = self.ffi.from_buffer, self.lib, self.sim, self.ffi.NULL
+        px, pa, ph, pt, pd = (buf("double[]", v) for v in (xs, a, held, tau, xdot))
+        for i, t in enumerate(ts):
+            x, pti = px + i * m, pt + i * n
+            if (lib.irbf_sim_rhs_jacobian(sim, t, x, null, pa + i * m * m)
+                    or lib.irbf_sim_rhs(sim, t, x, null, pd, pti)
+                    or lib.irbf_sim_rhs_jacobian(sim, t, x, pti, ph + i * m * m)):
+                return a, held, i
+        return a, held, len(ts)
+
     def _call(self, name: str, t: float, x: np.ndarray, tau_held: np.ndarray | None,
               *outputs: Any) -> None:
         xs = np.ascontiguousarray(x, dtype=np.float64)

@@ -87,15 +87,14 @@ _TAYLOR_TERMS = 18
 _UNIT_ROUNDOFF = 2.0 ** -53
 
 
-def _taylor_terms(norm: float) -> int:
-    """Fewest terms K whose remainder bound ν^(K+1)/(K+1)! · 1/(1 − ν/(K+2)) is below the
-    unit round-off, for a scaled 1-norm ν <= 1/2 (at most _TAYLOR_TERMS)."""
-    bound = 1.0
-    for k in range(1, _TAYLOR_TERMS + 1):
-        bound *= norm / (k + 1)  # ν^(k+1) / (k+1)!
-        if bound / (1.0 - norm / (k + 2)) <= _UNIT_ROUNDOFF:
-            return k
-    return _TAYLOR_TERMS
+def _taylor_terms(norm: np.ndarray) -> np.ndarray:
+    """Per scaled 1-norm ν <= 1/2 (array (...,)), the fewest terms K whose remainder bound
+    ν^(K+1)/(K+1)! · 1/(1 − ν/(K+2)) is below the unit round-off (at most _TAYLOR_TERMS)."""
+    k = np.arange(1, _TAYLOR_TERMS + 1)
+    nu = np.asarray(norm, dtype=float)[..., None]
+    bound = np.cumprod(nu / (k + 1), axis=-1)  # ν^(k+1) / (k+1)!, k = 1 .. _TAYLOR_TERMS
+    met = bound / (1.0 - nu / (k + 2)) <= _UNIT_ROUNDOFF
+    return np.where(met.any(axis=-1), met.argmax(axis=-1) + 1, _TAYLOR_TERMS)
 
 
 def expm_batch(a: np.ndarray) -> np.ndarray:
@@ -103,8 +102,9 @@ def expm_batch(a: np.ndarray) -> np.ndarray:
     series, in batched matrix products (scipy's expm loops over a batch in Python).
 
     Each matrix is scaled by its own power of two to a 1-norm <= 1/2 (an exact scaling) and
-    squared back as often; the series has the terms the largest scaled norm needs to reach
-    the unit round-off (small steps need few: a 1 ms step of the arm about 7, not 18)."""
+    squared back as often; its series has the terms its own scaled norm needs to reach the
+    unit round-off (small steps need few: a 1 ms step of the arm about 7, not 18). Each
+    result is therefore the same, bit for bit, whatever else is in the batch."""
     if a.size == 0:
         return np.broadcast_to(np.eye(a.shape[-1]), a.shape).copy()
     norms = np.abs(a).sum(axis=-2).max(axis=-1)  # (...,) each matrix's 1-norm
@@ -114,10 +114,15 @@ def expm_batch(a: np.ndarray) -> np.ndarray:
     x = a / np.ldexp(1.0, squarings)[..., None, None]
     out = np.broadcast_to(np.eye(a.shape[-1]), a.shape).copy()
     term, product = out.copy(), np.empty_like(out)
-    for k in range(1, _taylor_terms(float((norms / np.ldexp(1.0, squarings)).max())) + 1):
+    terms = _taylor_terms(norms / np.ldexp(1.0, squarings))  # (...,) per matrix
+    for k in range(1, int(terms.max()) + 1):
         np.matmul(term, x, out=product)  # term = term @ x / k, without new arrays
         np.divide(product, k, out=term)
-        out += term
+        if k <= terms.min():
+            out += term
+        else:  # the others' series have reached the round-off: they stop here
+            more = terms >= k
+            out[more] += term[more]
     for level in range(int(squarings.max())):
         if np.all(squarings > level):
             out = out @ out

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import threading
 import weakref
-from typing import Any, Protocol
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -53,15 +54,20 @@ def step_map(a: np.ndarray, n: int, integrator: str, control: str, h: float,
     zoh: the plant A_held (default: the double integrator q̈ = 0) driven over the period by
     the acceleration the controller commanded at the sample, (A − A_held) x_k, held; the
     integral z gains period · ż(x_k). Exact (matrix exponential) for the linearised loop."""
-    m = 3 * n
-    eye = np.eye(m)
     if control == "zoh":
         return _zoh_map(a, n, period, a_held)
+    return step_maps(a[None], n, integrator, h)[0]
+
+
+def step_maps(a: np.ndarray, n: int, integrator: str, h: float) -> np.ndarray:
+    """``step_map`` of continuous control for a batch a (k, 3n, 3n) -> (k, 3n, 3n); each map
+    the same whatever else is in the batch (elementwise operations and per-matrix products)."""
+    eye = np.eye(a.shape[-1])
     if integrator == "euler":  # semi-implicit: v first, then x with the new v
-        s = eye.copy()
-        s[n:2 * n] += h * a[n:2 * n]
-        s[:n] += h * s[n:2 * n]
-        s[2 * n:] += h * a[2 * n:]
+        s = np.broadcast_to(eye, a.shape).copy()
+        s[:, n:2 * n] += h * a[:, n:2 * n]
+        s[:, :n] += h * s[:, n:2 * n]
+        s[:, 2 * n:] += h * a[:, 2 * n:]
         return s
     if integrator == "sdirk3":  # stage by stage on x' = A x: (I - γZ) K_i = Z (x + Σ a_ij K_j)
         return _sdirk3_map(h * a)
@@ -78,30 +84,50 @@ def _zoh_map(a: np.ndarray, n: int, period: float, a_held: np.ndarray | None) ->
     return _zoh_maps(a[None], a_held[None], n, period)[0]
 
 
-def _zoh_maps(a: np.ndarray, a_held: np.ndarray, n: int, period: float) -> np.ndarray:
+def _zoh_maps(a: np.ndarray, a_held: np.ndarray, n: int, period: float,
+              whole: bool | None = None) -> np.ndarray:
     """``_zoh_map`` of a batch: a, a_held (k, 3n, 3n) -> (k, 3n, 3n).
 
     With the torque held the plant does not depend on the integral z (its columns of A_held
     are zero) and z is updated apart: the exponential is then taken over (q, q̇, u) alone,
-    (2n + n) square instead of (3n + n)."""
+    (2n + n) square instead of (3n + n). ``whole``: take the whole augmented system (None:
+    if any A_held of the batch reads z)."""
     m = 3 * n
-    if np.any(a_held[:, :2 * n, 2 * n:]):  # a plant reading z: the whole augmented system
+    if whole is None:
+        whole = bool(np.any(a_held[:, :2 * n, 2 * n:]))
+    if whole:  # a plant reading z: the whole augmented system
         aug = np.zeros((a.shape[0], m + n, m + n))  # (x, held acceleration u)
         aug[:, :m, :m] = a_held
         aug[:, n:2 * n, m:] = np.eye(n)
         aug[:, 2 * n:m, :] = 0.0  # the integral is updated once per period, below
-        flow = expm_batch(period * aug)
+        flow = _distinct_expm(period * aug)
         s = flow[:, :m, :m] + flow[:, :m, m:] @ (a - a_held)[:, n:2 * n]
     else:
         aug = np.zeros((a.shape[0], m, m))  # (q, qd, held acceleration u)
         aug[:, :2 * n, :2 * n] = a_held[:, :2 * n, :2 * n]
         aug[:, n:2 * n, 2 * n:] = np.eye(n)
-        flow = expm_batch(period * aug)
+        flow = _distinct_expm(period * aug)
         s = np.zeros_like(a)
         s[:, :2 * n, :2 * n] = flow[:, :2 * n, :2 * n]
         s[:, :2 * n] += flow[:, :2 * n, 2 * n:] @ (a - a_held)[:, n:2 * n]
     s[:, 2 * n:] = np.eye(m)[2 * n:] + period * a[:, 2 * n:]
     return s
+
+
+def _distinct_expm(x: np.ndarray) -> np.ndarray:
+    """expm_batch of x (k, m, m), each distinct matrix once: runs of one plant and
+    reference whose controllers apply the same torque there (the flat law at zero error,
+    whatever its gains) share their held plant. Exact: expm_batch treats each matrix alone."""
+    index: dict[bytes, int] = {}
+    which, first = [], []  # per matrix its distinct one; per distinct one its first matrix
+    for i, mat in enumerate(x):
+        j = index.setdefault(mat.tobytes(), len(index))
+        if j == len(first):
+            first.append(i)
+        which.append(j)
+    if len(first) == len(which):
+        return expm_batch(x)
+    return expm_batch(x[first])[which]
 
 
 _GAMMA = 0.43586652150845899942
@@ -110,7 +136,8 @@ _SDIRK_A = ((0.0, 0.0), (0.28206673924577050029, 0.0),
 
 
 def _sdirk3_map(z: np.ndarray) -> np.ndarray:
-    eye = np.eye(z.shape[0])
+    """SDIRK3's step map of each h A in z (k, m, m)."""
+    eye = np.eye(z.shape[-1])
     solve = np.linalg.inv(eye - _GAMMA * z) @ z
     ks: list[np.ndarray] = []
     for i in range(3):
@@ -147,6 +174,10 @@ class _SetupLoop:
     def jacobian(self, t: float, x: np.ndarray,
                  tau_held: np.ndarray | None = None) -> np.ndarray:
         return self._csim.rhs_jacobian(t, x, tau_held)
+
+    def jacobians(self, times: np.ndarray,
+                  states: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        return self._csim.loop_jacobians(times, states)
 
 
 def setup_loop(csim: CSim) -> Linearisable:
@@ -195,78 +226,168 @@ def check_loop(plant: RobotLike, ctrl: Controller, traj: Trajectory, integrator:
     runaway mode; None when stable), ``stable`` (False when the step map grows faster than
     the model: the run is an artefact), ``continuous_loop_stable`` and ``basis``.
     """
-    if ctrl.kind not in CLOSED_LOOP:
-        return None
-    n = plant.n
-    if loop is None:
-        loop = ClosedLoop(plant, ctrl, traj, control_period=period,
-                          fd_jacobian=jacobian == "fd")
-    h_eff = period if control == "zoh" else h
-    times, states = reference_states(traj, 0 if ctrl.kind == "task" else samples)
-    pairs = []  # (A, A_held or None if not finite) per sample, in order
-    end = None  # the verdict of the first sample whose loop overflows: the samples stop there
+    return check_loops(plant, [ctrl], traj, integrator, control, h, period, samples, jacobian,
+                       None if loop is None else [loop])[0]
+
+
+def check_loops(plant: RobotLike, ctrls: Sequence[Controller], traj: Trajectory,
+                integrator: str, control: str, h: float, period: float, samples: int = 3,
+                jacobian: str = "analytic",
+                loops: Sequence[Linearisable] | None = None) -> list[dict | None]:
+    """``check_loop`` of each controller in ``ctrls`` (one plant and reference; loops[i]:
+    controller i's loop, e.g. ``setup_loop`` of its own run; None: ClosedLoops are built):
+    the same dicts, bit for bit (None for open-loop controllers), with the step maps, the
+    eigenvalues and the reductions of all runs each taken in one batched call (every matrix
+    gets the result it gets alone)."""
+    if loops is not None and len(loops) != len(ctrls):
+        raise ValueError(f"loops: expected one per controller ({len(ctrls)}), got {len(loops)}")
+    closed = [i for i, c in enumerate(ctrls) if c.kind in CLOSED_LOOP]
+    lin = []
+    with np.errstate(over="ignore", invalid="ignore"):  # huge gains: checked below
+        for i in closed:
+            ctrl = ctrls[i]
+            loop = loops[i] if loops is not None else \
+                ClosedLoop(plant, ctrl, traj, control_period=period, fd_jacobian=jacobian == "fd")
+            lin.append(_linearise(loop, *reference_states(traj, 0 if ctrl.kind == "task"
+                                                          else samples)))
+        found = _verdicts(lin, plant.n, integrator, control, h, period)
+    basis = ("closed loop linearised at the reference states ("
+             + ("analytic" if jacobian == "analytic" else "finite-difference")
+             + " Jacobian; saturation and noise left out); "
+             + ("per control period (zoh)" if control == "zoh" else f"per {integrator} step"))
+    out: list[dict | None] = [None] * len(ctrls)
+    for i, verdict in zip(closed, found):
+        verdict.setdefault("basis", basis)  # an overflowing loop's verdict has its own
+        out[i] = verdict
+    return out
+
+
+#: One run's linearisation: (A, A_held) (k, 3n, 3n) at the samples evaluated, in order, and
+#: whether the loop could not be evaluated at the next one (which ends the samples).
+_Linearised = tuple[np.ndarray, np.ndarray, bool]
+
+
+def _linearise(loop: Linearisable, times: np.ndarray, states: np.ndarray) -> _Linearised:
+    """The loop at each reference sample, up to the first the loop cannot be evaluated at
+    (or, as the check stops there, one whose A is not finite)."""
+    if isinstance(loop, _SetupLoop):  # the C calls without their per-call wrapping
+        a, held, done = loop.jacobians(times, states)
+        return a[:done], held[:done], done < len(times)
+    pairs, failed = [], False
     for t, x in zip(times, states):
-        with np.errstate(over="ignore", invalid="ignore"):  # huge gains: checked below
-            try:
-                a, a_held = loop_jacobians(loop, float(t), x)
-            except ArithmeticError:  # the loop cannot even be evaluated on its reference
-                end = _overflowing(np.full((3 * n, 3 * n), np.inf), n, integrator, control)
-                break
-        if not np.isfinite(a).all():
-            end = _overflowing(a, n, integrator, control)
+        try:
+            pairs.append(loop_jacobians(loop, float(t), x))
+        except ArithmeticError:  # the loop cannot even be evaluated on its reference
+            failed = True
             break
-        pairs.append((a, a_held if np.isfinite(a_held).all() else None))
-    maps = _step_maps(pairs, n, integrator, control, h, period)
-    for (a, _), s in zip(pairs, maps):  # an earlier sample's overflowing map comes first
-        if not np.isfinite(s).all():
-            return _overflowing(a, n, integrator, control)
-    if end is not None:
-        return end
-    # One LAPACK call per matrix either way; batched, numpy loops over them in C.
-    eig = np.linalg.eigvals(np.stack([a for a, _ in pairs] + maps))
-    worst: dict[str, Any] | None = None
-    for i, s in enumerate(maps):
-        lam = eig[i]
-        rho = float(np.max(np.abs(eig[len(maps) + i])))
-        # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
-        # artefact of the step (or of the sampling), not the model's own (in)stability.
-        exact = float(np.exp(h_eff * np.max(lam.real)))
-        if worst is None or rho - exact > worst["spectral_radius"] - worst["exact_growth"]:
-            worst = {"spectral_radius": rho, "exact_growth": exact,
-                     "fastest_pole_per_s": float(np.max(np.abs(lam))), "joint": None,
-                     "stable": not (rho > UNSTABLE and rho > exact + EXCESS),
-                     "continuous_loop_stable": bool(np.max(lam.real) <= 0.0), "_s": s}
-    assert worst is not None  # samples >= 1
-    s = worst.pop("_s")
-    if not worst["stable"]:  # name the joint that dominates the runaway mode
-        mu, vec = np.linalg.eig(s)
-        mode = np.abs(vec[:, int(np.argmax(np.abs(mu)))]).reshape(3, n)[:2].max(axis=0)
-        worst["joint"] = int(np.argmax(mode))
-    worst["basis"] = ("closed loop linearised at the reference states ("
-                      + ("analytic" if jacobian == "analytic" else "finite-difference")
-                      + " Jacobian; saturation and noise left out); "
-                      + ("per control period (zoh)" if control == "zoh"
-                         else f"per {integrator} step"))
-    return worst
+        if not np.isfinite(pairs[-1][0]).all():
+            break
+    m = states.shape[1]
+    if not pairs:
+        return np.empty((0, m, m)), np.empty((0, m, m)), failed
+    return np.stack([a for a, _ in pairs]), np.stack([b for _, b in pairs]), failed
 
 
-def _step_maps(pairs: list[tuple[np.ndarray, np.ndarray | None]], n: int, integrator: str,
-               control: str, h: float, period: float) -> list[np.ndarray]:
-    """``step_map`` of every (A, A_held) pair; A itself where A_held is not finite (as
-    before: its spectral radius is then judged). The zero-order-hold maps of finite pairs
-    share one batched matrix exponential."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        if control != "zoh":
-            return [step_map(a, n, integrator, control, h, period) if held is not None else a
-                    for a, held in pairs]
-        ok = [i for i, (_, held) in enumerate(pairs) if held is not None]
-        maps = [a for a, _ in pairs]
-        if ok:
-            batch = _zoh_maps(np.stack([pairs[i][0] for i in ok]),
-                              np.stack([pairs[i][1] for i in ok]), n, period)  # type: ignore[misc]
-            for i, s in zip(ok, batch):
-                maps[i] = s
+def _verdicts(lin: list[_Linearised], n: int, integrator: str, control: str, h: float,
+              period: float) -> list[dict]:
+    """Each run's verdict (``basis`` left to the caller unless it overflows)."""
+    m = 3 * n
+    a = np.concatenate([r[0] for r in lin]) if lin else np.empty((0, m, m))
+    held = np.concatenate([r[1] for r in lin]) if lin else np.empty((0, m, m))
+    finite_a = np.isfinite(a).all(axis=(1, 2)).tolist()
+    verdicts: list[dict | None] = []
+    spans = []  # per run, its samples in a up to (not including) the first overflowing A
+    pos = 0
+    for r_a, _, failed in lin:
+        done = len(r_a)
+        count = finite_a[pos:pos + done].index(False) if not all(finite_a[pos:pos + done]) \
+            else done
+        verdicts.append(_overflowing(a[pos + count], n, integrator, control) if count < done
+                        else _overflowing(np.full((m, m), np.inf), n, integrator, control)
+                        if failed else None)
+        spans.append(range(pos, pos + count))
+        pos += done
+    kept = [j for span in spans for j in span]
+    maps = _maps(a[kept], held[kept], [len(span) for span in spans], n, integrator, control,
+                 h, period)
+    finite_s = np.isfinite(maps).all(axis=(1, 2)).tolist()
+    checked, at = [], 0  # the runs whose maps are all finite: eigenvalues decide
+    for r, span in enumerate(spans):
+        bad = finite_s[at:at + len(span)]
+        if not all(bad):  # an earlier sample's overflowing map comes first
+            verdicts[r] = _overflowing(a[span[bad.index(False)]], n, integrator, control)
+        elif verdicts[r] is None:
+            checked.append((r, range(at, at + len(span))))
+        at += len(span)
+    h_eff = period if control == "zoh" else h
+    for (r, _), verdict in zip(checked, _worst(a[kept], maps, [s for _, s in checked], n, h_eff)):
+        verdicts[r] = verdict
+    assert all(v is not None for v in verdicts)  # samples >= 1
+    return verdicts  # type: ignore[return-value]
+
+
+def _maps(a: np.ndarray, held: np.ndarray, sizes: list[int], n: int, integrator: str,
+          control: str, h: float, period: float) -> np.ndarray:
+    """``step_map`` of every (A, A_held) pair, runs of ``sizes`` samples one after the
+    other; A itself where A_held is not finite (its spectral radius is then judged). All in
+    batched calls; a zero-order-hold run takes the whole augmented system if one of its
+    A_held reads z, as ``_zoh_maps`` of that run alone."""
+    maps = a.copy()
+    ok = np.isfinite(held).all(axis=(1, 2))
+    if control != "zoh":
+        if ok.any():
+            maps[ok] = step_maps(a[ok], n, integrator, h)
         return maps
+    run = np.repeat(np.arange(len(sizes)), sizes)
+    reads_z = np.zeros(len(sizes), dtype=bool)
+    np.logical_or.at(reads_z, run[ok], np.any(held[ok][:, :2 * n, 2 * n:], axis=(1, 2)))
+    for whole in (False, True):
+        pick = ok & (reads_z[run] == whole)
+        if pick.any():
+            maps[pick] = _zoh_maps(a[pick], held[pick], n, period, whole)
+    return maps
+
+
+def _worst(a: np.ndarray, maps: np.ndarray, runs: list[range], n: int,
+           h_eff: float) -> list[dict]:
+    """Per run (its samples' indices into a and maps, all finite): the sample whose step
+    map grows most beyond the exact flow, and the joint of its runaway mode if unstable."""
+    pick = [j for r in runs for j in r]
+    if not pick:
+        return []
+    # One LAPACK call per matrix either way; batched, numpy loops over them in C.
+    eig = np.linalg.eigvals(np.concatenate([a[pick], maps[pick]]))
+    lam, mu = eig[:len(pick)], eig[len(pick):]
+    top = lam.real.max(axis=1)
+    # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
+    # artefact of the step (or of the sampling), not the model's own (in)stability.
+    exact, rho = np.exp(h_eff * top).tolist(), np.abs(mu).max(axis=1).tolist()
+    fastest, top_l = np.abs(lam).max(axis=1).tolist(), top.tolist()
+    verdicts, worst_maps, at = [], [], 0
+    for r in runs:
+        w = at  # the first sample of the largest excess (strictly larger ones replace it)
+        for j in range(at + 1, at + len(r)):
+            if rho[j] - exact[j] > rho[w] - exact[w]:
+                w = j
+        at += len(r)
+        verdicts.append({"spectral_radius": rho[w], "exact_growth": exact[w],
+                         "fastest_pole_per_s": fastest[w], "joint": None,
+                         "stable": not (rho[w] > UNSTABLE and rho[w] > exact[w] + EXCESS),
+                         "continuous_loop_stable": bool(top_l[w] <= 0.0)})
+        worst_maps.append(pick[w])
+    unstable = [k for k, v in enumerate(verdicts) if not v["stable"]]
+    for k, joint in zip(unstable, _runaway_joints(maps[[worst_maps[k] for k in unstable]], n)):
+        verdicts[k]["joint"] = joint
+    return verdicts
+
+
+def _runaway_joints(s: np.ndarray, n: int) -> list[int]:
+    """Per step map in s (k, 3n, 3n): the joint (0-based) dominating its largest mode."""
+    if not len(s):
+        return []
+    mu, vec = np.linalg.eig(s)
+    mode = vec[np.arange(len(s)), :, np.argmax(np.abs(mu), axis=1)]  # (k, 3n)
+    return np.argmax(np.abs(mode).reshape(-1, 3, n)[:, :2].max(axis=1), axis=1).tolist()
 
 
 def _overflowing(a: np.ndarray, n: int, integrator: str, control: str) -> dict:
