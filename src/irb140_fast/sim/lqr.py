@@ -88,13 +88,25 @@ _UNIT_ROUNDOFF = 2.0 ** -53
 
 
 def _taylor_terms(norm: np.ndarray) -> np.ndarray:
-    """Per scaled 1-norm ν <= 1/2 (array (...,)), the fewest terms K whose remainder bound
+    """Per scaled 1-norm ν <= 1/2 (array (k,)), the fewest terms K whose remainder bound
     ν^(K+1)/(K+1)! · 1/(1 − ν/(K+2)) is below the unit round-off (at most _TAYLOR_TERMS)."""
+    if norm.size <= 16:  # a few (a stability check's samples): scalars are cheaper
+        return np.array([_terms_of(v) for v in norm.tolist()], dtype=int)
     k = np.arange(1, _TAYLOR_TERMS + 1)
-    nu = np.asarray(norm, dtype=float)[..., None]
+    nu = norm[:, None]
     bound = np.cumprod(nu / (k + 1), axis=-1)  # ν^(k+1) / (k+1)!, k = 1 .. _TAYLOR_TERMS
     met = bound / (1.0 - nu / (k + 2)) <= _UNIT_ROUNDOFF
     return np.where(met.any(axis=-1), met.argmax(axis=-1) + 1, _TAYLOR_TERMS)
+
+
+def _terms_of(norm: float) -> int:
+    """``_taylor_terms`` of one norm: the same operations, on a Python float."""
+    bound = 1.0
+    for k in range(1, _TAYLOR_TERMS + 1):
+        bound *= norm / (k + 1)  # ν^(k+1) / (k+1)!
+        if bound / (1.0 - norm / (k + 2)) <= _UNIT_ROUNDOFF:
+            return k
+    return _TAYLOR_TERMS
 
 
 def expm_batch(a: np.ndarray) -> np.ndarray:
@@ -107,29 +119,36 @@ def expm_batch(a: np.ndarray) -> np.ndarray:
     result is therefore the same, bit for bit, whatever else is in the batch."""
     if a.size == 0:
         return np.broadcast_to(np.eye(a.shape[-1]), a.shape).copy()
-    norms = np.abs(a).sum(axis=-2).max(axis=-1)  # (...,) each matrix's 1-norm
+    shape, m = a.shape, a.shape[-1]
+    a = a.reshape(-1, m, m)
+    norms = np.abs(a).sum(axis=-2).max(axis=-1)  # (k,) each matrix's 1-norm
     with np.errstate(divide="ignore"):
         squarings = np.where(norms > 0.5, np.ceil(np.log2(np.where(norms > 0.5, norms, 1.0)))
                              + 1, 0).astype(int)
-    x = a / np.ldexp(1.0, squarings)[..., None, None]
-    out = np.broadcast_to(np.eye(a.shape[-1]), a.shape).copy()
-    term, product = out.copy(), np.empty_like(out)
-    terms = _taylor_terms(norms / np.ldexp(1.0, squarings))  # (...,) per matrix
-    for k in range(1, int(terms.max()) + 1):
-        np.matmul(term, x, out=product)  # term = term @ x / k, without new arrays
-        np.divide(product, k, out=term)
-        if k <= terms.min():
-            out += term
-        else:  # the others' series have reached the round-off: they stop here
-            more = terms >= k
-            out[more] += term[more]
+    x = a / np.ldexp(1.0, squarings)[:, None, None]
+    out = np.broadcast_to(np.eye(m), a.shape).copy()
+    _add_series(out, x, _taylor_terms(norms / np.ldexp(1.0, squarings)))
     for level in range(int(squarings.max())):
         if np.all(squarings > level):
             out = out @ out
         else:  # only the matrices scaled down further than this are squared again
             more = squarings > level
             out[more] = out[more] @ out[more]
-    return out
+    return out.reshape(shape)
+
+
+def _add_series(out: np.ndarray, x: np.ndarray, terms: np.ndarray) -> None:
+    """out[i] += Σ_{k=1..terms[i]} x[i]^k / k! for each matrix i of x (k, m, m): each
+    series stops at its own number of terms (later ones are computed but not added)."""
+    fewest = int(terms.min())
+    term, product = np.broadcast_to(np.eye(x.shape[-1]), x.shape).copy(), np.empty_like(x)
+    for k in range(1, int(terms.max()) + 1):
+        np.matmul(term, x, out=product)  # term = term @ x / k, without new arrays
+        np.divide(product, k, out=term)
+        if k <= fewest:
+            out += term
+        else:
+            np.add(out, term, out=out, where=(terms >= k)[:, None, None])
 
 
 def riccati_backward(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,

@@ -292,8 +292,9 @@ def _verdicts(lin: list[_Linearised], n: int, integrator: str, control: str, h: 
               period: float) -> list[dict]:
     """Each run's verdict (``basis`` left to the caller unless it overflows)."""
     m = 3 * n
-    a = np.concatenate([r[0] for r in lin]) if lin else np.empty((0, m, m))
-    held = np.concatenate([r[1] for r in lin]) if lin else np.empty((0, m, m))
+    a, held = (lin[0][0], lin[0][1]) if len(lin) == 1 else \
+        (np.concatenate([r[0] for r in lin]), np.concatenate([r[1] for r in lin])) if lin \
+        else (np.empty((0, m, m)), np.empty((0, m, m)))
     finite_a = np.isfinite(a).all(axis=(1, 2)).tolist()
     verdicts: list[dict | None] = []
     spans = []  # per run, its samples in a up to (not including) the first overflowing A
@@ -308,19 +309,20 @@ def _verdicts(lin: list[_Linearised], n: int, integrator: str, control: str, h: 
         spans.append(range(pos, pos + count))
         pos += done
     kept = [j for span in spans for j in span]
-    maps = _maps(a[kept], held[kept], [len(span) for span in spans], n, integrator, control,
-                 h, period)
+    if len(kept) < len(a):  # (copies: only when some run stopped early)
+        a, held = a[kept], held[kept]
+    maps = _maps(a, held, [len(span) for span in spans], n, integrator, control, h, period)
     finite_s = np.isfinite(maps).all(axis=(1, 2)).tolist()
     checked, at = [], 0  # the runs whose maps are all finite: eigenvalues decide
     for r, span in enumerate(spans):
         bad = finite_s[at:at + len(span)]
         if not all(bad):  # an earlier sample's overflowing map comes first
-            verdicts[r] = _overflowing(a[span[bad.index(False)]], n, integrator, control)
+            verdicts[r] = _overflowing(a[at + bad.index(False)], n, integrator, control)
         elif verdicts[r] is None:
             checked.append((r, range(at, at + len(span))))
         at += len(span)
     h_eff = period if control == "zoh" else h
-    for (r, _), verdict in zip(checked, _worst(a[kept], maps, [s for _, s in checked], n, h_eff)):
+    for (r, _), verdict in zip(checked, _worst(a, maps, [s for _, s in checked], n, h_eff)):
         verdicts[r] = verdict
     assert all(v is not None for v in verdicts)  # samples >= 1
     return verdicts  # type: ignore[return-value]
@@ -332,17 +334,24 @@ def _maps(a: np.ndarray, held: np.ndarray, sizes: list[int], n: int, integrator:
     other; A itself where A_held is not finite (its spectral radius is then judged). All in
     batched calls; a zero-order-hold run takes the whole augmented system if one of its
     A_held reads z, as ``_zoh_maps`` of that run alone."""
-    maps = a.copy()
     ok = np.isfinite(held).all(axis=(1, 2))
+    every = bool(ok.all())
     if control != "zoh":
+        if every:
+            return step_maps(a, n, integrator, h)
+        maps = a.copy()
         if ok.any():
             maps[ok] = step_maps(a[ok], n, integrator, h)
         return maps
+    reads_z = ok & np.any(held[:, :2 * n, 2 * n:], axis=(1, 2))
+    if every and not reads_z.any():  # the usual case: one call
+        return _zoh_maps(a, held, n, period, whole=False)
     run = np.repeat(np.arange(len(sizes)), sizes)
-    reads_z = np.zeros(len(sizes), dtype=bool)
-    np.logical_or.at(reads_z, run[ok], np.any(held[ok][:, :2 * n, 2 * n:], axis=(1, 2)))
+    whole_run = np.zeros(len(sizes), dtype=bool)
+    whole_run[run[reads_z]] = True
+    maps = a.copy()
     for whole in (False, True):
-        pick = ok & (reads_z[run] == whole)
+        pick = ok & (whole_run[run] == whole)
         if pick.any():
             maps[pick] = _zoh_maps(a[pick], held[pick], n, period, whole)
     return maps
@@ -356,7 +365,8 @@ def _worst(a: np.ndarray, maps: np.ndarray, runs: list[range], n: int,
     if not pick:
         return []
     # One LAPACK call per matrix either way; batched, numpy loops over them in C.
-    eig = np.linalg.eigvals(np.concatenate([a[pick], maps[pick]]))
+    eig = np.linalg.eigvals(np.concatenate([a, maps]) if len(pick) == len(a)
+                            else np.concatenate([a[pick], maps[pick]]))
     lam, mu = eig[:len(pick)], eig[len(pick):]
     top = lam.real.max(axis=1)
     # The exact flow grows by exp(h max Re λ) per step: only growth beyond that is an
