@@ -58,8 +58,8 @@ def _setup(robot: irb.Robot, ctrl: irb.sim.Controller, traj: irb.Trajectory, int
            control: str, h: float, period: float) -> CSim:
     """The run's own C setup, as simulate builds it (saturated: setup_loop drops it)."""
     return CSim(robot, ctrl, traj, integrator=integrator, mode=control, dt=h,
-                substeps=round(period / h), tau_limit=np.asarray(robot.effort_limits, dtype=float), noise_q=None,
-                noise_qd=None, blowup=1e6)
+                substeps=round(period / h), tau_limit=np.asarray(robot.effort_limits, dtype=float),
+                noise_q=None, noise_qd=None, blowup=1e6)
 
 
 def _bits(v: object) -> object:

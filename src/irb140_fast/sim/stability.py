@@ -119,7 +119,8 @@ def _distinct_expm(x: np.ndarray) -> np.ndarray:
     reference whose controllers apply the same torque there (the flat law at zero error,
     whatever its gains) share their held plant. Exact: expm_batch treats each matrix alone."""
     index: dict[bytes, int] = {}
-    which, first = [], []  # per matrix its distinct one; per distinct one its first matrix
+    which: list[int] = []  # per matrix, its distinct one
+    first: list[int] = []  # per distinct one, its first matrix
     for i, mat in enumerate(x):
         j = index.setdefault(mat.tobytes(), len(index))
         if j == len(first):
@@ -295,7 +296,7 @@ def _verdicts(lin: list[_Linearised], n: int, integrator: str, control: str, h: 
     a, held = (lin[0][0], lin[0][1]) if len(lin) == 1 else \
         (np.concatenate([r[0] for r in lin]), np.concatenate([r[1] for r in lin])) if lin \
         else (np.empty((0, m, m)), np.empty((0, m, m)))
-    finite_a = np.isfinite(a).all(axis=(1, 2)).tolist()
+    finite_a = _finite(a)
     verdicts: list[dict | None] = []
     spans = []  # per run, its samples in a up to (not including) the first overflowing A
     pos = 0
@@ -312,7 +313,7 @@ def _verdicts(lin: list[_Linearised], n: int, integrator: str, control: str, h: 
     if len(kept) < len(a):  # (copies: only when some run stopped early)
         a, held = a[kept], held[kept]
     maps = _maps(a, held, [len(span) for span in spans], n, integrator, control, h, period)
-    finite_s = np.isfinite(maps).all(axis=(1, 2)).tolist()
+    finite_s = _finite(maps)
     checked, at = [], 0  # the runs whose maps are all finite: eigenvalues decide
     for r, span in enumerate(spans):
         bad = finite_s[at:at + len(span)]
@@ -326,6 +327,11 @@ def _verdicts(lin: list[_Linearised], n: int, integrator: str, control: str, h: 
         verdicts[r] = verdict
     assert all(v is not None for v in verdicts)  # samples >= 1
     return verdicts  # type: ignore[return-value]
+
+
+def _finite(x: np.ndarray) -> list[bool]:
+    """Per matrix of x (k, m, m): all its entries finite."""
+    return [bool(v) for v in np.isfinite(x).all(axis=(1, 2)).tolist()]
 
 
 def _maps(a: np.ndarray, held: np.ndarray, sizes: list[int], n: int, integrator: str,
