@@ -19,7 +19,13 @@ import irb140_fast as irb
 from irb140_fast.kinematics import cartesian as cart
 from irb140_fast.sim._cbind import CSim
 from irb140_fast.sim.lqr import expm_batch
-from irb140_fast.sim.stability import CLOSED_LOOP, check_loop, check_loops, setup_loop
+from irb140_fast.sim.stability import (
+    CLOSED_LOOP,
+    _distinct_expm,
+    check_loop,
+    check_loops,
+    setup_loop,
+)
 from irb140_fast.sim.task import TaskReference
 
 #: (integrator, control, integrator step h s, control period s)
@@ -221,3 +227,22 @@ def test_loop_jacobians_are_the_one_by_one_calls(robot: irb.Robot, paper: irb.Tr
     assert done == 1 and np.array_equal(a2[0], a[0])
     with pytest.raises(ValueError, match=r"states: expected \(3, 18\)"):
         csim.loop_jacobians(times, states[:, :12])
+
+
+def test_shared_exponentials_only_of_bit_equal_matrices() -> None:
+    # The zero-order-hold exponentials are taken once per distinct matrix: found by a
+    # fingerprint, then compared bit for bit, so a shared fingerprint (here built on
+    # purpose: 2·1 + 1·2 = 0·1 + 2·2 for the first and last weights 1 and 2) and a
+    # signed zero keep matrices apart.
+    base, twin = np.zeros((4, 4)), np.zeros((4, 4))  # (sums of zeros: exact fingerprints)
+    base[0, 0], base[-1, -1], twin[-1, -1] = 2e-3, 1e-3, 2e-3
+    signed = np.random.default_rng(2).normal(scale=0.1, size=(4, 4))
+    signed[1, 2] = 0.0
+    negative = signed.copy()
+    negative[1, 2] = -0.0
+    for batch in (np.stack([base, twin, base]), np.stack([signed, negative, signed, signed]),
+                  np.stack([base, base, base]), base[None], np.empty((0, 4, 4))):
+        got = _distinct_expm(batch)
+        assert got.shape == batch.shape
+        for g, x in zip(got, batch):
+            assert np.array_equal(g.view(np.int64), expm_batch(x[None])[0].view(np.int64))

@@ -165,10 +165,12 @@ class CSim:
         if xs.shape != (len(ts), m):
             raise ValueError(f"states: expected ({len(ts)}, {m}) (one (q, qd, z) per time), "
                              f"got shape {xs.shape}")
-        a, held = np.empty((len(ts), m, m)), np.empty((len(ts), m, m))
-        tau, xdot = np.empty((len(ts), n)), np.empty(m)
-        buf, lib, sim, null = self.ffi.from_buffer, self.lib, self.sim, self.ffi.NULL
-        px, pa, ph, pt, pd = (buf("double[]", v) for v in (xs, a, held, tau, xdot))
+        k = len(ts)
+        work = np.empty(2 * k * m * m + k * n + m)  # A, A_held, torques, x' in one buffer
+        a, held = work[:2 * k * m * m].reshape(2, k, m, m)
+        px, pa = self.ffi.from_buffer("double[]", xs), self.ffi.from_buffer("double[]", work)
+        ph, pt = pa + k * m * m, pa + 2 * k * m * m
+        pd, lib, sim, null = pt + k * n, self.lib, self.sim, self.ffi.NULL
         for i, t in enumerate(ts):
             x, pti = px + i * m, pt + i * n
             if (lib.irbf_sim_rhs_jacobian(sim, t, x, null, pa + i * m * m)

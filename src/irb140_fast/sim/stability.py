@@ -118,15 +118,23 @@ def _distinct_expm(x: np.ndarray) -> np.ndarray:
     """expm_batch of x (k, m, m), each distinct matrix once: runs of one plant and
     reference whose controllers apply the same torque there (the flat law at zero error,
     whatever its gains) share their held plant. Exact: expm_batch treats each matrix alone."""
-    index: dict[bytes, int] = {}
+    # Candidates by a linear fingerprint (equal matrices, equal fingerprints), then checked
+    # bit for bit; a NaN fingerprint never equals another (each its own float object).
+    if len(x) < 2:
+        return expm_batch(x)
+    prints = (x.reshape(len(x), -1) @ np.linspace(1.0, 2.0, x[0].size)).tolist()
+    index: dict[float, int] = {}
     which: list[int] = []  # per matrix, its distinct one
     first: list[int] = []  # per distinct one, its first matrix
-    for i, mat in enumerate(x):
-        j = index.setdefault(mat.tobytes(), len(index))
+    for i, f in enumerate(prints):
+        j = index.setdefault(f, len(index))
         if j == len(first):
             first.append(i)
         which.append(j)
     if len(first) == len(which):
+        return expm_batch(x)
+    bits = x.reshape(len(x), -1).view(np.int64)
+    if not np.array_equal(bits, bits[first][which]):  # a fingerprint shared by chance
         return expm_batch(x)
     return expm_batch(x[first])[which]
 
