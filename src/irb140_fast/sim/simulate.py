@@ -27,7 +27,7 @@ from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
 from .result import SimResult
 from .scipy_integration import DEFAULT_MAX_EVALUATIONS, SCIPY_METHODS, Outcome, run_reference
-from .stability import check_loop, reference_states, setup_loop
+from .stability import check_loops, reference_states, setup_loop
 from .task import TaskReference, tool_errors
 from .trajectory import Trajectory, hold
 
@@ -246,17 +246,34 @@ def _execute(run: _Run) -> SimResult:
                                 run.integrator, run.control, run.rtol, run.atol, run.max_steps)
     else:
         outcome = _run_c(run.csim, run.grid, run.robot.n, run.record)
-    return _finish(run, outcome, time.perf_counter() - start)
+    return _finish(run, outcome, time.perf_counter() - start, _stability([run])[0])
 
 
-def _finish(run: _Run, outcome: Outcome, wall: float) -> SimResult:
-    """The SimResult of a finished run: figures, the stability check, status."""
+def _stability(runs: list[_Run]) -> list[dict | None]:
+    """The stability check of each finished run (one step and sample period, one control
+    mode and integrator: alone, or a group's), batched per reference trajectory."""
+    first = runs[0]
+    if not (first.control == "zoh" or first.integrator in INTEGRATORS):
+        return [None] * len(runs)  # adaptive steps resolve any pole
+    by_traj: dict[int, list[int]] = {}
+    for i, r in enumerate(runs):
+        by_traj.setdefault(id(r.traj), []).append(i)
+    out: list[dict | None] = [None] * len(runs)
+    g = first.grid
+    for members in by_traj.values():
+        # Each run's own setup, unsaturated; plants of a group differ in theta only.
+        found = check_loops(first.robot, [runs[i].ctrl for i in members], runs[members[0]].traj,
+                            first.integrator, first.control, g.dt, g.period,
+                            loops=[setup_loop(runs[i].csim) for i in members])
+        for i, verdict in zip(members, found):
+            out[i] = verdict
+    return out
+
+
+def _finish(run: _Run, outcome: Outcome, wall: float, loop: dict | None) -> SimResult:
+    """The SimResult of a finished run: figures, its stability verdict ``loop``, status."""
     n, grid, integrator, control = run.robot.n, run.grid, run.integrator, run.control
     figures = None if run.record else _c_figures(run.csim, n)
-    loop = None
-    if control == "zoh" or integrator in INTEGRATORS:  # adaptive steps resolve any pole
-        loop = check_loop(run.robot, run.ctrl, run.traj, integrator, control, grid.dt,
-                          grid.period, loop=setup_loop(run.csim))  # its own setup, unsaturated
     result = _result(run.robot, run.ctrl, outcome, wall, integrator, control, grid, loop)
     result.figures = figures
     if run.task is not None:
@@ -274,8 +291,9 @@ def _group_key(run: _Run, index: int) -> tuple:
     return ("group", id(run.csim.lib), plant, g.dt, g.substeps, g.periods)
 
 
-def _run_group(runs: list[_Run]) -> list[tuple[Outcome, float]]:
-    """(outcome, wall share s) of each run, all advanced together by irbf_sim_run_group."""
+def _run_group(runs: list[_Run]) -> list[tuple[Outcome, float, dict | None]]:
+    """(outcome, wall share s, stability verdict) of each run, all advanced together by
+    irbf_sim_run_group."""
     ffi, lib = runs[0].csim.ffi, runs[0].csim.lib
     sims = ffi.new("const irbf_sim*[]", [r.csim.sim for r in runs])
     states = ffi.new("irbf_sim_state*[]", [r.csim.state for r in runs])
@@ -285,8 +303,9 @@ def _run_group(runs: list[_Run]) -> list[tuple[Outcome, float]]:
     wall = (time.perf_counter() - start) / len(runs)
     if rc != 0:  # pragma: no cover - the key admits only groups the C accepts
         raise RuntimeError(f"irbf_sim_run_group rejected the group (status {rc})")
-    return [(_c_outcome(r.csim, _arrays(0, r.robot.n), int(written[i]), False), wall)
-            for i, r in enumerate(runs)]
+    outcomes = [_c_outcome(r.csim, _arrays(0, r.robot.n), int(written[i]), False)
+                for i, r in enumerate(runs)]
+    return [(o, wall, loop) for o, loop in zip(outcomes, _stability(runs))]
 
 
 def reference_start(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
