@@ -20,13 +20,16 @@ from .distributions import Choice, Grid
 from .executors import Where, check_executor, execute, worker_count
 from .parameters import Setup, joint_of
 from .plan import Plan
-from .runner import COLUMNS, PER_JOINT, build_setup, run_one
+from .runner import COLUMNS, PER_JOINT, build_setup, run_many
 from .spec import Sweep
 
 #: What a task should cost (s): Dask's guidance is 0.1–1 s against ~1 ms overhead per task.
 TASK_SECONDS = 0.3
 #: At least this many chunks per worker, so work balances and results stream.
 CHUNKS_PER_WORKER = 4
+#: Runs of the pilot that sizes the chunks: a lockstep group's cost per run, not a lone run's
+#: (about 2.5x more).
+PILOT_RUNS = 8
 
 
 def check(sweep: Sweep) -> Setup:
@@ -100,10 +103,11 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
     plan = Plan(sweep)
     done = ckpt.done() if ckpt is not None else set()
     todo = np.array([i for i in range(sweep.runs) if i not in done], dtype=np.int64)
-    pilot = time.perf_counter()
-    if todo.size:  # one run's cost sizes the chunks (and shows a failing set-up here)
-        run_one(setup, plan.run_values(int(todo[0])))
-    size = chunk_size(sweep, time.perf_counter() - pilot, max(1, todo.size), count)
+    pilot, first = time.perf_counter(), todo[:PILOT_RUNS]
+    if first.size:  # the cost of a few runs sizes the chunks (and shows a failing set-up)
+        run_many(setup, [plan.run_values(int(i)) for i in first], [False] * first.size)
+    size = chunk_size(sweep, (time.perf_counter() - pilot) / max(1, first.size),
+                      max(1, todo.size), count)
     chunks = [(idx, plan.values(idx)) for idx in np.array_split(
         todo, max(1, math.ceil(todo.size / size))) if idx.size]
     order = columns(sweep, setup.robot.n)

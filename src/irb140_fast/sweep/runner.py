@@ -138,16 +138,12 @@ def _failed(ctrl: Controller, n: int, exc: Exception) -> dict:
     return row
 
 
-def run_one(setup: Setup, values: dict, record: bool = False) -> tuple[dict, SimResult | None]:
-    """(row without the run index, the SimResult or None if refused) of one run; its trace
-    is recorded only with ``record`` (else the C loop computes the row's figures)."""
-    return run_many(setup, [values], [record])[0]
-
-
 def run_many(setup: Setup, values: list[dict], record: list[bool]
              ) -> list[tuple[dict, SimResult | None]]:
-    """``run_one`` of every run, the simulations through ``simulate_many``: runs that share
-    the plant advance together in C (the results are those of one run alone)."""
+    """(row without the run index, the SimResult or None if refused) of every run with its
+    ``values``, its trace recorded only with ``record`` (else the C loop computes the row's
+    figures). The simulations go through ``simulate_many``: runs of one plant advance
+    together in C, with the results of each run alone."""
     n = setup.robot.n
     start = time.perf_counter()
     calls: list[dict | Exception] = []
