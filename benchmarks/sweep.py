@@ -9,7 +9,8 @@ CPU time what other processes on a shared machine disturb least):
 
 1. ``--runs`` runs on 2 threads: wall time (target ≤ 40 s for 10,000 runs);
 2. the speed-up from 1 to 2 threads on ``--subset`` runs (target ≥ 1.8×), the two sweeps
-   interleaved in ``--rounds`` rounds so a change of load hits both;
+   interleaved in ``--rounds`` rounds so a change of load hits both; the figure is the
+   median of the per-round ratios (the summed ratio beside it);
 3. a 2-worker Dask ``LocalCluster`` (processes) against 2 threads on ``--subset`` runs
    (target ≤ 1.2×; cluster start-up timed apart);
 4. the sweep's overhead beyond the simulations (target ≤ 10 %): CPU per run of a 1-thread
@@ -119,7 +120,8 @@ def interleaved(rounds: int, runs: int,
     """Each stage (name → function of (runs, seed) giving a timed_sweep-like dict) run
     ``rounds`` times in turn on ``runs // rounds`` runs; wall, CPU and runs summed."""
     per = max(1, runs // rounds)
-    out: dict[str, dict[str, Any]] = {k: {"wall_s": 0.0, "cpu_s": 0.0, "runs": 0, "load": []}
+    out: dict[str, dict[str, Any]] = {k: {"wall_s": 0.0, "cpu_s": 0.0, "runs": 0, "load": [],
+                                          "rounds_wall_s": [], "rounds_cpu_s": []}
                                       for k in stages}
     for r in range(rounds):
         for name, fn in stages.items():
@@ -129,7 +131,16 @@ def interleaved(rounds: int, runs: int,
             acc["cpu_s"] += res["cpu_s"]
             acc["runs"] += res["runs"]
             acc["load"] += res["load"]
+            acc["rounds_wall_s"].append(res["wall_s"])
+            acc["rounds_cpu_s"].append(res["cpu_s"])
     return out
+
+
+def round_ratio(r: dict[str, Any], num: str, den: str, what: str = "cpu_s") -> float:
+    """Median over the interleaved rounds of stage ``num``'s time over stage ``den``'s in the
+    same round: a burst of load on this shared machine spoils one round, not the figure."""
+    a, b = r[num][f"rounds_{what}"], r[den][f"rounds_{what}"]
+    return float(np.median([x / y for x, y in zip(a, b)]))
 
 
 def local_cluster(subset: int) -> dict[str, Any]:
@@ -206,10 +217,12 @@ def figures(r: dict[str, Any]) -> dict[str, Any]:
                            ("threads_2_all", "threads_1", "sweep_1", "plain_many",
                             "plain_loop", "plain_loop_recorded")}
     r["wall_all_s"] = r["threads_2_all"]["wall_s"]
-    r["speedup_1_to_2"] = per_run("threads_1", "wall_s") / per_run("threads_2", "wall_s")
-    r["overhead_cpu"] = per_run("sweep_1") / per_run("plain_many") - 1.0
-    r["overhead_wall"] = per_run("sweep_1", "wall_s") / per_run("plain_many", "wall_s") - 1.0
-    r["sweep_over_simulate_loop"] = per_run("sweep_1") / per_run("plain_loop")
+    r["speedup_1_to_2"] = round_ratio(r, "threads_1", "threads_2", "wall_s")
+    r["overhead_cpu"] = round_ratio(r, "sweep_1", "plain_many") - 1.0
+    r["overhead_wall"] = round_ratio(r, "sweep_1", "plain_many", "wall_s") - 1.0
+    r["sweep_over_simulate_loop"] = round_ratio(r, "sweep_1", "plain_loop")
+    r["speedup_1_to_2_summed"] = per_run("threads_1", "wall_s") / per_run("threads_2", "wall_s")
+    r["overhead_cpu_summed"] = per_run("sweep_1") / per_run("plain_many") - 1.0
     lc = r.get("local_cluster", {})
     if "wall_s" in lc:
         r["cluster_over_threads"] = lc["wall_s"] / r["threads_2"]["wall_s"] \
@@ -230,7 +243,8 @@ def report(r: dict[str, Any]) -> str:
              f"({n / r['wall_all_s']:.0f} runs/s)",
              f"<= {TARGETS['wall_10k_s'] * n / 10_000:.0f} s",
              _verdict(r["wall_all_s"] <= TARGETS["wall_10k_s"] * n / 10_000)),
-            (f"speed-up 1 -> 2 threads ({sub} runs)", f"{r['speedup_1_to_2']:.2f}x",
+            (f"speed-up 1 -> 2 threads ({sub} runs)", f"{r['speedup_1_to_2']:.2f}x "
+             f"(median of {r['rounds']} rounds; summed {r['speedup_1_to_2_summed']:.2f}x)",
              f">= {TARGETS['speedup']}x", _verdict(r["speedup_1_to_2"] >= TARGETS["speedup"]))]
     if "cluster_over_threads" in r:
         lc = r["local_cluster"]
@@ -242,7 +256,8 @@ def report(r: dict[str, Any]) -> str:
         rows.append(("LocalCluster(2) / 2 threads", r.get("local_cluster", {}).get(
             "skipped", "not run (--no-cluster)"), f"<= {TARGETS['cluster_ratio']}x", "-"))
     rows += [("sweep overhead beyond simulate_many", f"{r['overhead_cpu']:+.1%} CPU, "
-              f"{r['overhead_wall']:+.1%} wall", f"<= {TARGETS['overhead']:.0%}",
+              f"{r['overhead_wall']:+.1%} wall (median; summed {r['overhead_cpu_summed']:+.1%})",
+              f"<= {TARGETS['overhead']:.0%}",
               _verdict(r["overhead_cpu"] <= TARGETS["overhead"])),
              (f"memory after {sub} -> {n} runs", f"{r['memory_subset']['rss_mb_after']:.0f} -> "
               f"{r['threads_2_all']['rss_mb_after']:.0f} MB ({r['rss_growth_mb']:+.0f} MB)",
@@ -273,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=10_000, help="runs of the whole sweep")
     ap.add_argument("--subset", type=int, default=2000,
                     help="runs of the speed-up, cluster and overhead comparisons")
-    ap.add_argument("--rounds", type=int, default=4,
+    ap.add_argument("--rounds", type=int, default=8,
                     help="interleaved rounds of the speed-up and overhead comparisons")
     ap.add_argument("--no-cluster", action="store_true", help="skip the LocalCluster stage")
     ap.add_argument("--json", type=Path, help="write the figures here as JSON")

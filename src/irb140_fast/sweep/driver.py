@@ -6,6 +6,7 @@ executor, worker count or chunking produced it, and whether or not it was resume
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -20,16 +21,18 @@ from .distributions import Choice, Grid
 from .executors import Where, check_executor, execute, worker_count
 from .parameters import Setup, joint_of
 from .plan import Plan
-from .runner import COLUMNS, PER_JOINT, build_setup, run_many
+from .runner import COLUMNS, PER_JOINT, build_setup, run_chunk
 from .spec import Sweep
 
 #: What a task should cost (s): Dask's guidance is 0.1–1 s against ~1 ms overhead per task.
 TASK_SECONDS = 0.3
 #: At least this many chunks per worker, so work balances and results stream.
 CHUNKS_PER_WORKER = 4
-#: Runs of the pilot that sizes the chunks: a lockstep group's cost per run, not a lone run's
-#: (about 2.5x more).
+#: Runs of the first chunk (unless the sweep sets chunk_size), which sizes the others: a
+#: lockstep group's cost per run, not a lone run's (about 2.5x more).
 PILOT_RUNS = 8
+#: Fewest runs per chunk for balance's sake: two lane vectors of runs in lockstep.
+MIN_CHUNK = 16
 
 
 def check(sweep: Sweep) -> Setup:
@@ -54,11 +57,11 @@ def check(sweep: Sweep) -> Setup:
 
 def chunk_size(sweep: Sweep, seconds_per_run: float, runs: int, workers: int) -> int:
     """Runs per task: about TASK_SECONDS of simulation, but at least CHUNKS_PER_WORKER
-    chunks per worker."""
+    chunks per worker, unless that would cut chunks below MIN_CHUNK runs."""
     if sweep.chunk_size is not None:
         return sweep.chunk_size
     by_cost = max(1, round(TASK_SECONDS / max(seconds_per_run, 1e-6)))
-    by_balance = max(1, math.ceil(runs / (workers * CHUNKS_PER_WORKER)))
+    by_balance = max(MIN_CHUNK, math.ceil(runs / (workers * CHUNKS_PER_WORKER)))
     return min(by_cost, by_balance)
 
 
@@ -103,18 +106,21 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
     plan = Plan(sweep)
     done = ckpt.done() if ckpt is not None else set()
     todo = np.array([i for i in range(sweep.runs) if i not in done], dtype=np.int64)
-    pilot, first = time.perf_counter(), todo[:PILOT_RUNS]
-    if first.size:  # the cost of a few runs sizes the chunks (and shows a failing set-up)
-        run_many(setup, [plan.run_values(int(i)) for i in first], [False] * first.size)
+    # The first chunk, run here, sizes the others by its cost per run (a lockstep group's)
+    # and shows a failing set-up before any pool starts.
+    lead = sweep.chunk_size or PILOT_RUNS
+    pilot, first, rest = time.perf_counter(), todo[:lead], todo[lead:]
+    results = [run_chunk(sweep, first, plan.values(first))] if first.size else []
     size = chunk_size(sweep, (time.perf_counter() - pilot) / max(1, first.size),
-                      max(1, todo.size), count)
+                      max(1, rest.size), count)
     chunks = [(idx, plan.values(idx)) for idx in np.array_split(
-        todo, max(1, math.ceil(todo.size / size))) if idx.size]
+        rest, max(1, math.ceil(rest.size / size))) if idx.size]
     order = columns(sweep, setup.robot.n)
     frames, traces, finished = [], {}, len(done)
     if progress:
         progress(finished, sweep.runs)
-    for _, result in execute(sweep, chunks, executor, workers):
+    for result in itertools.chain(results, (r for _, r in execute(sweep, chunks, executor,
+                                                                   workers))):
         frame = pd.DataFrame(result["columns"])[order]
         if ckpt is not None:
             ckpt.write(frame, result["traces"])
