@@ -314,19 +314,26 @@ def test_stepper_is_collected(robot) -> None:
 def test_long_stepper_periods_release_the_gil(robot) -> None:
     """A period of 200 RK4 substeps (800 forward dynamics) runs with the GIL released (the
     main thread runs during it, as in the batch test above); a one-step RK4 period keeps
-    it (releasing costs ~0.1 µs of a ~1 µs period)."""
+    it (releasing costs ~0.1 µs of a ~1 µs period).
+
+    The worker steps until the main thread has seen it inside (or a cap of 20,000 periods,
+    a few seconds): each period is short (~0.2 ms), so a loaded machine may not schedule the
+    main thread within any fixed number of them, but it cannot run it at all before the cap
+    unless a period releases the GIL."""
     assert not irb.Stepper(robot).step.release
     assert irb.Stepper(robot, integrator="sdirk3").step.release
     st = irb.Stepper(robot, dt=0.2, substeps=200, q0=np.full(N, 0.1))
     assert st.step.release
-    inside = threading.Event()
+    inside, seen = threading.Event(), threading.Event()
     old = sys.getswitchinterval()
     tau = np.zeros(N)
+    cap, calls = 20_000, [0]
 
     def work() -> None:
         inside.set()
-        for _ in range(10):
+        while not seen.is_set() and calls[0] < cap:
             st.step(tau)
+            calls[0] += 1
         inside.clear()
 
     sys.setswitchinterval(100.0)
@@ -334,7 +341,9 @@ def test_long_stepper_periods_release_the_gil(robot) -> None:
         t = threading.Thread(target=work)
         t.start()
         during_call = inside.wait(10.0)
+        seen.set()
         t.join()
     finally:
         sys.setswitchinterval(old)
-    assert during_call and st.t == pytest.approx(2.0)
+    assert during_call and 1 <= calls[0] < cap
+    assert st.t == pytest.approx(0.2 * calls[0])
