@@ -3,10 +3,12 @@
  * documented size. For every kernel: single-state calls (finite, NaN/inf in each argument:
  * refused with the output untouched; overflowing inputs: status 2), batches equal to the
  * single-state results bit for bit, a NaN in the last row of each argument (reported as that
- * row, later rows untouched), empty batches with NULL buffers, and the irbf_model table.
- * Kernels run on the description's theta (irb140_theta0). */
+ * row, later rows untouched), empty batches with NULL buffers, and the irbf_model table;
+ * forward_dynamics_batch_theta with a theta per row. Kernels run on the description's theta
+ * (irb140_theta0). */
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "check.h"
 #include "irb140.h"
@@ -169,6 +171,49 @@ static void model_table(unsigned* seed)
     free(direct);
 }
 
+/* forward_dynamics_batch_theta: a model vector per row (link 6 heavier by a row's own
+ * factor): every row is the single call on its theta, bit for bit; then the empty batch and
+ * a NaN row as in `batches`. */
+static void theta_batches(unsigned* seed)
+{
+    const long nt = IRB140_NTHETA;
+    double* theta = check_fill(ROWS * nt, 0.0);
+    for (long r = 0; r < ROWS; ++r) {
+        memcpy(theta + r * nt, TH, (size_t)nt * sizeof(double));
+        for (int k = 0; k < 4; ++k) theta[r * nt + 10 * (N - 1) + k] *= 1.0 + 0.01 * (double)r;
+    }
+    double* q = check_doubles(ROWS * N, 2.0, seed);
+    double* qd = check_doubles(ROWS * N, 2.0, seed);
+    double* tau = check_doubles(ROWS * N, 20.0, seed);
+    double* out = check_fill(ROWS * N, -7.0);
+    double* one = check_fill(N, 0.0);
+    check(irb140_forward_dynamics_batch_theta(ROWS, theta, q, qd, tau, out) == 0, "theta rows");
+    check_called("irb140_forward_dynamics_batch_theta", ROWS);
+    for (long r = 0; r < ROWS; ++r) {
+        irb140_forward_dynamics(theta + r * nt, q + r * N, qd + r * N, tau + r * N, one);
+        check(check_same(one, out + r * N, N), "theta row == single call on its theta");
+    }
+    check(irb140_forward_dynamics_batch_theta(0, NULL, NULL, NULL, NULL, NULL) == 0,
+          "empty batch, NULL buffers");
+    double* later = check_fill(ROWS * N, -7.0);
+    tau[9 * N + 2] = NAN;
+    check(irb140_forward_dynamics_batch_theta(ROWS, theta, q, qd, tau, later) == 10,
+          "row 9 reported as 10");
+    check(check_same(later, out, 9 * N) && later[10 * N] == -7.0
+          && later[ROWS * N - 1] == -7.0, "rows before computed, after untouched");
+    const irbf_model* m = irb140_model();
+    check(m->rnea_batch == irb140_rnea_batch && m->forward_dynamics_batch
+          == irb140_forward_dynamics_batch && m->forward_dynamics_batch_theta
+          == irb140_forward_dynamics_batch_theta, "the table's batch entries");
+    free(theta);
+    free(q);
+    free(qd);
+    free(tau);
+    free(out);
+    free(one);
+    free(later);
+}
+
 int main(void)
 {
     unsigned seed = 12345u;
@@ -177,6 +222,8 @@ int main(void)
         single_states(&KERNELS[i], &seed);
         batches(&KERNELS[i], &seed);
     }
+    check_context("forward_dynamics_batch_theta");
+    theta_batches(&seed);
     check_context("model table");
     model_table(&seed);
     return check_report("kernel_driver");
