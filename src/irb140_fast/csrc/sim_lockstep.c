@@ -1,8 +1,8 @@
 /* sim_lockstep.c: runs of one plant advanced together, their forward dynamics in lanes
  * (irbf_sim_run_group, see sim.h).
  *
- * A sweep runs thousands of simulations that differ in gains, initial states or noise but
- * share the plant. Stepped in lockstep, every RK4 stage evaluates the forward dynamics of all
+ * A sweep runs thousands of simulations that differ in gains, initial states, noise or the
+ * plant's parameters (payloads, masses) but share the compiled plant. Stepped in lockstep, every RK4 stage evaluates the forward dynamics of all
  * of them in one call of the plant's batch kernel, which computes IRBF_W states per vector
  * instruction: about a fifth of the time of one call per state; the flat controllers of one
  * model likewise share one rnea batch per sample. Each run takes the operations
@@ -45,7 +45,7 @@ typedef struct {
     const double* control_theta;
 } group;
 
-enum { AT_STATE = -1, AT_STAGE = -2 };  /* derive's inputs besides a stage derivative k[i] */
+enum { AT_STATE = -1, AT_STAGE = -2 };  /* derive's input: a run's state x, or its stage xs */
 
 static double* input_of(group* g, long i, int at)
 {
