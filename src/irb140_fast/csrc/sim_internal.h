@@ -70,6 +70,9 @@ void irbfi_track_limits(const irbf_sim* s, irbf_sim_state* st);
 /* sim_loop.c: add sample (st->x, st->tau) with reference ref (3n) to the st->fig_* figures;
  * reset them (what irbf_sim_run does first). */
 void irbfi_add_figures(const irbf_sim* s, irbf_sim_state* st, const double* ref);
+/* sim_loop.c: the start of a zero-order-hold period after its sample: the saturation time of
+ * the clipped joints (flags, n) and the controller's integrator z += period e (e, n). */
+void irbfi_hold_period(const irbf_sim* s, irbf_sim_state* st, const int* flags, const double* e);
 void irbfi_reset_figures(irbf_sim_state* st);
 
 /* controllers.c: the flat controller's commanded acceleration v (n) at the measured q, qd,
@@ -102,6 +105,12 @@ int irbfi_control_jacobian(const irbf_controller* c, double t, const double* q,
  * at the step start; candidate xn (3n); xs receives the last stage state (where a failed
  * evaluation is reported). Return IRBF_OK or the failing evaluation's status. */
 int irbfi_step_euler(const irbf_sim* s, const double* x, const double* k1, double* xn);
+/* RK4's stage state xs = x + c k (c: h/2 or h) and its combination xn = x + h/6 (k1 + 2 (k2 +
+ * k3) + k4), all m entries: the expressions of irbfi_step_rk4, shared by the lockstep runs
+ * (sim_lockstep.c) so that both round alike. */
+void irbfi_rk4_stage(int m, const double* x, double c, const double* k, double* xs);
+void irbfi_rk4_combine(int m, double h, const double* x, const double* k1, const double* k2,
+                       const double* k3, const double* k4, double* xn);
 int irbfi_step_rk4(const irbf_sim* s, const irbf_sim_state* st, const double* tau_held,
                    const double* x, const double* k1, double* xs, double* xn);
 /* SDIRK3 from (t, x), splitting a step whose Newton iteration fails. Returns as the explicit

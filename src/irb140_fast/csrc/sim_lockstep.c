@@ -2,12 +2,14 @@
  * (irbf_sim_run_group, see sim.h).
  *
  * A sweep runs thousands of simulations that differ in gains, initial states, noise or the
- * plant's parameters (payloads, masses) but share the compiled plant. Stepped in lockstep, every RK4 stage evaluates the forward dynamics of all
- * of them in one call of the plant's batch kernel, which computes IRBF_W states per vector
- * instruction: about a fifth of the time of one call per state; the flat controllers of one
- * model likewise share one rnea batch per sample. Each run takes the operations
- * of irbf_sim_run in the same order, and a batch row equals a single call bit for bit, so
- * every run ends with the state, counters, figures and status irbf_sim_run gives it alone. */
+ * plant's parameters (payloads, masses) but share the compiled plant. Stepped in lockstep,
+ * every RK4 stage evaluates the forward dynamics of all of them in one call of the plant's
+ * batch kernel, which computes IRBF_W states per vector instruction: about a fifth of the
+ * time of one call per state; the flat controllers of one model likewise share one rnea
+ * batch per sample. Each run takes the operations of irbf_sim_run in the same order (the RK4
+ * expressions and the period's bookkeeping are the same functions), and a batch row equals a
+ * single call bit for bit, so every run ends with the state, counters, figures and status
+ * irbf_sim_run gives it alone. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -58,6 +60,16 @@ static double fail_time(const irbf_sim* s, const irbf_sim_state* st, int step_en
 {
     const double t = irbfi_now(s, st, 0);
     return step_end ? t + s->dt : t;
+}
+
+/* The live run at position a failed (status rc) at state x, time t: it leaves the group with
+ * `written` samples. */
+static void leave_failed(group* g, long a, const double* x, int rc, double t, long written)
+{
+    const long i = g->active[a];
+    irbfi_mark_failed(g->sims[i], g->states[i], x, rc, t);
+    g->written[i] = written;
+    g->drop[a] = 1;
 }
 
 /* Remove the dropped runs from `active` (and their model vectors), keeping the order. */
@@ -115,11 +127,8 @@ static void derive(group* g, int at, int slot, int step_end, long fail_written)
                                                   g->tau + bad * n, g->qdd + bad * n);
         if (rc != IRBF_OK) {
             const long i = g->active[bad];
-            const irbf_sim* s = g->sims[i];
-            irbfi_mark_failed(s, g->states[i], input_of(g, i, at), rc,
-                              fail_time(s, g->states[i], step_end));
-            g->written[i] = fail_written;
-            g->drop[bad] = 1;
+            leave_failed(g, bad, input_of(g, i, at), rc, fail_time(g->sims[i], g->states[i],
+                                                                   step_end), fail_written);
         }
         from = bad + 1;
     }
@@ -145,11 +154,7 @@ static void control_alone(group* g, long a, long period)
     run_work* w = &g->work[i];
     const double t = irbfi_now(s, st, 0);
     int rc = irbfi_control_torque(s, t, st->x, st->noise, w->ref, st->tau, w->e, w->flags);
-    if (rc != IRBF_OK) {
-        irbfi_mark_failed(s, st, st->x, rc, t);
-        g->written[i] = period;
-        g->drop[a] = 1;
-    }
+    if (rc != IRBF_OK) leave_failed(g, a, st->x, rc, t, period);
 }
 
 /* Batch row b of the flat controllers: their measured state and commanded acceleration
@@ -187,11 +192,8 @@ static void flat_torques(group* g, long count, long period)
             irbf_sim_state* st = g->states[i];
             memcpy(st->tau, g->qdd + b * n, (size_t)n * sizeof(double));
             const int rc = irbfi_applied_torque(g->sims[i], st->tau, g->work[i].flags);
-            if (rc != IRBF_OK) {
-                irbfi_mark_failed(g->sims[i], st, st->x, rc, irbfi_now(g->sims[i], st, 0));
-                g->written[i] = period;
-                g->drop[a] = 1;
-            }
+            if (rc != IRBF_OK)
+                leave_failed(g, a, st->x, rc, irbfi_now(g->sims[i], st, 0), period);
         }
         if (r == 0) break;
         control_alone(g, g->rows[stop], period);
@@ -214,9 +216,7 @@ static void sample_all(group* g, long period)
         int rc = irbf_traj_eval(s->traj, t, w->ref, w->ref + n, w->ref + 2 * n, NULL);
         irbfi_draw_noise(s, st);
         if (rc != IRBF_OK) {
-            irbfi_mark_failed(s, st, st->x, rc, t);
-            g->written[i] = period;
-            g->drop[a] = 1;
+            leave_failed(g, a, st->x, rc, t, period);
         } else if (g->flat[i]) {
             flat_row(g, a, flat_rows++);
         } else {
@@ -228,20 +228,13 @@ static void sample_all(group* g, long period)
     derive(g, AT_STATE, 0, 0, period);
 }
 
-/* Stage states xs = x + h/2 k[slot] (half) or x + h k[slot] of every live run (explicit.c's
- * RK4 expressions). */
-static void stage(group* g, int slot, int half)
+/* Stage states xs = x + c h k[slot] (c = 1/2 or 1) of every live run. */
+static void stage(group* g, int slot, double c)
 {
-    const int m = 3 * g->n;
     for (long a = 0; a < g->live; ++a) {
         const long i = g->active[a];
-        const double h = g->sims[i]->dt;
-        const double* x = g->states[i]->x;
-        run_work* w = &g->work[i];
-        if (half)
-            for (int j = 0; j < m; ++j) w->xs[j] = x[j] + 0.5 * h * w->k[slot][j];
-        else
-            for (int j = 0; j < m; ++j) w->xs[j] = x[j] + h * w->k[slot][j];
+        irbfi_rk4_stage(3 * g->n, g->states[i]->x, c * g->sims[i]->dt, g->work[i].k[slot],
+                        g->work[i].xs);
     }
 }
 
@@ -250,21 +243,18 @@ static void stage(group* g, int slot, int half)
 static void step_all(group* g, long fail_written)
 {
     const int m = 3 * g->n;
-    stage(g, 0, 1);
+    stage(g, 0, 0.5);
     derive(g, AT_STAGE, 1, 1, fail_written);
-    stage(g, 1, 1);
+    stage(g, 1, 0.5);
     derive(g, AT_STAGE, 2, 1, fail_written);
-    stage(g, 2, 0);
+    stage(g, 2, 1.0);
     derive(g, AT_STAGE, 3, 1, fail_written);
     for (long a = 0; a < g->live; ++a) {
         const long i = g->active[a];
         const irbf_sim* s = g->sims[i];
         irbf_sim_state* st = g->states[i];
         run_work* w = &g->work[i];
-        const double h = s->dt;
-        for (int j = 0; j < m; ++j)
-            w->xn[j] = st->x[j] + (h / 6.0) * (w->k[0][j] + 2.0 * (w->k[1][j] + w->k[2][j])
-                                               + w->k[3][j]);
+        irbfi_rk4_combine(m, s->dt, st->x, w->k[0], w->k[1], w->k[2], w->k[3], w->xn);
         if (!irbfi_state_ok(s, w->xn)) {
             irbfi_mark_diverged(s, st, w->xn, -1, fail_time(s, st, 1));
             g->written[i] = fail_written;
@@ -284,14 +274,7 @@ static void advance_all(group* g, long period)
     const int n = g->n;
     for (long a = 0; a < g->live; ++a) {
         const long i = g->active[a];
-        const irbf_sim* s = g->sims[i];
-        irbf_sim_state* st = g->states[i];
-        const run_work* w = &g->work[i];
-        const double length = s->dt * s->substeps;
-        for (int j = 0; j < n; ++j) {
-            if (w->flags[j]) st->sat_time[j] += length;
-            st->x[2 * n + j] += length * w->e[j];
-        }
+        irbfi_hold_period(g->sims[i], g->states[i], g->work[i].flags, g->work[i].e);
     }
     const int substeps = g->live ? g->sims[g->active[0]]->substeps : 0;
     for (int sub = 0; sub < substeps && g->live; ++sub) {

@@ -57,17 +57,23 @@ static int sample(const irbf_sim* s, irbf_sim_state* st, double* k1, double* e, 
     return IRBF_OK;
 }
 
+void irbfi_hold_period(const irbf_sim* s, irbf_sim_state* st, const int* flags, const double* e)
+{
+    const int n = s->plant->n;
+    const double period = s->dt * s->substeps;
+    for (int j = 0; j < n; ++j) {
+        if (flags[j]) st->sat_time[j] += period;
+        st->x[2 * n + j] += period * e[j];  /* the discrete controller's integrator */
+    }
+}
+
 /* Integrate one sample period from the sample taken by `sample` (k1, e, flags). */
 static int advance(const irbf_sim* s, irbf_sim_state* st, double* k1, const double* e,
                    int* flags)
 {
     const int n = s->plant->n;
     if (s->mode == IRBF_CONTROL_ZOH) {
-        const double period = s->dt * s->substeps;
-        for (int j = 0; j < n; ++j) {
-            if (flags[j]) st->sat_time[j] += period;
-            st->x[2 * n + j] += period * e[j];  /* the discrete controller's integrator */
-        }
+        irbfi_hold_period(s, st, flags, e);
         for (int sub = 0; sub < s->substeps; ++sub)
             if (integrate_step(s, st, st->tau, sub == 0 ? k1 : NULL) != IRBF_OK)
                 return st->status;

@@ -90,23 +90,11 @@ _UNIT_ROUNDOFF = 2.0 ** -53
 def _taylor_terms(norm: np.ndarray) -> np.ndarray:
     """Per scaled 1-norm ν <= 1/2 (array (k,)), the fewest terms K whose remainder bound
     ν^(K+1)/(K+1)! · 1/(1 − ν/(K+2)) is below the unit round-off (at most _TAYLOR_TERMS)."""
-    if norm.size <= 16:  # a few (a stability check's samples): scalars are cheaper
-        return np.array([_terms_of(v) for v in norm.tolist()], dtype=int)
     k = np.arange(1, _TAYLOR_TERMS + 1)
     nu = norm[:, None]
     bound = np.cumprod(nu / (k + 1), axis=-1)  # ν^(k+1) / (k+1)!, k = 1 .. _TAYLOR_TERMS
     met = bound / (1.0 - nu / (k + 2)) <= _UNIT_ROUNDOFF
     return np.where(met.any(axis=-1), met.argmax(axis=-1) + 1, _TAYLOR_TERMS)
-
-
-def _terms_of(norm: float) -> int:
-    """``_taylor_terms`` of one norm: the same operations, on a Python float."""
-    bound = 1.0
-    for k in range(1, _TAYLOR_TERMS + 1):
-        bound *= norm / (k + 1)  # ν^(k+1) / (k+1)!
-        if bound / (1.0 - norm / (k + 2)) <= _UNIT_ROUNDOFF:
-            return k
-    return _TAYLOR_TERMS
 
 
 def expm_batch(a: np.ndarray) -> np.ndarray:
