@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import cffi
 import numpy as np
@@ -190,13 +190,20 @@ class CLoopConfig:
     repeats: int
 
 
+class KernelTimer(Protocol):
+    """Anything that times a kernel by name in a C loop (:class:`Harness`, a peer's loop)."""
+
+    def kernel_ns(self, model_addr: int, kernel: str, states: np.ndarray,
+                  calls: int) -> float: ...
+
+
 @dataclass
 class Target:
     """Kernels to time through one model table: path name, label, harness, table address."""
 
     path: str
     label: str
-    harness: Harness
+    harness: KernelTimer
     model_addr: int
     kernels: tuple[str, ...]
 

@@ -34,7 +34,7 @@ import irb140_fast as irb
 from irb140_fast.kinematics.ik import ik_theta
 from irb140_fast.robot import IRB140, Robot
 
-from . import c_loop, load, naive_stage, pinocchio, report, scenario
+from . import c_loop, casadi_peer, load, naive_stage, pinocchio, report, scenario
 from . import sweep as sweep_bench
 from .timing import Progress, Result, Skip, summarise, time_interleaved, time_once
 
@@ -150,15 +150,27 @@ def prepare_pinocchio(run: Run, work: Path
                                            scn.dq, work)
 
 
+def _casadi_targets(run: Run, work: Path) -> list[c_loop.Target]:
+    """The CasADi peer (adam-robotics' C) as a target of the same interleaved loop, or []
+    with its Skip recorded (not installed, not a URDF, does not compile)."""
+    built = casadi_peer.build(run.robot, work)
+    if isinstance(built, Skip):
+        run.add(built)
+        return []
+    loop, fns = built
+    run.checks["casadi_agreement"] = casadi_peer.agreement(run.robot, fns, run.states[:32])
+    return [c_loop.Target("casadi", casadi_peer.LABEL, loop, 0, tuple(casadi_peer.KERNELS))]
+
+
 def stage_c(run: Run, harness: c_loop.Harness | None, standalone: list[c_loop.Target],
-            cpp: pinocchio.CppLoop | None) -> None:
+            cpp: pinocchio.CppLoop | None, work: Path) -> None:
     run.progress.step("C loops: generated kernels (extension, standalone) and Pinocchio C++")
     if harness is None:
         return
     cfg = c_loop.CLoopConfig(run.cfg.c_calls, run.cfg.c_repeats)
     label = f"generated C, C loop (extension: gcc {c_loop.EXTENSION_FLAGS})"
     targets = [c_loop.Target("c", label, harness, run.robot.model_table, (*KERNEL_NAMES, "terms")),
-               *standalone]
+               *standalone, *_casadi_targets(run, work)]
     chunks = 1 if run.cfg.quick else 7  # the C++ process alternates with our loops
     per_chunk = -(-cfg.repeats // chunks)
 
@@ -433,7 +445,7 @@ def main(argv: list[str] | None = None) -> int:
         loaded, cpp = (prepare_pinocchio(run, work) if "pinocchio" not in skip
                        else (None, None))
         if "c" not in skip:
-            stage_c(run, harness, standalone, cpp)
+            stage_c(run, harness, standalone, cpp, work)
         if "python" not in skip:
             stage_python(run, loaded)
         if "scenario" not in skip:

@@ -20,6 +20,7 @@ from irb140_fast.parameters import n_theta, theta_from_chain
 
 from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
+from .derive import derive_source
 from .kernels import KERNELS, Kernel
 from .program import Program, live_assignments
 from .symbols import Symbols
@@ -99,6 +100,9 @@ def emit(chain: Chain, prefix: str | None = None) -> Emitted:
         decls.append(d)
         defns.append(c)
         ops[k.name] = o
+    d, c, ops["theta_derive"] = derive_source(chain, prefix)  # once per theta, not per call
+    decls.append(d)
+    defns.append(c)
     # Designated initializers, one per spec name (= irbf_model field): order cannot mis-wire.
     table = "\n".join(f"    .{k.name} = {prefix}_{k.name}," for k in KERNELS)
     common = dict(provenance(chain, prefix), n=chain.n, n_theta=n_theta(chain.n))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from irb140_fast.model import Chain
+from irb140_fast.regroup import regrouping
 
 from . import spec
 from .coriolis import coriolis
@@ -60,6 +61,13 @@ class Kernel:
         return self.spec.outputs
 
 
+def _base(c: Chain, s: Symbols) -> Symbols:
+    """Symbols whose bodies are the regrouped parameters (theta's derived block): forces,
+    and everything computed from them, depend on the inertial parameters only through
+    these, and their structural zeros fold away."""
+    return s.regrouped(regrouping(c).kept)
+
+
 def _loc(p: Program, c: Chain, s: Symbols) -> list[Local]:
     return local_transforms(p, c, s.q)
 
@@ -90,6 +98,7 @@ def _jdot_qdot(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 
 def _rnea(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     tau = rnea(p, c, s, _loc(p, c, s), s.qd, s.qdd)
     fr = friction(p, s, s.qd)
     return [[p.let(t + f + s.armature(i) * x)
@@ -97,25 +106,30 @@ def _rnea(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 
 def _gravity(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     zero = [sp.Integer(0)] * c.n
     return [rnea(p, c, s, _loc(p, c, s), zero, zero)]
 
 
 def _nle(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     zero = [sp.Integer(0)] * c.n
     return [rnea(p, c, s, _loc(p, c, s), s.qd, zero)]
 
 
 def _mass(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     return [sum(crba(p, c, s, _loc(p, c, s)), [])]
 
 
 def _coriolis(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     M = crba(p, c, s, _loc(p, c, s))
     return [sum(coriolis(p, M, s.q, s.qd), [])]
 
 
 def _forward(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     loc = _loc(p, c, s)
     zero = [sp.Integer(0)] * c.n
     h = rnea(p, c, s, loc, s.qd, zero)
@@ -129,11 +143,13 @@ def _regressor(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 
 def _rnea_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     dq, dqd = rnea_partials(p, c, s, _loc(p, c, s), s.qdd)
     return [sum(dq, []) + sum(dqd, [])]
 
 
 def _forward_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
+    s = _base(c, s)
     dq, dqd, minv = forward_partials(p, c, s, _loc(p, c, s))
     return [sum(dq, []) + sum(dqd, []) + sum(minv, [])]
 

@@ -2,7 +2,13 @@
 
 Forward pass of velocities and accelerations, backward pass of forces, all in joint frames
 with link inertia as (m, h = m·c, I about the origin) (:class:`~.symbols.Body`), read from
-the run-time model vector theta (:class:`~.symbols.Symbols`).
+the run-time model vector theta (:class:`~.symbols.Symbols`; the dynamics kernels pass the
+regrouped parameters of theta's derived block, whose structural zeros fold away).
+
+As in Khalil & Kleinfinger's customized Newton–Euler, each link's matrix
+U = [ω̇]× + [ω]×[ω]× is formed once (15 operations) and serves twice: the acceleration of the
+next joint's origin, v̇' = Rᵀ(v̇ + U p), and the link's force, f = U h + m v̇, where the
+cross-product form spends about 30 operations on each.
 """
 
 from __future__ import annotations
@@ -21,11 +27,23 @@ from .symbols import ZERO3, Symbols, const_vec
 @dataclass
 class Motion:
     """A link's angular velocity w, angular acceleration wd and the acceleration vd of its
-    frame origin minus gravity, all in its joint frame."""
+    frame origin minus gravity, all in its joint frame; U = [wd]x + [w]x[w]x (3x3 rows), so
+    that U r is the acceleration of a point at r relative to the origin."""
 
     w: list
     wd: list
     vd: list
+    U: list
+
+
+def u_matrix(p: Program, w: list, wd: list) -> list[list]:
+    """[wd]x + [w]x[w]x (3x3 rows): 6 products, 9 additions (zeros of w, wd fold)."""
+    sq = [p.let(x * x) for x in w]
+    xy, xz, yz = p.let(w[0] * w[1]), p.let(w[0] * w[2]), p.let(w[1] * w[2])
+    d = [p.let(-(sq[1] + sq[2])), p.let(-(sq[0] + sq[2])), p.let(-(sq[0] + sq[1]))]
+    return [[d[0], p.let(xy - wd[2]), p.let(xz + wd[1])],
+            [p.let(xy + wd[2]), d[1], p.let(yz - wd[0])],
+            [p.let(xz - wd[1]), p.let(yz + wd[0]), d[2]]]
 
 
 def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list,
@@ -33,10 +51,11 @@ def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: lis
     """Velocities and accelerations of every link (gravity as a base acceleration −g)."""
     g = s.gravity() if gravity else ZERO3
     w, wd, vd = ZERO3, ZERO3, [-x for x in g]
+    U = [ZERO3] * 3
     out = []
     for j, t, v1, a1 in zip(chain.joints, loc, qd, qdd):
         a = const_vec(j.axis)
-        vd = matTvec(p, t.R, add(p, vd, cross(p, wd, t.p), cross(p, w, cross(p, w, t.p))))
+        vd = matTvec(p, t.R, add(p, vd, matvec(p, U, t.p)))
         w_in, wd_in = matTvec(p, t.R, w), matTvec(p, t.R, wd)
         if j.type == "revolute":
             w = add(p, w_in, scale(p, v1, a))
@@ -44,7 +63,8 @@ def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: lis
         else:
             w, wd = w_in, wd_in
             vd = add(p, vd, scale(p, 2 * v1, cross(p, w, a)), scale(p, a1, a))
-        out.append(Motion(w, wd, vd))
+        U = u_matrix(p, w, wd)
+        out.append(Motion(w, wd, vd, U))
     return out
 
 
@@ -55,7 +75,7 @@ def rnea(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list, qdd: 
     forces = []
     for mo, b in zip(forward_pass(p, chain, s, loc, qd, qdd, gravity), s.bodies()):
         w, wd, vd = mo.w, mo.wd, mo.vd
-        f = add(p, scale(p, b.m, vd), cross(p, wd, b.h), cross(p, w, cross(p, w, b.h)))
+        f = add(p, scale(p, b.m, vd), matvec(p, mo.U, b.h))
         iw = matvec(p, b.I, w)
         n = add(p, matvec(p, b.I, wd), cross(p, w, iw), cross(p, b.h, vd))
         forces.append((f, n))

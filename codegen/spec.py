@@ -3,8 +3,8 @@
 One source of truth read by the compiler (which kernels to build and how to declare them),
 the runtime bindings (argument names, shapes of inputs and outputs, Robot method names) and
 the benchmarks (which kernels to time). Shapes are tuples whose entries are ints or the
-strings ``"n"`` / ``"n+1"`` / ``"13n"`` / ``"n_theta"`` (13n + 15, the run-time model vector of
-ABI.md), resolved for a robot of ``n`` joints by :meth:`Arg.dims`.
+strings ``"n"`` / ``"n+1"`` / ``"13n"`` / ``"n_theta"`` (23n + 15, the run-time model vector of
+ABI.md with its derived block), resolved for a robot of ``n`` joints by :meth:`Arg.dims`.
 
 Every kernel takes the model vector ``theta`` first (:data:`THETA`, in ``KernelSpec.shared``):
 one vector for a single state and for every row of a batch (never strided), not checked for
@@ -35,8 +35,9 @@ def _dim(d: Dim, n: int) -> int:
 
 
 def n_theta(n: int) -> int:
-    """Length of the model vector theta of a robot with ``n`` joints (ABI.md): 13n + 15."""
-    return 13 * n + 15
+    """Length of the model vector theta of a robot with ``n`` joints (ABI.md): 23n + 15
+    (13n + 15 inputs, then the 10n regrouped inertial parameters derived from them)."""
+    return 23 * n + 15
 
 
 def n_regressor(n: int) -> int:

@@ -10,7 +10,8 @@ textbook form and makes every kernel's program linear in theta's inertial entrie
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
@@ -43,13 +44,18 @@ def const_mat(m: ArrayLike) -> list[list[sp.Expr]]:
 @dataclass
 class Symbols:
     """Input symbols of a kernel: q, qd, qdd, tau, each a list of n symbols ``q[i]``…, and
-    the model vector theta (13n + 15 symbols ``theta[k]``) with accessors by meaning."""
+    the model vector theta (23n + 15 symbols ``theta[k]``) with accessors by meaning.
+
+    ``kept`` (10n booleans, or None) switches :meth:`body` to the regrouped parameters of
+    theta's derived block (:mod:`irb140_fast.regroup`): an entry not kept is the exact
+    integer 0, so the products it would enter fold away while the program is built."""
 
     q: list
     qd: list
     qdd: list
     tau: list
     theta: list
+    kept: tuple | None = None
 
     @classmethod
     def make(cls, n: int) -> Symbols:
@@ -61,9 +67,22 @@ class Symbols:
     def n(self) -> int:
         return len(self.q)
 
+    def regrouped(self, kept: Sequence[bool]) -> Symbols:
+        """The same symbols with bodies read from the derived (regrouped) block."""
+        if len(kept) != 10 * self.n:
+            raise ValueError(f"kept: expected {10 * self.n} flags, got {len(kept)}")
+        return replace(self, kept=tuple(bool(k) for k in kept))
+
     def body(self, i: int) -> Body:
-        """Link i's inertia from theta[10i : 10i + 10] (m, h, Ixx Ixy Iyy Ixz Iyz Izz)."""
-        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = self.theta[10 * i:10 * i + 10]
+        """Link i's inertia (m, h, Ixx Ixy Iyy Ixz Iyz Izz): theta[10i : 10i + 10], or with
+        ``kept`` the regrouped values at theta[13n + 15 + 10i ...] (0 where not kept)."""
+        if self.kept is None:
+            vals = self.theta[10 * i:10 * i + 10]
+        else:
+            at = 13 * self.n + 15 + 10 * i
+            vals = [t if k else sp.Integer(0)
+                    for t, k in zip(self.theta[at:at + 10], self.kept[10 * i:10 * i + 10])]
+        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = vals
         return Body(m, [hx, hy, hz], [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
     def bodies(self) -> list[Body]:

@@ -19,13 +19,13 @@
 #include "irbf_model.h"
 
 #define IRB140_NDOF 6
-#define IRB140_NTHETA 93
+#define IRB140_NTHETA 153
 
 /* The description's own theta (its masses, inertias, friction, gravity and tool). */
-extern const double irb140_theta0[93];
+extern const double irb140_theta0[153];
 
 /* irb140_fk: Forward kinematics: tool-frame pose in the base frame.
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   T     [out] (16) 4x4 homogeneous transform, row-major (m)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
@@ -36,7 +36,7 @@ int irb140_fk(const double* theta, const double* q, double* T);
 long irb140_fk_batch(long count, const double* theta, const double* q, double* T);
 
 /* irb140_fk_all: Pose of every joint frame (after its joint) and of the tool frame.
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   T     [out] (112) n+1 row-major 4x4 transforms, joints then tool
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
@@ -47,7 +47,7 @@ int irb140_fk_all(const double* theta, const double* q, double* T);
 long irb140_fk_all_batch(long count, const double* theta, const double* q, double* T);
 
 /* irb140_jacobian: Geometric Jacobian of the tool frame, base-frame axes.
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   J     [out] (36) 6 x n row-major, rows (linear; angular)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
@@ -58,7 +58,7 @@ int irb140_jacobian(const double* theta, const double* q, double* J);
 long irb140_jacobian_batch(long count, const double* theta, const double* q, double* J);
 
 /* irb140_jdot_qdot: Tool-frame acceleration bias dJ/dt qd (base-frame axes).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   a     [out] (6) (linear m/s^2; angular rad/s^2)
@@ -70,115 +70,121 @@ int irb140_jdot_qdot(const double* theta, const double* q, const double* qd, dou
 long irb140_jdot_qdot_batch(long count, const double* theta, const double* q, const double* qd, double* a);
 
 /* irb140_rnea: Inverse dynamics: tau = M qdd + C qd + G + friction (RNEA).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   tau   [out] (6) joint forces (N m | N)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 787 floating-point operations. */
+ * not finite). 650 floating-point operations. */
 int irb140_rnea(const double* theta, const double* q, const double* qd, const double* qdd, double* tau);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_rnea_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* tau);
 
 /* irb140_mass_matrix: Joint-space inertia matrix M(q), armature included (CRBA).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   M     [out] (36) n x n row-major, symmetric positive definite
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 450 floating-point operations. */
+ * not finite). 398 floating-point operations. */
 int irb140_mass_matrix(const double* theta, const double* q, double* M);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_mass_matrix_batch(long count, const double* theta, const double* q, double* M);
 
 /* irb140_coriolis: Coriolis matrix C(q, qd) (Christoffel symbols; dM/dt - 2C skew).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   C     [out] (36) n x n row-major
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1558 floating-point operations. */
+ * not finite). 1512 floating-point operations. */
 int irb140_coriolis(const double* theta, const double* q, const double* qd, double* C);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_coriolis_batch(long count, const double* theta, const double* q, const double* qd, double* C);
 
 /* irb140_gravity: Generalized gravity G(q).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   g     [out] (6) N m | N
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 209 floating-point operations. */
+ * not finite). 116 floating-point operations. */
 int irb140_gravity(const double* theta, const double* q, double* g);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_gravity_batch(long count, const double* theta, const double* q, double* g);
 
 /* irb140_nle: Nonlinear effects C(q, qd) qd + G(q) (friction excluded).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   h     [out] (6) N m | N
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 709 floating-point operations. */
+ * not finite). 571 floating-point operations. */
 int irb140_nle(const double* theta, const double* q, const double* qd, double* h);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_nle_batch(long count, const double* theta, const double* q, const double* qd, double* h);
 
 /* irb140_forward_dynamics: Forward dynamics: solves M qdd = tau - C qd - G - friction by LDL^T.
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   tau   [in]  (6) joint forces (N m | N)
  *   qdd   [out] (6) joint accelerations (rad/s^2 | m/s^2)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1377 floating-point operations. */
+ * not finite). 1187 floating-point operations. */
 int irb140_forward_dynamics(const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_forward_dynamics_batch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
 
 /* irb140_regressor: Torque regressor Y (n x 13n): Y @ theta[:13n] = rnea (theta's gravity).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   Y     [out] (468) n x 13n row-major; columns in theta's order
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1299 floating-point operations. */
+ * not finite). 1290 floating-point operations. */
 int irb140_regressor(const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_regressor_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
 
 /* irb140_rnea_derivatives: Partial derivatives of inverse dynamics (tangent passes over the RNEA): dtau/dq, dtau/dqd (viscous friction included; Coulomb's sign contributes 0 away from qd = 0; dtau/dqdd = M is the mass_matrix kernel).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   D     [out] (72) D[0] = dtau/dq, D[1] = dtau/dqd, each n x n row-major, [i][j] = d tau_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 4392 floating-point operations. */
+ * not finite). 3683 floating-point operations. */
 int irb140_rnea_derivatives(const double* theta, const double* q, const double* qd, const double* qdd, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_rnea_derivatives_batch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* D);
 
 /* irb140_forward_dynamics_derivatives: Partial derivatives of forward dynamics at qdd = FD(q, qd, tau): dqdd/dx = -M^-1 dtau/dx, and M^-1 = dqdd/dtau (from the LDL^T factors).
- *   theta [in]  (93) model vector, one for every batch row (layout: top of this header)
+ *   theta [in]  (153) model vector, one for every batch row (layout: top of this header)
  *   q     [in]  (6) joint positions (rad | m)
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   tau   [in]  (6) joint forces (N m | N)
  *   D     [out] (108) D[0] = dqdd/dq, D[1] = dqdd/dqd, D[2] = M^-1, each n x n row-major, [i][j] = d qdd_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 6036 floating-point operations. */
+ * not finite). 5270 floating-point operations. */
 int irb140_forward_dynamics_derivatives(const double* theta, const double* q, const double* qd, const double* tau, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_forward_dynamics_derivatives_batch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* D);
+
+/* Fill theta's derived block theta[93, 153) from its inertial parameters theta[0, 60):
+ * the regrouped (base) inertial parameters the dynamics kernels read (38 of 60 are
+ * non-zero; same layout as theta[0, 60)). Call it after writing theta[0, 60) and before
+ * any kernel; theta0 is already derived. Pure, no checks: 148 operations. */
+void irb140_theta_derive(double* theta);
 
 /* SHA-256 of the robot chain this code was generated from (hex, 64 characters). */
 const char* irb140_chain_sha256(void);

@@ -1,12 +1,16 @@
 """The run-time model vector theta (ABI.md): layout, the description's own values, checks.
 
-theta (13n + 15 float64) of a robot with n joints:
+theta (23n + 15 float64) of a robot with n joints:
     [0, 10n)          inertial parameters of link i at 10i: m, m·cx, m·cy, m·cz,
                       Ixx, Ixy, Iyy, Ixz, Iyz, Izz (Pinocchio's toDynamicParameters order;
                       c and I in the joint frame, I about the joint-frame origin)
     [10n, 13n)        armature, then viscous, then Coulomb friction (n each)
     [13n, 13n + 3)    gravity acceleration in the base frame, m/s²
     [13n + 3, 13n+15) tool transform in the last joint's frame: R row-major (9), p (3)
+    [13n+15, 23n+15)  derived: the regrouped inertial parameters θ_r = T θ[:10n]
+                      (:mod:`irb140_fast.regroup`; same layout as [0, 10n), the
+                      non-base entries exactly 0), the values the dynamics kernels read.
+                      Never set by hand: ``<prefix>_theta_derive`` fills it (Robot does).
 Geometry (joint placements, axes, types) is not in theta: it is folded into the C.
 """
 
@@ -19,6 +23,7 @@ import numpy as np
 
 from .errors import ModelWarning
 from .model import Chain
+from .regroup import regrouping
 
 # Index pairs (row, col) of the 6 inertia entries, in the order of a link's 10 parameters.
 INERTIA_ORDER = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
@@ -30,8 +35,18 @@ _SYM = np.array([0, 1, 3, 1, 2, 4, 3, 4, 5])  # 3x3 row-major entry → index in
 
 
 def n_theta(n: int) -> int:
-    """Length of theta for n joints: 13n + 15."""
+    """Length of theta for n joints: 23n + 15 (13n + 15 inputs, 10n derived)."""
+    return 23 * n + 15
+
+
+def n_theta_inputs(n: int) -> int:
+    """Length of theta's input part (everything but the derived block): 13n + 15."""
     return 13 * n + 15
+
+
+def derived_slice(n: int) -> slice:
+    """The derived block: regrouped inertial parameters (10n), filled by theta_derive."""
+    return slice(13 * n + 15, 23 * n + 15)
 
 
 def gravity_slice(n: int) -> slice:
@@ -82,7 +97,8 @@ def pseudo_inertias(inertial: np.ndarray) -> np.ndarray:
 
 
 def theta_from_chain(chain: Chain) -> np.ndarray:
-    """The description's own theta (13n + 15,), as ``<prefix>_theta0`` in the generated C."""
+    """The description's own theta (23n + 15,), as ``<prefix>_theta0`` in the generated C
+    (its derived block filled)."""
     n = chain.n
     js = chain.joints
     inertial = [link_parameters(j.mass, j.com, np.asarray(j.inertia, dtype=float)) for j in js]
@@ -90,7 +106,8 @@ def theta_from_chain(chain: Chain) -> np.ndarray:
     tool = np.concatenate([np.asarray(chain.tool_rotation, dtype=float).ravel(),
                            np.asarray(chain.tool_translation, dtype=float)])
     theta = np.concatenate([np.ravel(inertial), np.ravel(friction),
-                            np.asarray(chain.gravity, dtype=float), tool])
+                            np.asarray(chain.gravity, dtype=float), tool,
+                            regrouping(chain)(np.ravel(inertial))])
     assert theta.shape == (n_theta(n),)
     return theta
 

@@ -103,7 +103,10 @@ class Robot:
 
     def _derived(self, theta: np.ndarray) -> Robot:
         """A Robot on the same compiled module and chain with model vector ``theta``; its
-        kernels are bound on first use (``__getattr__``), so deriving costs microseconds."""
+        kernels are bound on first use (``__getattr__``), so deriving costs microseconds.
+        Its derived block (the regrouped inertial parameters) is filled here, once."""
+        derive = getattr(self._lib, f"{self.prefix}_theta_derive")
+        derive(self._ffi.from_buffer("double[]", theta))
         theta.setflags(write=False)
         new = object.__new__(Robot)
         new.chain, new.prefix, new.n = self.chain, self.prefix, self.n
@@ -181,9 +184,11 @@ class Robot:
 
     @property
     def theta(self) -> np.ndarray:
-        """The model vector every kernel runs on (read-only, (13n + 15,)): inertial (10n),
-        armature, viscous, Coulomb (n each), gravity (3), tool R row-major (9) and p (3);
-        layout in :mod:`irb140_fast.parameters`. ``chain`` keeps the description's values."""
+        """The model vector every kernel runs on (read-only, (23n + 15,)): inertial (10n),
+        armature, viscous, Coulomb (n each), gravity (3), tool R row-major (9) and p (3),
+        then the derived regrouped inertial parameters (10n, filled by the generated
+        ``theta_derive``); layout in :mod:`irb140_fast.parameters`. ``chain`` keeps the
+        description's values."""
         return self._theta
 
     @property
