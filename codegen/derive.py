@@ -16,10 +16,11 @@ from irb140_fast.regroup import regrouping
 
 from .c_printer import CPrinter
 
-_DECL = """/* Fill theta's derived block theta[{lo}, {hi}) from its inertial parameters theta[0, {ni}):
- * the regrouped (base) inertial parameters the dynamics kernels read ({count} of {ni} are
- * non-zero; same layout as theta[0, {ni})). Call it after writing theta[0, {ni}) and before
- * any kernel; theta0 is already derived. Pure, no checks: {ops} operations. */
+_DECL = """/* Fill theta's derived block theta[{lo}, {hi}) from the inertial parameters
+ * theta[0, {ni}): the regrouped (base) inertial parameters the dynamics kernels read ({count}
+ * of {ni} can be non-zero; same layout as theta[0, {ni})). Call it after writing
+ * theta[0, {ni}) and before any kernel; theta0 is already derived. No checks; {ops}
+ * operations, once per model vector. */
 void {prefix}_theta_derive(double* theta);
 """
 
@@ -30,8 +31,8 @@ _DEFN = """void {prefix}_theta_derive(double* theta)
 """
 
 
-def derive_source(chain: Chain, prefix: str) -> tuple[str, str, int]:
-    """(declaration, definition, operation count) of ``<prefix>_theta_derive``."""
+def derive_source(chain: Chain, prefix: str) -> tuple[str, str, dict]:
+    """(declaration, definition, operation counts as a kernel's) of ``<prefix>_theta_derive``."""
     rg = regrouping(chain)
     n = chain.n
     block = derived_slice(n)
@@ -42,7 +43,8 @@ def derive_source(chain: Chain, prefix: str) -> tuple[str, str, int]:
         e = sum((sp.Float(float(c)) * theta[j] if c != 1 else theta[j]
                  for j, c in enumerate(row) if c != 0), sp.Integer(0))
         lines.append(f"    theta[{block.start + k}] = {pr(e) if e != 0 else '0.0'};")
-    ops = sum(pr.ops.values())
+    ops = dict(sorted(pr.ops.items()))
+    ops["total"] = sum(pr.ops.values())
     fill = dict(prefix=prefix, lo=block.start, hi=block.stop, ni=10 * n, count=rg.count,
-                ops=ops)
+                ops=ops["total"])
     return _DECL.format(**fill), _DEFN.format(**fill, body="\n".join(lines)), ops

@@ -65,7 +65,7 @@ def _base(c: Chain, s: Symbols) -> Symbols:
     """Symbols whose bodies are the regrouped parameters (theta's derived block): forces,
     and everything computed from them, depend on the inertial parameters only through
     these, and their structural zeros fold away."""
-    return s.regrouped(regrouping(c).kept)
+    return s.regrouped([bool(k) for k in regrouping(c).kept])
 
 
 def _loc(p: Program, c: Chain, s: Symbols) -> list[Local]:

@@ -4,7 +4,7 @@
  * Robot "abb_irb140": 6 joints. Every array is float64, contiguous, row-major; sizes are
  * given in elements. Functions are pure and reentrant: no globals, no allocation.
  *
- * Every kernel takes the model vector theta (IRB140_NTHETA = 13n + 15 doubles) first,
+ * Every kernel takes the model vector theta (IRB140_NTHETA = 23n + 15 doubles) first,
  * shared by every row of a batch and not checked for finiteness per call:
  *   theta[0, 10n)        link i at 10i: m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz
  *                        (kg, kg m, kg m^2; c and I in the joint frame, I about its origin)
@@ -13,6 +13,8 @@
  *   theta[12n, 13n)      Coulomb friction (N m | N)
  *   theta[13n, 13n+3)    gravity acceleration in the base frame (m/s^2)
  *   theta[13n+3, 13n+15) tool frame in the last joint frame: R row-major (9), then p (3, m)
+ *   theta[13n+15, 23n+15) derived: regrouped inertial parameters, what the dynamics kernels
+ *                        read; fill it with irb140_theta_derive after writing [0, 10n)
  * Geometry (joint placements, axes, types) is compiled in. */
 #ifndef IRB140_H
 #define IRB140_H
@@ -180,10 +182,11 @@ int irb140_forward_dynamics_derivatives(const double* theta, const double* q, co
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
 long irb140_forward_dynamics_derivatives_batch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* D);
 
-/* Fill theta's derived block theta[93, 153) from its inertial parameters theta[0, 60):
- * the regrouped (base) inertial parameters the dynamics kernels read (38 of 60 are
- * non-zero; same layout as theta[0, 60)). Call it after writing theta[0, 60) and before
- * any kernel; theta0 is already derived. Pure, no checks: 148 operations. */
+/* Fill theta's derived block theta[93, 153) from the inertial parameters
+ * theta[0, 60): the regrouped (base) inertial parameters the dynamics kernels read (38
+ * of 60 can be non-zero; same layout as theta[0, 60)). Call it after writing
+ * theta[0, 60) and before any kernel; theta0 is already derived. No checks; 148
+ * operations, once per model vector. */
 void irb140_theta_derive(double* theta);
 
 /* SHA-256 of the robot chain this code was generated from (hex, 64 characters). */

@@ -156,9 +156,11 @@ def _csrc_digest() -> str:
     """
     from ._cffi_build import CSRC
 
-    codegen = Path(__file__).resolve().parent / "codegen"
+    here = Path(__file__).resolve().parent
+    codegen = here / "codegen"
+    # regroup.py and parameters.py decide theta's derived block, which the C reads
     files = sorted(CSRC.glob("*.[ch]")) + sorted(codegen.rglob("*.py")) \
-        + sorted(codegen.rglob("*.in"))
+        + sorted(codegen.rglob("*.in")) + [here / "regroup.py", here / "parameters.py"]
     stats = [(p, p.stat()) for p in files]
     stamp = hashlib.sha256("\n".join(f"{p}\0{st.st_size}\0{st.st_mtime_ns}"
                                       for p, st in stats).encode()).hexdigest()

@@ -105,7 +105,7 @@ def numeric_rnea(chain: Chain, bodies: np.ndarray, q: np.ndarray, qd: np.ndarray
     f_up = n_up = None
     for i in reversed(range(chain.n)):
         f, nn = forces[i]
-        if f_up is not None:
+        if f_up is not None and n_up is not None:
             R, p = loc[i + 1]
             rf = _rot(R, f_up)
             f = f + rf

@@ -66,6 +66,10 @@ class Robot:
         self.n: int = n
         theta0 = self._ffi.buffer(getattr(self._lib, f"{prefix}_theta0"))
         self._theta0 = np.frombuffer(theta0, dtype=np.float64).copy()
+        # re-derived by the C itself, so that every Robot's derived block comes from one
+        # function (theta0's was evaluated at generation time, possibly 1 ulp apart)
+        getattr(self._lib, f"{prefix}_theta_derive")(self._ffi.from_buffer("double[]",
+                                                                           self._theta0))
         self._theta0.setflags(write=False)
         self._theta = self._theta0
         # Per-kernel cffi bindings (symbol lookups, signature checks) made once per module

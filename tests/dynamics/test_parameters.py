@@ -98,7 +98,12 @@ def test_theta_is_read_only_and_derived_robots_share_the_module(irb140):
     assert other._lib is irb140._lib and other.chain is irb140.chain
     assert not other.theta.flags.writeable
     np.testing.assert_array_equal(other.theta[:60], irb140.theta[:60] * 1.1)
-    np.testing.assert_array_equal(other.theta[60:], irb140.theta[60:])
+    np.testing.assert_array_equal(other.theta[60:93], irb140.theta[60:93])
+    # the derived block (regrouped inertial parameters, linear in theta[:60]) was refilled
+    assert other.theta.shape == irb140.theta.shape == (23 * 6 + 15,)
+    np.testing.assert_allclose(other.theta[93:], irb140.theta[93:] * 1.1, rtol=1e-14,
+                               atol=1e-15)
+    assert np.count_nonzero(irb140.theta[93:]) > 0
 
 
 # with_parameters against Pinocchio with the same inertias ---------------------------------
