@@ -16,7 +16,8 @@ The split is greedy in a fixed preference order (kept first: inertia about the j
 products of inertia, the other diagonal moments, first moments across the axis, along the
 axis, mass last; links from the base outwards), which reproduces Khalil's rules on DH chains
 (XXR = XX − YY, ZZR = ZZ + YY, M and MZ of link j into link j − 1) and handles any other
-geometry numerically. B is computed in float64 from the numerical recursion below, cleaned
+geometry numerically. B is computed from the numerical recursion below (long double, a float64
+solve refined on its residual: accurate to float64 rounding), cleaned
 (|b| < 1e-11 → 0, integers snapped) and checked on fresh states before it is used; a check
 failure falls back to T = I (no regrouping), never to a wrong kernel.
 """
@@ -72,14 +73,17 @@ class Regrouping:
 
 
 def _local(chain: Chain, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per joint, (R (K,3,3), p (K,3)) parent-to-joint transforms at K configurations."""
+    """Per joint, (R (K,3,3), p (K,3)) parent-to-joint transforms at K configurations
+    (in q's dtype)."""
     out = []
+    dt = q.dtype
     for j, qi in zip(chain.joints, q.T):
-        rf, pf, a = (np.asarray(x, dtype=float) for x in (j.rotation, j.translation, j.axis))
-        x = qi + j.offset
+        rf, pf, a = (np.asarray(x, dtype=float).astype(dt)
+                     for x in (j.rotation, j.translation, j.axis))
+        x = qi + dt.type(j.offset)
         if j.type == "revolute":
-            k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-            rot = (np.eye(3) + np.sin(x)[:, None, None] * k
+            k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]], dtype=dt)
+            rot = (np.eye(3, dtype=dt) + np.sin(x)[:, None, None] * k
                    + (1 - np.cos(x))[:, None, None] * (k @ k))
             out.append((rf @ rot, np.broadcast_to(pf, (len(x), 3))))
         else:
@@ -97,14 +101,14 @@ def _rot(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def numeric_rnea(chain: Chain, bodies: np.ndarray, q: np.ndarray, qd: np.ndarray,
                  qdd: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Joint forces (K, n) of the rigid bodies ``bodies`` (n, 10) at K states (float64;
-    the same recursion as :mod:`.rnea`, used here at generation time only)."""
+    """Joint forces (K, n) of the rigid bodies ``bodies`` (n, 10) at K states, in q's dtype
+    (the same recursion as :mod:`.rnea`, used here at generation time only)."""
     loc = _local(chain, q)
-    K = len(q)
-    w, wd, vd = np.zeros((K, 3)), np.zeros((K, 3)), -g
+    K, dt = len(q), q.dtype
+    w, wd, vd = np.zeros((K, 3), dtype=dt), np.zeros((K, 3), dtype=dt), -g
     forces = []
     for i, (j, (R, p)) in enumerate(zip(chain.joints, loc)):
-        a = np.asarray(j.axis, dtype=float)
+        a = np.asarray(j.axis, dtype=float).astype(dt)
         vd = _rotT(R, vd + np.cross(wd, p) + np.cross(w, np.cross(w, p)))
         w_in, wd_in = _rotT(R, w), _rotT(R, wd)
         if j.type == "revolute":
@@ -114,11 +118,11 @@ def numeric_rnea(chain: Chain, bodies: np.ndarray, q: np.ndarray, qd: np.ndarray
             w, wd = w_in, wd_in
             vd = vd + 2 * qd[:, i, None] * np.cross(w, a) + qdd[:, i, None] * a
         m, h, b = bodies[i, 0], bodies[i, 1:4], bodies[i, 4:]
-        I = np.array([[b[0], b[1], b[3]], [b[1], b[2], b[4]], [b[3], b[4], b[5]]])
+        I = np.array([[b[0], b[1], b[3]], [b[1], b[2], b[4]], [b[3], b[4], b[5]]], dtype=dt)
         f = m * vd + np.cross(wd, h) + np.cross(w, np.cross(w, h))
         nn = wd @ I.T + np.cross(w, w @ I.T) + np.cross(h, vd)
         forces.append((f, nn))
-    tau = np.zeros((K, chain.n))
+    tau = np.zeros((K, chain.n), dtype=dt)
     f_up = n_up = None
     for i in reversed(range(chain.n)):
         f, nn = forces[i]
@@ -127,22 +131,27 @@ def numeric_rnea(chain: Chain, bodies: np.ndarray, q: np.ndarray, qd: np.ndarray
             rf = _rot(R, f_up)
             f = f + rf
             nn = nn + _rot(R, n_up) + np.cross(p, rf)
-        a = np.asarray(chain.joints[i].axis, dtype=float)
+        a = np.asarray(chain.joints[i].axis, dtype=float).astype(dt)
         tau[:, i] = (nn if chain.joints[i].type == "revolute" else f) @ a
         f_up, n_up = f, nn
     return tau
 
 
-def inertial_regressor(chain: Chain, samples: int, seed: int) -> np.ndarray:
-    """The inertial columns of the regressor stacked at random states: (samples·n, 10n)."""
+def inertial_regressor(chain: Chain, samples: int, seed: int,
+                       dtype: type = np.longdouble) -> np.ndarray:
+    """The inertial columns of the regressor stacked at random states: (samples·n, 10n),
+    in ``dtype`` (long double by default: B is refined against it, see
+    :func:`compute_regrouping`)."""
     rng = np.random.default_rng(seed)
     n = chain.n
-    q = rng.uniform(-np.pi, np.pi, (samples, n))
-    qd, qdd = rng.normal(size=(samples, n)), rng.normal(size=(samples, n))
-    g = rng.normal(size=(samples, 3)) * 10.0  # any base acceleration: gravity is run-time
+    q = rng.uniform(-np.pi, np.pi, (samples, n)).astype(dtype)
+    qd = rng.normal(size=(samples, n)).astype(dtype)
+    qdd = rng.normal(size=(samples, n)).astype(dtype)
+    # any base acceleration: gravity is run-time
+    g = (rng.normal(size=(samples, 3)) * 10.0).astype(dtype)
     cols = []
     for k in range(10 * n):
-        e = np.zeros(10 * n)
+        e = np.zeros(10 * n, dtype=dtype)
         e[k] = 1.0
         cols.append(numeric_rnea(chain, e.reshape(n, 10), q, qd, qdd, g).ravel())
     return np.stack(cols, axis=1)
@@ -176,7 +185,8 @@ def regrouping(chain: Chain) -> Regrouping:
 def compute_regrouping(chain: Chain, samples: int = 40, seed: int = 0) -> Regrouping:
     """The regrouping of ``chain`` (checked exact on fresh states, else the identity)."""
     n = 10 * chain.n
-    W = inertial_regressor(chain, samples, seed)
+    W_ext = inertial_regressor(chain, samples, seed)
+    W = W_ext.astype(float)
     norms = np.linalg.norm(W, axis=0)
     scale = norms.max()
     kept: list[int] = []
@@ -192,7 +202,7 @@ def compute_regrouping(chain: Chain, samples: int = 40, seed: int = 0) -> Regrou
             basis = np.column_stack([basis, r / rn])
     kept.sort()
     dep = [c for c in range(n) if c not in kept]
-    B = np.linalg.lstsq(W[:, kept], W[:, dep], rcond=None)[0]
+    B = _solve(W_ext[:, kept], W_ext[:, dep])
     B[np.abs(B) < CLEAN] = 0.0
     snap = np.abs(B - np.round(B)) < CLEAN
     B[snap] = np.round(B[snap])
@@ -206,9 +216,21 @@ def compute_regrouping(chain: Chain, samples: int = 40, seed: int = 0) -> Regrou
     return Regrouping(T, mask)
 
 
+def _solve(A: np.ndarray, Y: np.ndarray, steps: int = 3) -> np.ndarray:
+    """float64 B with A B = Y (A, Y in long double): a float64 least-squares solve, then
+    refinement on the long-double residual, so that B is accurate to float64's rounding
+    rather than to cond(A)·eps (the regrouped parameters sum these products)."""
+    A64 = A.astype(float)
+    B = np.linalg.lstsq(A64, Y.astype(float), rcond=None)[0].astype(A.dtype)
+    for _ in range(steps):
+        R = Y - A @ B
+        B = B + np.linalg.lstsq(A64, R.astype(float), rcond=None)[0].astype(A.dtype)
+    return B.astype(float)
+
+
 def _exact(chain: Chain, T: np.ndarray, samples: int, seed: int) -> bool:
     """Does W T reproduce W on fresh states (every column, relative to its norm)?"""
     W = inertial_regressor(chain, samples, seed)
-    err = np.linalg.norm(W @ T - W, axis=0)
+    err = np.linalg.norm(W @ T.astype(W.dtype) - W, axis=0)
     norms = np.linalg.norm(W, axis=0)
     return bool(np.all(err <= EXACT * np.maximum(norms, 1e-9 * norms.max())))

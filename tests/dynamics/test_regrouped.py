@@ -19,6 +19,8 @@ from support.pin_reference import PinReference
 from support.random_robots import random_urdf
 from support.tolerances import worst_relative_error
 
+from irb140_fast.codegen.lanes import LANE_KERNELS
+from irb140_fast.codegen.spec import BY_NAME as KERNEL_SPECS
 from irb140_fast.regroup import regrouping
 
 RTOL = 1e-12
@@ -103,3 +105,55 @@ def test_base_parameter_count_is_the_rank_of_pinocchios_regressor(which, irb140,
     # the non-base entries of the derived block are exact zeros
     block = robot.theta[13 * robot.n + 15:]
     assert np.all(block[~rg.kept] == 0.0)
+
+
+def test_generated_theta0_is_what_theta_derive_writes_bit_for_bit(irb140):
+    """theta0's derived block (summed at generation time) and the C's theta_derive on the
+    same inputs: one value, so the simulator's theta0 default and Robot.theta agree."""
+    ffi, lib, p = irb140.c_library
+    theta0 = np.frombuffer(ffi.buffer(getattr(lib, f"{p}_theta0")), dtype=np.float64).copy()
+    again = theta0.copy()
+    again[13 * irb140.n + 15:] = np.nan
+    getattr(lib, f"{p}_theta_derive")(ffi.from_buffer("double[]", again))
+    assert np.array_equal(again, theta0)
+    assert np.array_equal(irb140.theta, theta0)
+
+
+def test_derived_block_is_the_regrouping_of_the_standard_parameters(irb140):
+    """The block equals T θ (numpy's matrix product, another summation order) to rounding,
+    and the regrouped vector gives the regressor's torques (the regrouping is exact)."""
+    rg = regrouping(irb140.chain)
+    heavy = irb140.with_payload(2.0, com=(0.0, 0.01, 0.04))
+    block = heavy.theta[13 * heavy.n + 15:]
+    np.testing.assert_allclose(block, rg.T @ heavy.theta[:60], rtol=1e-15, atol=1e-15)
+    rng = np.random.default_rng(3)
+    q, qd, qdd = rng.uniform(-2, 2, (3, 50, 6))
+    Y = heavy.regressor(q, qd, qdd)
+    pi = heavy.parameter_vector()
+    regrouped = np.concatenate([block, pi[60:]])
+    np.testing.assert_allclose(Y @ regrouped, Y @ pi, rtol=1e-11,
+                               atol=1e-11 * np.abs(Y @ pi).max())
+
+
+@pytest.mark.parametrize("kernel", sorted(LANE_KERNELS))
+def test_lane_batches_are_bit_identical_on_a_derived_theta(irb140, kernel):
+    """The lane (8-state SIMD) batch of a variant's theta (another derived block) gives,
+    row for row, exactly what the single-state kernel gives."""
+    ffi, lib, p = irb140.c_library
+    heavy = irb140.with_payload(3.0, com=(0.01, 0.02, 0.05))
+    spec = KERNEL_SPECS[kernel]
+    rng = np.random.default_rng(11)
+    rows = 37
+    ins = [np.ascontiguousarray(rng.uniform(-3, 3, (rows, a.length(6, irb140.kernel_sizes))))
+           for a in spec.inputs]
+    sizes = [a.length(6, irb140.kernel_sizes) for a in spec.outputs]
+    th = ffi.from_buffer("double[]", heavy.theta)
+    batch = [np.full((rows, s), np.nan) for s in sizes]
+    assert getattr(lib, f"{p}_{kernel}_batch")(
+        rows, th, *[ffi.from_buffer("double[]", x) for x in [*ins, *batch]]) == 0
+    for i in range(rows):
+        one = [np.full(s, np.nan) for s in sizes]
+        assert getattr(lib, f"{p}_{kernel}")(
+            th, *[ffi.from_buffer("double[]", x) for x in [*(a[i] for a in ins), *one]]) == 0
+        for b, o in zip(batch, one):
+            assert np.array_equal(b[i], o), (kernel, i)
