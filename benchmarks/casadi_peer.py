@@ -40,7 +40,7 @@ def functions(robot: Robot) -> dict[str, Any] | Skip:
     """CasADi Functions {our kernel name: Function} of the robot's URDF, or a Skip."""
     try:
         import casadi as cs
-        from adam.casadi import KinDynComputations  # type: ignore[import-untyped]
+        from adam.casadi import KinDynComputations
     except ImportError:
         return Skip("*", "casadi", LABEL, "not installed (pip install 'irb140-fast[bench]': "
                     "adam-robotics[casadi])")

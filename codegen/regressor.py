@@ -33,7 +33,7 @@ def regressor(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list,
     """Y (n rows of 13n entries), columns in theta's order (10 per link, then armature,
     viscous and Coulomb per joint)."""
     n = chain.n
-    motion = forward_pass(p, chain, s, loc, qd, qdd)
+    motion = forward_pass(p, chain, s, loc, qd, qdd, khalil=False)
     Y = [[sp.Integer(0)] * (13 * n) for _ in range(n)]
     for j, joint in enumerate(chain.joints):
         axis = const_vec(joint.axis)

@@ -33,7 +33,7 @@ class Motion:
     w: list
     wd: list
     vd: list
-    U: list
+    U: list | None
 
 
 def u_matrix(p: Program, w: list, wd: list) -> list[list]:
@@ -47,15 +47,21 @@ def u_matrix(p: Program, w: list, wd: list) -> list[list]:
 
 
 def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list,
-                 qdd: list, gravity: bool = True) -> list[Motion]:
-    """Velocities and accelerations of every link (gravity as a base acceleration −g)."""
+                 qdd: list, gravity: bool = True, khalil: bool = True) -> list[Motion]:
+    """Velocities and accelerations of every link (gravity as a base acceleration −g).
+    ``khalil=False``: the cross-product form, no U (the regressor's: it has no link force
+    to share U with, and keeping its program keeps its values, bit for bit, and so the
+    identification's excitation design, which SLSQP makes sensitive to the last bit)."""
     g = s.gravity() if gravity else ZERO3
     w, wd, vd = ZERO3, ZERO3, [-x for x in g]
-    U = [ZERO3] * 3
+    U: list | None = [ZERO3] * 3
     out = []
     for j, t, v1, a1 in zip(chain.joints, loc, qd, qdd):
         a = const_vec(j.axis)
-        vd = matTvec(p, t.R, add(p, vd, matvec(p, U, t.p)))
+        if khalil and U is not None:
+            vd = matTvec(p, t.R, add(p, vd, matvec(p, U, t.p)))
+        else:
+            vd = matTvec(p, t.R, add(p, vd, cross(p, wd, t.p), cross(p, w, cross(p, w, t.p))))
         w_in, wd_in = matTvec(p, t.R, w), matTvec(p, t.R, wd)
         if j.type == "revolute":
             w = add(p, w_in, scale(p, v1, a))
@@ -63,7 +69,7 @@ def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: lis
         else:
             w, wd = w_in, wd_in
             vd = add(p, vd, scale(p, 2 * v1, cross(p, w, a)), scale(p, a1, a))
-        U = u_matrix(p, w, wd)
+        U = u_matrix(p, w, wd) if khalil else None
         out.append(Motion(w, wd, vd, U))
     return out
 
@@ -75,6 +81,7 @@ def rnea(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list, qdd: 
     forces = []
     for mo, b in zip(forward_pass(p, chain, s, loc, qd, qdd, gravity), s.bodies()):
         w, wd, vd = mo.w, mo.wd, mo.vd
+        assert mo.U is not None  # forward_pass(khalil=True)
         f = add(p, scale(p, b.m, vd), matvec(p, mo.U, b.h))
         iw = matvec(p, b.I, w)
         n = add(p, matvec(p, b.I, wd), cross(p, w, iw), cross(p, b.h, vd))

@@ -150,7 +150,7 @@ long irb140_forward_dynamics_batch(long count, const double* theta, const double
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   Y     [out] (468) n x 13n row-major; columns in theta's order
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1284 floating-point operations. */
+ * not finite). 1293 floating-point operations. */
 int irb140_regressor(const double* theta, const double* q, const double* qd, const double* qdd, double* Y);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -163,7 +163,7 @@ long irb140_regressor_batch(long count, const double* theta, const double* q, co
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   Yb    [out] (312) n x n_base row-major; column k is theta column <prefix>_base_columns[k]
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1053 floating-point operations. */
+ * not finite). 1062 floating-point operations. */
 int irb140_regressor_base(const double* theta, const double* q, const double* qd, const double* qdd, double* Yb);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */

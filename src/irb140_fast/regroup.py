@@ -144,14 +144,14 @@ def inertial_regressor(chain: Chain, samples: int, seed: int,
     :func:`compute_regrouping`)."""
     rng = np.random.default_rng(seed)
     n = chain.n
-    q = rng.uniform(-np.pi, np.pi, (samples, n)).astype(dtype)
-    qd = rng.normal(size=(samples, n)).astype(dtype)
-    qdd = rng.normal(size=(samples, n)).astype(dtype)
+    q: np.ndarray = rng.uniform(-np.pi, np.pi, (samples, n)).astype(dtype)
+    qd: np.ndarray = rng.normal(size=(samples, n)).astype(dtype)
+    qdd: np.ndarray = rng.normal(size=(samples, n)).astype(dtype)
     # any base acceleration: gravity is run-time
-    g = (rng.normal(size=(samples, 3)) * 10.0).astype(dtype)
+    g: np.ndarray = (rng.normal(size=(samples, 3)) * 10.0).astype(dtype)
     cols = []
     for k in range(10 * n):
-        e = np.zeros(10 * n, dtype=dtype)
+        e: np.ndarray = np.zeros(10 * n, dtype=dtype)
         e[k] = 1.0
         cols.append(numeric_rnea(chain, e.reshape(n, 10), q, qd, qdd, g).ravel())
     return np.stack(cols, axis=1)

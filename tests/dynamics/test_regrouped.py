@@ -15,12 +15,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import UR5_URDF, example_robot_urdf
+from irb140_fast.codegen.lanes import LANE_KERNELS
+from irb140_fast.codegen.spec import BY_NAME as KERNEL_SPECS
 from support.pin_reference import PinReference
 from support.random_robots import random_urdf
 from support.tolerances import worst_relative_error
 
-from irb140_fast.codegen.lanes import LANE_KERNELS
-from irb140_fast.codegen.spec import BY_NAME as KERNEL_SPECS
 from irb140_fast.regroup import regrouping
 
 RTOL = 1e-12
