@@ -2,8 +2,9 @@
  * (simulator, controllers) of irb140_fast. Every robot's generated code exports one
  * irbf_model table; code that runs a robot takes `const irbf_model*` and holds no state.
  * All arrays are float64, contiguous, row-major; n = model->n. Every kernel takes the
- * run-time model vector theta (n_theta = 13n + 15 doubles, layout in the generated header)
- * first; theta0 is the description's own. */
+ * run-time model vector theta (n_theta = 23n + 15 doubles, layout in the generated header:
+ * 13n + 15 inputs, then the derived block <prefix>_theta_derive fills) first; theta0 is the
+ * description's own, derived. */
 #ifndef IRBF_MODEL_H
 #define IRBF_MODEL_H
 
@@ -20,7 +21,7 @@ enum irbf_status {
 
 typedef struct irbf_model {
     int n;                /* degrees of freedom */
-    int n_theta;          /* length of theta: 13n + 15 */
+    int n_theta;          /* length of theta: 23n + 15 */
     const char* name;     /* C prefix of the robot */
     const double* theta0; /* the description's own theta (n_theta) */
     int (*fk)(const double* theta, const double* q, double* T);         /* -> T (16) */
