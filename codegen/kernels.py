@@ -2,7 +2,8 @@
 
 The spec says what a kernel is called, takes and returns (data, no sympy); this module only
 says how to compute it. A build function fills a :class:`~.program.Program` and returns
-one list of expressions per output argument, in the spec's order.
+one list of expressions per output argument, in the spec's order (for a kernel with a C
+tail, :func:`.derivatives.kernel_tail`, one per scratch array of the tail instead).
 """
 
 from __future__ import annotations
@@ -145,14 +146,14 @@ def _regressor(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 def _rnea_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
     s = _base(c, s)
-    dq, dqd = rnea_partials(p, c, s, _loc(p, c, s), s.qdd)
+    dq, dqd = rnea_partials(p, c, s, _loc(p, c, s))
     return [sum(dq, []) + sum(dqd, [])]
 
 
 def _forward_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
     s = _base(c, s)
-    dq, dqd, minv = forward_partials(p, c, s, _loc(p, c, s))
-    return [sum(dq, []) + sum(dqd, []) + sum(minv, [])]
+    # The scratch arrays of its C tail (derivatives.kernel_tail), which writes the output.
+    return [sum(m, []) for m in forward_partials(p, c, s, _loc(p, c, s))]
 
 
 BUILDERS: dict[str, Build] = {
