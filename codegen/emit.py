@@ -21,8 +21,8 @@ from irb140_fast.parameters import n_theta, theta_from_chain
 
 from . import GENERATOR_VERSION, ik_opw, ik_ur
 from .c_printer import CPrinter, number
-from .derive import derive_source
 from .derivatives import WIDE_KERNELS, kernel_tail
+from .derive import derive_source
 from .kernels import KERNELS, Kernel
 from .lanes import LANE_KERNELS, gather_trig, scalar_trig, vector_body
 from .program import Program, live_assignments
