@@ -181,6 +181,7 @@ static void theta_batches(unsigned* seed)
     for (long r = 0; r < ROWS; ++r) {
         memcpy(theta + r * nt, TH, (size_t)nt * sizeof(double));
         for (int k = 0; k < 4; ++k) theta[r * nt + 10 * (N - 1) + k] *= 1.0 + 0.01 * (double)r;
+        irb140_theta_derive(theta + r * nt); /* the dynamics kernels read the derived block */
     }
     double* q = check_doubles(ROWS * N, 2.0, seed);
     double* qd = check_doubles(ROWS * N, 2.0, seed);

@@ -866,6 +866,7 @@ static void lockstep(unsigned* seed)
         if (i % 2) {  /* another plant model vector: a heavier link 6 (mass, first moments) */
             double* th = copy_of(irb140_model()->theta0, irb140_model()->n_theta);
             for (int k = 0; k < 4; ++k) th[10 * (N - 1) + k] *= 1.0 + 0.05 * i;
+            irb140_theta_derive(th); /* the dynamics kernels read the derived block */
             thetas[i] = th;
             s[i].sim.theta = th;
         }
