@@ -130,7 +130,35 @@ def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
         tparams=", ".join([f"const irbf_vd* {a.name}" for a in shared + k.inputs] + vouts),
         tstrided=strided_all("i"), tstrided_j=strided_all("j"),
         trows="\n".join(_vrows(k, prefix, n, dims, theta_lanes=True)),
+        tail="\n".join(_tail(k, prefix, n, dims)),
+        ttail="\n".join(_tail(k, prefix, n, dims, theta_lanes=True)),
     )
+
+
+def _tail(k: Kernel, prefix: str, n: int, dims: dict, theta_lanes: bool = False) -> list[str]:
+    """The last part-filled group of a lane batch (rest = count - i rows, 0 < rest < IRBF_W),
+    in lanes too when it is at least half full: its rows copied into IRBF_W-row buffers
+    padded with copies of its last row, one ``vrows`` call, its rows copied back. A row costs
+    about 3-4 lane rows alone, so fewer rows are cheaper in the per-row loop, which also
+    redoes a group with a non-finite entry, for its status."""
+    per_row = (k.spec.shared if theta_lanes else ()) + k.inputs
+    size = {a.name: a.length(n, dims) for a in per_row + k.outputs}
+    lines = [f"        double {a.name}_t[IRBF_W * {size[a.name]}];"
+             for a in per_row + k.outputs]
+    lines.append("        for (long r = 0; r < IRBF_W; ++r) {")
+    lines.append("            const long src = i + (r < rest ? r : rest - 1);")
+    lines += [f"            memcpy({a.name}_t + {size[a.name]}*r, {a.name} + {size[a.name]}*src, "
+              f"{size[a.name]} * sizeof(double));" for a in per_row]
+    lines.append("        }")
+    args = [a.name if a not in per_row else f"{a.name}_t" for a in k.spec.shared] \
+        + [f"{a.name}_t" for a in k.inputs + k.outputs]
+    lines.append(f"        if ({prefix}_{k.name}_vrows{'t' if theta_lanes else ''}"
+                 f"({', '.join(args)}, 0) == 0) {{")
+    lines += [f"            memcpy({a.name} + {size[a.name]}*i, {a.name}_t, "
+              f"(size_t)rest * {size[a.name]} * sizeof(double));" for a in k.outputs]
+    lines.append("            i = count;")
+    lines.append("        }")
+    return lines
 
 
 def _vrows(k: Kernel, prefix: str, n: int, dims: dict, theta_lanes: bool = False) -> list[str]:

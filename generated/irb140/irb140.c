@@ -1534,8 +1534,9 @@ static IRBF_INLINE int irb140_rnea_vrows(const double* theta, const double* q, c
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0; a group with a non-finite lane is redone row by row.
- * Returns 0 with *done = the rows computed (a multiple of IRBF_W), or 1 + a failing row. */
+/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
 static long irb140_rnea_vbatch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* tau, long* done)
 {
@@ -1544,6 +1545,23 @@ static long irb140_rnea_vbatch(long count, const double* theta, const double* q,
         if (irb140_rnea_vrows(theta, q, qd, qdd, tau, i) == 0) continue;
         for (long j = i; j < i + IRBF_W; ++j)
             if (irb140_rnea(theta, q + 6*j, qd + 6*j, qdd + 6*j, tau + 6*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double qd_t[IRBF_W * 6];
+        double qdd_t[IRBF_W * 6];
+        double tau_t[IRBF_W * 6];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+            memcpy(qd_t + 6*r, qd + 6*src, 6 * sizeof(double));
+            memcpy(qdd_t + 6*r, qdd + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_rnea_vrows(theta, q_t, qd_t, qdd_t, tau_t, 0) == 0) {
+            memcpy(tau + 6*i, tau_t, (size_t)rest * 6 * sizeof(double));
+            i = count;
+        }
     }
     *done = i;
     return 0;
@@ -2095,8 +2113,9 @@ static IRBF_INLINE int irb140_mass_matrix_vrows(const double* theta, const doubl
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0; a group with a non-finite lane is redone row by row.
- * Returns 0 with *done = the rows computed (a multiple of IRBF_W), or 1 + a failing row. */
+/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
 static long irb140_mass_matrix_vbatch(long count, const double* theta, const double* q, double* M, long* done)
 {
@@ -2105,6 +2124,19 @@ static long irb140_mass_matrix_vbatch(long count, const double* theta, const dou
         if (irb140_mass_matrix_vrows(theta, q, M, i) == 0) continue;
         for (long j = i; j < i + IRBF_W; ++j)
             if (irb140_mass_matrix(theta, q + 6*j, M + 36*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double M_t[IRBF_W * 36];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_mass_matrix_vrows(theta, q_t, M_t, 0) == 0) {
+            memcpy(M + 36*i, M_t, (size_t)rest * 36 * sizeof(double));
+            i = count;
+        }
     }
     *done = i;
     return 0;
@@ -4347,8 +4379,9 @@ static IRBF_INLINE int irb140_forward_dynamics_vrows(const double* theta, const 
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0; a group with a non-finite lane is redone row by row.
- * Returns 0 with *done = the rows computed (a multiple of IRBF_W), or 1 + a failing row. */
+/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
 static long irb140_forward_dynamics_vbatch(long count, const double* theta, const double* q, const double* qd, const double* tau, double* qdd, long* done)
 {
@@ -4357,6 +4390,23 @@ static long irb140_forward_dynamics_vbatch(long count, const double* theta, cons
         if (irb140_forward_dynamics_vrows(theta, q, qd, tau, qdd, i) == 0) continue;
         for (long j = i; j < i + IRBF_W; ++j)
             if (irb140_forward_dynamics(theta, q + 6*j, qd + 6*j, tau + 6*j, qdd + 6*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double qd_t[IRBF_W * 6];
+        double tau_t[IRBF_W * 6];
+        double qdd_t[IRBF_W * 6];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+            memcpy(qd_t + 6*r, qd + 6*src, 6 * sizeof(double));
+            memcpy(tau_t + 6*r, tau + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_forward_dynamics_vrows(theta, q_t, qd_t, tau_t, qdd_t, 0) == 0) {
+            memcpy(qdd + 6*i, qdd_t, (size_t)rest * 6 * sizeof(double));
+            i = count;
+        }
     }
     *done = i;
     return 0;
@@ -4964,6 +5014,7 @@ static IRBF_INLINE int irb140_forward_dynamics_vrowst(const double* theta, const
     return 0;
 }
 
+/* As irb140_forward_dynamics_vbatch, theta rows included. */
 IRBF_LANE_TARGET
 static long irb140_forward_dynamics_vbatcht(long count, const double* theta, const double* q, const double* qd, const double* tau, double* qdd, long* done)
 {
@@ -4972,6 +5023,25 @@ static long irb140_forward_dynamics_vbatcht(long count, const double* theta, con
         if (irb140_forward_dynamics_vrowst(theta, q, qd, tau, qdd, i) == 0) continue;
         for (long j = i; j < i + IRBF_W; ++j)
             if (irb140_forward_dynamics(theta + 153*j, q + 6*j, qd + 6*j, tau + 6*j, qdd + 6*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double theta_t[IRBF_W * 153];
+        double q_t[IRBF_W * 6];
+        double qd_t[IRBF_W * 6];
+        double tau_t[IRBF_W * 6];
+        double qdd_t[IRBF_W * 6];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(theta_t + 153*r, theta + 153*src, 153 * sizeof(double));
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+            memcpy(qd_t + 6*r, qd + 6*src, 6 * sizeof(double));
+            memcpy(tau_t + 6*r, tau + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_forward_dynamics_vrowst(theta_t, q_t, qd_t, tau_t, qdd_t, 0) == 0) {
+            memcpy(qdd + 6*i, qdd_t, (size_t)rest * 6 * sizeof(double));
+            i = count;
+        }
     }
     *done = i;
     return 0;
@@ -7040,8 +7110,9 @@ static IRBF_INLINE int irb140_regressor_vrows(const double* theta, const double*
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0; a group with a non-finite lane is redone row by row.
- * Returns 0 with *done = the rows computed (a multiple of IRBF_W), or 1 + a failing row. */
+/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
 static long irb140_regressor_vbatch(long count, const double* theta, const double* q, const double* qd, const double* qdd, double* Y, long* done)
 {
@@ -7050,6 +7121,23 @@ static long irb140_regressor_vbatch(long count, const double* theta, const doubl
         if (irb140_regressor_vrows(theta, q, qd, qdd, Y, i) == 0) continue;
         for (long j = i; j < i + IRBF_W; ++j)
             if (irb140_regressor(theta, q + 6*j, qd + 6*j, qdd + 6*j, Y + 468*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double qd_t[IRBF_W * 6];
+        double qdd_t[IRBF_W * 6];
+        double Y_t[IRBF_W * 468];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+            memcpy(qd_t + 6*r, qd + 6*src, 6 * sizeof(double));
+            memcpy(qdd_t + 6*r, qdd + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_regressor_vrows(theta, q_t, qd_t, qdd_t, Y_t, 0) == 0) {
+            memcpy(Y + 468*i, Y_t, (size_t)rest * 468 * sizeof(double));
+            i = count;
+        }
     }
     *done = i;
     return 0;

@@ -194,6 +194,23 @@ static void theta_batches(unsigned* seed)
         irb140_forward_dynamics(theta + r * nt, q + r * N, qd + r * N, tau + r * N, one);
         check(check_same(one, out + r * N, N), "theta row == single call on its theta");
     }
+    /* ROWS - 4 rows: the last group (5 rows) runs padded in lanes; a NaN there is reported */
+    const long part = ROWS - 4;
+    double* tail = check_fill(ROWS * N, -7.0);
+    check(irb140_forward_dynamics_batch_theta(part, theta, q, qd, tau, tail) == 0,
+          "part-filled last group");
+    check(check_same(tail, out, part * N) && tail[part * N] == -7.0,
+          "its rows are the single calls', none written beyond");
+    const double kept = qd[(part - 2) * N + 1];
+    qd[(part - 2) * N + 1] = NAN;
+    double* tail_nan = check_fill(ROWS * N, -7.0);
+    check(irb140_forward_dynamics_batch_theta(part, theta, q, qd, tau, tail_nan) == part - 1,
+          "NaN in the padded group reported as its row + 1");
+    check(check_same(tail_nan, out, (part - 2) * N) && tail_nan[(part - 1) * N] == -7.0,
+          "rows before it computed, after it untouched");
+    qd[(part - 2) * N + 1] = kept;
+    free(tail);
+    free(tail_nan);
     check(irb140_forward_dynamics_batch_theta(0, NULL, NULL, NULL, NULL, NULL) == 0,
           "empty batch, NULL buffers");
     double* later = check_fill(ROWS * N, -7.0);

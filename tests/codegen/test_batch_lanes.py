@@ -90,20 +90,20 @@ def test_non_finite_input_mid_batch(robot, spec, bad: float) -> None:
 
 
 @pytest.mark.parametrize("name", ["rnea", "nle", "forward_dynamics", "regressor"])
-def test_overflowing_output_mid_batch(robot, name: str) -> None:
+@pytest.mark.parametrize("rows, bad", [(19, 9), (21, 18)])  # a full group; the padded last
+def test_overflowing_output_mid_batch(robot, name: str, rows: int, bad: int) -> None:
     """Finite inputs whose result is not finite (qd^2 overflows): the row is reported, its
     output written as the single-state call writes it, later rows untouched."""
     spec = next(k for k in KERNELS if k.name == name)
     theta = _theta(robot)
-    rows = 19
     ins = _inputs(robot, spec, rows, seed=7)
     qd = [a.name for a in spec.inputs].index("qd")
-    ins[qd][9, :] = 1e200
+    ins[qd][bad, :] = 1e200
     rc, got = _batch(robot, spec, theta, ins, rows)
     rc0, want = _rows(robot, spec, theta, ins, rows)
-    assert rc == rc0 == 10
+    assert rc == rc0 == bad + 1
     assert _same(got, want)
-    assert (got[0][10:] == SENTINEL).all()
+    assert (got[0][bad + 1:] == SENTINEL).all()
 
 
 def test_python_batch_calls_use_the_batch_kernel(robot) -> None:
