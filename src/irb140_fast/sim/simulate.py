@@ -37,6 +37,10 @@ DEFAULT_MAX_SAMPLES = 2_000_000
 #: Runs per C group in simulate_many: enough for full lane vectors, few enough that the
 #: group's states stay in cache (measured: 16-80 runs cost the same per run, 320 more).
 GROUP_RUNS = 64
+#: Runs per lane vector of the batch kernels on the widest lane set (AVX-512: 8 doubles; AVX2's
+#: 4 divides it): a group's runs beyond a whole number of vectors take the one-state calls,
+#: about 5 times the cost per run, so callers cutting work into groups cut at multiples.
+LANE_RUNS = 8
 
 
 @dataclass(frozen=True)

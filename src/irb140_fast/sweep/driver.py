@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..sim.blas_threads import one_blas_thread
+from ..sim.simulate import LANE_RUNS
 from .checkpoint import Checkpoint
 from .distributions import Choice, Grid
 from .executors import Where, check_executor, execute, worker_count
@@ -30,9 +31,9 @@ TASK_SECONDS = 0.3
 CHUNKS_PER_WORKER = 4
 #: Runs of the first chunk (unless the sweep sets chunk_size), which sizes the others: a
 #: lockstep group's cost per run, not a lone run's (about 2.5x more).
-PILOT_RUNS = 8
+PILOT_RUNS = LANE_RUNS
 #: Fewest runs per chunk for balance's sake: two lane vectors of runs in lockstep.
-MIN_CHUNK = 16
+MIN_CHUNK = 2 * LANE_RUNS
 
 
 def check(sweep: Sweep) -> Setup:
@@ -57,12 +58,24 @@ def check(sweep: Sweep) -> Setup:
 
 def chunk_size(sweep: Sweep, seconds_per_run: float, runs: int, workers: int) -> int:
     """Runs per task: about TASK_SECONDS of simulation, but at least CHUNKS_PER_WORKER
-    chunks per worker, unless that would cut chunks below MIN_CHUNK runs."""
+    chunks per worker, unless that would cut chunks below MIN_CHUNK runs; a whole number
+    of lane vectors (LANE_RUNS) unless the sweep sets chunk_size."""
     if sweep.chunk_size is not None:
         return sweep.chunk_size
     by_cost = max(1, round(TASK_SECONDS / max(seconds_per_run, 1e-6)))
     by_balance = max(MIN_CHUNK, math.ceil(runs / (workers * CHUNKS_PER_WORKER)))
-    return min(by_cost, by_balance)
+    return max(LANE_RUNS, round(min(by_cost, by_balance) / LANE_RUNS) * LANE_RUNS)
+
+
+def split(sweep: Sweep, todo: np.ndarray, size: int) -> list[np.ndarray]:
+    """``todo`` cut into chunks of ``size`` runs: the sweep's chunk_size into equal parts,
+    else whole lane vectors with the remainder (a part-filled vector, its runs one by one
+    in C) in the last chunk only."""
+    if not todo.size:
+        return []
+    if sweep.chunk_size is not None:
+        return [idx for idx in np.array_split(todo, math.ceil(todo.size / size)) if idx.size]
+    return [todo[i:i + size] for i in range(0, todo.size, size)]
 
 
 def columns(sweep: Sweep, n: int) -> list[str]:
@@ -113,8 +126,7 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
     results = [run_chunk(sweep, first, plan.values(first))] if first.size else []
     size = chunk_size(sweep, (time.perf_counter() - pilot) / max(1, first.size),
                       max(1, rest.size), count)
-    chunks = [(idx, plan.values(idx)) for idx in np.array_split(
-        rest, max(1, math.ceil(rest.size / size))) if idx.size]
+    chunks = [(idx, plan.values(idx)) for idx in split(sweep, rest, size)]
     order = columns(sweep, setup.robot.n)
     frames, traces, finished = [], {}, len(done)
     if progress:
