@@ -3,6 +3,7 @@ the plant robot's cffi module, with every buffer they point to kept alive here."
 
 from __future__ import annotations
 
+import weakref
 from typing import Any
 
 import numpy as np
@@ -26,6 +27,37 @@ FAILURES = {SIM_DIVERGED: "diverged", SIM_SINGULAR: "singular",
             SIM_NO_CONVERGENCE: "not_converged"}
 
 
+class _RobotPointers:
+    """What every setup of one robot points to, made once per robot (a sweep sets up
+    thousands of runs of a few robots): its model table and model vector, and its joint
+    limits (lower, upper), with the arrays the pointers point into. Read-only for C."""
+
+    def __init__(self, robot: RobotLike) -> None:
+        self.ffi = ffi = robot.c_library.ffi
+        self.model = ffi.cast("const irbf_model*", robot.model_table)
+        self.theta = ffi.from_buffer("double[]", robot.theta)
+        lim = robot.joint_limits
+        self.limits = [np.ascontiguousarray(lim[:, 0], dtype=np.float64),
+                       np.ascontiguousarray(lim[:, 1], dtype=np.float64)]
+        self.lower, self.upper = (ffi.from_buffer("double[]", a) for a in self.limits)
+        self.keep = (robot.theta, self.limits)
+
+
+_POINTERS: weakref.WeakKeyDictionary[Any, _RobotPointers] = weakref.WeakKeyDictionary()
+
+
+def _pointers(robot: RobotLike) -> _RobotPointers:
+    """``robot``'s _RobotPointers, made on first use (two threads may both make them: the
+    same values, one kept); made afresh for a robot that cannot be a weak key."""
+    try:
+        found = _POINTERS.get(robot)
+        if found is None:
+            found = _POINTERS.setdefault(robot, _RobotPointers(robot))
+    except TypeError:  # not hashable or no weak references: nothing to cache it under
+        return _RobotPointers(robot)
+    return found
+
+
 class CSim:
     """A ready-to-run C simulation: ``sim`` (irbf_sim*), ``state`` (irbf_sim_state*).
 
@@ -47,14 +79,15 @@ class CSim:
         ffi, lib, _ = plant.c_library
         self.ffi, self.lib, self.n = ffi, lib, plant.n
         self._keep: list[object] = [plant]
+        plant_pointers = _pointers(plant)
         s = ffi.new("irbf_sim*")
         s.plant, s.theta = self._model(plant), self._theta(plant)
         s.integrator, s.mode = INTEGRATORS[integrator], MODES[mode]
         s.dt, s.substeps, s.blowup = dt, substeps, blowup
         s.fd_jacobian = int(bool(fd_jacobian))
         s.tau_limit = self._vector(tau_limit)
-        lim = plant.joint_limits
-        s.q_lower, s.q_upper = self._vector(lim[:, 0]), self._vector(lim[:, 1])
+        s.q_lower, s.q_upper = plant_pointers.lower, plant_pointers.upper
+        self._keep.append(plant_pointers)
         s.noise_q, s.noise_qd = self._vector(noise_q), self._vector(noise_qd)
         if controller is not None:
             s.control = self._controller(controller, plant)
@@ -69,11 +102,18 @@ class CSim:
 
     def _model(self, robot: RobotLike) -> Any:
         self._keep.append(robot)
-        return self.ffi.cast("const irbf_model*", robot.model_table)
+        pointers = _pointers(robot)
+        if pointers.ffi is self.ffi:
+            return pointers.model
+        return self.ffi.cast("const irbf_model*", robot.model_table)  # another module's
 
     def _theta(self, robot: RobotLike) -> Any:
         """The robot's own model vector (its parameters, payload, tool), kept alive here."""
-        ptr = self.ffi.from_buffer("double[]", robot.theta)
+        pointers = _pointers(robot)
+        if pointers.ffi is self.ffi:
+            self._keep.append(pointers)
+            return pointers.theta
+        ptr = self.ffi.from_buffer("double[]", robot.theta)  # a robot of another module
         self._keep += [robot.theta, ptr]
         return ptr
 

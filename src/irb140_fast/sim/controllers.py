@@ -21,6 +21,7 @@ than the 5 s trajectory. ``gains_from_poles`` and ``gains_from_bandwidth`` give 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -88,7 +89,11 @@ class Controller:
         """(k0, k1, ki) as (n,) float arrays; ValueError on a wrong size or NaN."""
         out = []
         for label in ("k0", "k1", "ki"):
-            g = np.asarray(getattr(self, label), dtype=float)
+            value = getattr(self, label)
+            if type(value) is float and math.isfinite(value):  # the usual case, quickly
+                out.append(np.full(n, value))
+                continue
+            g = np.asarray(value, dtype=float)
             g = np.full(n, float(g)) if g.ndim == 0 else np.ascontiguousarray(g)
             if g.shape != (n,):
                 raise ValueError(f"{label}: expected a scalar or shape ({n},), got {g.shape}")

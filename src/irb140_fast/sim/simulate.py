@@ -11,6 +11,7 @@ reference, for integration-error measurements and stiff cases.
 from __future__ import annotations
 
 import inspect
+import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -142,9 +143,7 @@ def simulate_many(calls: Sequence[Mapping[str, Any]],
     groups: dict[tuple, list[tuple[int, _Run]]] = {}
     for i, call in enumerate(calls):
         try:
-            bound = _SIGNATURE.bind(**call)
-            bound.apply_defaults()
-            run = _prepare(*bound.arguments.values())  # every parameter, in order
+            run = _prepare(*_arguments(call))
         except Exception as exc:  # noqa: BLE001 - handed back when asked to
             if not return_exceptions:
                 raise
@@ -221,7 +220,7 @@ def _prepare(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     if max_steps is None:
         max_steps = DEFAULT_MAX_EVALUATIONS if adaptive else DEFAULT_MAX_STEPS
     max_steps, seed = as_integer(max_steps, "max_steps", 1), as_integer(seed, "seed")
-    rtol, atol = as_scalar(rtol, "rtol", positive=True), as_scalar(atol, "atol", positive=True)
+    rtol, atol = positive(rtol, "rtol"), positive(atol, "atol")
     grid = _grid(traj, dt, control_rate, duration, max_steps, adaptive)
     qr0, qdr0 = reference_start(traj)  # grid.t0 is the reference's start
     q0 = qr0 if q0 is None else _vector(q0, "q0", n)
@@ -446,6 +445,8 @@ def _check_trajectory(trajectory: object, n: int) -> Trajectory:
 
 def positive(x: object, name: str) -> float:
     """``x`` as a float > 0, or a ValueError naming ``name``."""
+    if type(x) is float and 0.0 < x < math.inf:  # the usual case, without an array
+        return x
     return as_scalar(x, name, positive=True)
 
 
@@ -481,6 +482,9 @@ def _grid(traj: Trajectory, dt: float, control_rate: float | None, duration: flo
 
 
 def _vector(x: ArrayLike, name: str, n: int) -> np.ndarray:
+    if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)
+            and x.flags.c_contiguous and math.isfinite(x @ x)):  # what as_vector returns
+        return x  # (a sum of squares that overflows goes the long way, and passes there)
     return as_vector(x, name, n)
 
 
@@ -510,3 +514,20 @@ def _noise(x: ArrayLike | None, name: str, n: int) -> np.ndarray | None:
 
 
 _SIGNATURE = inspect.signature(simulate)
+#: simulate's parameters in order, with their defaults (``_EMPTY``: required).
+_EMPTY = inspect.Parameter.empty
+_PARAMETERS = tuple((p.name, p.default) for p in _SIGNATURE.parameters.values())
+_NAMES = frozenset(name for name, _ in _PARAMETERS)
+_REQUIRED = tuple(name for name, default in _PARAMETERS if default is _EMPTY)
+
+
+def _arguments(call: Mapping[str, Any]) -> list[Any]:
+    """Every parameter of ``simulate(**call)``, in order, defaults filled in; the TypeError
+    of that call for an unknown or missing argument (``Signature.bind``'s, for the rare
+    call that needs it)."""
+    if not (isinstance(call, dict) and call.keys() <= _NAMES
+            and all(name in call for name in _REQUIRED)):
+        bound = _SIGNATURE.bind(**call)  # raises the TypeError simulate(**call) would
+        bound.apply_defaults()
+        return list(bound.arguments.values())
+    return [call.get(name, default) for name, default in _PARAMETERS]
