@@ -21,8 +21,8 @@ from .checkpoint import Checkpoint
 from .distributions import Choice, Grid
 from .executors import Where, check_executor, execute, worker_count
 from .parameters import Setup, joint_of
-from .plan import Plan
-from .runner import COLUMNS, PER_JOINT, build_setup, run_chunk
+from .plan import LazyValues, Plan
+from .runner import COLUMNS, PER_JOINT, run_chunk, setup_of
 from .spec import Sweep
 
 #: What a task should cost (s): Dask's guidance is 0.1–1 s against ~1 ms overhead per task.
@@ -37,11 +37,12 @@ MIN_CHUNK = 2 * LANE_RUNS
 
 
 def check(sweep: Sweep) -> Setup:
-    """Build the nominal set-up in this process (scenario, case, options, robot) and check
-    what needs it: per-joint parameters within the robot, ``case`` values among the labels."""
+    """Build the nominal set-up in this process (scenario, case, options, robot; once per
+    set-up, as the threads that run it share it: ``runner.setup_of``) and check what needs
+    it: per-joint parameters within the robot, ``case`` values among the labels."""
     if not isinstance(sweep, Sweep):
         raise TypeError(f"sweep: expected an irb.sweep.Sweep, got {type(sweep).__name__}")
-    setup = build_setup(sweep)
+    setup = setup_of(sweep)
     n = setup.robot.n
     for name in sweep.vary:
         joint = joint_of(name)
@@ -119,14 +120,13 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
     plan = Plan(sweep)
     done = ckpt.done() if ckpt is not None else set()
     todo = np.array([i for i in range(sweep.runs) if i not in done], dtype=np.int64)
-    # The first chunk, run here, sizes the others by its cost per run (a lockstep group's)
-    # and shows a failing set-up before any pool starts.
-    lead = sweep.chunk_size or PILOT_RUNS
-    pilot, first, rest = time.perf_counter(), todo[:lead], todo[lead:]
-    results = [run_chunk(sweep, first, plan.values(first))] if first.size else []
-    size = chunk_size(sweep, (time.perf_counter() - pilot) / max(1, first.size),
-                      max(1, rest.size), count)
-    chunks = [(idx, plan.values(idx)) for idx in split(sweep, rest, size)]
+    results, rest, seconds_per_run = _pilot(sweep, plan, todo, executor, workers, count)
+    size = chunk_size(sweep, seconds_per_run, max(1, rest.size), count)
+    # On threads each worker draws its chunk's values itself (they are the same whoever
+    # draws them): the driver does not draw them all before the first chunk starts.
+    lazy = executor == "threads"
+    chunks = [(idx, LazyValues(plan, idx) if lazy else plan.values(idx))
+              for idx in split(sweep, rest, size)]
     order = columns(sweep, setup.robot.n)
     frames, traces, finished = [], {}, len(done)
     if progress:
@@ -147,6 +147,25 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
         table.to_parquet(ckpt.out / "runs.parquet", index=False)
     table.attrs["traces"] = traces
     return table
+
+
+def _pilot(sweep: Sweep, plan: Plan, todo: np.ndarray, executor: Where, workers: int | None,
+           count: int) -> tuple[list[dict], np.ndarray, float]:
+    """(results, runs left, seconds per run of one worker) of the first chunk, which sizes
+    the others by its cost per run (a lockstep group's) and shows a failing set-up before
+    the sweep's pool starts: run here; on threads, one chunk per worker side by side (the
+    other cores would idle meanwhile)."""
+    lead = sweep.chunk_size or PILOT_RUNS
+    side = count if executor == "threads" and sweep.chunk_size is None else 1
+    first, rest = todo[:lead * side], todo[lead * side:]
+    start = time.perf_counter()
+    if first.size <= lead:
+        results = [run_chunk(sweep, first, plan.values(first))] if first.size else []
+    else:
+        parts = [(idx, plan.values(idx)) for idx in split(sweep, first, lead)]
+        results = [r for _, r in execute(sweep, parts, executor, workers)]
+    per_run = (time.perf_counter() - start) / max(1, first.size) * min(side, len(results))
+    return results, rest, per_run
 
 
 def _table(frames: list[pd.DataFrame], ckpt: Checkpoint | None, order: list[str]) -> pd.DataFrame:

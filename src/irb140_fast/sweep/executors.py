@@ -12,7 +12,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from typing import Any, Protocol, TypeGuard
 
@@ -21,7 +21,7 @@ import numpy as np
 from .runner import run_chunk
 from .spec import Sweep
 
-Chunk = tuple[np.ndarray, dict[str, np.ndarray]]  # (run indices, their varied values)
+Chunk = tuple[np.ndarray, Mapping[str, np.ndarray]]  # (run indices, their varied values)
 
 
 class DaskClient(Protocol):

@@ -25,6 +25,7 @@ payload).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 from dataclasses import dataclass, field
 from typing import Any
@@ -160,8 +161,8 @@ def _number(values: dict[str, object], key: str,
 def _variant(robot: RobotLike, values: dict[str, object], prefix: str) -> RobotLike:
     """``robot`` with the plant parameters named ``prefix`` + name; ``robot`` itself if none."""
     scale = values.get(prefix + "mass_scale")
-    links = {j: values[f"{prefix}mass_scale_j{j}"] for j in range(1, robot.n + 1)
-             if f"{prefix}mass_scale_j{j}" in values}
+    links = {j: values[key] for j, key in enumerate(_joint_names(prefix + "mass_scale",
+                                                                 robot.n), 1) if key in values}
     friction = {k: values[prefix + k] for k in ("viscous", "coulomb") if prefix + k in values}
     out = robot
     if scale is not None or links or friction:
@@ -185,6 +186,12 @@ def _variant(robot: RobotLike, values: dict[str, object], prefix: str) -> RobotL
     return out
 
 
+@functools.cache
+def _joint_names(stem: str, n: int) -> tuple[str, ...]:
+    """``stem``_j1 … ``stem``_j<n>: the per-joint parameter names."""
+    return tuple(f"{stem}_j{j}" for j in range(1, n + 1))
+
+
 def _options(setup: Setup, values: dict[str, object]) -> dict[str, Any]:
     opts = dict(setup.options)
     for key in SIM:
@@ -199,10 +206,14 @@ def _options(setup: Setup, values: dict[str, object]) -> dict[str, Any]:
         opts["seed"] = int(seed)
     n = setup.robot.n
     for state in ("q0", "qd0"):
+        joints = [(j, key) for j, key in enumerate(_joint_names(f"{state}_offset", n))
+                  if key in values]
+        if f"{state}_offset" not in values and not joints:
+            continue  # a zero offset: the start as it is
         offset = np.zeros(n)
         offset += _number(values, f"{state}_offset", 0.0)
-        for j in range(1, n + 1):
-            offset[j - 1] += _number(values, f"{state}_offset_j{j}", 0.0)
+        for j, key in joints:  # (adding an absent joint's 0.0 would change no bit)
+            offset[j] += _number(values, key, 0.0)
         if np.any(offset):
             start = opts.get(state)
             if start is None:  # simulate's default: the reference at its start

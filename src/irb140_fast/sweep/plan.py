@@ -11,7 +11,9 @@ which executor, worker or chunk asks for an index.
 
 from __future__ import annotations
 
+import threading
 import zlib
+from collections.abc import Iterator, Mapping
 from functools import cached_property
 
 import numpy as np
@@ -110,3 +112,29 @@ class Plan:
         rows = [self.run_values(int(i)) for i in indices]
         return {name: np.array([r[name] for r in rows], dtype=dtype_of(self.sweep.vary[name]))
                 for name in self.names}
+
+
+class LazyValues(Mapping[str, np.ndarray]):
+    """``plan.values(indices)``, computed on first use: by the thread that runs the chunk
+    (a sweep on threads then draws its values in its workers, not all first in the
+    driver); the same columns whoever computes them."""
+
+    def __init__(self, plan: Plan, indices: np.ndarray) -> None:
+        self._plan, self._indices = plan, indices
+        self._values: dict[str, np.ndarray] | None = None
+        self._lock = threading.Lock()
+
+    def _columns(self) -> dict[str, np.ndarray]:
+        with self._lock:
+            if self._values is None:
+                self._values = self._plan.values(self._indices)
+            return self._values
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._columns()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._columns())
+
+    def __len__(self) -> int:
+        return len(self._columns())

@@ -9,10 +9,12 @@ message, never an exception that stops the sweep.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import pickle
 import threading
 import time
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -121,9 +123,14 @@ def summarise(res: SimResult, n: int) -> dict:
            "diverged_at_s": np.nan if res.diverged_at_s is None else float(res.diverged_at_s),
            "message": "" if ok else res.message}
     for key, values in (("max_error_rad", f["max"]), ("rms_error_rad", f["rms"])):
-        for j in range(n):
-            row[f"{key}_j{j + 1}"] = float(values[j])
+        row.update(zip(_joint_columns(key, n), values.tolist()))
     return row
+
+
+@functools.cache
+def _joint_columns(key: str, n: int) -> tuple[str, ...]:
+    """The per-joint columns of figure ``key``: ``key``_j1 … ``key``_j<n>."""
+    return tuple(f"{key}_j{j + 1}" for j in range(n))
 
 
 def _failed(ctrl: Controller, n: int, exc: Exception) -> dict:
@@ -183,7 +190,7 @@ def _keep(sweep: Sweep, index: int, row: dict) -> bool:
     return index < sweep.keep
 
 
-def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) -> dict:
+def run_chunk(sweep: Sweep, indices: np.ndarray, values: Mapping[str, np.ndarray]) -> dict:
     """Run ``indices`` with their varied ``values`` (columns from ``Plan.values``).
 
     Returns {"columns": {name: list}, "traces": {run index: {t, q, qd, tau, q_ref}}}: one
@@ -193,7 +200,7 @@ def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) 
         return _run_chunk(sweep, indices, values)
 
 
-def _run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) -> dict:
+def _run_chunk(sweep: Sweep, indices: np.ndarray, values: Mapping[str, np.ndarray]) -> dict:
     setup = setup_of(sweep)
     rows, traces = [], {}
     indices = np.asarray(indices, dtype=np.int64)
