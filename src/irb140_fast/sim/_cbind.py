@@ -239,7 +239,9 @@ class CSim:
         return self.state.t0 + self.state.steps * self.sim.dt
 
     def per_joint(self, field_name: str) -> np.ndarray:
-        return np.array(list(getattr(self.state, field_name))[:self.n], dtype=float)
+        """A per-joint double[IRBF_MAX_DOF] field of the state, its first n values (a copy)."""
+        return np.frombuffer(self.ffi.buffer(getattr(self.state, field_name)),
+                             dtype=np.float64)[:self.n].copy()
 
     def divergence(self) -> tuple[float, int, str] | None:
         """(time s, joint index, what) when the run failed (see ``failure``), else None; a

@@ -393,12 +393,8 @@ def _c_figures(csim: CSim, n: int) -> dict:
     properties (the squares summed in sample order, as numpy sums a column)."""
     st = csim.state
     samples = int(st.fig_samples)
-    end = csim.time()
-
-    def joints(name: str) -> np.ndarray:
-        return np.frombuffer(csim.ffi.buffer(getattr(st, name)), dtype=np.float64)[:n].copy()
-
-    return {"samples": samples, "t_start": float(st.t0), "t_end": float(end),
+    joints = csim.per_joint
+    return {"samples": samples, "t_start": float(st.t0), "t_end": float(csim.time()),
             "max_error": joints("fig_err_max"),
             "rms_error": np.sqrt(joints("fig_err_sq") / max(samples, 1)),
             "final_error": np.abs(joints("fig_err_last")),
