@@ -24,6 +24,7 @@ from .._arrays import as_integer, as_scalar, as_vector, real_array
 from .._typing import RobotLike
 from ..kinematics.ik import has_closed_form, numerical_ik
 from ..kinematics.paths import CartesianPath
+from ..robot import Robot
 from ._cbind import INTEGRATORS, MODES, SIM_BAD_SETUP, CSim
 from .controllers import Controller, by_name
 from .result import SimResult
@@ -426,6 +427,8 @@ def _result(robot: RobotLike, ctrl: Controller, outcome: Outcome, wall: float, i
 
 def check_robot(robot: RobotLike) -> None:
     """TypeError unless ``robot`` is an irb140_fast Robot (its C library and model table)."""
+    if isinstance(robot, Robot):  # (the properties below are not free: the usual case first)
+        return
     if not all(hasattr(robot, a) for a in ("c_library", "model_table", "n")):
         raise TypeError(f"robot: expected an irb140_fast Robot, got {type(robot).__name__}")
 

@@ -15,14 +15,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..sim.blas_threads import one_blas_thread
 from ..sim.simulate import LANE_RUNS
 from .checkpoint import Checkpoint
 from .distributions import Choice, Grid
 from .executors import Where, check_executor, execute, worker_count
 from .parameters import Setup, joint_of
 from .plan import LazyValues, Plan
-from .runner import COLUMNS, PER_JOINT, run_chunk, setup_of
+from .runner import COLUMNS, PER_JOINT, driving, run_chunk, setup_of
 from .spec import Sweep
 
 #: What a task should cost (s): Dask's guidance is 0.1–1 s against ~1 ms overhead per task.
@@ -106,7 +105,7 @@ def run(sweep: Sweep, executor: Where = "threads", workers: int | None = None,
     """
     check_executor(executor)
     count = worker_count(executor, workers)
-    with one_blas_thread():  # the runs fill the cores: BLAS threads would only compete
+    with driving():  # one BLAS thread: the runs fill the cores, BLAS threads would compete
         return _run(sweep, executor, workers, count, out, resume, progress)
 
 
@@ -133,7 +132,7 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
         progress(finished, sweep.runs)
     for result in itertools.chain(results, (r for _, r in execute(sweep, chunks, executor,
                                                                    workers))):
-        frame = pd.DataFrame(result["columns"])[order]
+        frame = pd.DataFrame({k: result["columns"][k] for k in order})  # (in order: no copy)
         if ckpt is not None:
             ckpt.write(frame, result["traces"])
         frames.append(frame)

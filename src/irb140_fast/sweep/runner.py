@@ -14,7 +14,8 @@ import hashlib
 import pickle
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -196,8 +197,30 @@ def run_chunk(sweep: Sweep, indices: np.ndarray, values: Mapping[str, np.ndarray
     Returns {"columns": {name: list}, "traces": {run index: {t, q, qd, tau, q_ref}}}: one
     entry per run in ``indices`` order, the run index in column "run".
     """
-    with one_blas_thread():  # a worker process's too (the driver's covers its own threads)
+    if _DRIVING[0]:  # a driver's limit holds in this process (its own threads' chunks)
         return _run_chunk(sweep, indices, values)
+    with one_blas_thread():  # a worker process's, or a call of its own
+        return _run_chunk(sweep, indices, values)
+
+
+#: Sweeps being driven in this process, each inside its one_blas_thread (see ``driving``).
+_DRIVING = [0]
+
+
+@contextmanager
+def driving() -> Iterator[None]:
+    """``one_blas_thread`` for a sweep's driver. The limit is process-wide and only its
+    thread's counts (see ``sim.blas_threads``): the chunks its worker threads run skip
+    their own, which would change nothing and cost ~1 ms each (threadpoolctl looks up
+    every loaded library)."""
+    with one_blas_thread():
+        with _LOCK:
+            _DRIVING[0] += 1
+        try:
+            yield
+        finally:
+            with _LOCK:
+                _DRIVING[0] -= 1
 
 
 def _run_chunk(sweep: Sweep, indices: np.ndarray, values: Mapping[str, np.ndarray]) -> dict:
