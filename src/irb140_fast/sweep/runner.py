@@ -227,6 +227,7 @@ def _run_chunk(sweep: Sweep, indices: np.ndarray, values: Mapping[str, np.ndarra
     setup = setup_of(sweep)
     rows, traces = [], {}
     indices = np.asarray(indices, dtype=np.int64)
+    values = dict(values)  # (a LazyValues drawn here, once)
     run_values = [{k: v[pos].item() if isinstance(v[pos], np.generic) else v[pos]
                    for k, v in values.items()} for pos in range(len(indices))]
     done = run_many(setup, run_values, [_record(sweep, int(i)) for i in indices])
