@@ -12,7 +12,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import uuid
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from typing import Any, Protocol, TypeGuard
 
@@ -66,7 +66,7 @@ def check_executor(executor: object) -> None:
                      f"Client, got {executor!r}")
 
 
-def execute(sweep: Sweep, chunks: list[Chunk], executor: Where,
+def execute(sweep: Sweep, chunks: Sequence[Chunk], executor: Where,
             workers: int | None) -> Iterator[tuple[Chunk, dict]]:
     """Run every chunk; yield (chunk, run_chunk's result) in completion order."""
     check_executor(executor)
@@ -91,7 +91,8 @@ def execute(sweep: Sweep, chunks: list[Chunk], executor: Where,
                 fut.cancel()
 
 
-def _dask(sweep: Sweep, chunks: list[Chunk], client: DaskClient) -> Iterator[tuple[Chunk, dict]]:
+def _dask(sweep: Sweep, chunks: Sequence[Chunk],
+          client: DaskClient) -> Iterator[tuple[Chunk, dict]]:
     from distributed import as_completed as dask_completed
 
     # The sweep travels with each task (a few kB): no scattered data a dead worker could take
