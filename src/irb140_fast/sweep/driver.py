@@ -67,15 +67,25 @@ def chunk_size(sweep: Sweep, seconds_per_run: float, runs: int, workers: int) ->
     return max(LANE_RUNS, round(min(by_cost, by_balance) / LANE_RUNS) * LANE_RUNS)
 
 
-def split(sweep: Sweep, todo: np.ndarray, size: int) -> list[np.ndarray]:
+def split(sweep: Sweep, todo: np.ndarray, size: int, workers: int = 1) -> list[np.ndarray]:
     """``todo`` cut into chunks of ``size`` runs: the sweep's chunk_size into equal parts,
     else whole lane vectors with the remainder (a part-filled vector, its runs one by one
-    in C) in the last chunk only."""
+    in C) in the last chunk only. With several workers the chunks shrink near the end
+    (about a 2·workers-th of the runs left, down to MIN_CHUNK), so the workers finish
+    together rather than one waiting on another's last full chunk."""
     if not todo.size:
         return []
     if sweep.chunk_size is not None:
         return [idx for idx in np.array_split(todo, math.ceil(todo.size / size)) if idx.size]
-    return [todo[i:i + size] for i in range(0, todo.size, size)]
+    chunks, at = [], 0
+    while at < todo.size:
+        take = size
+        if workers > 1:
+            share = round((todo.size - at) / (2 * workers) / LANE_RUNS) * LANE_RUNS
+            take = min(size, max(MIN_CHUNK, share))
+        chunks.append(todo[at:at + take])
+        at += take
+    return chunks
 
 
 def columns(sweep: Sweep, n: int) -> list[str]:
@@ -125,7 +135,7 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
     # draws them): the driver does not draw them all before the first chunk starts.
     lazy = executor == "threads"
     chunks = [(idx, LazyValues(plan, idx) if lazy else plan.values(idx))
-              for idx in split(sweep, rest, size)]
+              for idx in split(sweep, rest, size, count)]
     order = columns(sweep, setup.robot.n)
     frames, traces, finished = [], {}, len(done)
     if progress:
