@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..sim.blas_threads import one_blas_thread
+from ..sim.simulate import LANE_RUNS
 from .checkpoint import Checkpoint
 from .distributions import Choice, Grid
 from .executors import Where, check_executor, execute, worker_count
 from .parameters import Setup, joint_of
-from .plan import Plan
-from .runner import COLUMNS, PER_JOINT, build_setup, run_chunk
+from .plan import LazyValues, Plan
+from .runner import COLUMNS, PER_JOINT, driving, run_chunk, setup_of
 from .spec import Sweep
 
 #: What a task should cost (s): Dask's guidance is 0.1–1 s against ~1 ms overhead per task.
@@ -30,17 +30,18 @@ TASK_SECONDS = 0.3
 CHUNKS_PER_WORKER = 4
 #: Runs of the first chunk (unless the sweep sets chunk_size), which sizes the others: a
 #: lockstep group's cost per run, not a lone run's (about 2.5x more).
-PILOT_RUNS = 8
+PILOT_RUNS = LANE_RUNS
 #: Fewest runs per chunk for balance's sake: two lane vectors of runs in lockstep.
-MIN_CHUNK = 16
+MIN_CHUNK = 2 * LANE_RUNS
 
 
 def check(sweep: Sweep) -> Setup:
-    """Build the nominal set-up in this process (scenario, case, options, robot) and check
-    what needs it: per-joint parameters within the robot, ``case`` values among the labels."""
+    """Build the nominal set-up in this process (scenario, case, options, robot; once per
+    set-up, as the threads that run it share it: ``runner.setup_of``) and check what needs
+    it: per-joint parameters within the robot, ``case`` values among the labels."""
     if not isinstance(sweep, Sweep):
         raise TypeError(f"sweep: expected an irb.sweep.Sweep, got {type(sweep).__name__}")
-    setup = build_setup(sweep)
+    setup = setup_of(sweep)
     n = setup.robot.n
     for name in sweep.vary:
         joint = joint_of(name)
@@ -57,12 +58,34 @@ def check(sweep: Sweep) -> Setup:
 
 def chunk_size(sweep: Sweep, seconds_per_run: float, runs: int, workers: int) -> int:
     """Runs per task: about TASK_SECONDS of simulation, but at least CHUNKS_PER_WORKER
-    chunks per worker, unless that would cut chunks below MIN_CHUNK runs."""
+    chunks per worker, unless that would cut chunks below MIN_CHUNK runs; a whole number
+    of lane vectors (LANE_RUNS) unless the sweep sets chunk_size."""
     if sweep.chunk_size is not None:
         return sweep.chunk_size
     by_cost = max(1, round(TASK_SECONDS / max(seconds_per_run, 1e-6)))
     by_balance = max(MIN_CHUNK, math.ceil(runs / (workers * CHUNKS_PER_WORKER)))
-    return min(by_cost, by_balance)
+    return max(LANE_RUNS, round(min(by_cost, by_balance) / LANE_RUNS) * LANE_RUNS)
+
+
+def split(sweep: Sweep, todo: np.ndarray, size: int, workers: int = 1) -> list[np.ndarray]:
+    """``todo`` cut into chunks of ``size`` runs: the sweep's chunk_size into equal parts,
+    else whole lane vectors with the remainder (a part-filled vector, its runs one by one
+    in C) in the last chunk only. With several workers the chunks shrink near the end
+    (about a 2·workers-th of the runs left, down to MIN_CHUNK), so the workers finish
+    together rather than one waiting on another's last full chunk."""
+    if not todo.size:
+        return []
+    if sweep.chunk_size is not None:
+        return [idx for idx in np.array_split(todo, math.ceil(todo.size / size)) if idx.size]
+    chunks, at = [], 0
+    while at < todo.size:
+        take = size
+        if workers > 1:
+            share = round((todo.size - at) / (2 * workers) / LANE_RUNS) * LANE_RUNS
+            take = min(size, max(MIN_CHUNK, share))
+        chunks.append(todo[at:at + take])
+        at += take
+    return chunks
 
 
 def columns(sweep: Sweep, n: int) -> list[str]:
@@ -92,7 +115,7 @@ def run(sweep: Sweep, executor: Where = "threads", workers: int | None = None,
     """
     check_executor(executor)
     count = worker_count(executor, workers)
-    with one_blas_thread():  # the runs fill the cores: BLAS threads would only compete
+    with driving():  # one BLAS thread: the runs fill the cores, BLAS threads would compete
         return _run(sweep, executor, workers, count, out, resume, progress)
 
 
@@ -106,22 +129,20 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
     plan = Plan(sweep)
     done = ckpt.done() if ckpt is not None else set()
     todo = np.array([i for i in range(sweep.runs) if i not in done], dtype=np.int64)
-    # The first chunk, run here, sizes the others by its cost per run (a lockstep group's)
-    # and shows a failing set-up before any pool starts.
-    lead = sweep.chunk_size or PILOT_RUNS
-    pilot, first, rest = time.perf_counter(), todo[:lead], todo[lead:]
-    results = [run_chunk(sweep, first, plan.values(first))] if first.size else []
-    size = chunk_size(sweep, (time.perf_counter() - pilot) / max(1, first.size),
-                      max(1, rest.size), count)
-    chunks = [(idx, plan.values(idx)) for idx in np.array_split(
-        rest, max(1, math.ceil(rest.size / size))) if idx.size]
+    results, rest, seconds_per_run = _pilot(sweep, plan, todo, executor, workers, count)
+    size = chunk_size(sweep, seconds_per_run, max(1, rest.size), count)
+    # On threads each worker draws its chunk's values itself (they are the same whoever
+    # draws them): the driver does not draw them all before the first chunk starts.
+    lazy = executor == "threads"
+    chunks = [(idx, LazyValues(plan, idx) if lazy else plan.values(idx))
+              for idx in split(sweep, rest, size, count)]
     order = columns(sweep, setup.robot.n)
     frames, traces, finished = [], {}, len(done)
     if progress:
         progress(finished, sweep.runs)
     for result in itertools.chain(results, (r for _, r in execute(sweep, chunks, executor,
                                                                    workers))):
-        frame = pd.DataFrame(result["columns"])[order]
+        frame = pd.DataFrame({k: result["columns"][k] for k in order})  # (in order: no copy)
         if ckpt is not None:
             ckpt.write(frame, result["traces"])
         frames.append(frame)
@@ -135,6 +156,25 @@ def _run(sweep: Sweep, executor: Where, workers: int | None, count: int,
         table.to_parquet(ckpt.out / "runs.parquet", index=False)
     table.attrs["traces"] = traces
     return table
+
+
+def _pilot(sweep: Sweep, plan: Plan, todo: np.ndarray, executor: Where, workers: int | None,
+           count: int) -> tuple[list[dict], np.ndarray, float]:
+    """(results, runs left, seconds per run of one worker) of the first chunk, which sizes
+    the others by its cost per run (a lockstep group's) and shows a failing set-up before
+    the sweep's pool starts: run here; on threads, one chunk per worker side by side (the
+    other cores would idle meanwhile)."""
+    lead = sweep.chunk_size or PILOT_RUNS
+    side = count if executor == "threads" and sweep.chunk_size is None else 1
+    first, rest = todo[:lead * side], todo[lead * side:]
+    start = time.perf_counter()
+    if first.size <= lead:
+        results = [run_chunk(sweep, first, plan.values(first))] if first.size else []
+    else:
+        parts = [(idx, plan.values(idx)) for idx in split(sweep, first, lead)]
+        results = [r for _, r in execute(sweep, parts, executor, workers)]
+    per_run = (time.perf_counter() - start) / max(1, first.size) * min(side, len(results))
+    return results, rest, per_run
 
 
 def _table(frames: list[pd.DataFrame], ckpt: Checkpoint | None, order: list[str]) -> pd.DataFrame:

@@ -9,10 +9,13 @@ message, never an exception that stops the sweep.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import pickle
 import threading
 import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -121,9 +124,14 @@ def summarise(res: SimResult, n: int) -> dict:
            "diverged_at_s": np.nan if res.diverged_at_s is None else float(res.diverged_at_s),
            "message": "" if ok else res.message}
     for key, values in (("max_error_rad", f["max"]), ("rms_error_rad", f["rms"])):
-        for j in range(n):
-            row[f"{key}_j{j + 1}"] = float(values[j])
+        row.update(zip(_joint_columns(key, n), values.tolist()))
     return row
+
+
+@functools.cache
+def _joint_columns(key: str, n: int) -> tuple[str, ...]:
+    """The per-joint columns of figure ``key``: ``key``_j1 … ``key``_j<n>."""
+    return tuple(f"{key}_j{j + 1}" for j in range(n))
 
 
 def _failed(ctrl: Controller, n: int, exc: Exception) -> dict:
@@ -183,20 +191,43 @@ def _keep(sweep: Sweep, index: int, row: dict) -> bool:
     return index < sweep.keep
 
 
-def run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) -> dict:
+def run_chunk(sweep: Sweep, indices: np.ndarray, values: Mapping[str, np.ndarray]) -> dict:
     """Run ``indices`` with their varied ``values`` (columns from ``Plan.values``).
 
     Returns {"columns": {name: list}, "traces": {run index: {t, q, qd, tau, q_ref}}}: one
     entry per run in ``indices`` order, the run index in column "run".
     """
-    with one_blas_thread():  # a worker process's too (the driver's covers its own threads)
+    if _DRIVING[0]:  # a driver's limit holds in this process (its own threads' chunks)
+        return _run_chunk(sweep, indices, values)
+    with one_blas_thread():  # a worker process's, or a call of its own
         return _run_chunk(sweep, indices, values)
 
 
-def _run_chunk(sweep: Sweep, indices: np.ndarray, values: dict[str, np.ndarray]) -> dict:
+#: Sweeps being driven in this process, each inside its one_blas_thread (see ``driving``).
+_DRIVING = [0]
+
+
+@contextmanager
+def driving() -> Iterator[None]:
+    """``one_blas_thread`` for a sweep's driver. The limit is process-wide and only its
+    thread's counts (see ``sim.blas_threads``): the chunks its worker threads run skip
+    their own, which would change nothing and cost ~1 ms each (threadpoolctl looks up
+    every loaded library)."""
+    with one_blas_thread():
+        with _LOCK:
+            _DRIVING[0] += 1
+        try:
+            yield
+        finally:
+            with _LOCK:
+                _DRIVING[0] -= 1
+
+
+def _run_chunk(sweep: Sweep, indices: np.ndarray, values: Mapping[str, np.ndarray]) -> dict:
     setup = setup_of(sweep)
     rows, traces = [], {}
     indices = np.asarray(indices, dtype=np.int64)
+    values = dict(values)  # (a LazyValues drawn here, once)
     run_values = [{k: v[pos].item() if isinstance(v[pos], np.generic) else v[pos]
                    for k, v in values.items()} for pos in range(len(indices))]
     done = run_many(setup, run_values, [_record(sweep, int(i)) for i in indices])
