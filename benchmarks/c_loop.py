@@ -303,7 +303,8 @@ def find_generated(robot: Robot, explicit: Path | None) -> Path | Skip:
 
 def standalone(gen: Path, prefix: str, opt: str, work: Path) -> tuple[Harness, float]:
     """Compile the generated C at ``opt`` (timed), link it with the harness; (harness, s)."""
-    flags = [opt, "-std=c99", "-fno-math-errno", "-fPIC", "-Wall", "-Wextra"]
+    flags = [opt, "-std=c99", "-fno-math-errno", "-fno-semantic-interposition", "-fPIC",
+             "-Wall", "-Wextra"]
     objs, seconds = [], 0.0
     for src in sorted(gen.glob("*.c")):
         obj = work / f"{src.stem}{opt}.o"
