@@ -37,11 +37,13 @@ DEFAULT_BLOWUP = 1e6        # |q| (rad) or |qd| (rad/s) beyond this is divergenc
 DEFAULT_MAX_STEPS = 20_000_000
 DEFAULT_MAX_SAMPLES = 2_000_000
 #: Runs per C group in simulate_many: enough for full lane vectors, few enough that the
-#: group's states stay in cache (measured: 16-80 runs cost the same per run, 320 more).
+#: group's states stay in cache (measured: groups of 16-80 runs, multiples of LANE_RUNS, cost
+#: the same per run, 320 more).
 GROUP_RUNS = 64
 #: Runs per lane vector of the batch kernels on the widest lane set (AVX-512: 8 doubles; AVX2's
-#: 4 divides it): a group's runs beyond a whole number of vectors take the one-state calls,
-#: about 5 times the cost per run, so callers cutting work into groups cut at multiples.
+#: 4 divides it): a group's last part-filled vector runs padded (half full or more) or through
+#: the one-state calls (3-4 times a lane row's cost), so callers cutting work into groups cut
+#: at multiples.
 LANE_RUNS = 8
 
 
