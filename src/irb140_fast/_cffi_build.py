@@ -13,13 +13,17 @@ from pathlib import Path
 from cffi import FFI
 
 CSRC = Path(__file__).resolve().parent / "csrc"
+# Measured in one C loop over the same kernels (100,000 states), both without effect on
+# results (neither is a floating-point flag):
 # -fno-semantic-interposition: an extension is a shared object, where GCC otherwise assumes
-# any global function may be replaced at load time and so neither inlines nor specialises
-# calls between the generated kernels' global entry points; measured in one C loop over
-# the same kernels (100,000 states): rnea 120 -> 108 ns, forward dynamics 198 -> 179 ns,
-# i.e. back to a static build's time. No effect on results (no floating-point flag).
-CFLAGS = ["-O3", "-std=c99", "-fno-math-errno", "-fno-semantic-interposition", "-Wall",
-          "-Wextra"]
+#   any global function may be replaced at load time and so neither inlines nor specialises
+#   calls between the generated kernels' global entry points (rnea 120 -> 108 ns, forward
+#   dynamics 198 -> 179 ns: a static build's times);
+# -fno-wrapv: undoes the -fwrapv of Python's own CFLAGS (sysconfig), which setuptools puts
+#   first; with it rnea took 117-123 ns against 107 ns, FD 190-193 against 177 ns. The C
+#   relies on no signed overflow (UBSan checks it in `make sanitize`).
+CFLAGS = ["-O3", "-std=c99", "-fno-math-errno", "-fno-semantic-interposition", "-fno-wrapv",
+          "-Wall", "-Wextra"]
 # The C interface of csrc/ (the rest of its headers are private to its C files).
 PUBLIC_HEADERS = ("irbf_model.h", "sim.h", "ik_numerical.h")
 _DEFINE = re.compile(r"^#define\s+\w+\s+-?\d+\s*$")
