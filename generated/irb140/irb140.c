@@ -1534,7 +1534,7 @@ static IRBF_INLINE int irb140_rnea_vrows(const double* theta, const double* q, c
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
  * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
  * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
@@ -2113,7 +2113,7 @@ static IRBF_INLINE int irb140_mass_matrix_vrows(const double* theta, const doubl
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
  * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
  * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
@@ -4379,7 +4379,7 @@ static IRBF_INLINE int irb140_forward_dynamics_vrows(const double* theta, const 
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
  * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
  * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
@@ -7110,7 +7110,7 @@ static IRBF_INLINE int irb140_regressor_vrows(const double* theta, const double*
     return 0;
 }
 
-/* Rows IRBF_W at a time from row 0, the last part-filled group padded; a group with a
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
  * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
  * with *done = the rows computed, or 1 + a failing row. */
 IRBF_LANE_TARGET
