@@ -69,10 +69,11 @@ def chunk_size(sweep: Sweep, seconds_per_run: float, runs: int, workers: int) ->
 
 def split(sweep: Sweep, todo: np.ndarray, size: int, workers: int = 1) -> list[np.ndarray]:
     """``todo`` cut into chunks of ``size`` runs: the sweep's chunk_size into equal parts,
-    else whole lane vectors with the remainder (a part-filled vector, its runs one by one
-    in C) in the last chunk only. With several workers the chunks shrink near the end
-    (about a 2·workers-th of the runs left, down to MIN_CHUNK), so the workers finish
-    together rather than one waiting on another's last full chunk."""
+    else whole lane vectors with the remainder (a part-filled vector: padded in lanes when
+    half full, else its runs one by one in C) in the last chunk only. With several workers
+    the chunks shrink near the end (about a 2·workers-th of the runs left, down to
+    MIN_CHUNK), so the workers finish together rather than one waiting on another's last
+    full chunk."""
     if not todo.size:
         return []
     if sweep.chunk_size is not None:
