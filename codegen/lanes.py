@@ -26,10 +26,14 @@ Assign = tuple[sp.Symbol, sp.Expr]
 
 # The kernels whose batch runs over lane vectors (kernel_lanes.c.in); every other kernel's
 # batch is the per-row loop of kernel.c.in. Lanes pay where batches are the workload (the
-# dynamics along trajectories and sweeps, the regressor in identification). The lane body
-# roughly doubles a kernel's compile time, so lanes in all 13 kernels made irb140.c compile
-# 2.6x longer than without them; this set costs about 1.5x.
-LANE_KERNELS = frozenset({"rnea", "mass_matrix", "forward_dynamics", "regressor"})
+# dynamics along trajectories and sweeps, the regressor in identification, kinematics over
+# sampled configurations: a batch row of fk 57 -> 17 ns, jacobian 63 -> 23 ns, gravity
+# 48 -> 17 ns, nle 91 -> 27 ns from Python). The lane body roughly doubles a kernel's
+# compile time: lanes in all 13 kernels made irb140.c compile 2.6x longer than without them;
+# adding fk, jacobian, gravity and nle to the four dynamics kernels took it from 8.5 to
+# 9.8 s. The rest (fk_all, jdot_qdot, coriolis, the derivatives) are large or rarely batched.
+LANE_KERNELS = frozenset({"fk", "jacobian", "gravity", "nle", "rnea", "mass_matrix",
+                          "forward_dynamics", "regressor"})
 # Kernels that also get a lane body with theta per lane (``<kernel>_batch_theta``): the plant
 # dynamics of runs in lockstep whose plants differ in parameters only (payload, mass sweeps).
 THETA_LANE_KERNELS = frozenset({"forward_dynamics"})

@@ -228,9 +228,172 @@ int irb140_fk(const double* theta, const double* q, double* T)
     return (irbf_finite(T, 16)) ? IRBF_OK : IRBF_ERR_OUTPUT;
 }
 
+#if IRBF_VECTOR_EXT
+/* The same program over IRBF_W states, one per lane of every irbf_vd. */
+static IRBF_INLINE void irb140_fk_veval(const double* theta, const irbf_vd* q, irbf_vd* T)
+{
+    irbf_vd irbf_s[6], irbf_c[6];
+    irbf_vsincos(q[0], irbf_s[0], irbf_c[0]);
+    irbf_vsincos(q[1], irbf_s[1], irbf_c[1]);
+    irbf_vsincos(q[2], irbf_s[2], irbf_c[2]);
+    irbf_vsincos(q[3], irbf_s[3], irbf_c[3]);
+    irbf_vsincos(q[4], irbf_s[4], irbf_c[4]);
+    irbf_vsincos(q[5], irbf_s[5], irbf_c[5]);
+    const irbf_vd t0 = irbf_s[0];
+    const irbf_vd t1 = irbf_c[0];
+    const irbf_vd t2 = irbf_s[1];
+    const irbf_vd t3 = irbf_c[1];
+    const irbf_vd t4 = irbf_s[2];
+    const irbf_vd t5 = irbf_c[2];
+    const irbf_vd t6 = irbf_s[3];
+    const irbf_vd t7 = irbf_c[3];
+    const irbf_vd t8 = irbf_s[4];
+    const irbf_vd t9 = irbf_c[4];
+    const irbf_vd t10 = irbf_s[5];
+    const irbf_vd t11 = irbf_c[5];
+    const irbf_vd t12 = 0.07*t1;
+    const irbf_vd t13 = 0.07*t0;
+    const irbf_vd t14 = t1*t3;
+    const irbf_vd t15 = t1*t2;
+    const irbf_vd t16 = t0*t3;
+    const irbf_vd t17 = t0*t2;
+    const irbf_vd t18 = 0.065*t0 + 0.36*t15;
+    const irbf_vd t19 = 0.36*t17 - 0.065*t1;
+    const irbf_vd t20 = 0.36*t3;
+    const irbf_vd t21 = t12 + t18;
+    const irbf_vd t22 = t13 + t19;
+    const irbf_vd t23 = 0.352 + t20;
+    const irbf_vd t24 = t14*t5 - t15*t4;
+    const irbf_vd t25 = t14*t4 + t15*t5;
+    const irbf_vd t26 = t16*t5 - t17*t4;
+    const irbf_vd t27 = t16*t4 + t17*t5;
+    const irbf_vd t28 = -t2*t5 - t3*t4;
+    const irbf_vd t29 = t3*t5 - t2*t4;
+    const irbf_vd t30 = 0.239*t24 - 0.065*t0;
+    const irbf_vd t31 = 0.065*t1 + 0.239*t26;
+    const irbf_vd t32 = 0.239*t28;
+    const irbf_vd t33 = t21 + t30;
+    const irbf_vd t34 = t22 + t31;
+    const irbf_vd t35 = t23 + t32;
+    const irbf_vd t36 = t25*t6 - t0*t7;
+    const irbf_vd t37 = t0*t6 + t25*t7;
+    const irbf_vd t38 = t1*t7 + t27*t6;
+    const irbf_vd t39 = t27*t7 - t1*t6;
+    const irbf_vd t40 = t29*t6;
+    const irbf_vd t41 = t29*t7;
+    const irbf_vd t42 = 0.141*t24;
+    const irbf_vd t43 = 0.141*t26;
+    const irbf_vd t44 = 0.141*t28;
+    const irbf_vd t45 = t33 + t42;
+    const irbf_vd t46 = t34 + t43;
+    const irbf_vd t47 = t35 + t44;
+    const irbf_vd t48 = t24*t9 - t37*t8;
+    const irbf_vd t49 = t24*t8 + t37*t9;
+    const irbf_vd t50 = t26*t9 - t39*t8;
+    const irbf_vd t51 = t26*t8 + t39*t9;
+    const irbf_vd t52 = t28*t9 - t41*t8;
+    const irbf_vd t53 = t28*t8 + t41*t9;
+    const irbf_vd t54 = 0.065*t48;
+    const irbf_vd t55 = 0.065*t50;
+    const irbf_vd t56 = 0.065*t52;
+    const irbf_vd t57 = t45 + t54;
+    const irbf_vd t58 = t46 + t55;
+    const irbf_vd t59 = t47 + t56;
+    const irbf_vd t60 = t10*t49 + t11*t36;
+    const irbf_vd t61 = t11*t49 - t10*t36;
+    const irbf_vd t62 = t10*t51 + t11*t38;
+    const irbf_vd t63 = t11*t51 - t10*t38;
+    const irbf_vd t64 = t10*t53 + t11*t40;
+    const irbf_vd t65 = t11*t53 - t10*t40;
+    const irbf_vd t66 = t48*theta[90] + t60*theta[91] + t61*theta[92];
+    const irbf_vd t67 = t50*theta[90] + t62*theta[91] + t63*theta[92];
+    const irbf_vd t68 = t52*theta[90] + t64*theta[91] + t65*theta[92];
+    const irbf_vd t69 = t57 + t66;
+    const irbf_vd t70 = t58 + t67;
+    const irbf_vd t71 = t59 + t68;
+    const irbf_vd t72 = t48*theta[81] + t60*theta[84] + t61*theta[87];
+    const irbf_vd t73 = t48*theta[82] + t60*theta[85] + t61*theta[88];
+    const irbf_vd t74 = t48*theta[83] + t60*theta[86] + t61*theta[89];
+    const irbf_vd t75 = t50*theta[81] + t62*theta[84] + t63*theta[87];
+    const irbf_vd t76 = t50*theta[82] + t62*theta[85] + t63*theta[88];
+    const irbf_vd t77 = t50*theta[83] + t62*theta[86] + t63*theta[89];
+    const irbf_vd t78 = t52*theta[81] + t64*theta[84] + t65*theta[87];
+    const irbf_vd t79 = t52*theta[82] + t64*theta[85] + t65*theta[88];
+    const irbf_vd t80 = t52*theta[83] + t64*theta[86] + t65*theta[89];
+    T[0] = t72;
+    T[1] = t73;
+    T[2] = t74;
+    T[3] = t69;
+    T[4] = t75;
+    T[5] = t76;
+    T[6] = t77;
+    T[7] = t70;
+    T[8] = t78;
+    T[9] = t79;
+    T[10] = t80;
+    T[11] = t71;
+    T[12] = irbf_vsplat(0.0);
+    T[13] = irbf_vsplat(0.0);
+    T[14] = irbf_vsplat(0.0);
+    T[15] = irbf_vsplat(1.0);
+}
+
+/* IRBF_W rows from row i: 0 if they are computed and stored, else nonzero (a non-finite
+ * input or output in some lane) and nothing is stored. */
+static IRBF_INLINE int irb140_fk_vrows(const double* theta, const double* q, double* T, long i)
+{
+    irbf_vd q_v[6];
+    irbf_vd T_v[16];
+    irbf_vgather(q_v, q + 6*i, 6);
+    irb140_fk_veval(theta, q_v, T_v);
+    irbf_vd bad = irbf_vzero();
+    irbf_vnonfinite(&bad, q_v, 6);
+    irbf_vnonfinite(&bad, T_v, 16);
+    if (irbf_vany(&bad)) return 1;
+    irbf_vscatter(T + 16*i, T_v, 16);
+    return 0;
+}
+
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
+IRBF_LANE_TARGET
+static long irb140_fk_vbatch(long count, const double* theta, const double* q, double* T, long* done)
+{
+    long i = 0;
+    for (; i + IRBF_W <= count; i += IRBF_W) {
+        if (irb140_fk_vrows(theta, q, T, i) == 0) continue;
+        for (long j = i; j < i + IRBF_W; ++j)
+            if (irb140_fk(theta, q + 6*j, T + 16*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double T_t[IRBF_W * 16];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_fk_vrows(theta, q_t, T_t, 0) == 0) {
+            memcpy(T + 16*i, T_t, (size_t)rest * 16 * sizeof(double));
+            i = count;
+        }
+    }
+    *done = i;
+    return 0;
+}
+#endif
+
 long irb140_fk_batch(long count, const double* theta, const double* q, double* T)
 {
-    for (long i = 0; i < count; ++i) {
+    long i = 0;
+#if IRBF_VECTOR_EXT
+    if (irbf_lanes_ok()) {
+        const long bad = irb140_fk_vbatch(count, theta, q, T, &i);
+        if (bad) return bad;
+    }
+#endif
+    for (; i < count; ++i) {
         if (irb140_fk(theta, q + 6*i, T + 16*i) != IRBF_OK) return i + 1;
     }
     return 0;
@@ -603,9 +766,213 @@ int irb140_jacobian(const double* theta, const double* q, double* J)
     return (irbf_finite(J, 36)) ? IRBF_OK : IRBF_ERR_OUTPUT;
 }
 
+#if IRBF_VECTOR_EXT
+/* The same program over IRBF_W states, one per lane of every irbf_vd. */
+static IRBF_INLINE void irb140_jacobian_veval(const double* theta, const irbf_vd* q, irbf_vd* J)
+{
+    irbf_vd irbf_s[6], irbf_c[6];
+    irbf_vsincos(q[0], irbf_s[0], irbf_c[0]);
+    irbf_vsincos(q[1], irbf_s[1], irbf_c[1]);
+    irbf_vsincos(q[2], irbf_s[2], irbf_c[2]);
+    irbf_vsincos(q[3], irbf_s[3], irbf_c[3]);
+    irbf_vsincos(q[4], irbf_s[4], irbf_c[4]);
+    irbf_vsincos(q[5], irbf_s[5], irbf_c[5]);
+    const irbf_vd t0 = irbf_s[0];
+    const irbf_vd t1 = irbf_c[0];
+    const irbf_vd t2 = irbf_s[1];
+    const irbf_vd t3 = irbf_c[1];
+    const irbf_vd t4 = irbf_s[2];
+    const irbf_vd t5 = irbf_c[2];
+    const irbf_vd t6 = irbf_s[3];
+    const irbf_vd t7 = irbf_c[3];
+    const irbf_vd t8 = irbf_s[4];
+    const irbf_vd t9 = irbf_c[4];
+    const irbf_vd t10 = irbf_s[5];
+    const irbf_vd t11 = irbf_c[5];
+    const irbf_vd t12 = 0.07*t1;
+    const irbf_vd t13 = 0.07*t0;
+    const irbf_vd t14 = t1*t3;
+    const irbf_vd t15 = t1*t2;
+    const irbf_vd t16 = t0*t3;
+    const irbf_vd t17 = t0*t2;
+    const irbf_vd t18 = 0.065*t0 + 0.36*t15;
+    const irbf_vd t19 = 0.36*t17 - 0.065*t1;
+    const irbf_vd t20 = 0.36*t3;
+    const irbf_vd t21 = t12 + t18;
+    const irbf_vd t22 = t13 + t19;
+    const irbf_vd t23 = 0.352 + t20;
+    const irbf_vd t24 = t14*t5 - t15*t4;
+    const irbf_vd t25 = t14*t4 + t15*t5;
+    const irbf_vd t26 = t16*t5 - t17*t4;
+    const irbf_vd t27 = t16*t4 + t17*t5;
+    const irbf_vd t28 = -t2*t5 - t3*t4;
+    const irbf_vd t29 = t3*t5 - t2*t4;
+    const irbf_vd t30 = 0.239*t24 - 0.065*t0;
+    const irbf_vd t31 = 0.065*t1 + 0.239*t26;
+    const irbf_vd t32 = 0.239*t28;
+    const irbf_vd t33 = t21 + t30;
+    const irbf_vd t34 = t22 + t31;
+    const irbf_vd t35 = t23 + t32;
+    const irbf_vd t36 = t25*t6 - t0*t7;
+    const irbf_vd t37 = t0*t6 + t25*t7;
+    const irbf_vd t38 = t1*t7 + t27*t6;
+    const irbf_vd t39 = t27*t7 - t1*t6;
+    const irbf_vd t40 = t29*t6;
+    const irbf_vd t41 = t29*t7;
+    const irbf_vd t42 = 0.141*t24;
+    const irbf_vd t43 = 0.141*t26;
+    const irbf_vd t44 = 0.141*t28;
+    const irbf_vd t45 = t33 + t42;
+    const irbf_vd t46 = t34 + t43;
+    const irbf_vd t47 = t35 + t44;
+    const irbf_vd t48 = t24*t9 - t37*t8;
+    const irbf_vd t49 = t24*t8 + t37*t9;
+    const irbf_vd t50 = t26*t9 - t39*t8;
+    const irbf_vd t51 = t26*t8 + t39*t9;
+    const irbf_vd t52 = t28*t9 - t41*t8;
+    const irbf_vd t53 = t28*t8 + t41*t9;
+    const irbf_vd t54 = 0.065*t48;
+    const irbf_vd t55 = 0.065*t50;
+    const irbf_vd t56 = 0.065*t52;
+    const irbf_vd t57 = t45 + t54;
+    const irbf_vd t58 = t46 + t55;
+    const irbf_vd t59 = t47 + t56;
+    const irbf_vd t60 = t10*t49 + t11*t36;
+    const irbf_vd t61 = t11*t49 - t10*t36;
+    const irbf_vd t62 = t10*t51 + t11*t38;
+    const irbf_vd t63 = t11*t51 - t10*t38;
+    const irbf_vd t64 = t10*t53 + t11*t40;
+    const irbf_vd t65 = t11*t53 - t10*t40;
+    const irbf_vd t66 = t48*theta[90] + t60*theta[91] + t61*theta[92];
+    const irbf_vd t67 = t50*theta[90] + t62*theta[91] + t63*theta[92];
+    const irbf_vd t68 = t52*theta[90] + t64*theta[91] + t65*theta[92];
+    const irbf_vd t69 = t57 + t66;
+    const irbf_vd t70 = t58 + t67;
+    const irbf_vd t71 = t59 + t68;
+    const irbf_vd t81 = t69 - t12;
+    const irbf_vd t82 = t70 - t13;
+    const irbf_vd t83 = t71 - 0.352;
+    const irbf_vd t84 = t1*t83;
+    const irbf_vd t85 = t0*t83;
+    const irbf_vd t86 = -t0*t82 - t1*t81;
+    const irbf_vd t87 = t69 - t21;
+    const irbf_vd t88 = t70 - t22;
+    const irbf_vd t89 = t71 - t23;
+    const irbf_vd t90 = t1*t89;
+    const irbf_vd t91 = t0*t89;
+    const irbf_vd t92 = -t0*t88 - t1*t87;
+    const irbf_vd t93 = t69 - t33;
+    const irbf_vd t94 = t70 - t34;
+    const irbf_vd t95 = t71 - t35;
+    const irbf_vd t96 = t26*t95 - t28*t94;
+    const irbf_vd t97 = t28*t93 - t24*t95;
+    const irbf_vd t98 = t24*t94 - t26*t93;
+    const irbf_vd t99 = t69 - t45;
+    const irbf_vd t100 = t70 - t46;
+    const irbf_vd t101 = t71 - t47;
+    const irbf_vd t102 = t101*t38 - t100*t40;
+    const irbf_vd t103 = t40*t99 - t101*t36;
+    const irbf_vd t104 = t100*t36 - t38*t99;
+    const irbf_vd t105 = t69 - t57;
+    const irbf_vd t106 = t70 - t58;
+    const irbf_vd t107 = t71 - t59;
+    const irbf_vd t108 = t107*t50 - t106*t52;
+    const irbf_vd t109 = t105*t52 - t107*t48;
+    const irbf_vd t110 = t106*t48 - t105*t50;
+    J[0] = -t70;
+    J[1] = t84;
+    J[2] = t90;
+    J[3] = t96;
+    J[4] = t102;
+    J[5] = t108;
+    J[6] = t69;
+    J[7] = t85;
+    J[8] = t91;
+    J[9] = t97;
+    J[10] = t103;
+    J[11] = t109;
+    J[12] = irbf_vsplat(0.0);
+    J[13] = t86;
+    J[14] = t92;
+    J[15] = t98;
+    J[16] = t104;
+    J[17] = t110;
+    J[18] = irbf_vsplat(0.0);
+    J[19] = -t0;
+    J[20] = -t0;
+    J[21] = t24;
+    J[22] = t36;
+    J[23] = t48;
+    J[24] = irbf_vsplat(0.0);
+    J[25] = t1;
+    J[26] = t1;
+    J[27] = t26;
+    J[28] = t38;
+    J[29] = t50;
+    J[30] = irbf_vsplat(1.0);
+    J[31] = irbf_vsplat(0.0);
+    J[32] = irbf_vsplat(0.0);
+    J[33] = t28;
+    J[34] = t40;
+    J[35] = t52;
+}
+
+/* IRBF_W rows from row i: 0 if they are computed and stored, else nonzero (a non-finite
+ * input or output in some lane) and nothing is stored. */
+static IRBF_INLINE int irb140_jacobian_vrows(const double* theta, const double* q, double* J, long i)
+{
+    irbf_vd q_v[6];
+    irbf_vd J_v[36];
+    irbf_vgather(q_v, q + 6*i, 6);
+    irb140_jacobian_veval(theta, q_v, J_v);
+    irbf_vd bad = irbf_vzero();
+    irbf_vnonfinite(&bad, q_v, 6);
+    irbf_vnonfinite(&bad, J_v, 36);
+    if (irbf_vany(&bad)) return 1;
+    irbf_vscatter(J + 36*i, J_v, 36);
+    return 0;
+}
+
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
+IRBF_LANE_TARGET
+static long irb140_jacobian_vbatch(long count, const double* theta, const double* q, double* J, long* done)
+{
+    long i = 0;
+    for (; i + IRBF_W <= count; i += IRBF_W) {
+        if (irb140_jacobian_vrows(theta, q, J, i) == 0) continue;
+        for (long j = i; j < i + IRBF_W; ++j)
+            if (irb140_jacobian(theta, q + 6*j, J + 36*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double J_t[IRBF_W * 36];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_jacobian_vrows(theta, q_t, J_t, 0) == 0) {
+            memcpy(J + 36*i, J_t, (size_t)rest * 36 * sizeof(double));
+            i = count;
+        }
+    }
+    *done = i;
+    return 0;
+}
+#endif
+
 long irb140_jacobian_batch(long count, const double* theta, const double* q, double* J)
 {
-    for (long i = 0; i < count; ++i) {
+    long i = 0;
+#if IRBF_VECTOR_EXT
+    if (irbf_lanes_ok()) {
+        const long bad = irb140_jacobian_vbatch(count, theta, q, J, &i);
+        if (bad) return bad;
+    }
+#endif
+    for (; i < count; ++i) {
         if (irb140_jacobian(theta, q + 6*i, J + 36*i) != IRBF_OK) return i + 1;
     }
     return 0;
@@ -2905,9 +3272,143 @@ int irb140_gravity(const double* theta, const double* q, double* g)
     return (irbf_finite(g, 6)) ? IRBF_OK : IRBF_ERR_OUTPUT;
 }
 
+#if IRBF_VECTOR_EXT
+/* The same program over IRBF_W states, one per lane of every irbf_vd. */
+static IRBF_INLINE void irb140_gravity_veval(const double* theta, const irbf_vd* q, irbf_vd* g)
+{
+    irbf_vd irbf_s[6], irbf_c[6];
+    irbf_vsincos(q[0], irbf_s[0], irbf_c[0]);
+    irbf_vsincos(q[1], irbf_s[1], irbf_c[1]);
+    irbf_vsincos(q[2], irbf_s[2], irbf_c[2]);
+    irbf_vsincos(q[3], irbf_s[3], irbf_c[3]);
+    irbf_vsincos(q[4], irbf_s[4], irbf_c[4]);
+    irbf_vsincos(q[5], irbf_s[5], irbf_c[5]);
+    const irbf_vd t0 = irbf_s[0];
+    const irbf_vd t1 = irbf_c[0];
+    const irbf_vd t2 = irbf_s[1];
+    const irbf_vd t3 = irbf_c[1];
+    const irbf_vd t4 = irbf_s[2];
+    const irbf_vd t5 = irbf_c[2];
+    const irbf_vd t6 = irbf_s[3];
+    const irbf_vd t7 = irbf_c[3];
+    const irbf_vd t8 = irbf_s[4];
+    const irbf_vd t9 = irbf_c[4];
+    const irbf_vd t10 = irbf_s[5];
+    const irbf_vd t11 = irbf_c[5];
+    const irbf_vd t12 = -t0*theta[79] - t1*theta[78];
+    const irbf_vd t13 = t0*theta[78] - t1*theta[79];
+    const irbf_vd t14 = t12*t3 + t2*theta[80];
+    const irbf_vd t15 = t12*t2 - t3*theta[80];
+    const irbf_vd t16 = t14*t5 - t15*t4;
+    const irbf_vd t17 = t14*t4 + t15*t5;
+    const irbf_vd t18 = t13*t7 + t17*t6;
+    const irbf_vd t19 = t17*t7 - t13*t6;
+    const irbf_vd t20 = t16*t9 - t19*t8;
+    const irbf_vd t21 = t16*t8 + t19*t9;
+    const irbf_vd t22 = t10*t21 + t11*t18;
+    const irbf_vd t23 = t11*t21 - t10*t18;
+    const irbf_vd t26 = t13*theta[94] - t12*theta[95];
+    const irbf_vd t27 = -t13*theta[106];
+    const irbf_vd t28 = t14*theta[106] - t15*theta[104];
+    const irbf_vd t29 = t13*theta[104];
+    const irbf_vd t30 = -t13*theta[116];
+    const irbf_vd t31 = t16*theta[116] - t17*theta[114];
+    const irbf_vd t32 = t13*theta[114];
+    const irbf_vd t33 = t19*theta[125] - t18*theta[126];
+    const irbf_vd t34 = t16*theta[126];
+    const irbf_vd t35 = -t16*theta[125];
+    const irbf_vd t36 = -t18*theta[136];
+    const irbf_vd t37 = t20*theta[136] - t21*theta[134];
+    const irbf_vd t38 = t18*theta[134];
+    const irbf_vd t39 = t23*theta[145] - t22*theta[146];
+    const irbf_vd t40 = t20*theta[146];
+    const irbf_vd t41 = -t20*theta[145];
+    const irbf_vd t42 = t11*t40 - t10*t41;
+    const irbf_vd t43 = t10*t40 + t11*t41;
+    const irbf_vd t44 = t36 + t39;
+    const irbf_vd t45 = t37 + t42;
+    const irbf_vd t46 = t38 + t43;
+    const irbf_vd t47 = t44*t9 + t46*t8;
+    const irbf_vd t48 = t46*t9 - t44*t8;
+    const irbf_vd t49 = t33 + t47;
+    const irbf_vd t50 = t34 + t45;
+    const irbf_vd t51 = t35 + t48;
+    const irbf_vd t52 = t50*t7 - t51*t6;
+    const irbf_vd t53 = t50*t6 + t51*t7;
+    const irbf_vd t54 = t30 + t49;
+    const irbf_vd t55 = t31 + t52;
+    const irbf_vd t56 = t32 + t53;
+    const irbf_vd t57 = t4*t56 + t5*t54;
+    const irbf_vd t58 = t5*t56 - t4*t54;
+    const irbf_vd t59 = t27 + t57;
+    const irbf_vd t60 = t28 + t55;
+    const irbf_vd t61 = t29 + t58;
+    const irbf_vd t63 = t3*t61 - t2*t59;
+    const irbf_vd t66 = t26 + t63;
+    g[0] = t66;
+    g[1] = t60;
+    g[2] = t55;
+    g[3] = t49;
+    g[4] = t45;
+    g[5] = t39;
+}
+
+/* IRBF_W rows from row i: 0 if they are computed and stored, else nonzero (a non-finite
+ * input or output in some lane) and nothing is stored. */
+static IRBF_INLINE int irb140_gravity_vrows(const double* theta, const double* q, double* g, long i)
+{
+    irbf_vd q_v[6];
+    irbf_vd g_v[6];
+    irbf_vgather(q_v, q + 6*i, 6);
+    irb140_gravity_veval(theta, q_v, g_v);
+    irbf_vd bad = irbf_vzero();
+    irbf_vnonfinite(&bad, q_v, 6);
+    irbf_vnonfinite(&bad, g_v, 6);
+    if (irbf_vany(&bad)) return 1;
+    irbf_vscatter(g + 6*i, g_v, 6);
+    return 0;
+}
+
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
+IRBF_LANE_TARGET
+static long irb140_gravity_vbatch(long count, const double* theta, const double* q, double* g, long* done)
+{
+    long i = 0;
+    for (; i + IRBF_W <= count; i += IRBF_W) {
+        if (irb140_gravity_vrows(theta, q, g, i) == 0) continue;
+        for (long j = i; j < i + IRBF_W; ++j)
+            if (irb140_gravity(theta, q + 6*j, g + 6*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double g_t[IRBF_W * 6];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_gravity_vrows(theta, q_t, g_t, 0) == 0) {
+            memcpy(g + 6*i, g_t, (size_t)rest * 6 * sizeof(double));
+            i = count;
+        }
+    }
+    *done = i;
+    return 0;
+}
+#endif
+
 long irb140_gravity_batch(long count, const double* theta, const double* q, double* g)
 {
-    for (long i = 0; i < count; ++i) {
+    long i = 0;
+#if IRBF_VECTOR_EXT
+    if (irbf_lanes_ok()) {
+        const long bad = irb140_gravity_vbatch(count, theta, q, g, &i);
+        if (bad) return bad;
+    }
+#endif
+    for (; i < count; ++i) {
         if (irb140_gravity(theta, q + 6*i, g + 6*i) != IRBF_OK) return i + 1;
     }
     return 0;
@@ -3224,9 +3725,377 @@ int irb140_nle(const double* theta, const double* q, const double* qd, double* h
     return (irbf_finite(h, 6)) ? IRBF_OK : IRBF_ERR_OUTPUT;
 }
 
+#if IRBF_VECTOR_EXT
+/* The same program over IRBF_W states, one per lane of every irbf_vd. */
+static IRBF_INLINE void irb140_nle_veval(const double* theta, const irbf_vd* q, const irbf_vd* qd, irbf_vd* h)
+{
+    irbf_vd irbf_s[6], irbf_c[6];
+    irbf_vsincos(q[0], irbf_s[0], irbf_c[0]);
+    irbf_vsincos(q[1], irbf_s[1], irbf_c[1]);
+    irbf_vsincos(q[2], irbf_s[2], irbf_c[2]);
+    irbf_vsincos(q[3], irbf_s[3], irbf_c[3]);
+    irbf_vsincos(q[4], irbf_s[4], irbf_c[4]);
+    irbf_vsincos(q[5], irbf_s[5], irbf_c[5]);
+    const irbf_vd t0 = irbf_s[0];
+    const irbf_vd t1 = irbf_c[0];
+    const irbf_vd t2 = irbf_s[1];
+    const irbf_vd t3 = irbf_c[1];
+    const irbf_vd t4 = irbf_s[2];
+    const irbf_vd t5 = irbf_c[2];
+    const irbf_vd t6 = irbf_s[3];
+    const irbf_vd t7 = irbf_c[3];
+    const irbf_vd t8 = irbf_s[4];
+    const irbf_vd t9 = irbf_c[4];
+    const irbf_vd t10 = irbf_s[5];
+    const irbf_vd t11 = irbf_c[5];
+    const irbf_vd t12 = -t0*theta[79] - t1*theta[78];
+    const irbf_vd t13 = t0*theta[78] - t1*theta[79];
+    const irbf_vd t14 = (qd[0]*qd[0]);
+    const irbf_vd t15 = (-0.07)*t14;
+    const irbf_vd t16 = t12 + t15;
+    const irbf_vd t17 = t16*t3 + t2*theta[80];
+    const irbf_vd t18 = t16*t2 - t3*theta[80];
+    const irbf_vd t19 = -qd[0]*t2;
+    const irbf_vd t20 = qd[0]*t3;
+    const irbf_vd t21 = -qd[1]*t20;
+    const irbf_vd t22 = qd[1]*t19;
+    const irbf_vd t23 = (t19*t19);
+    const irbf_vd t24 = (qd[1]*qd[1]);
+    const irbf_vd t25 = (t20*t20);
+    const irbf_vd t26 = t19*t20;
+    const irbf_vd t28 = -t23 - t25;
+    const irbf_vd t29 = -t23 - t24;
+    const irbf_vd t30 = 2.0*t22;
+    const irbf_vd t31 = (-2.0)*t21;
+    const irbf_vd t32 = 0.36*t26;
+    const irbf_vd t33 = 0.36*t31 - 0.065*t28;
+    const irbf_vd t34 = 0.36*t29;
+    const irbf_vd t35 = t17 + t32;
+    const irbf_vd t36 = t13 + t33;
+    const irbf_vd t37 = t18 + t34;
+    const irbf_vd t38 = t35*t5 - t37*t4;
+    const irbf_vd t39 = t35*t4 + t37*t5;
+    const irbf_vd t40 = t19*t5 - t20*t4;
+    const irbf_vd t41 = t19*t4 + t20*t5;
+    const irbf_vd t42 = t21*t5 - t22*t4;
+    const irbf_vd t43 = t21*t4 + t22*t5;
+    const irbf_vd t44 = qd[1] + qd[2];
+    const irbf_vd t45 = -qd[2]*t41;
+    const irbf_vd t46 = qd[2]*t40;
+    const irbf_vd t47 = t42 + t45;
+    const irbf_vd t48 = t43 + t46;
+    const irbf_vd t49 = (t40*t40);
+    const irbf_vd t50 = (t44*t44);
+    const irbf_vd t51 = (t41*t41);
+    const irbf_vd t52 = t40*t44;
+    const irbf_vd t53 = t40*t41;
+    const irbf_vd t54 = t41*t44;
+    const irbf_vd t55 = -t50 - t51;
+    const irbf_vd t56 = -t49 - t51;
+    const irbf_vd t57 = -t49 - t50;
+    const irbf_vd t58 = t52 - t48;
+    const irbf_vd t59 = t48 + t52;
+    const irbf_vd t60 = t54 - t47;
+    const irbf_vd t61 = t47 + t54;
+    const irbf_vd t62 = 0.239*t55 + 0.065*t58;
+    const irbf_vd t63 = 0.065*t56 + 0.239*t59;
+    const irbf_vd t64 = 0.239*t53 + 0.065*t61;
+    const irbf_vd t65 = t38 + t62;
+    const irbf_vd t66 = t36 + t63;
+    const irbf_vd t67 = t39 + t64;
+    const irbf_vd t68 = t6*t67 + t66*t7;
+    const irbf_vd t69 = t67*t7 - t6*t66;
+    const irbf_vd t70 = t41*t6 + t44*t7;
+    const irbf_vd t71 = t41*t7 - t44*t6;
+    const irbf_vd t72 = t48*t6;
+    const irbf_vd t73 = t48*t7;
+    const irbf_vd t74 = qd[3] + t40;
+    const irbf_vd t75 = qd[3]*t71;
+    const irbf_vd t76 = -qd[3]*t70;
+    const irbf_vd t77 = t72 + t75;
+    const irbf_vd t78 = t73 + t76;
+    const irbf_vd t79 = (t74*t74);
+    const irbf_vd t80 = (t70*t70);
+    const irbf_vd t81 = (t71*t71);
+    const irbf_vd t82 = t70*t74;
+    const irbf_vd t83 = t71*t74;
+    const irbf_vd t84 = t70*t71;
+    const irbf_vd t85 = -t80 - t81;
+    const irbf_vd t86 = -t79 - t81;
+    const irbf_vd t87 = -t79 - t80;
+    const irbf_vd t88 = t82 - t78;
+    const irbf_vd t89 = t77 + t83;
+    const irbf_vd t90 = t78 + t82;
+    const irbf_vd t91 = t84 - t47;
+    const irbf_vd t92 = t83 - t77;
+    const irbf_vd t93 = t47 + t84;
+    const irbf_vd t94 = 0.141*t85;
+    const irbf_vd t95 = 0.141*t90;
+    const irbf_vd t96 = 0.141*t92;
+    const irbf_vd t97 = t65 + t94;
+    const irbf_vd t98 = t68 + t95;
+    const irbf_vd t99 = t69 + t96;
+    const irbf_vd t100 = t9*t97 - t8*t99;
+    const irbf_vd t101 = t8*t97 + t9*t99;
+    const irbf_vd t102 = t74*t9 - t71*t8;
+    const irbf_vd t103 = t71*t9 + t74*t8;
+    const irbf_vd t104 = t47*t9 - t78*t8;
+    const irbf_vd t105 = t47*t8 + t78*t9;
+    const irbf_vd t106 = qd[4] + t70;
+    const irbf_vd t107 = -qd[4]*t103;
+    const irbf_vd t108 = qd[4]*t102;
+    const irbf_vd t109 = t104 + t107;
+    const irbf_vd t110 = t105 + t108;
+    const irbf_vd t111 = (t102*t102);
+    const irbf_vd t112 = (t106*t106);
+    const irbf_vd t113 = (t103*t103);
+    const irbf_vd t114 = t102*t106;
+    const irbf_vd t115 = t102*t103;
+    const irbf_vd t116 = t103*t106;
+    const irbf_vd t117 = -t112 - t113;
+    const irbf_vd t119 = -t111 - t112;
+    const irbf_vd t121 = t115 + t77;
+    const irbf_vd t122 = t110 + t114;
+    const irbf_vd t123 = t116 - t109;
+    const irbf_vd t124 = t115 - t77;
+    const irbf_vd t126 = 0.065*t117;
+    const irbf_vd t127 = 0.065*t122;
+    const irbf_vd t128 = 0.065*t124;
+    const irbf_vd t129 = t100 + t126;
+    const irbf_vd t130 = t127 + t98;
+    const irbf_vd t131 = t101 + t128;
+    const irbf_vd t132 = t10*t131 + t11*t130;
+    const irbf_vd t133 = t11*t131 - t10*t130;
+    const irbf_vd t134 = t10*t103 + t106*t11;
+    const irbf_vd t135 = t103*t11 - t10*t106;
+    const irbf_vd t136 = t10*t110 + t11*t77;
+    const irbf_vd t137 = t11*t110 - t10*t77;
+    const irbf_vd t138 = qd[5] + t102;
+    const irbf_vd t139 = qd[5]*t135;
+    const irbf_vd t140 = -qd[5]*t134;
+    const irbf_vd t141 = t136 + t139;
+    const irbf_vd t142 = t137 + t140;
+    const irbf_vd t143 = (t138*t138);
+    const irbf_vd t144 = (t134*t134);
+    const irbf_vd t145 = (t135*t135);
+    const irbf_vd t146 = t134*t138;
+    const irbf_vd t147 = t135*t138;
+    const irbf_vd t148 = t134*t135;
+    const irbf_vd t150 = -t143 - t145;
+    const irbf_vd t151 = -t143 - t144;
+    const irbf_vd t152 = t146 - t142;
+    const irbf_vd t153 = t141 + t147;
+    const irbf_vd t155 = t148 - t109;
+    const irbf_vd t157 = t109 + t148;
+    const irbf_vd t163 = t13*theta[94] - t12*theta[95];
+    const irbf_vd t165 = t30*theta[104] + t31*theta[106];
+    const irbf_vd t167 = qd[1]*theta[108] + t19*theta[107] + t20*theta[110];
+    const irbf_vd t168 = qd[1]*theta[109] + t19*theta[108] + t20*theta[111];
+    const irbf_vd t169 = qd[1]*theta[111] + t19*theta[110];
+    const irbf_vd t170 = t21*theta[107] + t22*theta[110];
+    const irbf_vd t171 = t21*theta[108] + t22*theta[111];
+    const irbf_vd t172 = t21*theta[110];
+    const irbf_vd t173 = qd[1]*t169 - t168*t20;
+    const irbf_vd t174 = t167*t20 - t169*t19;
+    const irbf_vd t175 = t168*t19 - qd[1]*t167;
+    const irbf_vd t176 = -t13*theta[106];
+    const irbf_vd t177 = t17*theta[106] - t18*theta[104];
+    const irbf_vd t178 = t13*theta[104];
+    const irbf_vd t179 = t170 + t173 + t176;
+    const irbf_vd t180 = t171 + t174 + t177;
+    const irbf_vd t181 = t172 + t175 + t178;
+    const irbf_vd t182 = t53*theta[116] + t55*theta[114];
+    const irbf_vd t183 = t59*theta[114] + t60*theta[116];
+    const irbf_vd t184 = t53*theta[114] + t57*theta[116];
+    const irbf_vd t185 = t40*theta[117] + t41*theta[120] + t44*theta[118];
+    const irbf_vd t186 = t40*theta[118] + t41*theta[121] + t44*theta[119];
+    const irbf_vd t187 = t40*theta[120] + t44*theta[121];
+    const irbf_vd t188 = t47*theta[117] + t48*theta[120];
+    const irbf_vd t189 = t47*theta[118] + t48*theta[121];
+    const irbf_vd t190 = t47*theta[120];
+    const irbf_vd t191 = t187*t44 - t186*t41;
+    const irbf_vd t192 = t185*t41 - t187*t40;
+    const irbf_vd t193 = t186*t40 - t185*t44;
+    const irbf_vd t194 = -t36*theta[116];
+    const irbf_vd t195 = t38*theta[116] - t39*theta[114];
+    const irbf_vd t196 = t36*theta[114];
+    const irbf_vd t197 = t188 + t191 + t194;
+    const irbf_vd t198 = t189 + t192 + t195;
+    const irbf_vd t199 = t190 + t193 + t196;
+    const irbf_vd t200 = t88*theta[125] + t89*theta[126];
+    const irbf_vd t201 = t86*theta[125] + t91*theta[126];
+    const irbf_vd t202 = t87*theta[126] + t93*theta[125];
+    const irbf_vd t203 = t70*theta[128] + t71*theta[130] + t74*theta[127];
+    const irbf_vd t204 = t70*theta[129] + t71*theta[131] + t74*theta[128];
+    const irbf_vd t205 = t70*theta[131] + t74*theta[130];
+    const irbf_vd t206 = t47*theta[127] + t77*theta[128] + t78*theta[130];
+    const irbf_vd t207 = t47*theta[128] + t77*theta[129] + t78*theta[131];
+    const irbf_vd t208 = t47*theta[130] + t77*theta[131];
+    const irbf_vd t209 = t205*t70 - t204*t71;
+    const irbf_vd t210 = t203*t71 - t205*t74;
+    const irbf_vd t211 = t204*t74 - t203*t70;
+    const irbf_vd t212 = t69*theta[125] - t68*theta[126];
+    const irbf_vd t213 = t65*theta[126];
+    const irbf_vd t214 = -t65*theta[125];
+    const irbf_vd t215 = t206 + t209 + t212;
+    const irbf_vd t216 = t207 + t210 + t213;
+    const irbf_vd t217 = t208 + t211 + t214;
+    const irbf_vd t218 = t117*theta[134] + t121*theta[136];
+    const irbf_vd t219 = t122*theta[134] + t123*theta[136];
+    const irbf_vd t220 = t119*theta[136] + t124*theta[134];
+    const irbf_vd t221 = t102*theta[137] + t103*theta[140] + t106*theta[138];
+    const irbf_vd t222 = t102*theta[138] + t103*theta[141] + t106*theta[139];
+    const irbf_vd t223 = t102*theta[140] + t106*theta[141];
+    const irbf_vd t224 = t109*theta[137] + t110*theta[140] + t77*theta[138];
+    const irbf_vd t225 = t109*theta[138] + t110*theta[141] + t77*theta[139];
+    const irbf_vd t226 = t109*theta[140] + t77*theta[141];
+    const irbf_vd t227 = t106*t223 - t103*t222;
+    const irbf_vd t228 = t103*t221 - t102*t223;
+    const irbf_vd t229 = t102*t222 - t106*t221;
+    const irbf_vd t230 = -t98*theta[136];
+    const irbf_vd t231 = t100*theta[136] - t101*theta[134];
+    const irbf_vd t232 = t98*theta[134];
+    const irbf_vd t233 = t224 + t227 + t230;
+    const irbf_vd t234 = t225 + t228 + t231;
+    const irbf_vd t235 = t226 + t229 + t232;
+    const irbf_vd t236 = t152*theta[145] + t153*theta[146];
+    const irbf_vd t237 = t150*theta[145] + t155*theta[146];
+    const irbf_vd t238 = t151*theta[146] + t157*theta[145];
+    const irbf_vd t239 = t134*theta[148] + t135*theta[150] + t138*theta[147];
+    const irbf_vd t240 = t134*theta[149] + t135*theta[151] + t138*theta[148];
+    const irbf_vd t241 = t134*theta[151] + t138*theta[150];
+    const irbf_vd t242 = t109*theta[147] + t141*theta[148] + t142*theta[150];
+    const irbf_vd t243 = t109*theta[148] + t141*theta[149] + t142*theta[151];
+    const irbf_vd t244 = t109*theta[150] + t141*theta[151];
+    const irbf_vd t245 = t134*t241 - t135*t240;
+    const irbf_vd t246 = t135*t239 - t138*t241;
+    const irbf_vd t247 = t138*t240 - t134*t239;
+    const irbf_vd t248 = t133*theta[145] - t132*theta[146];
+    const irbf_vd t249 = t129*theta[146];
+    const irbf_vd t250 = -t129*theta[145];
+    const irbf_vd t251 = t242 + t245 + t248;
+    const irbf_vd t252 = t243 + t246 + t249;
+    const irbf_vd t253 = t244 + t247 + t250;
+    const irbf_vd t254 = t11*t237 - t10*t238;
+    const irbf_vd t255 = t10*t237 + t11*t238;
+    const irbf_vd t256 = t218 + t236;
+    const irbf_vd t257 = t219 + t254;
+    const irbf_vd t258 = t220 + t255;
+    const irbf_vd t259 = t11*t252 - t10*t253;
+    const irbf_vd t260 = t10*t252 + t11*t253;
+    const irbf_vd t261 = (-0.065)*t255;
+    const irbf_vd t262 = 0.065*t254;
+    const irbf_vd t263 = t233 + t251;
+    const irbf_vd t264 = t234 + t259 + t261;
+    const irbf_vd t265 = t235 + t260 + t262;
+    const irbf_vd t266 = t256*t9 + t258*t8;
+    const irbf_vd t267 = t258*t9 - t256*t8;
+    const irbf_vd t268 = t200 + t266;
+    const irbf_vd t269 = t201 + t257;
+    const irbf_vd t270 = t202 + t267;
+    const irbf_vd t271 = t263*t9 + t265*t8;
+    const irbf_vd t272 = t265*t9 - t263*t8;
+    const irbf_vd t273 = (-0.141)*t267;
+    const irbf_vd t274 = 0.141*t257;
+    const irbf_vd t275 = t215 + t271;
+    const irbf_vd t276 = t216 + t264 + t273;
+    const irbf_vd t277 = t217 + t272 + t274;
+    const irbf_vd t278 = t269*t7 - t270*t6;
+    const irbf_vd t279 = t269*t6 + t270*t7;
+    const irbf_vd t280 = t182 + t268;
+    const irbf_vd t281 = t183 + t278;
+    const irbf_vd t282 = t184 + t279;
+    const irbf_vd t283 = t276*t7 - t277*t6;
+    const irbf_vd t284 = t276*t6 + t277*t7;
+    const irbf_vd t285 = 0.065*t279;
+    const irbf_vd t286 = (-0.239)*t279;
+    const irbf_vd t287 = 0.239*t278 - 0.065*t268;
+    const irbf_vd t288 = t197 + t275 + t285;
+    const irbf_vd t289 = t198 + t283 + t286;
+    const irbf_vd t290 = t199 + t284 + t287;
+    const irbf_vd t291 = t280*t5 + t282*t4;
+    const irbf_vd t292 = t282*t5 - t280*t4;
+    const irbf_vd t294 = t165 + t281;
+    const irbf_vd t296 = t288*t5 + t290*t4;
+    const irbf_vd t297 = t290*t5 - t288*t4;
+    const irbf_vd t298 = (-0.36)*t281 - 0.065*t292;
+    const irbf_vd t299 = 0.36*t291;
+    const irbf_vd t300 = 0.065*t291;
+    const irbf_vd t301 = t179 + t296 + t298;
+    const irbf_vd t302 = t180 + t289 + t299;
+    const irbf_vd t303 = t181 + t297 + t300;
+    const irbf_vd t309 = t3*t303 - t2*t301;
+    const irbf_vd t312 = 0.07*t294;
+    const irbf_vd t315 = t163 + t309 + t312;
+    h[0] = t315;
+    h[1] = t302;
+    h[2] = t289;
+    h[3] = t275;
+    h[4] = t264;
+    h[5] = t251;
+}
+
+/* IRBF_W rows from row i: 0 if they are computed and stored, else nonzero (a non-finite
+ * input or output in some lane) and nothing is stored. */
+static IRBF_INLINE int irb140_nle_vrows(const double* theta, const double* q, const double* qd, double* h, long i)
+{
+    irbf_vd q_v[6];
+    irbf_vd qd_v[6];
+    irbf_vd h_v[6];
+    irbf_vgather(q_v, q + 6*i, 6);
+    irbf_vgather(qd_v, qd + 6*i, 6);
+    irb140_nle_veval(theta, q_v, qd_v, h_v);
+    irbf_vd bad = irbf_vzero();
+    irbf_vnonfinite(&bad, q_v, 6);
+    irbf_vnonfinite(&bad, qd_v, 6);
+    irbf_vnonfinite(&bad, h_v, 6);
+    if (irbf_vany(&bad)) return 1;
+    irbf_vscatter(h + 6*i, h_v, 6);
+    return 0;
+}
+
+/* Rows IRBF_W at a time from row 0 (a last group at least half full padded); a group with a
+ * non-finite lane is redone row by row (a last one by the caller's per-row loop). Returns 0
+ * with *done = the rows computed, or 1 + a failing row. */
+IRBF_LANE_TARGET
+static long irb140_nle_vbatch(long count, const double* theta, const double* q, const double* qd, double* h, long* done)
+{
+    long i = 0;
+    for (; i + IRBF_W <= count; i += IRBF_W) {
+        if (irb140_nle_vrows(theta, q, qd, h, i) == 0) continue;
+        for (long j = i; j < i + IRBF_W; ++j)
+            if (irb140_nle(theta, q + 6*j, qd + 6*j, h + 6*j) != IRBF_OK) return j + 1;
+    }
+    const long rest = count - i;
+    if (2 * rest >= IRBF_W) {
+        double q_t[IRBF_W * 6];
+        double qd_t[IRBF_W * 6];
+        double h_t[IRBF_W * 6];
+        for (long r = 0; r < IRBF_W; ++r) {
+            const long src = i + (r < rest ? r : rest - 1);
+            memcpy(q_t + 6*r, q + 6*src, 6 * sizeof(double));
+            memcpy(qd_t + 6*r, qd + 6*src, 6 * sizeof(double));
+        }
+        if (irb140_nle_vrows(theta, q_t, qd_t, h_t, 0) == 0) {
+            memcpy(h + 6*i, h_t, (size_t)rest * 6 * sizeof(double));
+            i = count;
+        }
+    }
+    *done = i;
+    return 0;
+}
+#endif
+
 long irb140_nle_batch(long count, const double* theta, const double* q, const double* qd, double* h)
 {
-    for (long i = 0; i < count; ++i) {
+    long i = 0;
+#if IRBF_VECTOR_EXT
+    if (irbf_lanes_ok()) {
+        const long bad = irb140_nle_vbatch(count, theta, q, qd, h, &i);
+        if (bad) return bad;
+    }
+#endif
+    for (; i < count; ++i) {
         if (irb140_nle(theta, q + 6*i, qd + 6*i, h + 6*i) != IRBF_OK) return i + 1;
     }
     return 0;
