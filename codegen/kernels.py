@@ -63,11 +63,13 @@ class Kernel:
         return self.spec.outputs
 
 
-def _base(c: Chain, s: Symbols) -> Symbols:
-    """Symbols whose bodies are the regrouped parameters (theta's derived block): forces,
-    and everything computed from them, depend on the inertial parameters only through
-    these, and their structural zeros fold away."""
-    return s.regrouped([bool(k) for k in regrouping(c).kept])
+def _base(c: Chain, s: Symbols) -> tuple[Chain, Symbols]:
+    """The dynamics frames (joint frames slid along their axes, :mod:`irb140_fast.reframe`)
+    and symbols whose bodies are the regrouped parameters in those frames (theta's derived
+    block): forces, and everything computed from them, depend on the inertial parameters
+    only through these, and their structural zeros and the frames' zero offsets fold away."""
+    rg = regrouping(c)
+    return rg.frames, s.regrouped([bool(k) for k in rg.kept])
 
 
 def _loc(p: Program, c: Chain, s: Symbols) -> list[Local]:
@@ -100,7 +102,7 @@ def _jdot_qdot(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 
 def _rnea(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     tau = rnea(p, c, s, _loc(p, c, s), s.qd, s.qdd)
     fr = friction(p, s, s.qd)
     return [[p.let(t + f + s.armature(i) * x)
@@ -108,30 +110,30 @@ def _rnea(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 
 def _gravity(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     zero = [sp.Integer(0)] * c.n
     return [rnea(p, c, s, _loc(p, c, s), zero, zero)]
 
 
 def _nle(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     zero = [sp.Integer(0)] * c.n
     return [rnea(p, c, s, _loc(p, c, s), s.qd, zero)]
 
 
 def _mass(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     return [sum(crba(p, c, s, _loc(p, c, s)), [])]
 
 
 def _coriolis(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     M = crba(p, c, s, _loc(p, c, s))
     return [sum(coriolis(p, M, s.q, s.qd), [])]
 
 
 def _forward(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     loc = _loc(p, c, s)
     zero = [sp.Integer(0)] * c.n
     h = rnea(p, c, s, loc, s.qd, zero)
@@ -145,13 +147,13 @@ def _regressor(p: Program, c: Chain, s: Symbols) -> list[list]:
 
 
 def _rnea_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     dq, dqd = rnea_partials(p, c, s, _loc(p, c, s))
     return [sum(dq, []) + sum(dqd, [])]
 
 
 def _forward_derivatives(p: Program, c: Chain, s: Symbols) -> list[list]:
-    s = _base(c, s)
+    c, s = _base(c, s)
     # The scratch arrays of its C tail (derivatives.kernel_tail), which writes the output.
     return [sum(m, []) for m in forward_partials(p, c, s, _loc(p, c, s))]
 

@@ -30,6 +30,8 @@ import numpy as np
 
 from irb140_fast.model import Chain
 
+from .reframe import dynamics_chain, parameter_shift, slides
+
 #: Entries of B below this are rounding noise of the least-squares solve.
 CLEAN = 1e-11
 #: Largest residual |W_d − W_k B| relative to the column's norm accepted as exact.
@@ -40,10 +42,14 @@ _OFF_DIAG = (5, 7, 8)               # Ixy, Ixz, Iyz
 
 @dataclass(frozen=True)
 class Regrouping:
-    """θ_r = T θ[:10n] (T: (10n, 10n)); ``kept[k]`` says whether θ_r[k] may be non-zero."""
+    """θ_r = T θ[:10n] (T: (10n, 10n)); ``kept[k]`` says whether θ_r[k] may be non-zero.
+    θ_r holds link parameters in the joint frames of ``frames`` (the description's chain
+    with frames slid along the joint axes, :mod:`.reframe`), which the dynamics kernels use;
+    T includes the change of frames."""
 
     T: np.ndarray
     kept: np.ndarray
+    frames: Chain
 
     def __call__(self, inertial: np.ndarray) -> np.ndarray:
         """The regrouped (10n,) vector of a (10n,) or (n, 10) standard one, summed term by
@@ -183,15 +189,18 @@ def regrouping(chain: Chain) -> Regrouping:
 
 
 def compute_regrouping(chain: Chain, samples: int = 40, seed: int = 0) -> Regrouping:
-    """The regrouping of ``chain`` (checked exact on fresh states, else the identity)."""
+    """The regrouping of ``chain`` in its dynamics frames (:mod:`.reframe`), checked exact
+    on fresh states, else the identity in the description's own frames."""
     n = 10 * chain.n
-    W_ext = inertial_regressor(chain, samples, seed)
+    lam = slides(chain)
+    frames = dynamics_chain(chain, lam)
+    W_ext = inertial_regressor(frames, samples, seed)
     W = W_ext.astype(float)
     norms = np.linalg.norm(W, axis=0)
     scale = norms.max()
     kept: list[int] = []
     basis = np.zeros((W.shape[0], 0))
-    for c in preference(chain):
+    for c in preference(frames):
         if norms[c] <= 1e-12 * scale:
             continue  # a column of zeros: the parameter does not act at all
         v = W[:, c] / norms[c]
@@ -209,11 +218,13 @@ def compute_regrouping(chain: Chain, samples: int = 40, seed: int = 0) -> Regrou
     T = np.zeros((n, n))
     T[kept, kept] = 1.0
     T[np.ix_(kept, dep)] = B
+    T = T @ parameter_shift(chain, lam)
+    T[np.abs(T) < CLEAN] = 0.0
     mask = np.zeros(n, dtype=bool)
     mask[kept] = True
-    if not _exact(chain, T, samples, seed + 1):
-        return Regrouping(np.eye(n), np.ones(n, dtype=bool))
-    return Regrouping(T, mask)
+    if not _exact(chain, frames, T, samples, seed + 1):
+        return Regrouping(np.eye(n), np.ones(n, dtype=bool), chain)
+    return Regrouping(T, mask, frames)
 
 
 def _solve(A: np.ndarray, Y: np.ndarray, steps: int = 3) -> np.ndarray:
@@ -228,9 +239,11 @@ def _solve(A: np.ndarray, Y: np.ndarray, steps: int = 3) -> np.ndarray:
     return B.astype(float)
 
 
-def _exact(chain: Chain, T: np.ndarray, samples: int, seed: int) -> bool:
-    """Does W T reproduce W on fresh states (every column, relative to its norm)?"""
+def _exact(chain: Chain, frames: Chain, T: np.ndarray, samples: int, seed: int) -> bool:
+    """Does W_frames T reproduce W_chain on fresh states (every column, relative to its
+    norm)?"""
     W = inertial_regressor(chain, samples, seed)
-    err = np.linalg.norm(W @ T.astype(W.dtype) - W, axis=0)
+    err = np.linalg.norm(inertial_regressor(frames, samples, seed) @ T.astype(W.dtype) - W,
+                         axis=0)
     norms = np.linalg.norm(W, axis=0)
     return bool(np.all(err <= EXACT * np.maximum(norms, 1e-9 * norms.max())))

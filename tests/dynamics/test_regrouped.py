@@ -21,7 +21,8 @@ from support.pin_reference import PinReference
 from support.random_robots import random_urdf
 from support.tolerances import worst_relative_error
 
-from irb140_fast.regroup import regrouping
+from irb140_fast.reframe import dynamics_chain, parameter_shift, slides
+from irb140_fast.regroup import numeric_rnea, regrouping
 
 RTOL = 1e-12
 N_STATES = 200
@@ -121,7 +122,8 @@ def test_generated_theta0_is_what_theta_derive_writes_bit_for_bit(irb140):
 
 def test_derived_block_is_the_regrouping_of_the_standard_parameters(irb140):
     """The block equals T θ (numpy's matrix product, another summation order) to rounding,
-    and the regrouped vector gives the regressor's torques (the regrouping is exact)."""
+    and the regrouped vector, in the dynamics frames, gives the regressor's torques (the
+    regrouping is exact)."""
     rg = regrouping(irb140.chain)
     heavy = irb140.with_payload(2.0, com=(0.0, 0.01, 0.04))
     block = heavy.theta[13 * heavy.n + 15:]
@@ -130,9 +132,31 @@ def test_derived_block_is_the_regrouping_of_the_standard_parameters(irb140):
     q, qd, qdd = rng.uniform(-2, 2, (3, 50, 6))
     Y = heavy.regressor(q, qd, qdd)
     pi = heavy.parameter_vector()
-    regrouped = np.concatenate([block, pi[60:]])
-    np.testing.assert_allclose(Y @ regrouped, Y @ pi, rtol=1e-11,
-                               atol=1e-11 * np.abs(Y @ pi).max())
+    rigid = Y[:, :, :60] @ pi[:60]  # the regressor's inertial columns: rigid bodies only
+    g = np.broadcast_to(heavy.theta[78:81], (50, 3))
+    regrouped = numeric_rnea(rg.frames, block.reshape(6, 10), q, qd, qdd, g)
+    np.testing.assert_allclose(regrouped, rigid, rtol=1e-11, atol=1e-11 * np.abs(rigid).max())
+
+
+def test_dynamics_frames_slide_the_irb140_offsets_away(irb140, urdf_path):
+    """The IRB 140's joint frames slid along their axes: joints 2-6 keep 3 non-zero offset
+    components of the URDF's 8, and the shifted parameters in those frames give
+    Pinocchio's torques on the URDF (the frames and the parallel-axis map are right)."""
+    chain = irb140.chain
+    lam = slides(chain)
+    frames = dynamics_chain(chain, lam)
+    before = sum(np.count_nonzero(j.translation) for j in chain.joints[1:])
+    after = sum(np.count_nonzero(j.translation) for j in frames.joints[1:])
+    assert (before, after) == (8, 3)
+    assert regrouping(chain).frames == frames
+    ref = PinReference(urdf_path)
+    s = _states(irb140, 4)
+    shifted = (parameter_shift(chain, lam) @ irb140.theta[:60]).reshape(6, 10)
+    g = np.broadcast_to(irb140.theta[78:81], (N_STATES, 3))
+    ours = numeric_rnea(frames, shifted, s["q"], s["qd"], s["qdd"], g)
+    assert not np.any(irb140.theta[60:78])  # the URDF: no armature, no friction
+    theirs = np.array([ref.rnea(*r) for r in zip(s["q"], s["qd"], s["qdd"])])
+    assert worst_relative_error(ours, theirs, batch=True) <= RTOL
 
 
 @pytest.mark.parametrize("kernel", sorted(LANE_KERNELS))
