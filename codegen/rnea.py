@@ -34,16 +34,19 @@ class Motion:
     wd: list
     vd: list
     U: list | None
+    #: (ω_x², ω_y², ω_z², ω_xω_y, ω_xω_z, ω_yω_z), formed once for U (None without U).
+    products: tuple | None = None
 
 
-def u_matrix(p: Program, w: list, wd: list) -> list[list]:
-    """[wd]x + [w]x[w]x (3x3 rows): 6 products, 9 additions (zeros of w, wd fold)."""
+def u_matrix(p: Program, w: list, wd: list) -> tuple[list[list], tuple]:
+    """[wd]x + [w]x[w]x (3x3 rows): 6 products, 9 additions (zeros of w, wd fold); and the
+    products (ω_x², ω_y², ω_z², ω_xω_y, ω_xω_z, ω_yω_z) it is made of."""
     sq = [p.let(x * x) for x in w]
     xy, xz, yz = p.let(w[0] * w[1]), p.let(w[0] * w[2]), p.let(w[1] * w[2])
     d = [p.let(-(sq[1] + sq[2])), p.let(-(sq[0] + sq[2])), p.let(-(sq[0] + sq[1]))]
-    return [[d[0], p.let(xy - wd[2]), p.let(xz + wd[1])],
-            [p.let(xy + wd[2]), d[1], p.let(yz - wd[0])],
-            [p.let(xz - wd[1]), p.let(yz + wd[0]), d[2]]]
+    return ([[d[0], p.let(xy - wd[2]), p.let(xz + wd[1])],
+             [p.let(xy + wd[2]), d[1], p.let(yz - wd[0])],
+             [p.let(xz - wd[1]), p.let(yz + wd[0]), d[2]]], (*sq, xy, xz, yz))
 
 
 def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list,
@@ -69,8 +72,12 @@ def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: lis
         else:
             w, wd = w_in, wd_in
             vd = add(p, vd, scale(p, 2 * v1, cross(p, w, a)), scale(p, a1, a))
-        U = u_matrix(p, w, wd) if khalil else None
-        out.append(Motion(w, wd, vd, U))
+        if khalil:
+            U, products = u_matrix(p, w, wd)
+            out.append(Motion(w, wd, vd, U, products))
+        else:
+            U = None
+            out.append(Motion(w, wd, vd, None))
     return out
 
 
@@ -83,10 +90,27 @@ def rnea(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list, qdd: 
         w, wd, vd = mo.w, mo.wd, mo.vd
         assert mo.U is not None  # forward_pass(khalil=True)
         f = add(p, scale(p, b.m, vd), matvec(p, mo.U, b.h))
-        iw = matvec(p, b.I, w)
-        n = add(p, matvec(p, b.I, wd), cross(p, w, iw), cross(p, b.h, vd))
+        n = add(p, link_moment(p, mo, b.I), cross(p, b.h, vd))
         forces.append((f, n))
     return _backward(p, chain, loc, axes, forces)
+
+
+def link_moment(p: Program, mo: Motion, I: list) -> list[sp.Expr]:
+    """I ω̇ + ω × (I ω) (3,) about the link origin, in the customized Newton–Euler's form:
+    each component is five products of an inertia entry with an entry of U or a product
+    ω_i ω_j already formed for U (Khalil & Dombre's K-vector), e.g.
+    x: Ixx ω̇_x − Ixy U_zx + Ixz U_yx + Iyz (ω_y² − ω_z²) + (Izz − Iyy) ω_y ω_z,
+    27 operations against 42 for I ω̇ and ω × (I ω) formed as products."""
+    assert mo.U is not None and mo.products is not None  # forward_pass(khalil=True)
+    U, (xx, yy, zz, xy, xz, yz) = mo.U, mo.products
+    a, b, c = mo.wd
+    ixx, iyy, izz, ixy, ixz, iyz = I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]
+    return [p.let(ixx * a - ixy * U[2][0] + ixz * U[1][0] + iyz * p.let(yy - zz)
+                  + p.let(izz - iyy) * yz),
+            p.let(ixy * U[2][1] + iyy * b - iyz * U[0][1] + ixz * p.let(zz - xx)
+                  + p.let(ixx - izz) * xz),
+            p.let(iyz * U[0][2] - ixz * U[1][2] + izz * c + ixy * p.let(xx - yy)
+                  + p.let(iyy - ixx) * xy)]
 
 
 def _backward(p: Program, chain: Chain, loc: list[Local], axes: list,

@@ -78,7 +78,7 @@ long irb140_jdot_qdot_batch(long count, const double* theta, const double* q, co
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   tau   [out] (6) joint forces (N m | N)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 591 floating-point operations. */
+ * not finite). 558 floating-point operations. */
 int irb140_rnea(const double* theta, const double* q, const double* qd, const double* qdd, double* tau);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -124,7 +124,7 @@ long irb140_gravity_batch(long count, const double* theta, const double* q, doub
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   h     [out] (6) N m | N
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 518 floating-point operations. */
+ * not finite). 486 floating-point operations. */
 int irb140_nle(const double* theta, const double* q, const double* qd, double* h);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -137,7 +137,7 @@ long irb140_nle_batch(long count, const double* theta, const double* q, const do
  *   tau   [in]  (6) joint forces (N m | N)
  *   qdd   [out] (6) joint accelerations (rad/s^2 | m/s^2)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1063 floating-point operations. */
+ * not finite). 1031 floating-point operations. */
 int irb140_forward_dynamics(const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -179,7 +179,7 @@ long irb140_regressor_base_batch(long count, const double* theta, const double* 
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   D     [out] (72) D[0] = dtau/dq, D[1] = dtau/dqd, each n x n row-major, [i][j] = d tau_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 3109 floating-point operations. */
+ * not finite). 2894 floating-point operations. */
 int irb140_rnea_derivatives(const double* theta, const double* q, const double* qd, const double* qdd, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -192,7 +192,7 @@ long irb140_rnea_derivatives_batch(long count, const double* theta, const double
  *   tau   [in]  (6) joint forces (N m | N)
  *   D     [out] (108) D[0] = dqdd/dq, D[1] = dqdd/dqd, D[2] = M^-1, each n x n row-major, [i][j] = d qdd_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 4680 floating-point operations. */
+ * not finite). 4463 floating-point operations. */
 int irb140_forward_dynamics_derivatives(const double* theta, const double* q, const double* qd, const double* tau, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
