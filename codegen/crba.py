@@ -10,8 +10,8 @@ import sympy as sp
 
 from irb140_fast.model import Chain
 
-from .kinematics import Local
-from .program import Program, add, cross, dot, matmul, matvec, scale
+from .kinematics import Local, rotate_symmetric
+from .program import Program, add, cross, dot, matvec, scale
 from .symbols import Body, Symbols, const_vec
 
 
@@ -44,7 +44,7 @@ def crba(p: Program, chain: Chain, s: Symbols, loc: list[Local]) -> list[list[sp
 def _merge(p: Program, parent: Body, child: Body, t: Local) -> Body:
     """Add a child's body, given in its own frame at pose t, into the parent's frame."""
     rh = matvec(p, t.R, child.h)
-    ri = matmul(p, matmul(p, t.R, child.I), [list(r) for r in zip(*t.R)])
+    ri = rotate_symmetric(p, child.I, t)
     px, hx = _skew(t.p), _skew(rh)
     shift = [[p.let(-sum(px[i][k] * hx[k][j] + hx[i][k] * px[k][j]
                           + child.m * px[i][k] * px[k][j] for k in range(3)))

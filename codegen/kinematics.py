@@ -16,10 +16,13 @@ from .symbols import ZERO3, const, const_mat, const_vec
 
 @dataclass
 class Local:
-    """A frame in another: rotation R (3x3) and origin p (3,), m."""
+    """A frame in another: rotation R (3x3) and origin p (3,), m. For a revolute joint about
+    a frame axis, ``spin`` = (R_fixed (3x3), k, σ, sin, cos): R = R_fixed · Rot(σ e_k, q),
+    which lets a symmetric product R I Rᵀ use double angles (:func:`rotate_symmetric`)."""
 
     R: list
     p: list
+    spin: tuple | None = None
 
 
 def local_transforms(p: Program, chain: Chain, q: list) -> list[Local]:
@@ -30,7 +33,10 @@ def local_transforms(p: Program, chain: Chain, q: list) -> list[Local]:
         arg = qi + const(j.offset)
         if j.type == "revolute":
             s, c = p.let(sp.sin(arg)), p.let(sp.cos(arg))
-            out.append(Local(matmul(p, rf, _axis_rotation(p, axis, s, c)), pf))
+            k = [i for i, x in enumerate(axis) if x != 0]
+            spin = (rf, k[0], int(axis[k[0]]), s, c) \
+                if len(k) == 1 and axis[k[0]] in (1, -1) else None
+            out.append(Local(matmul(p, rf, _axis_rotation(p, axis, s, c)), pf, spin))
         else:
             shift = matvec(p, rf, axis)
             out.append(Local(rf, add(p, pf, scale(p, p.let(arg), shift))))
@@ -44,6 +50,30 @@ def _axis_rotation(p: Program, a: list, s: sp.Expr, c: sp.Expr) -> list[list[sp.
     omc = 1 - c if all(x in (0, 1, -1) for x in a) else p.let(1 - c)
     return [[p.let(sp.expand(int(i == j) + s * k[i][j] + omc * k2[i][j])) for j in range(3)]
             for i in range(3)]
+
+
+def rotate_symmetric(p: Program, I: list, t: Local) -> list[list]:
+    """R I Rᵀ (3x3 rows) of a symmetric I, t's rotation R. About a frame axis e_k (with
+    (u, v) the other two axes, C = cos 2q, S = σ sin 2q, shared by every product of the
+    joint): I'_kk = I_kk, I'_ku = c I_ku − σ s I_kv, I'_kv = σ s I_ku + c I_kv,
+    I'_uu = (I_uu + I_vv)/2 + C (I_uu − I_vv)/2 − S I_uv, I'_vv = I_uu + I_vv − I'_uu,
+    I'_uv = S (I_uu − I_vv)/2 + C I_uv; then the fixed rotation (free when it permutes axes).
+    About 20 operations for the rotating part against 36 for two matrix products."""
+    if t.spin is None:
+        return matmul(p, matmul(p, t.R, I), [list(r) for r in zip(*t.R)])
+    rf, k, sigma, s, c = t.spin
+    u, v = (k + 1) % 3, (k + 2) % 3
+    C, S = p.let(c * c - s * s), p.let(2 * sigma * c * s)
+    total = p.let(I[u][u] + I[v][v])
+    half_diff = p.let(p.let(I[u][u] - I[v][v]) / 2)  # (a − b)/2: sympy would distribute
+    J = [[sp.Integer(0)] * 3 for _ in range(3)]
+    J[k][k] = I[k][k]
+    J[k][u] = J[u][k] = p.let(c * I[k][u] - sigma * s * I[k][v])
+    J[k][v] = J[v][k] = p.let(sigma * s * I[k][u] + c * I[k][v])
+    J[u][u] = p.let(total / 2 + C * half_diff - S * I[u][v])
+    J[v][v] = p.let(total - J[u][u])
+    J[u][v] = J[v][u] = p.let(S * half_diff + C * I[u][v])
+    return matmul(p, matmul(p, rf, J), [list(r) for r in zip(*rf)])
 
 
 def forward_kinematics(p: Program, loc: list[Local], tool: Local

@@ -89,7 +89,7 @@ long irb140_rnea_batch(long count, const double* theta, const double* q, const d
  *   q     [in]  (6) joint positions (rad | m)
  *   M     [out] (36) n x n row-major, symmetric positive definite
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 322 floating-point operations. */
+ * not finite). 283 floating-point operations. */
 int irb140_mass_matrix(const double* theta, const double* q, double* M);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -101,7 +101,7 @@ long irb140_mass_matrix_batch(long count, const double* theta, const double* q, 
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   C     [out] (36) n x n row-major
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1266 floating-point operations. */
+ * not finite). 1163 floating-point operations. */
 int irb140_coriolis(const double* theta, const double* q, const double* qd, double* C);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -137,7 +137,7 @@ long irb140_nle_batch(long count, const double* theta, const double* q, const do
  *   tau   [in]  (6) joint forces (N m | N)
  *   qdd   [out] (6) joint accelerations (rad/s^2 | m/s^2)
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1031 floating-point operations. */
+ * not finite). 992 floating-point operations. */
 int irb140_forward_dynamics(const double* theta, const double* q, const double* qd, const double* tau, double* qdd);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -179,7 +179,7 @@ long irb140_regressor_base_batch(long count, const double* theta, const double* 
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   D     [out] (72) D[0] = dtau/dq, D[1] = dtau/dqd, each n x n row-major, [i][j] = d tau_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 2894 floating-point operations. */
+ * not finite). 2791 floating-point operations. */
 int irb140_rnea_derivatives(const double* theta, const double* q, const double* qd, const double* qdd, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -192,7 +192,7 @@ long irb140_rnea_derivatives_batch(long count, const double* theta, const double
  *   tau   [in]  (6) joint forces (N m | N)
  *   D     [out] (108) D[0] = dqdd/dq, D[1] = dqdd/dqd, D[2] = M^-1, each n x n row-major, [i][j] = d qdd_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 4463 floating-point operations. */
+ * not finite). 4360 floating-point operations. */
 int irb140_forward_dynamics_derivatives(const double* theta, const double* q, const double* qd, const double* tau, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
