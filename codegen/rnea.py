@@ -8,7 +8,10 @@ regrouped parameters of theta's derived block, whose structural zeros fold away)
 As in Khalil & Kleinfinger's customized Newton–Euler, each link's matrix
 U = [ω̇]× + [ω]×[ω]× is formed once (15 operations) and serves twice: the acceleration of the
 next joint's origin, v̇' = Rᵀ(v̇ + U p), and the link's force, f = U h + m v̇, where the
-cross-product form spends about 30 operations on each.
+cross-product form spends about 30 operations on each; the products ω_i ω_j formed for U
+also give the link's moment I ω̇ + ω × (I ω) in five products per component
+(:func:`link_moment`). The joint frames are the dynamics frames of :mod:`irb140_fast.reframe`
+(slid along the joint axes), where most joint offsets are zero.
 """
 
 from __future__ import annotations
@@ -87,7 +90,7 @@ def rnea(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: list, qdd: 
     axes = [const_vec(j.axis) for j in chain.joints]
     forces = []
     for mo, b in zip(forward_pass(p, chain, s, loc, qd, qdd, gravity), s.bodies()):
-        w, wd, vd = mo.w, mo.wd, mo.vd
+        vd = mo.vd
         assert mo.U is not None  # forward_pass(khalil=True)
         f = add(p, scale(p, b.m, vd), matvec(p, mo.U, b.h))
         n = add(p, link_moment(p, mo, b.I), cross(p, b.h, vd))
