@@ -1,7 +1,8 @@
 """``<prefix>_theta_derive``: theta's derived block (the regrouped inertial parameters) in C.
 
 The dynamics kernels read the regrouped parameters θ_r = T θ[:10n] of
-:mod:`irb140_fast.regroup` from theta[13n + 15 : 23n + 15]; this function writes them from
+:mod:`irb140_fast.regroup` (in the dynamics frames of :mod:`irb140_fast.reframe`) from
+theta[13n + 15 : 23n + 15]; this function writes them from
 theta's inputs, once per model vector (Robot construction and ``with_parameters`` call it),
 so the regrouping costs nothing per kernel call. Each entry is printed as the left-to-right
 sum of :meth:`Regrouping.terms` (the extension builds with ``-std=c99``, so GCC does not
@@ -21,7 +22,8 @@ from .c_printer import number
 
 _DECL = """/* Fill theta's derived block theta[{lo}, {hi}) from the inertial parameters
  * theta[0, {ni}): the regrouped (base) inertial parameters the dynamics kernels read ({count}
- * of {ni} can be non-zero; same layout as theta[0, {ni})). Call it after writing
+ * of {ni} can be non-zero; same layout as theta[0, {ni}), about the origins of the dynamics
+ * frames: the joint frames slid along their axes, see irb140_fast.reframe). Call it after writing
  * theta[0, {ni}) and before any kernel; theta0 is already derived. No checks; {ops}
  * operations, once per model vector. */
 void {prefix}_theta_derive(double* theta);

@@ -200,7 +200,8 @@ long irb140_forward_dynamics_derivatives_batch(long count, const double* theta, 
 
 /* Fill theta's derived block theta[93, 153) from the inertial parameters
  * theta[0, 60): the regrouped (base) inertial parameters the dynamics kernels read (38
- * of 60 can be non-zero; same layout as theta[0, 60)). Call it after writing
+ * of 60 can be non-zero; same layout as theta[0, 60), about the origins of the dynamics
+ * frames: the joint frames slid along their axes, see irb140_fast.reframe). Call it after writing
  * theta[0, 60) and before any kernel; theta0 is already derived. No checks; 141
  * operations, once per model vector. */
 void irb140_theta_derive(double* theta);
