@@ -35,7 +35,8 @@ def test_sweep_declares_payload_mass_error_and_both_controllers():
 
 def test_rows_are_simulate_on_the_payload_and_scaled_model(robot):
     table = irb.sweep.run(robustness.robustness_sweep(runs=4), workers=2)
-    cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO)[0].cases}
+    cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO,
+                                                         **robustness.OPTIONS)[0].cases}
     assert list(table["case"]) == [robustness.CASES[i % 2] for i in range(4)]
     for row in table.itertuples():
         case = cases[row.case]
@@ -47,6 +48,70 @@ def test_rows_are_simulate_on_the_payload_and_scaled_model(robot):
         assert row.status == res.status == "ok"
         assert row.max_error_rad == res.max_abs_error_rad
         assert row.peak_torque_nm == res.max_abs_torque_nm
+
+
+def test_the_pid_case_is_the_paper_case_at_the_stated_step():
+    """Only the step differs from the paper study's case (and its label says so); the
+    paper study itself keeps 1 ms."""
+    sweep_cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO,
+                                                               **robustness.OPTIONS)[0].cases}
+    paper_cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO)[0].cases}
+    coarse, fine = sweep_cases[robustness.CASES[1]], paper_cases[robustness.REFERENCE_CASE]
+    assert robustness.CASES[1] == "PID + G, paper gains, SDIRK3 20 ms"
+    assert coarse.defaults == {"integrator": "sdirk3", "dt": robustness.STIFF_STEP}
+    assert fine.defaults == {"integrator": "sdirk3", "dt": 1e-3}
+    assert coarse.controller == fine.controller and coarse.trajectory is not None
+    assert robustness.CASES[0] in paper_cases  # the flat case is the paper study's own
+    assert not any("20 ms" in label for label in paper_cases)
+
+
+def test_pid_max_error_at_the_sweep_step_agrees_with_1ms(robot):
+    """The sweep's PID + G rows (first runs of the real sweep: its draws) against the same
+    run at the paper study's 1 ms step, within the stated MAX_ERROR_RTOL."""
+    table = irb.sweep.run(robustness.robustness_sweep(runs=12), workers=2)
+    case = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO)[0].cases}[
+        robustness.REFERENCE_CASE]
+    pid = table[table["case"] == robustness.CASES[1]]
+    assert len(pid) == 6
+    for row in pid.itertuples():
+        model = robot.with_parameters(inertial=robot.inertial_parameters
+                                      * row.model_mass_scale)
+        ctrl = dataclasses.replace(case.controller, model=model)
+        fine = irb.simulate(robot.with_payload(row.payload_mass), case.trajectory, ctrl,
+                            **case.defaults)
+        assert row.status == fine.status == "ok"
+        assert row.max_error_rad == pytest.approx(fine.max_abs_error_rad,
+                                                  rel=robustness.MAX_ERROR_RTOL)
+
+
+@pytest.mark.parametrize(("payload_kg", "scale"), [(0.0, 1.1), (6.0, 0.9)])
+def test_sdirk3_at_the_sweep_step_matches_radau(robot, payload_kg, scale):
+    """The PID + G loop at the sweep's step against Radau at tight tolerances (scipy: an
+    independent adaptive implicit method) on the same 20 ms sample grid, the whole 5 s."""
+    case = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO,
+                                                        **robustness.OPTIONS)[0].cases}[
+        robustness.CASES[1]]
+    model = robot.with_parameters(inertial=robot.inertial_parameters * scale)
+    ctrl = dataclasses.replace(case.controller, model=model)
+    plant = robot.with_payload(payload_kg)
+    sdirk = irb.simulate(plant, case.trajectory, ctrl, **case.defaults)
+    radau = irb.simulate(plant, case.trajectory, ctrl, dt=robustness.STIFF_STEP,
+                         integrator="radau", rtol=1e-10, atol=1e-12)
+    assert sdirk.ok and radau.ok, (sdirk.message, radau.message)
+    # the run's max |e| (the sweep's figure) within the stated tolerance; per joint, the
+    # 20 ms step's truncation error shows on the wrist's tiny errors (measured ~1e-7 rad)
+    assert sdirk.max_abs_error_rad == pytest.approx(radau.max_abs_error_rad,
+                                                    rel=robustness.MAX_ERROR_RTOL)
+    np.testing.assert_allclose(sdirk.max_abs_error_rad_per_joint,
+                               radau.max_abs_error_rad_per_joint,
+                               rtol=robustness.MAX_ERROR_RTOL, atol=robustness.JOINT_ATOL)
+
+
+def test_study_checks_its_step_against_1ms(study):
+    check = study[1]["step_check"]
+    assert len(check["runs"]) == robustness.CHECKED_RUNS
+    assert check["worst_relative_difference"] <= check["rtol"] == robustness.MAX_ERROR_RTOL
+    assert "re-run at 1 ms" in study[1]["markdown"]
 
 
 def test_writes_figures_and_tables_counting_every_run(study):

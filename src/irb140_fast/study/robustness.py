@@ -25,11 +25,30 @@ from ..sweep import Sweep, grid, uniform
 from ..sweep.driver import run
 from ..sweep.figures import distribution_figure, parameter_figure
 from ..sweep.summary import QUANTILES
+from .forked import Forked
 
 SCENARIO = "tracking-pid-vs-flat"
-#: flat at its digital rate; PID + G continuous (its 1 kHz sampled loop is unstable on the
-#: wrist, see the tracking scenario), both at a 1 ms step.
-CASES = ("flat, 1 kHz zero-order hold", "PID + G, paper gains, SDIRK3 1 ms")
+#: The SDIRK3 step of the PID + G runs (s). L-stable, so the wrist's unresolved pole is damped
+#: at any step; the error itself is smooth on the 5 s trajectory: on draws of the sweep its
+#: max |e| agrees with the 1 ms run within MAX_ERROR_RTOL (tests/study/test_study_robustness,
+#: and every study re-runs a few of its runs at 1 ms: ``step_check``) at 1/7 of the cost.
+STIFF_STEP = 0.02
+#: The scenario's builder options of the sweep: its PID + G case at STIFF_STEP.
+OPTIONS = {"stiff_step": STIFF_STEP}
+#: flat at its digital rate, 1 ms step; PID + G continuous (its 1 kHz sampled loop is
+#: unstable on the wrist, see the tracking scenario) by SDIRK3 at STIFF_STEP.
+CASES = ("flat, 1 kHz zero-order hold", f"PID + G, paper gains, SDIRK3 {STIFF_STEP * 1e3:g} ms")
+#: The same case at the paper study's 1 ms step: the reference of ``step_check``.
+REFERENCE_CASE = "PID + G, paper gains, SDIRK3 1 ms"
+#: Relative agreement of the PID + G max |e| at STIFF_STEP with the 1 ms run (measured
+#: worst on 10 draws: 1e-5, the sampling of the max at 50 Hz instead of 1 kHz).
+MAX_ERROR_RTOL = 1e-4
+#: Per joint, the step's truncation error (rad): it shows on the wrist's tiny errors (measured
+#: ~1e-7 rad against Radau, tests/study/test_study_robustness.py); the max |e| the study
+#: reports is a larger joint's.
+JOINT_ATOL = 3e-7
+#: Runs of the sweep re-run at 1 ms by ``step_check`` (the extreme payloads).
+CHECKED_RUNS = 2
 RUNS = 1000
 PAYLOAD_KG = (0.0, 6.0)
 MASS_ERROR = (0.9, 1.1)
@@ -41,6 +60,7 @@ def robustness_sweep(runs: int = RUNS, seed: int = 0, robot: Robot | None = None
     """The declared sweep: ``runs`` runs, the cases alternating (a grid), on ``robot``
     (default the IRB 140)."""
     return Sweep(scenario=SCENARIO, case=CASES[0], runs=runs, seed=seed, robot=robot,
+                 options=OPTIONS,
                  vary={"case": grid(list(CASES)), "payload_mass": uniform(*PAYLOAD_KG),
                        "model_mass_scale": uniform(*MASS_ERROR)})
 
@@ -56,18 +76,45 @@ def run_robustness(out: Path, runs: int = RUNS, workers: int | None = None,
     start = time.perf_counter()
     table = run(sweep, executor="threads", workers=workers)
     sweep_s = time.perf_counter() - start
+    # Its two figures side by side: the sweep's threads have ended, a child may fork.
+    second = Forked(lambda: parameter_figure(table, sweep, out / "robustness-parameters.png",
+                                             dpi).name)
+    check = step_check(table, robot)
     figures = [distribution_figure(table, out / "robustness-errors.png", dpi).name,
-               parameter_figure(table, sweep, out / "robustness-parameters.png", dpi).name]
+               second.result()]
     per_case = {case: _figures(group) for case, group in table.groupby("case", sort=False)}
     entry: dict[str, Any] = {
         "runs": len(table), "sweep_wall_time_s": sweep_s,
         "wall_time_s": time.perf_counter() - start,
         "simulation_time_s": float(table["wall_time_s"].sum()),
         "statuses": {str(k): int(v) for k, v in table["status"].value_counts().items()},
-        "figures": figures, "per_controller": per_case,
+        "figures": figures, "per_controller": per_case, "step_check": check,
     }
     entry["markdown"] = _markdown(table, entry)
     return entry
+
+
+def step_check(table: pd.DataFrame, robot: Robot | None = None,
+               runs: int = CHECKED_RUNS) -> dict[str, Any]:
+    """Re-run ``runs`` of the sweep's ok PID + G runs (the lightest and heaviest payloads) at
+    the 1 ms step: their max |e| and the worst relative difference from the sweep's."""
+    from ..sweep.runner import run_many, setup_of
+
+    pid = table[(table["case"] == CASES[1]) & (table["status"] == "ok")]
+    pid = pid.sort_values("payload_mass", kind="stable")
+    rows = pid.iloc[np.unique(np.linspace(0, len(pid) - 1, runs).round().astype(int))] \
+        if len(pid) else pid
+    values = [{"payload_mass": float(r.payload_mass),
+               "model_mass_scale": float(r.model_mass_scale)} for r in rows.itertuples()]
+    setup = setup_of(Sweep(scenario=SCENARIO, case=REFERENCE_CASE, robot=robot))
+    done = run_many(setup, values, [False] * len(values))
+    fine = np.array([row["max_error_rad"] for row, _ in done], dtype=float)
+    coarse = rows["max_error_rad"].to_numpy(dtype=float)
+    rel = np.abs(coarse / fine - 1.0) if fine.size else np.zeros(0)
+    return {"runs": [int(r) for r in rows["run"]], "step_s": STIFF_STEP,
+            "max_error_rad": coarse.tolist(), "max_error_rad_1ms": fine.tolist(),
+            "worst_relative_difference": float(rel.max()) if rel.size else float("nan"),
+            "rtol": MAX_ERROR_RTOL}
 
 
 def _figures(group: pd.DataFrame) -> dict[str, Any]:
@@ -96,6 +143,24 @@ def binned_table(table: pd.DataFrame, column: str, bins: tuple[float, ...],
     return "\n".join(lines)
 
 
+def _check_markdown(check: dict[str, Any]) -> str:
+    """The sentence on the PID + G step: what it is and how it was checked."""
+    step = check["step_s"] * 1e3
+    rel = check["worst_relative_difference"]
+    ok = "within" if rel <= check["rtol"] else "NOT within"
+    return (f"The PID + G runs take SDIRK3 steps of {step:g} ms (samples every {step:g} ms; "
+            f"the paper study's scenario uses 1 ms): L-stable, and the error is smooth on "
+            f"the 5 s trajectory. Check: runs {check['runs']} (lightest and heaviest payload) "
+            f"re-run at 1 ms give max |e| {_list(check['max_error_rad_1ms'])} rad against "
+            f"{_list(check['max_error_rad'])} rad, a relative difference of {rel:.1e}, "
+            f"{ok} the stated {check['rtol']:g} (per joint the step's truncation error is "
+            f"about 1e-7 rad, seen only on the wrist's tiny errors).")
+
+
+def _list(values: list[float]) -> str:
+    return ", ".join(f"{v:.6g}" for v in values)
+
+
 def _markdown(table: pd.DataFrame, entry: dict[str, Any]) -> str:
     lines = [
         f"## robustness: payload and mass errors ({entry['runs']} runs)", "",
@@ -108,6 +173,7 @@ def _markdown(table: pd.DataFrame, entry: dict[str, Any]) -> str:
         f"{entry['sweep_wall_time_s']:.2f} s wall for the sweep on threads "
         f"({entry['simulation_time_s']:.2f} s of simulations summed over runs); statuses "
         f"{entry['statuses']}.", "",
+        _check_markdown(entry["step_check"]), "",
         binned_table(table, "payload_mass", PAYLOAD_BINS, "payload (kg)"), "",
         binned_table(table, "model_mass_scale", MASS_BINS, "model mass ×"), "",
     ]

@@ -22,6 +22,7 @@ from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 from ..sim.scenarios.requirements import is_irb140
 from . import render
 from .animation import animate_report
+from .forked import Forked, json_default
 from .identification import write_report
 from .plots import warm_up
 
@@ -73,12 +74,16 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     ``robustness``, also the payload / mass-error sweep (``study.robustness``: 1,000 runs,
     needs pandas) after the scenarios."""
     start = time.perf_counter()
-    warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
-    warming.start()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if robot is None:
         robot = IRB140()
+    # The identification loop and its figures need nothing of the rest: a child runs them
+    # from the start, forked before any thread of this process exists.
+    ident_job = Forked(_identification_job(out, cast("Robot", robot), dpi)) \
+        if identification else None
+    warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
+    warming.start()
     names = list(PAPER_STUDY) if names is None else names
     built, refused = [], []
     for name in names:  # each once: task references take IK
@@ -93,6 +98,8 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
     tracked = any(rep.scenario.name == "tracking-pid-vs-flat" for rep in reports)
+    # After the drawing, not beside it: measured, the sweep's two threads beside a drawing
+    # child took more CPU in all and the study longer than the two in turn.
     extra = (_robustness(out, robot, dpi, stream if progress else None)
              if robustness and tracked else None)  # its scenario refused: not run either
     notes = study_notes(robot)
@@ -109,12 +116,12 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     if extra is not None:
         summary["robustness"] = {k: v for k, v in extra.items() if k != "markdown"}
     ident_md = ""
-    if identification:
-        ident = write_report(out / "identification", run_loop(cast("Robot", robot)), dpi=dpi)
+    if ident_job is not None:
+        ident = ident_job.result()
         summary["identification"] = ident
         ident_md = _identification_markdown(ident)
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=json_default))
     text = _markdown(summary, reports, figures, notes, robot)
     text = text if extra is None else text + "\n" + extra["markdown"]
     (out / "summary.md").write_text(text + ident_md)
@@ -148,13 +155,19 @@ def _robustness(out: Path, robot: RobotLike, dpi: int,
     return run_robustness(out, robot=robot, dpi=dpi)
 
 
+def _identification_job(out: Path, robot: Robot, dpi: int) -> Callable[[], dict]:
+    def job() -> dict:
+        return write_report(out / "identification", run_loop(robot), dpi=dpi)
+    return job
+
+
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
     """Draw every scenario's figures and the ANIMATED scenarios' GIFs, half of the jobs in
     a forked child where fork exists.
 
-    Drawing is ~80 % of the study's wall time and the machine has two cores; matplotlib is
-    imported before the fork and no other thread runs then, so the child is safe. The GIFs
-    (the longest jobs) come first so that each process gets a share of them.
+    Drawing is ~80 % of the default study's wall time and the machine has two cores;
+    matplotlib is imported before the fork and no other thread runs then, so the child is
+    safe. The GIFs (the longest jobs) come first so that each process gets a share of them.
     """
     jobs = [(n, "gif") for n in reports if n in ANIMATED] + [(n, "png") for n in reports]
 
@@ -164,26 +177,13 @@ def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[s
     mine, theirs = jobs[0::2], jobs[1::2]
     if not hasattr(os, "fork") or len(jobs) < 2:
         return _by_scenario(reports, draw(jobs))
-    read_fd, write_fd = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # child: draw, report the file names, never return into the caller
-        code = 1
-        try:
-            os.close(read_fd)
-            with os.fdopen(write_fd, "w") as pipe:
-                json.dump(draw(theirs), pipe)
-            code = 0
-        finally:
-            os._exit(code)
-    os.close(write_fd)
+    child = Forked(lambda: draw(theirs))
     try:
         done = draw(mine)
-    finally:
-        with os.fdopen(read_fd) as pipe:
-            text = pipe.read()
-        _, status = os.waitpid(pid, 0)
-    done += draw(theirs) if status != 0 or not text else json.loads(text)
-    return _by_scenario(reports, done)
+    except BaseException:
+        child.discard()
+        raise
+    return _by_scenario(reports, done + child.result())
 
 
 def _draw(report: ScenarioReport, kind: str, stem: Path, dpi: int) -> list[str]:
@@ -198,14 +198,6 @@ def _by_scenario(reports: dict, done: list[list]) -> dict[str, list]:
     """Each scenario's files, figures first, in the study's order."""
     files = {(n, kind): names for n, kind, names in done}
     return {n: files[(n, "png")] + files.get((n, "gif"), []) for n in reports}
-
-
-def _json_default(x: object) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes: dict,

@@ -177,12 +177,19 @@ def setpoint_pd_vs_flat(robot: RobotLike | None = None, step: float = 0.2, durat
 
 def tracking_pid_vs_flat(robot: RobotLike | None = None, noise: float = 1e-4,
                          start: ArrayLike | None = None,
-                         goal: ArrayLike | None = None) -> Scenario:
-    """Figs. 12–13: tracking the paper's trajectory, PID against flat feedback."""
+                         goal: ArrayLike | None = None, stiff_step: float = 1e-3) -> Scenario:
+    """Figs. 12–13: tracking the paper's trajectory, PID against flat feedback.
+
+    ``stiff_step`` (s): the SDIRK3 step (and sample period) of the continuous PID/PD + G
+    cases, in their labels; the paper's study keeps 1 ms, the robustness sweep of
+    ``paper --all`` takes a longer step (``study.robustness``: its max |e| checked against
+    the 1 ms runs)."""
     robot = default_robot(robot)
     unmet: list[str] = []
     traj = _paper_reference(robot, start, goal, unmet)
     zoh = {"control": "zoh", "control_rate": 1000.0}
+    stiff = {**STIFF, "dt": stiff_step}
+    implicit = f"SDIRK3 {stiff_step * 1e3:g} ms"
     cases = [
         Case("flat, continuous control", flat_feedback(), traj, robot),
         Case("flat, 1 kHz zero-order hold", flat_feedback(), traj, robot, zoh),
@@ -190,9 +197,9 @@ def tracking_pid_vs_flat(robot: RobotLike | None = None, noise: float = 1e-4,
              {**zoh, "noise_q": noise, "seed": 1}),
         Case("flat without G (gravity as disturbance)", flat_feedback(gravity=False), traj,
              robot),
-        Case("PID + G, paper gains, SDIRK3 1 ms", pd(ki=PAPER_KI, gravity=True), traj, robot,
-             STIFF),
-        Case("PD + G, paper gains, SDIRK3 1 ms", pd(gravity=True), traj, robot, STIFF),
+        Case(f"PID + G, paper gains, {implicit}", pd(ki=PAPER_KI, gravity=True), traj, robot,
+             stiff),
+        Case(f"PD + G, paper gains, {implicit}", pd(gravity=True), traj, robot, stiff),
         Case("PID + G, paper gains, 1 kHz ZOH", pd(ki=PAPER_KI, gravity=True), traj, robot, zoh),
     ]
     return Scenario("tracking-pid-vs-flat", "Trajectory tracking: PID versus flat control",
