@@ -35,8 +35,9 @@ def test_sweep_declares_payload_mass_error_and_both_controllers():
 
 def test_rows_are_simulate_on_the_payload_and_scaled_model(robot):
     table = irb.sweep.run(robustness.robustness_sweep(runs=4), workers=2)
-    cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO,
-                                                         **robustness.OPTIONS)[0].cases}
+    scenario, options = irb.sim.scenarios.build(robustness.SCENARIO, **robustness.OPTIONS)
+    assert options == {"newton_tol": robustness.NEWTON_TOL}
+    cases = {c.label: c for c in scenario.cases}
     assert list(table["case"]) == [robustness.CASES[i % 2] for i in range(4)]
     for row in table.itertuples():
         case = cases[row.case]
@@ -44,7 +45,7 @@ def test_rows_are_simulate_on_the_payload_and_scaled_model(robot):
                                       * row.model_mass_scale)
         ctrl = dataclasses.replace(case.controller, model=model)
         res = irb.simulate(robot.with_payload(row.payload_mass), case.trajectory, ctrl,
-                           **case.defaults)
+                           **case.defaults, **options)
         assert row.status == res.status == "ok"
         assert row.max_error_rad == res.max_abs_error_rad
         assert row.peak_torque_nm == res.max_abs_torque_nm
@@ -53,14 +54,15 @@ def test_rows_are_simulate_on_the_payload_and_scaled_model(robot):
 def test_the_pid_case_is_the_paper_case_at_the_stated_step():
     """Only the step differs from the paper study's case (and its label says so); the
     paper study itself keeps 1 ms."""
-    sweep_cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO,
-                                                               **robustness.OPTIONS)[0].cases}
+    scenario, options = irb.sim.scenarios.build(robustness.SCENARIO, **robustness.OPTIONS)
+    sweep_cases = {c.label: c for c in scenario.cases}
     paper_cases = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO)[0].cases}
     coarse, fine = sweep_cases[robustness.CASES[1]], paper_cases[robustness.REFERENCE_CASE]
     assert robustness.CASES[1] == "PID + G, paper gains, SDIRK3 20 ms"
     assert coarse.defaults == {"integrator": "sdirk3", "dt": robustness.STIFF_STEP}
     assert fine.defaults == {"integrator": "sdirk3", "dt": 1e-3}
     assert coarse.controller == fine.controller and coarse.trajectory is not None
+    assert options == {"newton_tol": 1e-9}  # the flat runs (RK4) ignore it
     assert robustness.CASES[0] in paper_cases  # the flat case is the paper study's own
     assert not any("20 ms" in label for label in paper_cases)
 
@@ -86,15 +88,15 @@ def test_pid_max_error_at_the_sweep_step_agrees_with_1ms(robot):
 
 @pytest.mark.parametrize(("payload_kg", "scale"), [(0.0, 1.1), (6.0, 0.9)])
 def test_sdirk3_at_the_sweep_step_matches_radau(robot, payload_kg, scale):
-    """The PID + G loop at the sweep's step against Radau at tight tolerances (scipy: an
-    independent adaptive implicit method) on the same 20 ms sample grid, the whole 5 s."""
-    case = {c.label: c for c in irb.sim.scenarios.build(robustness.SCENARIO,
-                                                        **robustness.OPTIONS)[0].cases}[
-        robustness.CASES[1]]
+    """The PID + G loop at the sweep's step and Newton tolerance against Radau at tight
+    tolerances (scipy: an independent adaptive implicit method) on the same 20 ms sample
+    grid, the whole 5 s."""
+    scenario, options = irb.sim.scenarios.build(robustness.SCENARIO, **robustness.OPTIONS)
+    case = {c.label: c for c in scenario.cases}[robustness.CASES[1]]
     model = robot.with_parameters(inertial=robot.inertial_parameters * scale)
     ctrl = dataclasses.replace(case.controller, model=model)
     plant = robot.with_payload(payload_kg)
-    sdirk = irb.simulate(plant, case.trajectory, ctrl, **case.defaults)
+    sdirk = irb.simulate(plant, case.trajectory, ctrl, **case.defaults, **options)
     radau = irb.simulate(plant, case.trajectory, ctrl, dt=robustness.STIFF_STEP,
                          integrator="radau", rtol=1e-10, atol=1e-12)
     assert sdirk.ok and radau.ok, (sdirk.message, radau.message)

@@ -6,7 +6,6 @@ import argparse
 import time
 from pathlib import Path
 
-from ..identify.loop import LoopConfig, run_loop
 from ..robot import IRB140, Robot
 from ..study.identification import write_report
 from . import outputs, terminal
@@ -40,6 +39,9 @@ def identify(args: argparse.Namespace) -> int:
     outputs.need("scipy", "identify")
     outputs.need("matplotlib", "identify")
     robot = _robot(args.robot)
+    # here, not at the top: identify imports scipy.signal (~0.5 s every command would pay)
+    from ..identify.loop import LoopConfig, run_loop
+
     start = time.perf_counter()
     try:
         result = run_loop(robot, LoopConfig(seed=args.seed))

@@ -22,6 +22,7 @@ int irbfi_setup_valid(const irbf_sim* s, int need_loop)
         && s->integrator != IRBF_INT_SDIRK3) return 0;
     if (s->mode != IRBF_CONTROL_CONTINUOUS && s->mode != IRBF_CONTROL_ZOH) return 0;
     if (!(s->blowup > 0.0)) return 0;
+    if (!(s->newton_tol >= 0.0 && s->newton_tol <= 1e-3)) return 0;  /* NaN refused too */
     if (!need_loop) return 1;
     if (!s->control || !s->control->model || s->control->model->n != n) return 0;
     if (s->control->kind == IRBF_CTRL_EXTERNAL) return 0;

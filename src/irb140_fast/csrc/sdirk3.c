@@ -30,7 +30,12 @@
 #define NEWTON_MAX 8          /* iterations before refactoring with a fresh Jacobian */
 #define NEWTON_SLOW 3         /* more than this: refresh the Jacobian */
 #define THETA_REFRESH 0.002   /* a converged stage contracting slower: refresh the Jacobian */
-#define NEWTON_TOL 1e-12      /* on |dY| / (1 + |Y|) */
+#define NEWTON_TOL 1e-12      /* on |dY| / (1 + |Y|), unless s->newton_tol is set */
+/* With a looser s->newton_tol the iteration needs fewer contractions to reach it, so a
+ * slower rate is still cheap: a fresh J (a few residuals, a factorisation and an inverse)
+ * only pays below this rate. Measured on the robustness study's PID + G at 20 ms with a
+ * 1e-9 tolerance: Jacobians 220 -> 70 a run, 2.6 -> 1.8 ms. */
+#define THETA_REFRESH_LOOSE 0.05
 #define NEWTON_FLOOR 1e3      /* a stalled iteration below NEWTON_FLOOR * tol is round-off */
 #define NEWTON_DAMPED_MAX 20  /* full-Newton iterations of the last attempt of a stage */
 #define NEWTON_BACKTRACK 6    /* halvings of a damped Newton update */
@@ -67,12 +72,18 @@ static int sdirk_refactor(const irbf_sim* s, irbf_sim_state* st, const double* t
     return st->jac_valid ? IRBF_OK : IRBF_ERR_OUTPUT;
 }
 
+/* The Newton tolerance of s: its own, or NEWTON_TOL. */
+static double newton_tol(const irbf_sim* s)
+{
+    return s->newton_tol > 0.0 ? s->newton_tol : NEWTON_TOL;
+}
+
 /* Largest |v_i| / (tol (1 + |y_i|)) (NaN: infinite); *at receives its index. */
-static double scaled_norm(int m, const double* v, const double* y, int* at)
+static double scaled_norm(int m, const double* v, const double* y, double tol, int* at)
 {
     double worst = 0.0;
     for (int i = 0; i < m; ++i) {
-        double w = fabs(v[i]) / (NEWTON_TOL * (1.0 + fabs(y[i])));
+        double w = fabs(v[i]) / (tol * (1.0 + fabs(y[i])));
         if (!(w <= worst)) { worst = isnan(w) ? INFINITY : w; *at = i; }
     }
     return worst;
@@ -114,7 +125,7 @@ static int sdirk_newton(const irbf_sim* s, irbf_sim_state* st, const double* tau
         double d[3 * IRBF_MAX_DOF];
         irbfi_inverse_t_apply(st->jac_lu, m, r, d);
         for (int i = 0; i < m; ++i) y[i] += d[i];
-        double worst = scaled_norm(m, d, y, worst_at);
+        double worst = scaled_norm(m, d, y, newton_tol(s), worst_at);
         if (it > 1) {
             double theta = worst / previous;
             *theta_out = theta;
@@ -145,7 +156,7 @@ static int sdirk_newton_damped(const irbf_sim* s, irbf_sim_state* st, const doub
     double rt[3 * IRBF_MAX_DOF];
     int at = 0, rc = stage_residual(s, st, tau_held, ref, t, hg, base, y, r);
     if (rc != IRBF_OK) { *rc_out = rc; return SDIRK_FAILED; }
-    double res = scaled_norm(m, r, y, &at);
+    double res = scaled_norm(m, r, y, newton_tol(s), &at);
     for (int it = 1; it <= NEWTON_DAMPED_MAX; ++it) {
         if ((rc = sdirk_refactor(s, st, tau_held, t, y, hg)) != IRBF_OK) {
             *rc_out = rc;
@@ -157,10 +168,10 @@ static int sdirk_newton_damped(const irbf_sim* s, irbf_sim_state* st, const doub
             for (int i = 0; i < m; ++i) yt[i] = y[i] + lambda * dy[i];
             st->newton_iterations += 1;
             rc = stage_residual(s, st, tau_held, ref, t, hg, base, yt, rt);
-            res_t = rc == IRBF_OK ? scaled_norm(m, rt, yt, &at) : INFINITY;
+            res_t = rc == IRBF_OK ? scaled_norm(m, rt, yt, newton_tol(s), &at) : INFINITY;
             if (res_t < res) break;
         }
-        double step = lambda * scaled_norm(m, dy, y, worst_at);
+        double step = lambda * scaled_norm(m, dy, y, newton_tol(s), worst_at);
         if (!(res_t < res)) {  /* no decrease along the Newton direction */
             *worst_at = at;
             if (rc != IRBF_OK) *rc_out = rc;
@@ -219,7 +230,8 @@ static int step_sdirk3(const irbf_sim* s, irbf_sim_state* st, const double* tau_
             if (used == SDIRK_FAILED) return SDIRK_FAILED;
         }
         *rc_out = IRBF_OK;
-        if (used > NEWTON_SLOW || theta > THETA_REFRESH) {  /* J has aged */
+        const double refresh = s->newton_tol > NEWTON_TOL ? THETA_REFRESH_LOOSE : THETA_REFRESH;
+        if (used > NEWTON_SLOW || theta > refresh) {  /* J has aged */
             if (jac_here) refresh_next = 1;  /* already at this step start: at the next one */
             else st->jac_valid = 0;          /* refresh it for the next stage */
         }

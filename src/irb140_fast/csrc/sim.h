@@ -215,6 +215,12 @@ typedef struct irbf_sim {
     int fd_jacobian;                 /* SDIRK3's Newton Jacobian and irbf_sim_rhs_jacobian:
                                         0 analytic (default), 1 forward differences of the
                                         right-hand side (3n + 1 evaluations; the reference) */
+    double newton_tol;               /* SDIRK3's Newton tolerance on |dY| / (1 + |Y|), in
+                                        (0, 1e-3], or 0: 1e-12 (the default, far below any
+                                        step's truncation error). A looser one, for a long
+                                        step whose truncation error is far above it, also
+                                        keeps the Newton matrix while the iteration contracts
+                                        faster than 0.05 (else 0.002; see sdirk3.c) */
 } irbf_sim;
 
 /* Everything that changes during a run. Set t0, steps = 0 and x, then call irbf_sim_seed. */

@@ -70,12 +70,14 @@ class CSim:
         tau_limit: (n,) saturation or None; noise_q, noise_qd: (n,) std or None.
         fd_jacobian: SDIRK3's Newton Jacobian (and ``rhs_jacobian``) by forward differences
             of the right-hand side instead of analytically (the reference to compare with).
+        newton_tol: SDIRK3's Newton tolerance, or 0.0: the C default (1e-12).
     """
 
     def __init__(self, plant: RobotLike, controller: Controller | None,
                  trajectory: Trajectory | None, *, integrator: str, mode: str, dt: float,
                  substeps: int, tau_limit: np.ndarray | None, noise_q: np.ndarray | None,
-                 noise_qd: np.ndarray | None, blowup: float, fd_jacobian: bool = False) -> None:
+                 noise_qd: np.ndarray | None, blowup: float, fd_jacobian: bool = False,
+                 newton_tol: float = 0.0) -> None:
         ffi, lib, _ = plant.c_library
         self.ffi, self.lib, self.n = ffi, lib, plant.n
         self._keep: list[object] = [plant]
@@ -85,6 +87,7 @@ class CSim:
         s.integrator, s.mode = INTEGRATORS[integrator], MODES[mode]
         s.dt, s.substeps, s.blowup = dt, substeps, blowup
         s.fd_jacobian = int(bool(fd_jacobian))
+        s.newton_tol = newton_tol  # 0: the C default (1e-12)
         s.tau_limit = self._vector(tau_limit)
         s.q_lower, s.q_upper = plant_pointers.lower, plant_pointers.upper
         self._keep.append(plant_pointers)

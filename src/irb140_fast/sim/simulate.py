@@ -69,7 +69,7 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
              blowup: float = DEFAULT_BLOWUP,
              max_steps: int | None = None, rtol: float = 1e-10,
              atol: float = 1e-12, jacobian: str = "analytic",
-             record: bool = True) -> SimResult:
+             newton_tol: float | None = None, record: bool = True) -> SimResult:
     """Simulate ``robot`` tracking ``trajectory`` under ``controller``.
 
     Args:
@@ -105,6 +105,10 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
             controller model, chained through the control law; the task-space controller's
             acceleration by finite differences) or "fd" (forward differences of the whole
             right-hand side, 3n + 1 evaluations: the former method, for comparison).
+        newton_tol: sdirk3's Newton tolerance on |dY| / (1 + |Y|), in (0, 1e-3] (default
+            None: 1e-12, far below any step's truncation error); a looser one for a long
+            step costs fewer iterations and Jacobians (see csrc/sdirk3.c). Other
+            integrators ignore it.
         record: keep the sampled arrays (True); False keeps none (empty arrays) and reports
             the error and torque figures of every sample in ``SimResult.figures``, computed
             in the C loop (fixed-step integrators; not for a Cartesian path, whose tool
@@ -117,7 +121,7 @@ def simulate(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     """
     return _execute(_prepare(robot, trajectory, controller, duration, dt, integrator, control,
                              control_rate, q0, qd0, saturate, noise_q, noise_qd, seed, blowup,
-                             max_steps, rtol, atol, jacobian, record))
+                             max_steps, rtol, atol, jacobian, newton_tol, record))
 
 
 def simulate_many(calls: Sequence[Mapping[str, Any]],
@@ -194,7 +198,8 @@ def _prepare(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
              control: str, control_rate: float | None, q0: np.ndarray | None,
              qd0: np.ndarray | None, saturate: bool | np.ndarray, noise_q: ArrayLike | None,
              noise_qd: ArrayLike | None, seed: int, blowup: float, max_steps: int | None,
-             rtol: float, atol: float, jacobian: str, record: bool) -> _Run:
+             rtol: float, atol: float, jacobian: str, newton_tol: float | None,
+             record: bool) -> _Run:
     """The checks and C setup of ``simulate`` (its arguments, in its order)."""
     check_robot(robot)
     n = robot.n
@@ -233,9 +238,11 @@ def _prepare(robot: RobotLike, trajectory: Trajectory | CartesianPath | TaskRefe
     blowup = positive(blowup, "blowup")
     if jacobian not in ("analytic", "fd"):
         raise ValueError(f"jacobian: expected 'analytic' or 'fd', got {jacobian!r}")
+    tol = _newton_tol(newton_tol)
     csim = CSim(robot, ctrl, traj, integrator=integrator if integrator in INTEGRATORS else "rk4",
                 mode=control, dt=grid.dt, substeps=grid.substeps, tau_limit=limits,
-                noise_q=nq, noise_qd=nqd, blowup=blowup, fd_jacobian=jacobian == "fd")
+                noise_q=nq, noise_qd=nqd, blowup=blowup, fd_jacobian=jacobian == "fd",
+                newton_tol=tol)
     csim.reset(q0, qd0, grid.t0, int(seed))
     if adaptive and (nq is not None or nqd is not None):
         raise ValueError(f"noise_q/noise_qd: not supported with integrator={integrator!r}")
@@ -442,6 +449,22 @@ def _check_trajectory(trajectory: object, n: int) -> Trajectory:
     if trajectory.n != n:
         raise ValueError(f"trajectory: expected {n} joints like the robot, got {trajectory.n}")
     return trajectory
+
+
+#: The loosest Newton tolerance sdirk3 accepts (csrc/sim.h).
+MAX_NEWTON_TOL = 1e-3
+
+
+def _newton_tol(x: object) -> float:
+    """``newton_tol`` as the C field: 0.0 for None (the C default), else a float in
+    (0, MAX_NEWTON_TOL]."""
+    if x is None:
+        return 0.0
+    tol = positive(x, "newton_tol")
+    if tol > MAX_NEWTON_TOL:
+        raise ValueError(f"newton_tol: expected at most {MAX_NEWTON_TOL:g} (a relative "
+                         f"tolerance on the Newton update), got {tol!r}")
+    return tol
 
 
 def positive(x: object, name: str) -> float:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..identify.loop import LoopResult
+if TYPE_CHECKING:  # (identify imports scipy.signal: ~0.5 s the default study need not pay)
+    from ..identify.loop import LoopResult
 
 FIGURES = ("torques.png", "parameters.png", "tracking.png")
 

@@ -31,10 +31,16 @@ SCENARIO = "tracking-pid-vs-flat"
 #: The SDIRK3 step of the PID + G runs (s). L-stable, so the wrist's unresolved pole is damped
 #: at any step; the error itself is smooth on the 5 s trajectory: on draws of the sweep its
 #: max |e| agrees with the 1 ms run within MAX_ERROR_RTOL (tests/study/test_study_robustness,
-#: and every study re-runs a few of its runs at 1 ms: ``step_check``) at 1/7 of the cost.
+#: and every study re-runs a few of its runs at 1 ms: ``step_check``) at 1/7 of the cost
+#: (1/13 with NEWTON_TOL).
 STIFF_STEP = 0.02
-#: The scenario's builder options of the sweep: its PID + G case at STIFF_STEP.
-OPTIONS = {"stiff_step": STIFF_STEP}
+#: SDIRK3's Newton tolerance in the sweep (relative; the paper study's runs keep the C
+#: default 1e-12): 100 times below the 20 ms step's truncation error (~1e-7 rad), and it
+#: halves a PID + G run's cost (3.0 -> 1.65 ms: fewer iterations and Jacobians).
+NEWTON_TOL = 1e-9
+#: The sweep's options: the scenario builder's (its PID + G case at STIFF_STEP) and
+#: simulate's (NEWTON_TOL; the flat runs, RK4, ignore it).
+OPTIONS = {"stiff_step": STIFF_STEP, "newton_tol": NEWTON_TOL}
 #: flat at its digital rate, 1 ms step; PID + G continuous (its 1 kHz sampled loop is
 #: unstable on the wrist, see the tracking scenario) by SDIRK3 at STIFF_STEP.
 CASES = ("flat, 1 kHz zero-order hold", f"PID + G, paper gains, SDIRK3 {STIFF_STEP * 1e3:g} ms")
@@ -149,12 +155,13 @@ def _check_markdown(check: dict[str, Any]) -> str:
     rel = check["worst_relative_difference"]
     ok = "within" if rel <= check["rtol"] else "NOT within"
     return (f"The PID + G runs take SDIRK3 steps of {step:g} ms (samples every {step:g} ms; "
-            f"the paper study's scenario uses 1 ms): L-stable, and the error is smooth on "
-            f"the 5 s trajectory. Check: runs {check['runs']} (lightest and heaviest payload) "
-            f"re-run at 1 ms give max |e| {_list(check['max_error_rad_1ms'])} rad against "
+            f"Newton tolerance {NEWTON_TOL:g}; the paper study's scenario uses 1 ms and "
+            "1e-12): L-stable, and the error is smooth on the 5 s trajectory. Check: runs "
+            f"{check['runs']} (lightest and heaviest payload) re-run at 1 ms give max |e| "
+            f"{_list(check['max_error_rad_1ms'])} rad against "
             f"{_list(check['max_error_rad'])} rad, a relative difference of {rel:.1e}, "
             f"{ok} the stated {check['rtol']:g} (per joint the step's truncation error is "
-            f"about 1e-7 rad, seen only on the wrist's tiny errors).")
+            "about 1e-7 rad, seen only on the wrist's tiny errors).")
 
 
 def _list(values: list[float]) -> str:

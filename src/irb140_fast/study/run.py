@@ -15,7 +15,6 @@ import numpy as np
 
 from .._typing import RobotLike, TextSink
 from ..errors import ScenarioRefusedError
-from ..identify.loop import run_loop
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
@@ -27,6 +26,7 @@ from .identification import write_report
 from .plots import warm_up
 
 if TYPE_CHECKING:
+    from ..identify.loop import LoopResult
     from ..robot import Robot
 
 #: Scenarios whose first valid run is also drawn as a GIF of the arm.
@@ -153,6 +153,14 @@ def _robustness(out: Path, robot: RobotLike, dpi: int,
         stream.write(f"robustness study: {RUNS} runs (payload, mass errors) on threads\n")
         stream.flush()
     return run_robustness(out, robot=robot, dpi=dpi)
+
+
+def run_loop(robot: Robot) -> LoopResult:
+    """``identify.loop.run_loop``, imported when run: identify imports scipy.signal (~0.5 s),
+    which the default study does not need and ``--all`` imports in the child that runs it."""
+    from ..identify.loop import run_loop as loop
+
+    return loop(robot)
 
 
 def _identification_job(out: Path, robot: Robot, dpi: int) -> Callable[[], dict]:

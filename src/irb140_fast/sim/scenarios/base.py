@@ -23,7 +23,8 @@ from .requirements import limit_problems
 
 #: Keyword options that go to ``simulate`` (the rest configure the scenario).
 SIM_OPTIONS = {"duration", "dt", "control", "control_rate", "integrator", "saturate", "noise_q",
-               "noise_qd", "seed", "blowup", "max_steps", "rtol", "atol", "q0", "qd0"}
+               "noise_qd", "seed", "blowup", "max_steps", "rtol", "atol", "q0", "qd0",
+               "newton_tol"}
 
 
 @dataclass
