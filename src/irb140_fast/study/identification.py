@@ -133,6 +133,8 @@ def _figures(out: Path, result: LoopResult, dpi: int) -> list[str]:
     axes[0, 0].legend(loc="upper right", ncol=3, fontsize=8)
     axes[-1, 0].set_xlabel("t (s), validation trajectory")
     fig.suptitle("Validation: measured torque against the models' predictions")
+    height = fig.get_size_inches()[1]
+    fig.subplots_adjust(bottom=0.55 / height, top=1 - 0.45 / height, hspace=0.15)
     names.append(_save(fig, out / FIGURES[0], dpi, plt))
 
     ident, truth = result.identification, result.true_base()
@@ -162,7 +164,11 @@ def _figures(out: Path, result: LoopResult, dpi: int) -> list[str]:
 
 
 def _save(fig: Any, path: Path, dpi: int, plt: Any) -> str:
-    fig.tight_layout()
+    # Fixed margins (the torques figure sets its own vertical ones): tight_layout measured
+    # every tick label first, 40 % of these figures' drawing time.
+    fig.subplots_adjust(left=0.08, right=0.98)
+    if len(fig.axes) == 1:
+        fig.subplots_adjust(bottom=0.12, top=0.92)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path.name
