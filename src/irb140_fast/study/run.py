@@ -78,30 +78,23 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     out.mkdir(parents=True, exist_ok=True)
     if robot is None:
         robot = IRB140()
-    # The identification loop and its figures need nothing of the rest: a child runs them
-    # from the start, forked before any thread of this process exists.
-    ident_job = Forked(_identification_job(out, cast("Robot", robot), dpi)) \
-        if identification else None
-    warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
-    warming.start()
-    names = list(PAPER_STUDY) if names is None else names
-    built, refused = [], []
-    for name in names:  # each once: task references take IK
-        try:
-            built.append(build(name, robot)[0])
-        except ScenarioRefusedError as exc:  # listed in the summary, not a crash
-            refused.append({"scenario": name, "requirements": exc.unmet})
-    bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
-        if progress else None
-    reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
-    warming.join()
-    figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
+    ident_job = None
+    if identification:
+        # The identification loop and its figures need nothing of the rest: a child runs
+        # them from here on, forked before any thread of this process exists and after
+        # matplotlib's import, which it shares instead of paying again.
+        warm_up()
+        ident_job = Forked(_identification_job(out, cast("Robot", robot), dpi))
+    try:
+        reports, refused, figures, extra = _scenarios(
+            out, robot, list(PAPER_STUDY) if names is None else names, progress, dpi, stream,
+            robustness, warm=ident_job is None)
+        ident = ident_job.result() if ident_job is not None else None
+    except BaseException:
+        if ident_job is not None:  # no child left behind, writing on
+            ident_job.discard()
+        raise
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
-    tracked = any(rep.scenario.name == "tracking-pid-vs-flat" for rep in reports)
-    # After the drawing, not beside it: measured, the sweep's two threads beside a drawing
-    # child took more CPU in all and the study longer than the two in turn.
-    extra = (_robustness(out, robot, dpi, stream if progress else None)
-             if robustness and tracked else None)  # its scenario refused: not run either
     notes = study_notes(robot)
     summary = {
         "robot": robot.name,
@@ -116,8 +109,7 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     if extra is not None:
         summary["robustness"] = {k: v for k, v in extra.items() if k != "markdown"}
     ident_md = ""
-    if ident_job is not None:
-        ident = ident_job.result()
+    if ident is not None:
         summary["identification"] = ident
         ident_md = _identification_markdown(ident)
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
@@ -126,6 +118,36 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     text = text if extra is None else text + "\n" + extra["markdown"]
     (out / "summary.md").write_text(text + ident_md)
     return summary
+
+
+def _scenarios(out: Path, robot: RobotLike, names: list[str], progress: bool, dpi: int,
+               stream: TextSink | None, robustness: bool, warm: bool
+               ) -> tuple[list[ScenarioReport], list[dict], dict[str, list], dict | None]:
+    """(reports, refused scenarios, figure names per scenario, the robustness entry or
+    None) of run_study: every scenario run and drawn, then the sweep; ``warm``: import
+    matplotlib in a thread beside the simulations (else it is imported already)."""
+    warming = None
+    if warm:
+        warming = threading.Thread(target=warm_up, daemon=True)  # beside the C simulations
+        warming.start()
+    built, refused = [], []
+    for name in names:  # each once: task references take IK
+        try:
+            built.append(build(name, robot)[0])
+        except ScenarioRefusedError as exc:  # listed in the summary, not a crash
+            refused.append({"scenario": name, "requirements": exc.unmet})
+    bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
+        if progress else None
+    reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
+    if warming is not None:
+        warming.join()
+    figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
+    tracked = any(rep.scenario.name == "tracking-pid-vs-flat" for rep in reports)
+    # After the drawing, not beside it: measured, the sweep's two threads beside a drawing
+    # child took more CPU in all and the study longer than the two in turn.
+    extra = (_robustness(out, robot, dpi, stream if progress else None)
+             if robustness and tracked else None)  # its scenario refused: not run either
+    return reports, refused, figures, extra
 
 
 def _identification_markdown(ident: dict) -> str:
