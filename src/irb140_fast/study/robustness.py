@@ -46,8 +46,9 @@ OPTIONS = {"stiff_step": STIFF_STEP, "newton_tol": NEWTON_TOL}
 CASES = ("flat, 1 kHz zero-order hold", f"PID + G, paper gains, SDIRK3 {STIFF_STEP * 1e3:g} ms")
 #: The same case at the paper study's 1 ms step: the reference of ``step_check``.
 REFERENCE_CASE = "PID + G, paper gains, SDIRK3 1 ms"
-#: Relative agreement of the PID + G max |e| at STIFF_STEP with the 1 ms run (measured
-#: worst on 10 draws: 1e-5, the sampling of the max at 50 Hz instead of 1 kHz).
+#: Relative agreement of the PID + G max |e| at STIFF_STEP and NEWTON_TOL with the 1 ms,
+#: 1e-12 run (measured over the sweep's 500 PID + G runs: worst 1.9e-5, median 9e-8, worst
+#: 1.8e-7 rad; mostly the max sampled at 50 Hz instead of 1 kHz).
 MAX_ERROR_RTOL = 1e-4
 #: Per joint, the step's truncation error (rad): it shows on the wrist's tiny errors (measured
 #: ~1e-7 rad against Radau, tests/study/test_study_robustness.py); the max |e| the study
