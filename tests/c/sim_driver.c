@@ -352,6 +352,12 @@ static void bad_setups(unsigned* seed)
     b = s.sim; b.mode = IRBF_CONTROL_ZOH + 1; rejected(&b, "unknown mode");
     b = s.sim; b.blowup = 0.0; rejected(&b, "blowup 0");
     b = s.sim; b.blowup = NAN; rejected(&b, "blowup NaN");
+    const double tols[] = {-1e-9, 2e-3, NAN, INFINITY};  /* SDIRK3's Newton tolerance */
+    for (int i = 0; i < 4; ++i) {
+        b = s.sim;
+        b.newton_tol = tols[i];
+        rejected(&b, "bad newton_tol");
+    }
     b = s.sim; b.plant = NULL; rejected(&b, "no plant");
     b = s.sim; b.control = NULL; rejected(&b, "no controller");
     b = s.sim; b.traj = NULL; rejected(&b, "no trajectory");
