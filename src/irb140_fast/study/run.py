@@ -15,17 +15,18 @@ import numpy as np
 
 from .._typing import RobotLike, TextSink
 from ..errors import ScenarioRefusedError
-from ..identify.loop import run_loop
 from ..robot import IRB140
 from ..sim.controllers import PAPER_K0, PAPER_K1, error_poles
 from ..sim.scenarios import PAPER_STUDY, ScenarioReport, build, run_cases
 from ..sim.scenarios.requirements import is_irb140
 from . import render
 from .animation import animate_report
+from .forked import Forked, json_default
 from .identification import write_report
 from .plots import warm_up
 
 if TYPE_CHECKING:
+    from ..identify.loop import LoopResult
     from ..robot import Robot
 
 #: Scenarios whose first valid run is also drawn as a GIF of the arm.
@@ -73,28 +74,27 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     ``robustness``, also the payload / mass-error sweep (``study.robustness``: 1,000 runs,
     needs pandas) after the scenarios."""
     start = time.perf_counter()
-    warming = threading.Thread(target=warm_up, daemon=True)  # overlaps the C simulations
-    warming.start()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if robot is None:
         robot = IRB140()
-    names = list(PAPER_STUDY) if names is None else names
-    built, refused = [], []
-    for name in names:  # each once: task references take IK
-        try:
-            built.append(build(name, robot)[0])
-        except ScenarioRefusedError as exc:  # listed in the summary, not a crash
-            refused.append({"scenario": name, "requirements": exc.unmet})
-    bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
-        if progress else None
-    reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
-    warming.join()
-    figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
+    ident_job = None
+    if identification:
+        # The identification loop and its figures need nothing of the rest: a child runs
+        # them from here on, forked before any thread of this process exists and after
+        # matplotlib's import, which it shares instead of paying again.
+        warm_up()
+        ident_job = Forked(_identification_job(out, cast("Robot", robot), dpi))
+    try:
+        reports, refused, figures, extra = _scenarios(
+            out, robot, list(PAPER_STUDY) if names is None else names, progress, dpi, stream,
+            robustness, warm=ident_job is None)
+        ident = ident_job.result() if ident_job is not None else None
+    except BaseException:
+        if ident_job is not None:  # no child left behind, writing on
+            ident_job.discard()
+        raise
     sim_time = sum(r.wall_time_s for rep in reports for _, r in rep.runs)
-    tracked = any(rep.scenario.name == "tracking-pid-vs-flat" for rep in reports)
-    extra = (_robustness(out, robot, dpi, stream if progress else None)
-             if robustness and tracked else None)  # its scenario refused: not run either
     notes = study_notes(robot)
     summary = {
         "robot": robot.name,
@@ -109,16 +109,45 @@ def run_study(out: str | Path, robot: RobotLike | None = None, names: list[str] 
     if extra is not None:
         summary["robustness"] = {k: v for k, v in extra.items() if k != "markdown"}
     ident_md = ""
-    if identification:
-        ident = write_report(out / "identification", run_loop(cast("Robot", robot)), dpi=dpi)
+    if ident is not None:
         summary["identification"] = ident
         ident_md = _identification_markdown(ident)
     summary["wall_time_s"] = time.perf_counter() - start  # everything but writing the summary
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=json_default))
     text = _markdown(summary, reports, figures, notes, robot)
     text = text if extra is None else text + "\n" + extra["markdown"]
     (out / "summary.md").write_text(text + ident_md)
     return summary
+
+
+def _scenarios(out: Path, robot: RobotLike, names: list[str], progress: bool, dpi: int,
+               stream: TextSink | None, robustness: bool, warm: bool
+               ) -> tuple[list[ScenarioReport], list[dict], dict[str, list], dict | None]:
+    """(reports, refused scenarios, figure names per scenario, the robustness entry or
+    None) of run_study: every scenario run and drawn, then the sweep; ``warm``: import
+    matplotlib in a thread beside the simulations (else it is imported already)."""
+    warming = None
+    if warm:
+        warming = threading.Thread(target=warm_up, daemon=True)  # beside the C simulations
+        warming.start()
+    built, refused = [], []
+    for name in names:  # each once: task references take IK
+        try:
+            built.append(build(name, robot)[0])
+        except ScenarioRefusedError as exc:  # listed in the summary, not a crash
+            refused.append({"scenario": name, "requirements": exc.unmet})
+    bar: Callable | None = _Progress(sum(len(sc.cases) for sc in built), stream) \
+        if progress else None
+    reports = [run_cases(scenario, scenario.cases, progress=bar) for scenario in built]
+    if warming is not None:
+        warming.join()
+    figures = _draw_all({rep.scenario.name: rep for rep in reports}, out, dpi)
+    tracked = any(rep.scenario.name == "tracking-pid-vs-flat" for rep in reports)
+    # After the drawing, not beside it: measured, the sweep's two threads beside a drawing
+    # child took more CPU in all and the study longer than the two in turn.
+    extra = (_robustness(out, robot, dpi, stream if progress else None)
+             if robustness and tracked else None)  # its scenario refused: not run either
+    return reports, refused, figures, extra
 
 
 def _identification_markdown(ident: dict) -> str:
@@ -148,13 +177,27 @@ def _robustness(out: Path, robot: RobotLike, dpi: int,
     return run_robustness(out, robot=robot, dpi=dpi)
 
 
+def run_loop(robot: Robot) -> LoopResult:
+    """``identify.loop.run_loop``, imported when run: identify imports scipy.signal (~0.5 s),
+    which the default study does not need and ``--all`` imports in the child that runs it."""
+    from ..identify.loop import run_loop as loop
+
+    return loop(robot)
+
+
+def _identification_job(out: Path, robot: Robot, dpi: int) -> Callable[[], dict]:
+    def job() -> dict:
+        return write_report(out / "identification", run_loop(robot), dpi=dpi)
+    return job
+
+
 def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[str, list]:
     """Draw every scenario's figures and the ANIMATED scenarios' GIFs, half of the jobs in
     a forked child where fork exists.
 
-    Drawing is ~80 % of the study's wall time and the machine has two cores; matplotlib is
-    imported before the fork and no other thread runs then, so the child is safe. The GIFs
-    (the longest jobs) come first so that each process gets a share of them.
+    Drawing is ~80 % of the default study's wall time and the machine has two cores;
+    matplotlib is imported before the fork and no other thread runs then, so the child is
+    safe. The GIFs (the longest jobs) come first so that each process gets a share of them.
     """
     jobs = [(n, "gif") for n in reports if n in ANIMATED] + [(n, "png") for n in reports]
 
@@ -164,26 +207,13 @@ def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[s
     mine, theirs = jobs[0::2], jobs[1::2]
     if not hasattr(os, "fork") or len(jobs) < 2:
         return _by_scenario(reports, draw(jobs))
-    read_fd, write_fd = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # child: draw, report the file names, never return into the caller
-        code = 1
-        try:
-            os.close(read_fd)
-            with os.fdopen(write_fd, "w") as pipe:
-                json.dump(draw(theirs), pipe)
-            code = 0
-        finally:
-            os._exit(code)
-    os.close(write_fd)
+    child = Forked(lambda: draw(theirs))
     try:
         done = draw(mine)
-    finally:
-        with os.fdopen(read_fd) as pipe:
-            text = pipe.read()
-        _, status = os.waitpid(pid, 0)
-    done += draw(theirs) if status != 0 or not text else json.loads(text)
-    return _by_scenario(reports, done)
+    except BaseException:
+        child.discard()
+        raise
+    return _by_scenario(reports, done + child.result())
 
 
 def _draw(report: ScenarioReport, kind: str, stem: Path, dpi: int) -> list[str]:
@@ -198,14 +228,6 @@ def _by_scenario(reports: dict, done: list[list]) -> dict[str, list]:
     """Each scenario's files, figures first, in the study's order."""
     files = {(n, kind): names for n, kind, names in done}
     return {n: files[(n, "png")] + files.get((n, "gif"), []) for n in reports}
-
-
-def _json_default(x: object) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 def _markdown(summary: dict, reports: list[ScenarioReport], figures: dict, notes: dict,
