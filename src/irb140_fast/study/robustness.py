@@ -24,6 +24,7 @@ from ..robot import Robot
 from ..sweep import Sweep, grid, uniform
 from ..sweep.driver import run
 from ..sweep.figures import distribution_figure, parameter_figure
+from ..sweep.runner import run_many, setup_of
 from ..sweep.summary import QUANTILES
 from .forked import Forked
 
@@ -105,8 +106,6 @@ def step_check(table: pd.DataFrame, robot: Robot | None = None,
                runs: int = CHECKED_RUNS) -> dict[str, Any]:
     """Re-run ``runs`` of the sweep's ok PID + G runs (the lightest and heaviest payloads) at
     the 1 ms step: their max |e| and the worst relative difference from the sweep's."""
-    from ..sweep.runner import run_many, setup_of
-
     pid = table[(table["case"] == CASES[1]) & (table["status"] == "ok")]
     pid = pid.sort_values("payload_mass", kind="stable")
     rows = pid.iloc[np.unique(np.linspace(0, len(pid) - 1, runs).round().astype(int))] \
