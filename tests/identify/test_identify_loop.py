@@ -10,6 +10,7 @@ from support.pin_regressor import PinRegressorRobot
 
 from irb140_fast.identify.loop import LoopConfig, run_loop
 from irb140_fast.study import run as study_run
+from irb140_fast.study.identification import summary as identification_summary
 
 CONFIG = LoopConfig()
 
@@ -80,6 +81,24 @@ def test_tracking_with_the_identified_model(loop):
     assert err["true"] < err["identified"] < 0.25 * err["nominal"], err
     print(f"tracking RMS error, rad: {err}; identified/true = "
           f"{err['identified'] / err['true']:.3g}")
+
+
+def test_tracking_error_shrinks_with_the_model_error(loop):
+    """The sensitivity runs: a model true + s (identified − true) tracks worse the larger s,
+    between the true model's error (s → 0) and the identified one's (s = 1); the report
+    carries the table (fractions, errors, ratios to the true model)."""
+    true = loop.tracking["true"].rms_error_rad
+    ident = loop.tracking["identified"].rms_error_rad
+    fractions = sorted(loop.sensitivity, reverse=True)
+    assert fractions == [0.3, 0.1, 0.03, 0.01]
+    errs = [loop.sensitivity[s].rms_error_rad for s in fractions]
+    assert all(loop.sensitivity[s].ok for s in fractions)
+    assert ident > errs[0] and all(a > b for a, b in zip(errs, errs[1:])) and errs[-1] > true
+    rows = identification_summary(loop)["tracking_sensitivity"]
+    assert [r["fraction"] for r in rows] == fractions
+    assert rows[-1]["ratio_to_true"] == pytest.approx(errs[-1] / true)
+    print("sensitivity s -> identified-like / true:",
+          {r["fraction"]: round(r["ratio_to_true"], 3) for r in rows})
 
 
 def test_paper_all_writes_the_loop(loop, tmp_path, monkeypatch):

@@ -19,7 +19,8 @@
 5. (the IRB 140 only) track the paper's trajectory on the true plant with the paper's flat
    control, its model the nominal, the identified and the true one (the simulator's
    controller theta), sampled at ``rate`` Hz through a zero-order hold with the same σ_q
-   on the measured q.
+   on the measured q; and with models part-way between the true and the identified one
+   (:data:`SENSITIVITY`), which show how the tracking error shrinks with the model error.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from ..errors import ModelWarning
 from ..robot import Robot
 from ..sim.blas_threads import one_blas_thread
 from ..sim.controllers import flat_feedback, gains_from_bandwidth
+from ..sim.result import SimResult
 from ..sim.scenarios.requirements import is_irb140
 from ..sim.simulate import simulate
 from ..sim.trajectory import paper_trajectory
@@ -45,6 +47,11 @@ from .measurements import from_measurements
 #: rad/s: the experiment's tracking bandwidth (the paper's gains are too soft to drag a
 #: wrist with unmodelled friction along the excitation).
 EXPERIMENT_BANDWIDTH = 30.0
+#: Fractions s of the identified model's parameter error kept in the sensitivity runs: the
+#: controller's model is true + s (identified − true) (all 13n parameters), so that the
+#: report shows how much better than this data allows an identification would have to be
+#: for a given tracking error (s = 1 is the identified model, s = 0 the true one).
+SENSITIVITY = (0.3, 0.1, 0.03, 0.01)
 #: Armature the nominal and the true robot share (kg·m², a catalogue value), per joint of
 #: a 6-joint arm; other robots get 1 % of their largest nominal link inertia.
 ARMATURE_6 = (0.05, 0.05, 0.02, 0.005, 0.005, 0.002)
@@ -101,6 +108,8 @@ class LoopResult:
     nominal_predicted: np.ndarray
     tracking: dict = field(default_factory=dict)  # model name -> SimResult
     timings_s: dict = field(default_factory=dict)
+    #: s -> SimResult of the model true + s (identified − true) (:data:`SENSITIVITY`)
+    sensitivity: dict = field(default_factory=dict)
 
     def validation_rms(self, against: str = "measured") -> np.ndarray:
         """(n,) RMS of identified − measured (or − "true", noise-free) validation torques."""
@@ -181,13 +190,32 @@ def _run_loop(robot: Robot, config: LoopConfig) -> LoopResult:
     mark = time.perf_counter()
     reference = paper_trajectory() if is_irb140(robot) else None  # planned for it
     if reference is not None:
+        def track(model: Robot) -> SimResult:
+            return simulate(true, reference, flat_feedback(model=model), control="zoh",
+                            control_rate=config.rate, noise_q=config.sigma_q,
+                            seed=config.seed)
+
         for name, model in (("nominal", nominal), ("identified", identified), ("true", true)):
-            result.tracking[name] = simulate(true, reference, flat_feedback(model=model),
-                                             control="zoh", control_rate=config.rate,
-                                             noise_q=config.sigma_q, seed=config.seed)
+            result.tracking[name] = track(model)
+        for s in SENSITIVITY:
+            result.sensitivity[s] = track(_between(true, identified, s))
     clock["tracking"] = time.perf_counter() - mark
     clock["total"] = time.perf_counter() - start
     return result
+
+
+def _between(true: Robot, identified: Robot, s: float) -> Robot:
+    """The model true + s (identified − true), every standard parameter (validation only
+    warns: an unconstrained estimate need not be physically consistent)."""
+    def mix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a + s * (b - a)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ModelWarning)
+        return true.with_parameters(
+            inertial=mix(true.inertial_parameters, identified.inertial_parameters),
+            friction=mix(true.friction_parameters, identified.friction_parameters),
+            validate=False)
 
 
 def _experiment(nominal: Robot, true: Robot, base: BaseParameters, config: LoopConfig,

@@ -44,8 +44,20 @@ def summary(result: LoopResult) -> dict:
             result.tracking["identified"].rms_error_rad / result.tracking["true"].rms_error_rad
             if result.tracking else None),
         "tracking": track,
+        "tracking_sensitivity": _sensitivity(result),
         "timings_s": result.timings_s,
     }
+
+
+def _sensitivity(result: LoopResult) -> list[dict]:
+    """Per fraction s of the identified model's parameter error kept, the tracking RMS error
+    and its ratio to the true model's."""
+    if not result.tracking:
+        return []
+    true = result.tracking["true"].rms_error_rad
+    return [{"fraction": s, "status": r.status, "rms_error_rad": r.rms_error_rad,
+             "ratio_to_true": r.rms_error_rad / true}
+            for s, r in sorted(result.sensitivity.items(), reverse=True)]
 
 
 def write_report(out: str | Path, result: LoopResult, dpi: int = 80) -> dict:
@@ -101,6 +113,17 @@ def markdown(data: dict) -> str:
                   "joint turns a model torque error δτ into about δτ / (M_jj k0); for joint 6 "
                   "(M66 ≈ 0.002 kg·m²) 12.5 rad per N·m, while 10 s of σ_τ = 0.5 N·m data pin "
                   "its friction to ~5e-3 N·m.", ""]
+        rows = data["tracking_sensitivity"]
+        if rows:
+            lines += ["How good the model must be: the controller's model true + s (identified "
+                      "− true), every parameter's error scaled by s (an unbiased estimate's "
+                      "error scales as σ_τ / √samples):", "",
+                      "| s | RMS error (rad) | / true |", "|---|---|---|",
+                      f"| 1 (identified) | {data['tracking']['identified']['rms_error_rad']:.3g} "
+                      f"| {ratio:.3g} |"]
+            lines += [f"| {r['fraction']:g} | {r['rms_error_rad']:.3g} | "
+                      f"{r['ratio_to_true']:.3g} |" for r in rows]
+            lines += [""]
     else:
         lines += ["No tracking comparison: the paper's trajectory is planned for the IRB 140.", ""]
     lines += [f"![{name}]({name})" for name in data["figures"]] + [""]
