@@ -75,12 +75,8 @@ def forward_pass(p: Program, chain: Chain, s: Symbols, loc: list[Local], qd: lis
         else:
             w, wd = w_in, wd_in
             vd = add(p, vd, scale(p, 2 * v1, cross(p, w, a)), scale(p, a1, a))
-        if khalil:
-            U, products = u_matrix(p, w, wd)
-            out.append(Motion(w, wd, vd, U, products))
-        else:
-            U = None
-            out.append(Motion(w, wd, vd, None))
+        U, products = u_matrix(p, w, wd) if khalil else (None, None)
+        out.append(Motion(w, wd, vd, U, products))
     return out
 
 

@@ -48,21 +48,23 @@ def _slidable(chain: Chain) -> list[bool]:
     return out
 
 
-def _offsets(chain: Chain, lam: np.ndarray) -> list[np.ndarray]:
-    """The slid translations p_i − λ_(i−1) a_(i−1) + λ_i R_i a_i (tiny components → 0)."""
-    out = []
-    for i, j in enumerate(chain.joints):
-        p = np.asarray(j.translation, dtype=float).copy()
-        if i > 0:
-            p -= lam[i - 1] * np.asarray(chain.joints[i - 1].axis, dtype=float)
-        p += lam[i] * (np.asarray(j.rotation, dtype=float) @ np.asarray(j.axis, dtype=float))
-        p[np.abs(p) < ZERO] = 0.0
-        out.append(p)
+def _offset(p: np.ndarray, lam: float, direction: np.ndarray) -> np.ndarray:
+    """p + λ R_i a_i, p the translation with the parent's slide taken off (tiny → 0)."""
+    out = p + lam * direction
+    out[np.abs(out) < ZERO] = 0.0
     return out
 
 
-def _cost(p: np.ndarray) -> int:
-    return int(np.count_nonzero(p))
+def _offsets(chain: Chain, lam: np.ndarray) -> list[np.ndarray]:
+    """The slid translations p_i − λ_(i−1) a_(i−1) + λ_i R_i a_i."""
+    out = []
+    for i, j in enumerate(chain.joints):
+        p = np.asarray(j.translation, dtype=float)
+        if i > 0:
+            p = p - lam[i - 1] * np.asarray(chain.joints[i - 1].axis, dtype=float)
+        out.append(_offset(p, lam[i], np.asarray(j.rotation, dtype=float)
+                           @ np.asarray(j.axis, dtype=float)))
+    return out
 
 
 def slides(chain: Chain) -> np.ndarray:
@@ -91,9 +93,7 @@ def slides(chain: Chain) -> np.ndarray:
                     k = int(np.argmax(np.abs(axes[i])))
                     cands.add(trans[i + 1][k] / axes[i][k])  # the next joint's along it
             for lam in cands:
-                here = p + lam * dirs[i]
-                here[np.abs(here) < ZERO] = 0.0
-                c = cost + (_cost(here) if i else 0)
+                c = cost + (int(np.count_nonzero(_offset(p, lam, dirs[i]))) if i else 0)
                 key = (c, size + abs(lam), path + (lam,))
                 best = new.get(lam)
                 if best is None or key[:2] < best[:2]:

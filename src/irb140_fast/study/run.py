@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
 import threading
 import time
@@ -205,9 +204,9 @@ def _draw_all(reports: dict[str, ScenarioReport], out: Path, dpi: int) -> dict[s
         return [[n, kind, _draw(reports[n], kind, out / n, dpi)] for n, kind in share]
 
     mine, theirs = jobs[0::2], jobs[1::2]
-    if not hasattr(os, "fork") or len(jobs) < 2:
+    if len(jobs) < 2:
         return _by_scenario(reports, draw(jobs))
-    child = Forked(lambda: draw(theirs))
+    child = Forked(lambda: draw(theirs))  # without fork: drawn here by child.result()
     try:
         done = draw(mine)
     except BaseException:
