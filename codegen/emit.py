@@ -26,6 +26,7 @@ from .derive import derive_source
 from .kernels import KERNELS, Kernel
 from .lanes import LANE_KERNELS, THETA_LANE_KERNELS, gather_trig, scalar_trig, vector_body
 from .program import Program, live_assignments
+from .reassociate import reassociate
 from .regressor_base import base_columns, sizes
 from .spec import IK_FUNCTIONS, IK_SOLUTIONS
 from .symbols import Symbols
@@ -47,6 +48,13 @@ class Emitted:
     ops: dict = field(default_factory=dict)
 
 
+# Kernels printed in the order their programs were built (:mod:`.reassociate` regroups the
+# rest): the regressors' values, bit for bit, set the identification's excitation design
+# (SLSQP makes it sensitive to the last bit), and fk's tool frame is fk_all's last frame,
+# bit for bit (fk_all's frames are outputs, so its sums would be regrouped otherwise).
+KEEP_ORDER = frozenset({"regressor", "regressor_base", "fk", "fk_all"})
+
+
 def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     """One kernel: (header declaration block, C definition block, op counts)."""
     n, dims = chain.n, sizes(chain)
@@ -62,15 +70,18 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     used = {s.name.split("[")[0] for e in flat + [e for _, e in live_assignments(prog, flat)]
             for s in e.free_symbols} | (tail.reads if tail else set())
     trig, live, flat = gather_trig(live_assignments(prog, flat), flat)
+    if k.name not in KEEP_ORDER:
+        live, flat = reassociate(live, flat)
     per_arg, at = [], 0
     for (name, _), exprs in zip(targets, outputs):
         per_arg.append((name, flat[at:at + len(exprs)]))
         at += len(exprs)
     pr = CPrinter()
     lines = (tail.declarations() if tail else []) + scalar_trig(trig, pr)
-    lines += [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
-    lines += [f"    {name}[{i}] = {pr(e)};" for name, exprs in per_arg for i, e in enumerate(exprs)]
-    lines += list(tail.lines) if tail else []
+    stores = [(name, i, e) for name, exprs in per_arg for i, e in enumerate(exprs)]
+    lines += _interleaved(live, stores, pr) if not tail else (
+        [f"    const double {sym.name} = {pr(e)};" for sym, e in live]
+        + [f"    {name}[{i}] = {pr(e)};" for name, i, e in stores] + list(tail.lines))
     pr.ops.update(tail.ops if tail else {})
     unused = [f"    (void){a.name};" for a in k.spec.shared + k.inputs if a.name not in used]
     lanes = k.name in LANE_KERNELS
@@ -93,6 +104,23 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
     return decl, defn, ops
 
 
+def _interleaved(live: list, stores: list, pr: CPrinter) -> list[str]:
+    """The assignments, each output stored just after the last value it reads (outputs
+    that read none first): held to the end, the regressor's 183 computed entries spill,
+    and its FP stores are what bounds it (llvm-mca); 8 % faster measured. The eval's
+    pointers are restrict: the public entry copies inputs that overlap the output."""
+    at = {sym: k for k, (sym, _) in enumerate(live)}
+    after: dict[int, list[str]] = {}
+    for name, i, e in stores:
+        k = max((at[x] for x in sp.sympify(e).free_symbols if x in at), default=-1)
+        after.setdefault(k, []).append(f"    {name}[{i}] = {pr(e)};")
+    lines = after.get(-1, [])
+    for k, (sym, e) in enumerate(live):
+        lines.append(f"    const double {sym.name} = {pr(e)};")
+        lines += after.get(k, [])
+    return lines
+
+
 def _theta_batch_decl(k: Kernel, prefix: str, fill: dict) -> str:
     return (f"/* {prefix}_{k.name}_batch with a model vector per row: theta is count x n_theta "
             "(the rows\n * of every other argument as in the batch). */\n"
@@ -112,6 +140,8 @@ def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
     checks = " || ".join(f"!irbf_finite({a.name}, {a.length(n, dims)})" for a in k.inputs)
     out_ok = " && ".join(f"irbf_finite({a.name}, {a.length(n, dims)})" for a in k.outputs)
     args = ", ".join(a.name for a in shared + k.inputs + k.outputs)
+    eparams = [f"const double* restrict {a.name}" for a in shared + k.inputs]
+    eparams += [f"double* restrict {a.name}" for a in k.outputs]
 
     def strided(row: str) -> str:
         return ", ".join([a.name for a in shared]
@@ -123,6 +153,7 @@ def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
 
     return dict(
         prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
+        eparams=", ".join(eparams), call="\n".join(_call(k, prefix, n, dims)),
         args=args, argdocs="\n".join(docs), checks=checks, out_ok=out_ok,
         strided=strided("i"), strided_j=strided("j"), vparams=", ".join(vins + vouts),
         params_i=", ".join(ins + outs + ["long i"]), args_i=f"{args}, i",
@@ -133,6 +164,28 @@ def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
         tail="\n".join(_tail(k, prefix, n, dims)),
         ttail="\n".join(_tail(k, prefix, n, dims, theta_lanes=True)),
     )
+
+
+def _call(k: Kernel, prefix: str, n: int, dims: dict) -> list[str]:
+    """The public entry's call of the eval, whose pointers are restrict: inputs that
+    overlap the output (a caller computing in place) are copied first, so any call
+    computes what it did when every output was stored last."""
+    size = {a.name: a.length(n, dims) for a in k.spec.shared + k.inputs + k.outputs}
+    ins = k.spec.shared + k.inputs
+    (out,) = k.outputs
+    apart = " && ".join(f"irbf_apart({out.name}, {size[out.name]}, {a.name}, {size[a.name]})"
+                        for a in ins)
+    args = ", ".join(a.name for a in ins + k.outputs)
+    copies = ", ".join(f"{a.name}_c[{size[a.name]}]" for a in ins)
+    lines = [f"    if ({apart}) {{",
+             f"        {prefix}_{k.name}_eval({args});",
+             "    } else {",
+             f"        double {copies};"]
+    lines += [f"        memcpy({a.name}_c, {a.name}, sizeof {a.name}_c);" for a in ins]
+    lines += [f"        {prefix}_{k.name}_eval({', '.join(a.name + '_c' for a in ins)}, "
+              f"{out.name});",
+              "    }"]
+    return lines
 
 
 def _tail(k: Kernel, prefix: str, n: int, dims: dict, theta_lanes: bool = False) -> list[str]:

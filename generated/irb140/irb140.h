@@ -101,7 +101,7 @@ long irb140_mass_matrix_batch(long count, const double* theta, const double* q, 
  *   qd    [in]  (6) joint velocities (rad/s | m/s)
  *   C     [out] (36) n x n row-major
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 1163 floating-point operations. */
+ * not finite). 1162 floating-point operations. */
 int irb140_coriolis(const double* theta, const double* q, const double* qd, double* C);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */
@@ -179,7 +179,7 @@ long irb140_regressor_base_batch(long count, const double* theta, const double* 
  *   qdd   [in]  (6) joint accelerations (rad/s^2 | m/s^2)
  *   D     [out] (72) D[0] = dtau/dq, D[1] = dtau/dqd, each n x n row-major, [i][j] = d tau_i / d x_j
  * Returns IRBF_OK, IRBF_ERR_INPUT (an input is NaN/inf) or IRBF_ERR_OUTPUT (the result is
- * not finite). 2791 floating-point operations. */
+ * not finite). 2790 floating-point operations. */
 int irb140_rnea_derivatives(const double* theta, const double* q, const double* qd, const double* qdd, double* D);
 /* Batch of `count` states: arrays are contiguous, row i at offset (size)*i.
  * Returns 0, or 1 + the index of the first row that failed (later rows untouched). */

@@ -85,6 +85,15 @@ static void single_states(const kernel* k, unsigned* seed)
     double* keep = check_fill(k->out, -7.0);
     check(single(k, in, out) == IRBF_OK, k->name);
     for (long i = 0; i < k->out; ++i) check(isfinite(out[i]), "finite output");
+    {   /* in place: the output over the last input (the eval's pointers are restrict) */
+        double* alias = check_fill(k->out > N ? k->out : N, 0.0);
+        double* in2[3] = {in[0], k->arity > 1 ? in[1] : NULL, k->arity > 2 ? in[2] : NULL};
+        memcpy(alias, in[k->arity - 1], sizeof(double) * N);
+        in2[k->arity - 1] = alias;
+        check(single(k, in2, alias) == IRBF_OK && check_same(alias, out, k->out),
+              "in place: the output over an input gives the same bits");
+        free(alias);
+    }
     for (int a = 0; a < k->arity; ++a)
         for (int j = 0; j < N; ++j) {
             static const double BAD[3] = {NAN, INFINITY, -INFINITY};
