@@ -1,8 +1,9 @@
 """Sums and products regrouped by when their operands are ready, for a shorter critical path.
 
-A single-state kernel is bound by the latency of its longest chain of dependent operations,
-not by their number: measured on the IRB 140, a mass matrix whose every call waits for the
-previous one's result takes as long as one in a loop of independent calls. C evaluates
+A single-state kernel is bound by its chains of dependent operations and its register
+spills more than by its operation count: on the IRB 140, a mass matrix whose every call
+waits for the previous one's result takes as long as one in a loop of independent calls,
+and llvm-mca finds dependencies stalling two thirds of its cycles. C evaluates
 ``a + b + c + d`` left to right, three additions deep, and GCC may not reorder floating
 point without -ffast-math. So every sum or product of three or more operands is split into
 binary operations, each time combining the two operands that are ready first (a Huffman
