@@ -107,7 +107,7 @@ def emit_kernel(k: Kernel, chain: Chain, prefix: str) -> tuple[str, str, dict]:
 def _interleaved(live: list, stores: list, pr: CPrinter) -> list[str]:
     """The assignments, each output stored just after the last value it reads (outputs
     that read none first): held to the end, the regressor's 183 computed entries spill,
-    and its FP stores are what bounds it (llvm-mca); 8 % faster measured. The eval's
+    and its FP stores are what bounds it (llvm-mca); 4.5-8 % faster measured. The eval's
     pointers are restrict: the public entry copies inputs that overlap the output."""
     at = {sym: k for k, (sym, _) in enumerate(live)}
     after: dict[int, list[str]] = {}
@@ -153,7 +153,7 @@ def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
 
     return dict(
         prefix=prefix, name=k.name, doc=k.doc, params=", ".join(ins + outs),
-        eparams=", ".join(eparams), call="\n".join(_call(k, prefix, n, dims)),
+        eparams=", ".join(eparams), call="\n".join(_call(k, prefix, n, dims, args)),
         args=args, argdocs="\n".join(docs), checks=checks, out_ok=out_ok,
         strided=strided("i"), strided_j=strided("j"), vparams=", ".join(vins + vouts),
         params_i=", ".join(ins + outs + ["long i"]), args_i=f"{args}, i",
@@ -166,7 +166,7 @@ def _fill(k: Kernel, prefix: str, n: int, dims: dict) -> dict:
     )
 
 
-def _call(k: Kernel, prefix: str, n: int, dims: dict) -> list[str]:
+def _call(k: Kernel, prefix: str, n: int, dims: dict, args: str) -> list[str]:
     """The public entry's call of the eval, whose pointers are restrict: inputs that
     overlap the output (a caller computing in place) are copied first, so any call
     computes what it did when every output was stored last."""
@@ -175,7 +175,6 @@ def _call(k: Kernel, prefix: str, n: int, dims: dict) -> list[str]:
     (out,) = k.outputs
     apart = " && ".join(f"irbf_apart({out.name}, {size[out.name]}, {a.name}, {size[a.name]})"
                         for a in ins)
-    args = ", ".join(a.name for a in ins + k.outputs)
     copies = ", ".join(f"{a.name}_c[{size[a.name]}]" for a in ins)
     lines = [f"    if ({apart}) {{",
              f"        {prefix}_{k.name}_eval({args});",

@@ -17,6 +17,7 @@ x86), more for division and calls; inputs, theta and the sines and cosines start
 from __future__ import annotations
 
 import heapq
+from collections import Counter
 from collections.abc import Sequence
 
 import sympy as sp
@@ -24,6 +25,12 @@ import sympy as sp
 Assign = tuple[sp.Symbol, sp.Expr]
 
 _DIV, _CALL = 4, 4  # latency of a division or a call, in additions
+
+
+def _pow_cost(ex: sp.Expr) -> int:
+    """Levels of x**ex: repeated products, or a division (and a sqrt call)."""
+    cost = int(ex) - 1 if ex.is_Integer and ex > 0 else _DIV + (ex != -1) * _CALL
+    return max(cost, 1)
 
 
 class _Regroup:
@@ -59,9 +66,7 @@ class _Regroup:
             return (-expr if coeff == -1 else expr), d
         if e.is_Pow:
             base, d = self._operand(*self._node(e.args[0]))
-            ex = e.args[1]
-            cost = int(ex) - 1 if ex.is_Integer and ex > 0 else _DIV + (ex != -1) * _CALL
-            return sp.Pow(base, ex), d + max(cost, 1)
+            return sp.Pow(base, e.args[1]), d + _pow_cost(e.args[1])
         args = [self._operand(*self._node(a)) for a in e.args]
         return e.func(*(a for a, _ in args)), max(d for _, d in args) + _CALL
 
@@ -88,11 +93,8 @@ class _Regroup:
 def _inline_sums(live: Sequence[Assign], outputs: Sequence[sp.Expr]) -> list[Assign]:
     """A sum used once, as a term of another sum, becomes terms of that sum, so the merge
     sees all of them (the programs build sums a vector at a time: f + R f' + p x R f')."""
-    uses: dict[sp.Symbol, int] = {}
-    for e in [e for _, e in live] + [sp.sympify(o) for o in outputs]:
-        for s in sp.preorder_traversal(e):
-            if s.is_Symbol:
-                uses[s] = uses.get(s, 0) + 1
+    uses = Counter(s for e in [e for _, e in live] + [sp.sympify(o) for o in outputs]
+                   for s in sp.preorder_traversal(e) if s.is_Symbol)
     sums: dict[sp.Symbol, sp.Expr] = {}
     absorbed: set[sp.Symbol] = set()
     out = []
@@ -107,7 +109,7 @@ def _inline_sums(live: Sequence[Assign], outputs: Sequence[sp.Expr]) -> list[Ass
                 else:
                     terms.append(t)
             e = sp.Add(*terms)
-            if uses.get(sym, 0) == 1:
+            if uses[sym] == 1:
                 sums[sym] = e
         out.append((sym, e))
     return [(s, e) for s, e in out if s not in absorbed]
@@ -153,9 +155,7 @@ def critical_path(live: Sequence[Assign], outputs: Sequence[sp.Expr]) -> int:
                 acc = max(acc, d(a)) + 1
             return acc
         if e.is_Pow:
-            ex = e.args[1]
-            cost = int(ex) - 1 if ex.is_Integer and ex > 0 else _DIV + (ex != -1) * _CALL
-            return d(e.args[0]) + max(cost, 1)
+            return d(e.args[0]) + _pow_cost(e.args[1])
         return max((d(a) for a in e.args), default=0) + _CALL
 
     for sym, e in live:
